@@ -6,6 +6,7 @@ add_library(pipeslam_app
   mission_runner.cpp
   mission_setup.cpp
   replay.cpp
+  estimator_report.cpp
   run_folder.cpp
   world_info.cpp
   worlds_command.cpp

@@ -6,8 +6,11 @@
 
 #include "cli_args.h"
 #include "commands.h"
+#include "estimator_report.h"
+#include "eval/trajectory_metrics.h"
 #include "geometry/world_geometry.h"
 #include "mission_runner.h"
+#include "replay.h"
 #include "sensors/lidar_sensor.h"
 #include "world/world_loader.h"
 #include "world_info.h"
@@ -90,15 +93,63 @@ int BenchRaycast(const CliArgs& cli) {
   return 0;
 }
 
+// Replays a recorded cooperative mission into the factor-graph estimator: the online window
+// per keyframe and the mission-end smoothing, timed with nothing else running.
+int BenchEstimator(const CliArgs& cli) {
+  if (cli.Positional().size() != 2) cli.Fail("estimator needs a run folder (from simulate or run)");
+  const std::filesystem::path root = cli.Positional()[1];
+  const auto recording = root / "recording" / "cooperative.psrec";
+  if (!std::filesystem::exists(recording)) {
+    throw std::runtime_error(recording.string() + ": no such recording (simulate writes it)");
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const ReplayResult result = ReplayIntoFactorGraph(recording);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  nlohmann::json report = {{"recording", recording.string()},
+                           {"records", result.records},
+                           {"wall_time_s", wall},
+                           {"estimator", EstimatorStatsJson(result.estimator)}};
+  for (const auto& [id, estimate] : result.estimates) {
+    const auto truth = result.truth.find(id);
+    if (truth == result.truth.end()) continue;
+    const ApeResult ape = ComputeApe(truth->second, estimate, Alignment::kNone);
+    report["ape_rmse_m"][RobotName(id)] = ape.stats.rmse;
+  }
+  if (cli.Flag("json")) {
+    std::cout << report.dump(2) << "\n";
+    return 0;
+  }
+  const auto& e = report["estimator"];
+  std::printf("%ld records in %.1f s: %ld keyframes, %ld range factors (%ld gated by travel, %ld "
+              "inconsistent with the estimates), %ld failed solves\n",
+              result.records, wall, e["keyframes"].get<long>(), e["range_factors"].get<long>(),
+              e["ranges_gated"].get<long>(), e["ranges_inconsistent"].get<long>(),
+              e["failed_solves"].get<long>());
+  std::printf("online window per keyframe: median %.2f ms, p99 %.2f ms, max %.1f ms\n",
+              e["window_solve_ms"]["median"].get<double>(), e["window_solve_ms"]["p99"].get<double>(),
+              e["window_solve_ms"]["max"].get<double>());
+  std::printf("full smoothing: %ld solves, %.2f s in all, %.2f s of it at mission end\n",
+              e["full_smoothings"].get<long>(), e["full_smoothing_s"].get<double>(),
+              e["final_smoothing_s"].get<double>());
+  for (auto& [robot, rmse] : report["ape_rmse_m"].items()) {
+    std::printf("%-9s smoothed APE rmse %.4f m\n", robot.c_str(), rmse.get<double>());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int BenchCommand(const std::vector<std::string>& args) {
   const CliArgs cli("bench", args, {"world", "seed", "sweeps"}, {"no-lidar", "json"});
-  if (cli.Positional().size() != 1) cli.Fail("needs a target: sim or raycast");
+  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast or estimator");
   const std::string target = cli.Positional()[0];
+  if (target != "estimator" && cli.Positional().size() != 1) {
+    cli.Fail("'" + target + "' takes no folder argument");
+  }
   if (target == "sim") return BenchSim(cli);
   if (target == "raycast") return BenchRaycast(cli);
-  cli.Fail("unknown benchmark '" + target + "' (sim, raycast)");
+  if (target == "estimator") return BenchEstimator(cli);
+  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator)");
 }
 
 }  // namespace pipeslam

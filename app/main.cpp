@@ -33,6 +33,8 @@ const char* kUsage =
     "                                  time a whole mission (no disk output)\n"
     "  bench raycast [--world W] [--sweeps N] [--json]\n"
     "                                  LiDAR ray-casting throughput on one core\n"
+    "  bench estimator DIR [--json]    replay DIR's cooperative recording into the factor graph:\n"
+    "                                  online window per keyframe (median, p99), full smoothing\n"
     "  version                         print the version\n"
     "\n"
     "W is a built-in world (room, simple-pipe, kunming) or a path to a world YAML file.\n"

@@ -93,10 +93,7 @@ MissionRun RunMission(const MissionRequest& request) {
     run.dead_reckoning[id] = DropStationaryRepeats(dead_reckoning.Trajectory(id));
   }
   if (use_graph) {
-    const auto finish = std::chrono::steady_clock::now();
     graph.Finish();
-    run.estimator_finish_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - finish).count();
     for (RobotId id : run.robots) {
       run.online[id] = graph.Online(id);
       run.smoothed[id] = graph.Smoothed(id);

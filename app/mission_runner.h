@@ -30,7 +30,6 @@ struct MissionRun {
   std::map<RobotId, std::vector<StampedPose>> online;
   std::map<RobotId, std::vector<StampedPose>> smoothed;
   EstimatorStats estimator;
-  double estimator_finish_s = 0.0;
   double wall_time_s = 0.0;
   std::uint64_t recording_bytes = 0;
   long recording_records = 0;

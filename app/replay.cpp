@@ -5,7 +5,6 @@
 
 #include "eval/tum_io.h"
 #include "io/recording.h"
-#include "estimation/cooperative_estimator.h"
 #include "odometry/dead_reckoning_estimator.h"
 
 namespace pipeslam {
@@ -68,6 +67,7 @@ ReplayResult ReplayIntoFactorGraph(const std::filesystem::path& recording) {
   ReplayResult result;
   result.records = Replay(recording, estimator, result);
   estimator.Finish();
+  result.estimator = estimator.Stats();
   for (RobotId id : robots) result.estimates[id] = estimator.Smoothed(id);
   return result;
 }

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/types.h"
+#include "estimation/cooperative_estimator.h"
 
 namespace pipeslam {
 
@@ -14,6 +15,7 @@ struct ReplayResult {
   std::map<RobotId, std::vector<StampedPose>> estimates;
   std::map<RobotId, std::vector<StampedPose>> truth;
   long records = 0;
+  EstimatorStats estimator;        // factor graph only
 };
 
 ReplayResult ReplayIntoDeadReckoning(const std::filesystem::path& recording);

@@ -4,6 +4,7 @@
 
 #include "cli_args.h"
 #include "commands.h"
+#include "estimator_report.h"
 #include "eval/trajectory_metrics.h"
 #include "eval/tum_io.h"
 #include "geometry/world_geometry.h"
@@ -32,26 +33,6 @@ nlohmann::json MethodJson(const std::vector<StampedPose>& truth,
     j["error"] = e.what();
   }
   return j;
-}
-
-nlohmann::json EstimatorJson(const MissionRun& run) {
-  std::vector<double> ms = run.estimator.window_solve_ms;
-  std::sort(ms.begin(), ms.end());
-  const auto pct = [&](double p) {
-    return ms.empty() ? 0.0 : ms[std::min(ms.size() - 1, static_cast<std::size_t>(p * ms.size()))];
-  };
-  return {{"keyframes", run.estimator.keyframes},
-          {"window_solves", run.estimator.window_solves},
-          {"failed_solves", run.estimator.failed_solves},
-          {"degenerate_solves", run.estimator.degenerate_solves},
-          {"range_factors", run.estimator.range_factors},
-          {"ranges_gated", run.estimator.ranges_gated},
-          {"marginalisation_fallbacks", run.estimator.marginalisation_fallbacks},
-          {"gps_factors", run.estimator.gps_factors},
-          {"window_solve_ms", {{"median", pct(0.5)}, {"p99", pct(0.99)}, {"max", ms.empty() ? 0.0 : ms.back()}}},
-          {"full_smoothing_s", run.estimator.full_smoothing_s},
-          {"final_smoothing_s", run.estimator_finish_s},
-          {"problems", run.estimator.problems}};
 }
 
 }  // namespace
@@ -97,7 +78,7 @@ int RunCommand(const std::vector<std::string>& args) {
           MethodJson(run.truth.at(id), run.online.at(id));
     }
     timing[label] = {{"mission_time_s", run.stats.mission_time_s}, {"wall_time_s", run.wall_time_s}};
-    missions[label] = {{"status", run.stats.status}, {"estimator", EstimatorJson(run)},
+    missions[label] = {{"status", run.stats.status}, {"estimator", EstimatorStatsJson(run.estimator)},
                        {"creep_cycles", run.stats.creep_cycles}};
     return run.stats.status == "completed";
   };

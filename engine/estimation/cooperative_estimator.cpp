@@ -22,7 +22,6 @@ struct CooperativeEstimator::Robot {
     double travel_at_fix;
   };
   std::vector<PendingFix> pending_gps;
-  double last_full_smoothing_s = -1e9;
   long gate_stage = -1;  // the creep stage (by count) the plausibility gate is anchored in
   double gate_range_m = 0.0;
   double gate_travel_m = 0.0;
@@ -170,15 +169,17 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
   }
   const bool gps_added = AttachGps(r);
   Record(r.graph.SolveWindow(), true);
-  if (gps_added && settings_.smooth_after_gps && ticks.stamp_s - r.last_full_smoothing_s > 30.0) {
-    Record(r.graph.SolveAll(), false);
-    r.last_full_smoothing_s = ticks.stamp_s;
+  if (gps_added && settings_.smooth_after_gps && ticks.stamp_s - last_full_smoothing_s_ > 30.0) {
+    SmoothAll();
+    last_full_smoothing_s_ = ticks.stamp_s;
   }
   r.online.push_back({ticks.stamp_s, r.graph.Last().Pose()});
   stats_.range_factors = 0;
+  stats_.ranges_inconsistent = 0;
   stats_.marginalisation_fallbacks = 0;
   for (const auto& [id, robot] : robots_) {
     stats_.range_factors += robot->graph.RangeCount();
+    stats_.ranges_inconsistent += robot->graph.RangesGated();
     stats_.marginalisation_fallbacks += robot->graph.MarginalisationFallbacks();
   }
   r.NewInterval(settings_.imu);
@@ -234,6 +235,7 @@ void CooperativeEstimator::Record(const SolveReport& report, bool window) {
     ++stats_.window_solves;
     stats_.window_solve_ms.push_back(1000.0 * report.seconds);
   } else {
+    ++stats_.full_smoothings;
     stats_.full_smoothing_s += report.seconds;
   }
   if (!report.usable) {
@@ -254,10 +256,18 @@ void CooperativeEstimator::Finish() {
       r->NewInterval(settings_.imu);
     }
   }
+  const auto start = std::chrono::steady_clock::now();
+  SmoothAll();
+  stats_.final_smoothing_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+void CooperativeEstimator::SmoothAll() {
   const auto leader = robots_.find(RobotId::kLeader);
   const auto follower = robots_.find(RobotId::kFollower);
   if (settings_.cooperative && leader != robots_.end() && follower != robots_.end()) {
-    // Mission end: both robots smoothed together, the ranges joining their keyframes.
+    // Both robots together, the ranges joining their keyframes. Smoothing one robot alone
+    // would move it away from the poses the other robot's ranges were measured against.
     Record(RobotGraph::SolveJointly(leader->second->graph, follower->second->graph), false);
   } else {
     for (auto& [id, r] : robots_) Record(r->graph.SolveAll(), false);

@@ -4,7 +4,7 @@
 // each stop. The mover of the current creep stage gets a range factor per keyframe against the
 // reference robot's pose as the link delivered it; the reference, standing, gets a standstill
 // link. Each new keyframe is solved over a sliding window (online, for the controllers); the
-// whole trajectory is smoothed after a GPS fix and at the end.
+// whole trajectory (both robots in one problem) is smoothed after a GPS fix and at the end.
 //
 // With `cooperative = false` the same graphs take no ranges: the paper's IMU + Odom baseline.
 //
@@ -40,11 +40,14 @@ struct EstimatorStats {
   long failed_solves = 0;
   long degenerate_solves = 0;
   long range_factors = 0;
-  long ranges_gated = 0;
+  long ranges_gated = 0;        // disagreed with the last range plus the mover's travel
+  long ranges_inconsistent = 0; // the two robots' estimates could not explain them
   long marginalisation_fallbacks = 0;
   long gps_factors = 0;
   std::vector<double> window_solve_ms;
-  double full_smoothing_s = 0.0;
+  long full_smoothings = 0;
+  double full_smoothing_s = 0.0;   // all of them, the mission-end one included
+  double final_smoothing_s = 0.0;  // the mission-end one
   std::vector<std::string> problems;  // first few failure messages
 };
 
@@ -78,6 +81,8 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   // Needs heard_[r.id]: the mover's range factor against the reference as it was broadcast.
   void AddRangeFactor(Robot& r, int keyframe, double range_m);
   void Record(const SolveReport& report, bool window);
+  // Full smoothing: both robots jointly when cooperative, else each robot's whole graph.
+  void SmoothAll();
 
   RobotCalibration calibration_;
   EstimatorSettings settings_;
@@ -88,6 +93,7 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   std::map<double, float> relayed_ranges_;             // the Follower's, by measurement time
   std::optional<BroadcastMessage> heard_[kRobotCount];  // latest pose heard by each robot
   EstimatorStats stats_;
+  double last_full_smoothing_s_ = -1e9;  // mission time
 };
 
 }  // namespace pipeslam

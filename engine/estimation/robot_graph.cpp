@@ -307,7 +307,18 @@ SolveReport RobotGraph::Solve(int first, int max_iterations) {
   std::unique_ptr<ceres::Manifold> manifold(NewPoseManifold());
   SolveReport report;
   if (!AddToProblem(problem, first, manifold.get(), true, &report)) return report;
-  return SolveChecked(problem, {{&keyframes_, first}}, max_iterations, start);
+  report = SolveChecked(problem, {{&keyframes_, first}}, max_iterations, start);
+  if (first == 0 && report.usable) ReanchorMarginal();
+  return report;
+}
+
+void RobotGraph::ReanchorMarginal() {
+  // A full smoothing moved the keyframe the window's prior sits on. The prior keeps its
+  // information but is centred on the smoothed estimate, or the next window would pull the
+  // keyframe back to where it was before.
+  if (marginal_.keyframe < 0) return;
+  marginal_.pose = keyframes_[marginal_.keyframe].pose;
+  marginal_.speed_bias = keyframes_[marginal_.keyframe].speed_bias;
 }
 
 SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
@@ -333,8 +344,13 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
                                r.obs.this_is_leader ? other : self);
     }
   }
-  return SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}},
-                      leader.settings_.max_iterations_full, start);
+  report = SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}},
+                        leader.settings_.max_iterations_full, start);
+  if (report.usable) {
+    leader.ReanchorMarginal();
+    follower.ReanchorMarginal();
+  }
+  return report;
 }
 
 }  // namespace pipeslam

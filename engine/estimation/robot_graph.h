@@ -39,7 +39,7 @@ struct GraphSettings {
   double range_gate_m = 0.3;                 // against the last range plus the mover's travel
   double range_gate_absolute_m = 20.0;       // against the two robots' pose estimates
   int window_keyframes = 10;
-  int max_iterations_window = 10;
+  int max_iterations_window = 4;
   int max_iterations_full = 50;
 };
 
@@ -117,6 +117,7 @@ class RobotGraph {
   // The prior that marginalising keyframes < k leaves on keyframe k (see marginal_prior_factor.h),
   // from the prior on k - 1 and the factors at k - 1.
   void UpdateMarginal(int k);
+  void ReanchorMarginal();
   // Adds keyframes [first, end) and their factors; ranges against constant references only if
   // constant_ranges. Returns false (with the report filled) for a degenerate graph.
   bool AddToProblem(ceres::Problem& problem, int first, ceres::Manifold* manifold,

@@ -1,0 +1,30 @@
+#include "estimator_report.h"
+
+#include <algorithm>
+
+namespace pipeslam {
+
+nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
+  std::vector<double> ms = stats.window_solve_ms;
+  std::sort(ms.begin(), ms.end());
+  const auto pct = [&](double p) {
+    return ms.empty() ? 0.0 : ms[std::min(ms.size() - 1, static_cast<std::size_t>(p * ms.size()))];
+  };
+  return {{"keyframes", stats.keyframes},
+          {"window_solves", stats.window_solves},
+          {"failed_solves", stats.failed_solves},
+          {"degenerate_solves", stats.degenerate_solves},
+          {"range_factors", stats.range_factors},
+          {"ranges_gated", stats.ranges_gated},
+          {"ranges_inconsistent", stats.ranges_inconsistent},
+          {"marginalisation_fallbacks", stats.marginalisation_fallbacks},
+          {"gps_factors", stats.gps_factors},
+          {"window_solve_ms",
+           {{"median", pct(0.5)}, {"p99", pct(0.99)}, {"max", ms.empty() ? 0.0 : ms.back()}}},
+          {"full_smoothings", stats.full_smoothings},
+          {"full_smoothing_s", stats.full_smoothing_s},
+          {"final_smoothing_s", stats.final_smoothing_s},
+          {"problems", stats.problems}};
+}
+
+}  // namespace pipeslam
