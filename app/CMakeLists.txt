@@ -7,6 +7,7 @@ add_library(pipeslam_app
   mission_setup.cpp
   replay.cpp
   estimator_report.cpp
+  map_report.cpp
   run_folder.cpp
   world_info.cpp
   worlds_command.cpp
@@ -18,7 +19,7 @@ add_library(pipeslam_app
 )
 target_include_directories(pipeslam_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pipeslam_app
-  PUBLIC pipeslam_sim pipeslam_web pipeslam_engine nlohmann_json::nlohmann_json
+  PUBLIC pipeslam_sim pipeslam_web pipeslam_mapping pipeslam_engine nlohmann_json::nlohmann_json
   PRIVATE pipeslam_warnings)
 
 add_executable(pipeslam main.cpp)

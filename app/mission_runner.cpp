@@ -5,6 +5,8 @@
 
 #include "eval/tum_io.h"
 #include "io/recording.h"
+#include "mapping/online_map_feed.h"
+#include "mapping/pose_interpolation.h"
 #include "odometry/dead_reckoning_estimator.h"
 #include "version.h"
 
@@ -77,6 +79,13 @@ MissionRun RunMission(const MissionRequest& request) {
   if (recorder) tee.Add(&*recorder);
   tee.Add(&dead_reckoning);
   if (use_graph) tee.Add(&graph);
+  std::unique_ptr<OnlineMapFeed> map_feed;
+  if (use_graph && request.map && request.options.lidar) {
+    run.map = std::make_unique<MapBuilder>(RobotCalibration{}, *request.map);
+    run.mapped_robot = run.robots.front();  // the LiDAR rides on the first robot
+    map_feed = std::make_unique<OnlineMapFeed>(run.mapped_robot, graph, *run.map);
+    tee.Add(map_feed.get());
+  }
   std::map<RobotId, TruthThinner> thinners;
   auto truth = [&](RobotId id, const StampedPose& p) {
     if (!thinners[id].Keep(p)) return;
@@ -99,6 +108,12 @@ MissionRun RunMission(const MissionRequest& request) {
       run.smoothed[id] = graph.Smoothed(id);
     }
     run.estimator = graph.Stats();
+    if (run.map) {
+      run.map_online_s = run.map->Stats().seconds;
+      const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
+      run.map->Rebuild([&](double t) { return InterpolatePose(smoothed, t); });
+      run.map_rebuild_s = run.map->Stats().seconds - run.map_online_s;
+    }
   }
   if (recorder) {
     recorder->Close();

@@ -5,12 +5,14 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "core/types.h"
 #include "estimation/cooperative_estimator.h"
+#include "mapping/map_builder.h"
 #include "geometry/world_geometry.h"
 #include "simulator.h"
 #include "world/world.h"
@@ -30,6 +32,12 @@ struct MissionRun {
   std::map<RobotId, std::vector<StampedPose>> online;
   std::map<RobotId, std::vector<StampedPose>> smoothed;
   EstimatorStats estimator;
+  // The LiDAR robot's map (factor graph with LiDAR and request.map only): built online, then
+  // rebuilt with the smoothed trajectory. Its scans stay in it for the LiDAR-only peer.
+  std::unique_ptr<MapBuilder> map;
+  RobotId mapped_robot = RobotId::kLeader;
+  double map_online_s = 0.0;   // wall time mapping while the mission ran
+  double map_rebuild_s = 0.0;  // wall time of the rebuild with smoothed poses
   double wall_time_s = 0.0;
   std::uint64_t recording_bytes = 0;
   long recording_records = 0;
@@ -43,6 +51,7 @@ struct MissionRequest {
   EstimatorKind estimator = EstimatorKind::kDeadReckoning;
   EstimatorSettings estimator_settings;
   std::optional<std::filesystem::path> recording;  // write the recording here
+  std::optional<MapSettings> map;                  // build the map (factor graph, LiDAR on)
   std::function<void(double fraction, const Simulator&)> progress;
 };
 

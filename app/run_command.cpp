@@ -5,6 +5,7 @@
 #include "cli_args.h"
 #include "commands.h"
 #include "estimator_report.h"
+#include "map_report.h"
 #include "eval/trajectory_metrics.h"
 #include "eval/tum_io.h"
 #include "geometry/world_geometry.h"
@@ -48,9 +49,13 @@ int RunCommand(const std::vector<std::string>& args) {
   nlohmann::json methods = nlohmann::json::object();
   nlohmann::json timing = nlohmann::json::object();
   nlohmann::json missions = nlohmann::json::object();
+  nlohmann::json map = nlohmann::json::object();
+  std::unique_ptr<MapEvaluation> map_evaluation;
+  if (setup->lidar) map_evaluation = std::make_unique<MapEvaluation>(*setup->geometry);
   auto mission = [&](MissionKind kind, const std::string& label) {
     MissionRequest request = setup->Request(kind, label);
     request.estimator = EstimatorKind::kFactorGraph;
+    if (setup->lidar) request.map = MapSettings{};
     const std::string recording = "recording/" + label + ".psrec";
     ProgressBar bar(label, setup->quiet);
     request.progress = [&](double fraction, const Simulator& sim) {
@@ -78,6 +83,13 @@ int RunCommand(const std::vector<std::string>& args) {
           MethodJson(run.truth.at(id), run.online.at(id));
     }
     timing[label] = {{"mission_time_s", run.stats.mission_time_s}, {"wall_time_s", run.wall_time_s}};
+    if (map_evaluation && run.map) {
+      // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
+      const bool cooperative = kind == MissionKind::kCooperative;
+      map[label] = map_evaluation->Evaluate(run, cooperative ? &folder : nullptr);
+      if (cooperative) map["icp_lidar_only"] = map_evaluation->IcpPeer(run, folder);
+      timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
+    }
     missions[label] = {{"status", run.stats.status}, {"estimator", EstimatorStatsJson(run.estimator)},
                        {"creep_cycles", run.stats.creep_cycles}};
     return run.stats.status == "completed";
@@ -87,7 +99,7 @@ int RunCommand(const std::vector<std::string>& args) {
   // The paper's Leader row is the cooperative method.
   methods["cooperative"] = methods["cooperative_leader"];
   const nlohmann::json report = {{"world", world.name}, {"seed", seed}, {"methods", methods},
-                                 {"missions", missions}, {"timing", timing}};
+                                 {"missions", missions}, {"map", map}, {"timing", timing}};
   folder.WriteText("report.json", "report", report.dump(2) + "\n");
   folder.WriteManifest({{"command", "run"}, {"world", WorldSummaryJson(world)}, {"seed", seed},
                         {"parameters", {{"lidar", !cli.Flag("no-lidar")}}}});
@@ -109,6 +121,26 @@ int RunCommand(const std::vector<std::string>& args) {
               0.1199, 0.0718, 0.1355, 0.0011, 1.5434);
   std::printf("%-30s %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f\n", "paper: cooperative (Leader)", 0.0681,
               0.0472, 0.0391, 0.049, 0.0008, 0.7131);
+  if (map.contains("cooperative")) {
+    std::printf("\n%-30s %9s %8s %8s %8s %9s %9s\n", "map (vs true surface, m)", "points", "rmse",
+                "mean", "p95", "ghosting", "coverage");
+    for (const char* m : {"cooperative", "baseline"}) {
+      if (!map.contains(m) || !map[m].contains("points")) continue;
+      const auto& q = map[m];
+      std::printf("%-30s %9zu %8.4f %8.4f %8.4f %8.2f%% %8.2f%%\n", m, q["points"].get<std::size_t>(),
+                  q["surface_rmse_m"].get<double>(), q["surface_mean_m"].get<double>(),
+                  q["surface_p95_m"].get<double>(), 100.0 * q["ghosting"].get<double>(),
+                  100.0 * q["coverage"].get<double>());
+    }
+    if (map.contains("icp_lidar_only") && map["icp_lidar_only"].contains("ape")) {
+      const auto& icp = map["icp_lidar_only"];
+      std::printf("LiDAR-only ICP (Leader): APE rmse %.3f m, max %.3f m; %ld of %zu sweeps "
+                  "degenerate; information along the axis on straights %.4f (median)\n",
+                  icp["ape"]["rmse"].get<double>(), icp["ape"]["max"].get<double>(),
+                  icp["degenerate_frames"].get<long>(), icp["frames"].get<std::size_t>(),
+                  icp["straight_information_along_axis_median"].get<double>());
+    }
+  }
   std::printf("run folder: %s\n", folder.Root().c_str());
   return ok ? 0 : 3;
 }

@@ -2,6 +2,7 @@
 add_library(pipeslam_engine
   core/types.cpp
   core/atomic_file.cpp
+  core/lidar_geometry.cpp
   odometry/dead_reckoning.cpp
   odometry/dead_reckoning_estimator.cpp
   eval/tum_io.cpp
@@ -14,3 +15,26 @@ add_library(pipeslam_engine
 target_include_directories(pipeslam_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # Ceres appears only in estimation/ headers; core types stay free of it.
 target_link_libraries(pipeslam_engine PUBLIC Eigen3::Eigen Ceres::ceres PRIVATE pipeslam_warnings)
+
+# Mapping and map evaluation: the only engine code that needs PCL, OctoMap and Embree. PCL's
+# config drags all of VTK into the link line, so it stays private to this one target and out of
+# every header.
+find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search features filters)
+find_package(octomap REQUIRED)
+add_library(pipeslam_mapping
+  mapping/voxel_map.cpp
+  mapping/scan_projection.cpp
+  mapping/pose_interpolation.cpp
+  mapping/map_builder.cpp
+  mapping/icp_odometry.cpp
+  mapping/online_map_feed.cpp
+  eval/map_quality.cpp
+)
+target_include_directories(pipeslam_mapping PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(pipeslam_mapping SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})
+target_compile_definitions(pipeslam_mapping PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(pipeslam_mapping
+  PUBLIC pipeslam_engine
+  PRIVATE ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES} ${PCL_KDTREE_LIBRARIES}
+          ${PCL_SEARCH_LIBRARIES} ${PCL_FEATURES_LIBRARIES} ${PCL_FILTERS_LIBRARIES}
+          ${OCTOMAP_LIBRARIES} embree pipeslam_warnings)

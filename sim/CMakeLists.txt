@@ -11,6 +11,7 @@ add_library(pipeslam_sim
   geometry/route_path.cpp
   geometry/ray_caster.cpp
   geometry/world_geometry.cpp
+  geometry/route_wall.cpp
   robot/diff_drive_robot.cpp
   control/pan_head.cpp
   control/follower_controller.cpp

@@ -4,6 +4,8 @@
 
 #include <Eigen/Core>
 
+#include "core/lidar_geometry.h"
+
 namespace pipeslam {
 
 struct RobotCalibration {
@@ -20,6 +22,7 @@ struct RobotCalibration {
   Eigen::Vector3d body_p_pan_pivot{-0.065, 0.0, 0.03};  // Leader: ultrasonic pan head, at the back
   Eigen::Vector3d body_p_lidar{0.0, 0.0, 0.075};         // Leader: VLP-16 on top of the body
   Eigen::Vector3d body_p_gps{0.0, 0.0, 0.04};
+  LidarIntrinsics lidar;  // the VLP-16's spec sheet
 };
 
 }  // namespace pipeslam

@@ -2,20 +2,22 @@
 
 #include <cmath>
 
+#include "core/lidar_geometry.h"
+
 namespace pipeslam {
 
 LidarSensor::LidarSensor(const LidarSettings& settings, const RobotCalibration& robot,
                          RandomStream rng)
     : settings_(settings), robot_(robot), rng_(std::move(rng)) {
+  LidarIntrinsics intrinsics;
+  intrinsics.channels = settings.channels;
+  intrinsics.columns = settings.columns;
+  intrinsics.fov_low_deg = settings.fov_low_deg;
+  intrinsics.fov_high_deg = settings.fov_high_deg;
   directions_.resize(static_cast<std::size_t>(settings.channels) * settings.columns);
   for (int ch = 0; ch < settings.channels; ++ch) {
-    const double el = (settings.fov_low_deg + (settings.fov_high_deg - settings.fov_low_deg) * ch /
-                                                  std::max(1, settings.channels - 1)) *
-                      M_PI / 180.0;
     for (int c = 0; c < settings.columns; ++c) {
-      const double az = 2.0 * M_PI * c / settings.columns;
-      directions_[ch * settings.columns + c] =
-          Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      directions_[ch * settings.columns + c] = LidarBeamDirection(intrinsics, ch, c);
     }
   }
 }

@@ -1,0 +1,110 @@
+#include "map_report.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include "eval/map_quality.h"
+#include "eval/trajectory_metrics.h"
+#include "eval/tum_io.h"
+#include "geometry/route_wall.h"
+#include "mapping/icp_odometry.h"
+#include "mapping/pose_interpolation.h"
+
+namespace pipeslam {
+
+struct MapEvaluation::Impl {
+  const WorldGeometry* geometry = nullptr;
+  std::unique_ptr<SurfaceDistance> truth;
+  std::vector<Eigen::Vector3d> wall;
+};
+
+MapEvaluation::MapEvaluation(const WorldGeometry& geometry) : impl_(std::make_unique<Impl>()) {
+  impl_->geometry = &geometry;
+  SurfaceMesh mesh{geometry.mesh.vertices, geometry.mesh.triangles};
+  impl_->truth = std::make_unique<SurfaceDistance>(mesh);
+  impl_->wall = SampleRouteWall(geometry, 0.1);
+}
+
+MapEvaluation::~MapEvaluation() = default;
+
+nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) const {
+  if (!run.map) return {{"error", "no map (LiDAR off)"}};
+  const auto t0 = std::chrono::steady_clock::now();
+  const MapStats stats = run.map->Stats();
+  const MapQuality q =
+      EvaluateMap(run.map->Points(), *impl_->truth, impl_->wall, MapQualitySettings{});
+  nlohmann::json j = {{"scans", stats.scans},
+                      {"points", stats.points},
+                      {"octomap_occupied_leaves", stats.octomap_occupied_leaves},
+                      {"octomap_free_leaves", stats.octomap_free_leaves},
+                      {"surface_rmse_m", q.rmse_m},
+                      {"surface_mean_m", q.mean_m},
+                      {"surface_p95_m", q.p95_m},
+                      {"surface_max_m", q.max_m},
+                      {"ghost_threshold_m", q.ghost_threshold_m},
+                      {"ghosting", q.ghosting},
+                      {"wall_samples", q.wall_samples},
+                      {"coverage", q.coverage},
+                      {"mapping_online_s", run.map_online_s},
+                      {"mapping_rebuild_s", run.map_rebuild_s}};
+  if (files) {
+    run.map->WritePcd(files->Path("map/cloud.pcd"));
+    files->Register("map/cloud.pcd", "map/cloud");
+    run.map->WritePly(files->Path("map/cloud.ply"));
+    files->Register("map/cloud.ply", "map/cloud");
+    run.map->WriteOctomap(files->Path("map/octomap.bt"));
+    files->Register("map/octomap.bt", "map/octomap");
+  }
+  j["evaluation_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return j;
+}
+
+nlohmann::json MapEvaluation::IcpPeer(const MissionRun& run, RunFolder& folder) const {
+  if (!run.map || run.map->Scans().empty()) return {{"error", "no LiDAR sweeps"}};
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<StampedPose>& truth = run.truth.at(run.mapped_robot);
+  IcpOdometry icp(RobotCalibration{}, IcpSettings{}, {0.0, run.initial.at(run.mapped_robot).pose});
+  for (const LidarScan& scan : run.map->Scans()) icp.AddScan(scan);
+  const std::vector<StampedPose> estimate = icp.Trajectory();
+  // The truth at the sweeps' own stamps, so that association is exact.
+  std::vector<StampedPose> truth_at;
+  for (const auto& p : estimate) truth_at.push_back({p.stamp_s, InterpolatePose(truth, p.stamp_s)});
+  WriteTum(folder.Path("icp/leader.tum"), estimate, "LiDAR-only point-to-plane ICP, Leader");
+  folder.Register("icp/leader.tum", "trajectory/icp");
+  const ApeResult ape = ComputeApe(truth_at, estimate, Alignment::kNone);
+  // Degeneracy on straights (where the true robot is not on a bend) against everywhere.
+  const RoutePath& path = impl_->geometry->path;
+  std::vector<double> straight_eig, straight_axis, all_eig;
+  long degenerate = 0;
+  double s_hint = 0.0;
+  for (std::size_t i = 1; i < icp.Frames().size(); ++i) {
+    const IcpFrame& f = icp.Frames()[i];
+    all_eig.push_back(f.translation_eigen_min);
+    degenerate += f.degenerate;
+    s_hint = path.Project(truth_at[i].pose.world_p_body, s_hint, 50.0);
+    if (!path.At(s_hint).in_turn) {
+      straight_eig.push_back(f.translation_eigen_min);
+      straight_axis.push_back(f.information_along_body_x);
+    }
+  }
+  const auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  const nlohmann::json stats = {{"rmse", ape.stats.rmse}, {"mean", ape.stats.mean},
+                                {"median", ape.stats.median}, {"std", ape.stats.std},
+                                {"min", ape.stats.min}, {"max", ape.stats.max},
+                                {"sse", ape.stats.sse}};
+  return {{"frames", icp.Frames().size()},
+          {"ape", stats},
+          {"degenerate_frames", degenerate},
+          {"degenerate_threshold", IcpOdometry::kDegenerateBelow},
+          {"translation_eigen_min_median", median(all_eig)},
+          {"straight_frames", straight_eig.size()},
+          {"straight_translation_eigen_min_median", median(straight_eig)},
+          {"straight_information_along_axis_median", median(straight_axis)},
+          {"wall_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+}
+
+}  // namespace pipeslam

@@ -1,0 +1,23 @@
+// Beam layout of a spinning multi-channel LiDAR (Velodyne VLP-16: 16 channels from -15 to +15
+// deg elevation in 2 deg steps, 1800 columns per turn at 10 Hz). The simulator casts its rays
+// along these directions and the mapper projects the ranges back along the same ones, so the
+// two can never disagree about where a beam points.
+#pragma once
+
+#include <Eigen/Core>
+
+namespace pipeslam {
+
+struct LidarIntrinsics {
+  int channels = 16;
+  int columns = 1800;
+  double fov_low_deg = -15.0;
+  double fov_high_deg = 15.0;
+  double sigma_m = 0.03;  // VLP-16 datasheet: range accuracy up to +-3 cm, taken as 1 sigma
+};
+
+// Unit direction of (channel, column) in the sensor frame (axes as the body's: x forward,
+// z up; column 0 looks along x, columns turn counter-clockwise seen from above).
+Eigen::Vector3d LidarBeamDirection(const LidarIntrinsics& lidar, int channel, int column);
+
+}  // namespace pipeslam

@@ -1,0 +1,178 @@
+#include "mapping/map_builder.h"
+
+#include <octomap/OcTree.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <limits>
+#include <stdexcept>
+
+#include "mapping/scan_projection.h"
+#include "mapping/voxel_map.h"
+
+namespace pipeslam {
+
+struct MapBuilder::Impl {
+  RobotCalibration calibration;
+  MapSettings settings;
+  std::vector<MapListener*> listeners;
+  std::vector<LidarScan> scans;
+  long scans_mapped = 0;
+  std::unique_ptr<VoxelMap> cloud;
+  std::unique_ptr<octomap::OcTree> octree;
+  double seconds = 0.0;
+
+  void Reset() {
+    cloud = std::make_unique<VoxelMap>(settings.voxel_m);
+    octree = std::make_unique<octomap::OcTree>(settings.octomap_resolution_m);
+    scans_mapped = 0;
+  }
+
+  // Maps one scan; returns the increment (new voxels).
+  MapIncrement Map(const LidarScan& scan, const std::function<Pose3(double)>& pose_at) {
+    const ProjectedScan projected = ProjectScan(scan, calibration, pose_at, settings.max_range_m);
+    MapIncrement inc;
+    inc.stamp_s = scan.stamp_s;
+    inc.scan_index = scans_mapped;
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
+    Eigen::Vector3f hi = -lo;
+    for (const Eigen::Vector3f& p : projected.points) {
+      if (!cloud->Insert(p)) continue;
+      inc.new_points.push_back(p);
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    if (!inc.new_points.empty()) {
+      inc.region_min = lo;
+      inc.region_max = hi;
+    }
+    if (settings.octomap_every_n_scans > 0 && scans_mapped % settings.octomap_every_n_scans == 0) {
+      // One endpoint per OctoMap voxel (discretize): the free-space ray casting dominates.
+      octomap::Pointcloud endpoints;
+      endpoints.reserve(projected.points.size());
+      for (const Eigen::Vector3f& p : projected.points) endpoints.push_back(p.x(), p.y(), p.z());
+      const octomap::point3d origin(static_cast<float>(projected.origin.x()),
+                                    static_cast<float>(projected.origin.y()),
+                                    static_cast<float>(projected.origin.z()));
+      octree->insertPointCloud(endpoints, origin, settings.octomap_max_range_m, false, true);
+    }
+    ++scans_mapped;
+    inc.total_points = cloud->Size();
+    return inc;
+  }
+
+  pcl::PointCloud<pcl::PointXYZ> PclCloud() const {
+    pcl::PointCloud<pcl::PointXYZ> out;
+    const auto points = cloud->Points();
+    out.reserve(points.size());
+    for (const auto& p : points) out.push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+    out.width = static_cast<std::uint32_t>(out.size());
+    out.height = 1;
+    return out;
+  }
+};
+
+namespace {
+
+std::filesystem::path TempFor(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
+  return path.string() + ".tmp." + std::to_string(::getpid());
+}
+
+void Commit(const std::filesystem::path& temp, const std::filesystem::path& path, bool ok) {
+  std::error_code ec;
+  if (!ok) {
+    std::filesystem::remove(temp, ec);
+    throw std::runtime_error(path.string() + ": could not be written");
+  }
+  std::filesystem::rename(temp, path, ec);
+  if (ec) {
+    std::filesystem::remove(temp, ec);
+    throw std::runtime_error(path.string() + ": could not be renamed into place: " + ec.message());
+  }
+}
+
+}  // namespace
+
+MapBuilder::MapBuilder(const RobotCalibration& calibration, const MapSettings& settings)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->calibration = calibration;
+  impl_->settings = settings;
+  impl_->Reset();
+}
+
+MapBuilder::~MapBuilder() = default;
+
+void MapBuilder::AddListener(MapListener* listener) { impl_->listeners.push_back(listener); }
+
+void MapBuilder::AddScan(const LidarScan& scan, const std::function<Pose3(double)>& pose_at) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (impl_->settings.keep_scans) impl_->scans.push_back(scan);
+  const MapIncrement inc = impl_->Map(scan, pose_at);
+  impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (MapListener* l : impl_->listeners) l->OnMapIncrement(inc);
+}
+
+void MapBuilder::Rebuild(const std::function<Pose3(double)>& pose_at) {
+  if (!impl_->settings.keep_scans) throw std::logic_error("Rebuild() needs keep_scans");
+  const auto t0 = std::chrono::steady_clock::now();
+  impl_->Reset();
+  for (const LidarScan& scan : impl_->scans) impl_->Map(scan, pose_at);
+  impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::vector<Eigen::Vector3f> MapBuilder::Points() const { return impl_->cloud->Points(); }
+
+const std::vector<LidarScan>& MapBuilder::Scans() const { return impl_->scans; }
+
+MapStats MapBuilder::Stats() const {
+  MapStats s;
+  s.scans = impl_->scans_mapped;
+  s.points = impl_->cloud->Size();
+  s.seconds = impl_->seconds;
+  for (auto it = impl_->octree->begin_leafs(); it != impl_->octree->end_leafs(); ++it) {
+    if (impl_->octree->isNodeOccupied(*it)) {
+      ++s.octomap_occupied_leaves;
+    } else {
+      ++s.octomap_free_leaves;
+    }
+  }
+  return s;
+}
+
+int MapBuilder::Occupancy(const Eigen::Vector3d& p) const {
+  const octomap::OcTreeNode* node = impl_->octree->search(p.x(), p.y(), p.z());
+  if (node == nullptr) return -1;
+  return impl_->octree->isNodeOccupied(node) ? 1 : 0;
+}
+
+void MapBuilder::WritePcd(const std::filesystem::path& path) const {
+  const auto temp = TempFor(path);
+  const auto cloud = impl_->PclCloud();
+  bool ok = !cloud.empty() && pcl::io::savePCDFileBinary(temp.string(), cloud) == 0;
+  if (cloud.empty()) {
+    // PCL refuses an empty cloud; an empty map is still a valid (header-only) PCD file.
+    pcl::PCDWriter writer;
+    ok = writer.writeASCII(temp.string(), cloud) == 0;
+  }
+  Commit(temp, path, ok);
+}
+
+void MapBuilder::WritePly(const std::filesystem::path& path) const {
+  const auto temp = TempFor(path);
+  const auto cloud = impl_->PclCloud();
+  Commit(temp, path, pcl::io::savePLYFileBinary(temp.string(), cloud) == 0);
+}
+
+void MapBuilder::WriteOctomap(const std::filesystem::path& path) const {
+  const auto temp = TempFor(path);
+  impl_->octree->updateInnerOccupancy();
+  Commit(temp, path, impl_->octree->writeBinary(temp.string()));
+}
+
+}  // namespace pipeslam

@@ -1,0 +1,65 @@
+// The Leader's map (paper, last step of section 2): each LiDAR sweep projected with the fused
+// pose into a voxel-filtered point map and an OctoMap (occupied and free space, by casting every
+// beam from the sensor). While the mission runs the online pose is used and every scan's new
+// points are published to the listeners; at the end Rebuild() maps the same scans again with
+// the smoothed trajectory. PCL and OctoMap stay behind this interface.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "core/robot_calibration.h"
+#include "core/types.h"
+#include "mapping/map_increment.h"
+
+namespace pipeslam {
+
+struct MapSettings {
+  double voxel_m = 0.05;             // point map resolution
+  double max_range_m = 20.0;         // farther returns are sparse and magnify heading error
+  double octomap_resolution_m = 0.1;
+  double octomap_max_range_m = 6.0;  // beams longer than this update free space up to it only
+  int octomap_every_n_scans = 2;     // sweeps come every 0.5 m and see ~6 m of pipe each way
+  bool keep_scans = true;            // needed by Rebuild()
+};
+
+struct MapStats {
+  long scans = 0;
+  std::size_t points = 0;
+  std::size_t octomap_occupied_leaves = 0;
+  std::size_t octomap_free_leaves = 0;
+  double seconds = 0.0;  // wall time spent projecting and inserting
+};
+
+class MapBuilder {
+ public:
+  MapBuilder(const RobotCalibration& calibration, const MapSettings& settings);
+  ~MapBuilder();
+  MapBuilder(const MapBuilder&) = delete;
+  MapBuilder& operator=(const MapBuilder&) = delete;
+
+  void AddListener(MapListener* listener);
+  // pose_at(t): the body pose the map should use at time t within the sweep.
+  void AddScan(const LidarScan& scan, const std::function<Pose3(double)>& pose_at);
+  // Maps every kept scan again with new poses (publishes nothing).
+  void Rebuild(const std::function<Pose3(double)>& pose_at);
+
+  std::vector<Eigen::Vector3f> Points() const;
+  MapStats Stats() const;
+  const std::vector<LidarScan>& Scans() const;
+
+  // Written atomically (temporary file, then renamed). Throws std::runtime_error naming the file.
+  void WritePcd(const std::filesystem::path& path) const;
+  void WritePly(const std::filesystem::path& path) const;
+  void WriteOctomap(const std::filesystem::path& path) const;
+  // Occupancy query for tests: +1 occupied, 0 free, -1 unknown.
+  int Occupancy(const Eigen::Vector3d& p) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace pipeslam
