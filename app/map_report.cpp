@@ -64,7 +64,12 @@ nlohmann::json MapEvaluation::IcpPeer(const MissionRun& run, RunFolder& folder) 
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<StampedPose>& truth = run.truth.at(run.mapped_robot);
   IcpOdometry icp(RobotCalibration{}, IcpSettings{}, {0.0, run.initial.at(run.mapped_robot).pose});
-  for (const LidarScan& scan : run.map->Scans()) icp.AddScan(scan);
+  const auto& scans = run.map->Scans();
+  const auto& gyro = run.map->ScanGyroAttitudes();
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    const Eigen::Quaterniond turn = i == 0 ? Eigen::Quaterniond::Identity() : gyro[i - 1].inverse() * gyro[i];
+    icp.AddScan(scans[i], &turn);
+  }
   const std::vector<StampedPose> estimate = icp.Trajectory();
   // The truth at the sweeps' own stamps, so that association is exact.
   std::vector<StampedPose> truth_at;

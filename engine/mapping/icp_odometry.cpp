@@ -81,8 +81,12 @@ IcpOdometry::IcpOdometry(const RobotCalibration& calibration, const IcpSettings&
 
 IcpOdometry::~IcpOdometry() = default;
 
-const IcpFrame& IcpOdometry::AddScan(const LidarScan& scan) {
+const IcpFrame& IcpOdometry::AddScan(const LidarScan& scan,
+                                     const Eigen::Quaterniond* rotation_since_last) {
   Impl& m = *impl_;
+  if (rotation_since_last) {
+    m.pose.world_q_body = (m.pose.world_q_body * *rotation_since_last).normalized();
+  }
   std::vector<Eigen::Vector3f> body;
   for (const auto& p : ScanInSensorFrame(scan, m.calibration, m.settings.max_range_m)) {
     body.push_back(p + m.calibration.body_p_lidar.cast<float>());

@@ -5,11 +5,13 @@
 // and the position along the pipe is unobservable; this is the row that shows why pipeslam
 // needs a second robot.
 //
-// The guess for each sweep is the previous pose (no motion model): the simulator triggers
+// The guess for each sweep is the previous position (no motion model: the simulator triggers
 // sweeps by the Leader's odometer, so a constant-velocity guess would leak wheel odometry into
-// a method meant to use the LiDAR alone.
+// the LiDAR-only method) turned by the gyro's rotation since the previous sweep, as the IMU
+// gives it to LIO-SAM or FAST-LIO2.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <memory>
 #include <vector>
 
@@ -50,7 +52,8 @@ class IcpOdometry {
   IcpOdometry(const IcpOdometry&) = delete;
   IcpOdometry& operator=(const IcpOdometry&) = delete;
 
-  const IcpFrame& AddScan(const LidarScan& scan);
+  // rotation_since_last: the body's rotation from the previous sweep's start (gyro), if known.
+  const IcpFrame& AddScan(const LidarScan& scan, const Eigen::Quaterniond* rotation_since_last = nullptr);
   const std::vector<IcpFrame>& Frames() const;
   std::vector<StampedPose> Trajectory() const;
   static constexpr double kDegenerateBelow = 0.02;

@@ -21,6 +21,7 @@ struct MapBuilder::Impl {
   MapSettings settings;
   std::vector<MapListener*> listeners;
   std::vector<LidarScan> scans;
+  std::vector<Eigen::Quaterniond> attitudes;
   long scans_mapped = 0;
   std::unique_ptr<VoxelMap> cloud;
   std::unique_ptr<octomap::OcTree> octree;
@@ -110,9 +111,13 @@ MapBuilder::~MapBuilder() = default;
 
 void MapBuilder::AddListener(MapListener* listener) { impl_->listeners.push_back(listener); }
 
-void MapBuilder::AddScan(const LidarScan& scan, const std::function<Pose3(double)>& pose_at) {
+void MapBuilder::AddScan(const LidarScan& scan, const std::function<Pose3(double)>& pose_at,
+                         const Eigen::Quaterniond* gyro_attitude) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (impl_->settings.keep_scans) impl_->scans.push_back(scan);
+  if (impl_->settings.keep_scans) {
+    impl_->scans.push_back(scan);
+    impl_->attitudes.push_back(gyro_attitude ? *gyro_attitude : Eigen::Quaterniond::Identity());
+  }
   const MapIncrement inc = impl_->Map(scan, pose_at);
   impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (MapListener* l : impl_->listeners) l->OnMapIncrement(inc);
@@ -129,6 +134,10 @@ void MapBuilder::Rebuild(const std::function<Pose3(double)>& pose_at) {
 std::vector<Eigen::Vector3f> MapBuilder::Points() const { return impl_->cloud->Points(); }
 
 const std::vector<LidarScan>& MapBuilder::Scans() const { return impl_->scans; }
+
+const std::vector<Eigen::Quaterniond>& MapBuilder::ScanGyroAttitudes() const {
+  return impl_->attitudes;
+}
 
 MapStats MapBuilder::Stats() const {
   MapStats s;

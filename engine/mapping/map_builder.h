@@ -5,6 +5,7 @@
 // the smoothed trajectory. PCL and OctoMap stay behind this interface.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -42,13 +43,17 @@ class MapBuilder {
 
   void AddListener(MapListener* listener);
   // pose_at(t): the body pose the map should use at time t within the sweep.
-  void AddScan(const LidarScan& scan, const std::function<Pose3(double)>& pose_at);
+  // gyro_attitude: the robot's gyro-only attitude at the sweep's start, kept with the scan.
+  void AddScan(const LidarScan& scan, const std::function<Pose3(double)>& pose_at,
+               const Eigen::Quaterniond* gyro_attitude = nullptr);
   // Maps every kept scan again with new poses (publishes nothing).
   void Rebuild(const std::function<Pose3(double)>& pose_at);
 
   std::vector<Eigen::Vector3f> Points() const;
   MapStats Stats() const;
   const std::vector<LidarScan>& Scans() const;
+  // One per kept scan; identity where none was given.
+  const std::vector<Eigen::Quaterniond>& ScanGyroAttitudes() const;
 
   // Written atomically (temporary file, then renamed). Throws std::runtime_error naming the file.
   void WritePcd(const std::filesystem::path& path) const;
