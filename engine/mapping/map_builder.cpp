@@ -11,6 +11,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "core/atomic_file.h"
 #include "mapping/scan_projection.h"
 #include "mapping/voxel_map.h"
 
@@ -161,15 +162,18 @@ int MapBuilder::Occupancy(const Eigen::Vector3d& p) const {
 }
 
 void MapBuilder::WritePcd(const std::filesystem::path& path) const {
-  const auto temp = TempFor(path);
   const auto cloud = impl_->PclCloud();
-  bool ok = !cloud.empty() && pcl::io::savePCDFileBinary(temp.string(), cloud) == 0;
   if (cloud.empty()) {
-    // PCL refuses an empty cloud; an empty map is still a valid (header-only) PCD file.
-    pcl::PCDWriter writer;
-    ok = writer.writeASCII(temp.string(), cloud) == 0;
+    // PCL refuses to write an empty cloud; a map with no points yet is still a valid file.
+    if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+    WriteFileAtomically(path,
+                        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z\n"
+                        "SIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nHEIGHT 1\n"
+                        "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 0\nDATA ascii\n");
+    return;
   }
-  Commit(temp, path, ok);
+  const auto temp = TempFor(path);
+  Commit(temp, path, pcl::io::savePCDFileBinary(temp.string(), cloud) == 0);
 }
 
 void MapBuilder::WritePly(const std::filesystem::path& path) const {

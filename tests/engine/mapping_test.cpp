@@ -1,0 +1,174 @@
+// Map building blocks on hand-built cases: the voxel filter, pose interpolation, the map
+// quality metrics, the builder's increments and files (an empty map included).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "eval/map_quality.h"
+#include "mapping/map_builder.h"
+#include "mapping/pose_interpolation.h"
+#include "mapping/voxel_map.h"
+
+namespace pipeslam {
+namespace {
+
+TEST(VoxelMap, KeepsOneCentroidPerVoxel) {
+  VoxelMap map(0.1);
+  EXPECT_TRUE(map.Insert({0.01f, 0.01f, 0.01f}));
+  EXPECT_FALSE(map.Insert({0.03f, 0.05f, 0.07f}));  // same voxel
+  EXPECT_TRUE(map.Insert({-0.01f, 0.01f, 0.01f}));  // the voxel on the other side of 0
+  ASSERT_EQ(map.Size(), 2u);
+  bool found = false;
+  for (const auto& p : map.Points()) {
+    if (p.x() > 0.0f) {
+      found = true;
+      EXPECT_NEAR(p.x(), 0.02, 1e-6);
+      EXPECT_NEAR(p.y(), 0.03, 1e-6);
+      EXPECT_NEAR(p.z(), 0.04, 1e-6);
+    }
+  }
+  EXPECT_TRUE(found);
+  EXPECT_THROW(VoxelMap(0.0), std::invalid_argument);
+}
+
+TEST(PoseInterpolation, LinearInPositionSlerpInRotationClampedOutside) {
+  StampedPose a, b;
+  a.stamp_s = 1.0;
+  b.stamp_s = 3.0;
+  b.pose.world_p_body = {2.0, 0.0, 0.0};
+  b.pose.world_q_body = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));
+  const std::vector<StampedPose> t = {a, b};
+  const Pose3 mid = InterpolatePose(t, 2.0);
+  EXPECT_NEAR(mid.world_p_body.x(), 1.0, 1e-12);
+  EXPECT_NEAR(Eigen::AngleAxisd(mid.world_q_body).angle(), M_PI / 4, 1e-9);
+  EXPECT_NEAR(InterpolatePose(t, 0.0).world_p_body.x(), 0.0, 1e-12);
+  EXPECT_NEAR(InterpolatePose(t, 9.0).world_p_body.x(), 2.0, 1e-12);
+  EXPECT_THROW(InterpolatePose({}, 0.0), std::invalid_argument);
+}
+
+// The plane z = 0 as two big triangles.
+SurfaceMesh Floor() {
+  SurfaceMesh m;
+  m.vertices = {{-10, -10, 0}, {10, -10, 0}, {10, 10, 0}, {-10, 10, 0}};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  return m;
+}
+
+TEST(SurfaceDistance, ExactToFacesEdgesAndVertices) {
+  const SurfaceDistance d(Floor());
+  EXPECT_NEAR(d.Distance({1.0, 2.0, 0.3}), 0.3, 1e-6);
+  EXPECT_NEAR(d.Distance({1.0, 2.0, -0.2}), 0.2, 1e-6);
+  EXPECT_NEAR(d.Distance({13.0, 0.0, 4.0}), 5.0, 1e-5);     // beyond an edge
+  EXPECT_NEAR(d.Distance({13.0, 14.0, 0.0}), 5.0, 1e-5);    // beyond a corner
+  EXPECT_NEAR(d.Distance({0.0, 0.0, 250.0}), 250.0, 1e-3);  // far away
+  EXPECT_THROW(SurfaceDistance(SurfaceMesh{}), std::invalid_argument);
+}
+
+TEST(MapQuality, HandComputedStatistics) {
+  const SurfaceDistance truth(Floor());
+  // 20 points: 18 at 1 cm, one at 5 cm, one at 30 cm above the floor.
+  std::vector<Eigen::Vector3f> map;
+  for (int i = 0; i < 18; ++i) map.push_back({0.5f * i - 4.0f, 0.0f, 0.01f});
+  map.push_back({1.0f, 1.0f, 0.05f});
+  map.push_back({2.0f, 2.0f, 0.30f});
+  // Wall samples: 4, of which 3 have a map point within 5 cm.
+  const std::vector<Eigen::Vector3d> wall = {{-4.0, 0.0, 0.0}, {-3.5, 0.04, 0.0}, {1.0, 1.0, 0.0},
+                                             {5.0, 5.0, 0.0}};
+  const MapQuality q = EvaluateMap(map, truth, wall, MapQualitySettings{});
+  EXPECT_EQ(q.points, 20u);
+  const double sse = 18 * 1e-4 + 25e-4 + 900e-4;
+  EXPECT_NEAR(q.rmse_m, std::sqrt(sse / 20.0), 1e-6);
+  EXPECT_NEAR(q.mean_m, (0.18 + 0.05 + 0.30) / 20.0, 1e-6);
+  EXPECT_NEAR(q.p95_m, 0.05, 1e-6);  // the 19th of 20 sorted distances
+  EXPECT_NEAR(q.max_m, 0.30, 1e-6);
+  EXPECT_NEAR(q.ghost_threshold_m, 0.11, 1e-12);  // 3 x 3 cm + 2 cm
+  EXPECT_NEAR(q.ghosting, 1.0 / 20.0, 1e-12);
+  EXPECT_NEAR(q.coverage, 3.0 / 4.0, 1e-12);
+}
+
+TEST(MapQuality, EmptyMapHasNoCoverage) {
+  const SurfaceDistance truth(Floor());
+  const MapQuality q = EvaluateMap({}, truth, {{0.0, 0.0, 0.0}}, MapQualitySettings{});
+  EXPECT_EQ(q.points, 0u);
+  EXPECT_EQ(q.coverage, 0.0);
+}
+
+// One synthetic sweep: every beam returns 2 m.
+LidarScan FlatSweep(double stamp_s) {
+  LidarScan s;
+  s.stamp_s = stamp_s;
+  s.channels = 16;
+  s.columns = 1800;
+  s.column_period_s = 0.1 / 1800;
+  s.range_2mm.assign(16 * 1800, 1000);
+  return s;
+}
+
+struct Collect : MapListener {
+  std::vector<MapIncrement> increments;
+  void OnMapIncrement(const MapIncrement& inc) override { increments.push_back(inc); }
+};
+
+TEST(MapBuilder, PublishesNewPointsAndRebuildsWithNewPoses) {
+  MapBuilder map(RobotCalibration{}, MapSettings{});
+  Collect listener;
+  map.AddListener(&listener);
+  const auto at = [](double x) {
+    return [x](double) {
+      Pose3 p;
+      p.world_p_body = {x, 0.0, 0.0};
+      return p;
+    };
+  };
+  map.AddScan(FlatSweep(0.0), at(0.0));
+  map.AddScan(FlatSweep(1.0), at(0.0));  // the same place again: nothing new
+  ASSERT_EQ(listener.increments.size(), 2u);
+  EXPECT_GT(listener.increments[0].new_points.size(), 1000u);
+  EXPECT_EQ(listener.increments[0].total_points, listener.increments[0].new_points.size());
+  EXPECT_EQ(listener.increments[1].new_points.size(), 0u);
+  // The sphere of 2 m returns around the sensor (7.5 cm above the body origin).
+  EXPECT_NEAR(listener.increments[0].region_max.z(), 0.075 + 2.0 * std::sin(15.0 * M_PI / 180), 0.03);
+  const std::size_t before = map.Stats().points;
+  map.Rebuild(at(10.0));
+  EXPECT_EQ(map.Stats().scans, 2);
+  EXPECT_NEAR(map.Stats().points, before, before * 0.02);
+  for (const auto& p : map.Points()) EXPECT_GT(p.x(), 7.9f);
+  // The sensor stood at x = 10, 7.5 cm up: along the -1 deg beam the space is free up to the
+  // 2 m return, whose 10 cm cell is occupied; straight up no beam went (unknown).
+  EXPECT_EQ(map.Occupancy({11.0, 0.0, 0.058}), 0);
+  EXPECT_EQ(map.Occupancy({11.95, 0.0, 0.04}), 1);
+  EXPECT_EQ(map.Occupancy({10.0, 0.0, 1.0}), -1);
+}
+
+TEST(MapBuilder, WritesReadableFilesAtomicallyEvenWhenEmpty) {
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_map_test";
+  std::filesystem::remove_all(dir);
+  MapBuilder empty(RobotCalibration{}, MapSettings{});
+  empty.WritePcd(dir / "map" / "empty.pcd");
+  empty.WriteOctomap(dir / "map" / "empty.bt");
+  MapBuilder map(RobotCalibration{}, MapSettings{});
+  map.AddScan(FlatSweep(0.0), [](double) { return Pose3{}; });
+  map.WritePcd(dir / "map" / "cloud.pcd");
+  map.WritePly(dir / "map" / "cloud.ply");
+  map.WriteOctomap(dir / "map" / "octomap.bt");
+  const auto head = [](const std::filesystem::path& p) {
+    std::ifstream in(p);
+    std::string line;
+    std::getline(in, line);
+    return line;
+  };
+  EXPECT_EQ(head(dir / "map" / "cloud.ply"), "ply");
+  EXPECT_NE(head(dir / "map" / "cloud.pcd").find("PCD"), std::string::npos);
+  EXPECT_NE(head(dir / "map" / "empty.pcd").find("PCD"), std::string::npos);
+  EXPECT_NE(head(dir / "map" / "octomap.bt").find("Octomap"), std::string::npos);
+  for (const auto& e : std::filesystem::directory_iterator(dir / "map")) {
+    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path();
+  }
+  // A folder that cannot be created: a clear error naming the file, nothing left behind.
+  EXPECT_THROW(map.WritePcd("/proc/no/such/cloud.pcd"), std::runtime_error);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace pipeslam
