@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
@@ -155,6 +156,22 @@ MapStats MapBuilder::Stats() const {
   return s;
 }
 
+MapStats MapBuilder::ReadOctomapStats(const std::filesystem::path& path) {
+  octomap::OcTree tree(0.1);
+  if (!tree.readBinary(path.string())) {
+    throw std::runtime_error(path.string() + ": not a readable OctoMap binary (.bt) file");
+  }
+  MapStats s;
+  for (auto it = tree.begin_leafs(); it != tree.end_leafs(); ++it) {
+    if (tree.isNodeOccupied(*it)) {
+      ++s.octomap_occupied_leaves;
+    } else {
+      ++s.octomap_free_leaves;
+    }
+  }
+  return s;
+}
+
 int MapBuilder::Occupancy(const Eigen::Vector3d& p) const {
   const octomap::OcTreeNode* node = impl_->octree->search(p.x(), p.y(), p.z());
   if (node == nullptr) return -1;
@@ -183,9 +200,17 @@ void MapBuilder::WritePly(const std::filesystem::path& path) const {
 }
 
 void MapBuilder::WriteOctomap(const std::filesystem::path& path) const {
-  const auto temp = TempFor(path);
   impl_->octree->updateInnerOccupancy();
-  Commit(temp, path, impl_->octree->writeBinary(temp.string()));
+  // The .bt layout octovis and OcTree::readBinary expect: the header lines, then the tree's
+  // binary data. Written here rather than by writeBinary(), which prints progress to stderr.
+  std::ostringstream out;
+  out << "# Octomap OcTree binary file\n# written by pipeslam\nid " << impl_->octree->getTreeType()
+      << "\nsize " << impl_->octree->size() << "\nres " << impl_->octree->getResolution()
+      << "\ndata\n";
+  impl_->octree->writeBinaryData(out);
+  if (!out) throw std::runtime_error(path.string() + ": OctoMap could not be serialised");
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  WriteFileAtomically(path, out.str());
 }
 
 }  // namespace pipeslam

@@ -59,6 +59,9 @@ class MapBuilder {
   void WritePcd(const std::filesystem::path& path) const;
   void WritePly(const std::filesystem::path& path) const;
   void WriteOctomap(const std::filesystem::path& path) const;
+  // Reads a .bt file back (as octovis would): its occupied and free leaves. Throws
+  // std::runtime_error naming the file if it is not a readable OctoMap.
+  static MapStats ReadOctomapStats(const std::filesystem::path& path);
   // Occupancy query for tests: +1 occupied, 0 free, -1 unknown.
   int Occupancy(const Eigen::Vector3d& p) const;
 

@@ -100,6 +100,42 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
   std::filesystem::remove_all(out);
 }
 
+TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
+  const auto out = Temp("run_room");
+  const Result r = Pipeslam("run --world room --quiet --json --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto report = nlohmann::json::parse(r.out);
+  for (const char* m : {"cooperative", "cooperative_leader", "cooperative_follower", "baseline",
+                        "cooperative_leader_online", "baseline_online"}) {
+    ASSERT_TRUE(report["methods"][m].contains("ape")) << m;
+    for (const char* k : {"rmse", "mean", "median", "std", "min", "max", "sse"}) {
+      EXPECT_TRUE(report["methods"][m]["ape"].contains(k)) << m << " " << k;
+    }
+  }
+  const auto& map = report["map"];
+  for (const char* m : {"cooperative", "baseline"}) {
+    EXPECT_GT(map[m]["points"].get<long>(), 10000) << m;
+    EXPECT_GT(map[m]["octomap_occupied_leaves"].get<long>(), 1000) << m;
+    EXPECT_GT(map[m]["octomap_free_leaves"].get<long>(), 1000) << m;
+    EXPECT_LT(map[m]["surface_rmse_m"].get<double>(), 0.2) << m;
+    EXPECT_GT(map[m]["coverage"].get<double>(), 0.3) << m;
+  }
+  // In a room the LiDAR-only peer is well constrained: never degenerate, close to the truth.
+  EXPECT_EQ(map["icp_lidar_only"]["degenerate_frames"].get<long>(), 0);
+  EXPECT_LT(map["icp_lidar_only"]["ape"]["rmse"].get<double>(), 0.5);
+  std::ifstream in(out / "manifest.json");
+  const auto manifest = nlohmann::json::parse(in);
+  std::set<std::string> files;
+  for (const auto& f : manifest["files"]) files.insert(f["path"].get<std::string>());
+  for (const char* f : {"report.json", "cooperative/leader.tum", "cooperative/follower.tum",
+                        "cooperative/leader_online.tum", "baseline/robot.tum", "map/cloud.pcd",
+                        "map/cloud.ply", "map/octomap.bt", "icp/leader.tum"}) {
+    EXPECT_TRUE(files.count(f)) << f;
+    EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+  }
+  std::filesystem::remove_all(out);
+}
+
 TEST(Cli, BadInputsGetClearMessages) {
   const auto dir = Temp("bad");
   std::filesystem::create_directories(dir);

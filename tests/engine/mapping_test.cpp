@@ -162,6 +162,12 @@ TEST(MapBuilder, WritesReadableFilesAtomicallyEvenWhenEmpty) {
   EXPECT_NE(head(dir / "map" / "cloud.pcd").find("PCD"), std::string::npos);
   EXPECT_NE(head(dir / "map" / "empty.pcd").find("PCD"), std::string::npos);
   EXPECT_NE(head(dir / "map" / "octomap.bt").find("Octomap"), std::string::npos);
+  const MapStats written = map.Stats();
+  const MapStats read = MapBuilder::ReadOctomapStats(dir / "map" / "octomap.bt");
+  EXPECT_GT(read.octomap_occupied_leaves, 100u);
+  EXPECT_EQ(read.octomap_occupied_leaves, written.octomap_occupied_leaves);
+  EXPECT_EQ(read.octomap_free_leaves, written.octomap_free_leaves);
+  EXPECT_THROW(MapBuilder::ReadOctomapStats(dir / "map" / "cloud.ply"), std::runtime_error);
   for (const auto& e : std::filesystem::directory_iterator(dir / "map")) {
     EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path();
   }
