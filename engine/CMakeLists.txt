@@ -28,6 +28,7 @@ add_library(pipeslam_mapping
   mapping/map_builder.cpp
   mapping/icp_odometry.cpp
   mapping/online_map_feed.cpp
+  mapping/surface_mesh.cpp
   eval/map_quality.cpp
 )
 target_include_directories(pipeslam_mapping PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -4,10 +4,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "eval/map_quality.h"
 #include "mapping/map_builder.h"
 #include "mapping/pose_interpolation.h"
+#include "mapping/surface_mesh.h"
 #include "mapping/voxel_map.h"
 
 namespace pipeslam {
@@ -174,6 +176,84 @@ TEST(MapBuilder, WritesReadableFilesAtomicallyEvenWhenEmpty) {
   // A folder that cannot be created: a clear error naming the file, nothing left behind.
   EXPECT_THROW(map.WritePcd("/proc/no/such/cloud.pcd"), std::runtime_error);
   std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace pipeslam
+
+namespace pipeslam {
+namespace {
+
+// Points on a cylinder of radius 0.5 around the x axis from x = 0 to 20, every 2 cm (off the
+// reconstruction grid, as measured points are).
+std::vector<Eigen::Vector3f> CylinderPoints() {
+  std::vector<Eigen::Vector3f> points;
+  for (double x = 0.0037; x <= 20.0; x += 0.02) {
+    for (int k = 0; k < 157; ++k) {
+      const double a = 2.0 * M_PI * (k + 0.31) / 157;
+      points.push_back(Eigen::Vector3d(x, 0.5 * std::cos(a), 0.5 * std::sin(a)).cast<float>());
+    }
+  }
+  return points;
+}
+
+TEST(SurfaceMesh, ReconstructsTheAnalyticPipeClosedInsideTheData) {
+  std::vector<Eigen::Vector3f> axis;
+  for (double x = 0.0; x <= 20.0; x += 0.5) axis.push_back(Eigen::Vector3f(x, 0, 0));
+  SurfaceMeshSettings settings;
+  const auto tiles = ReconstructSurface(CylinderPoints(), axis, settings);
+  ASSERT_GE(tiles.size(), 8u);  // 20 m over 10 m tiles, and the axis planes y = 0, z = 0
+  double area = 0.0;
+  long interior_edges = 0, open_interior_edges = 0;
+  for (const SurfaceTile& t : tiles) {
+    area += t.Area();
+    for (const auto& v : t.vertices) {
+      ASSERT_NEAR(Eigen::Vector2f(v.y(), v.z()).norm(), 0.5, 0.01);  // on the wall
+      ASSERT_GE(v.x(), t.index[0] * 10.0f - 1e-3f);                   // inside its tile
+      ASSERT_LE(v.x(), (t.index[0] + 1) * 10.0f + 1e-3f);
+    }
+    // Every edge away from the tile's and the data's ends is shared by exactly two triangles,
+    // in opposite directions (a consistently oriented, closed surface).
+    std::map<std::pair<std::uint32_t, std::uint32_t>, int> directed;
+    for (const auto& tri : t.triangles) {
+      for (int k = 0; k < 3; ++k) ++directed[{tri[k], tri[(k + 1) % 3]}];
+      // Facing the free space: towards the axis.
+      const Eigen::Vector3f c = (t.vertices[tri[0]] + t.vertices[tri[1]] + t.vertices[tri[2]]) / 3;
+      const Eigen::Vector3f n = (t.vertices[tri[1]] - t.vertices[tri[0]]).cross(t.vertices[tri[2]] - t.vertices[tri[0]]);
+      if (n.squaredNorm() > 1e-12f) {
+        ASSERT_LT(n.dot(Eigen::Vector3f(0, c.y(), c.z())), 0.0f);
+      }
+    }
+    for (const auto& [e, count] : directed) {
+      // Edges on a tile's faces (the tube is cut by the tile grid at x = 10, y = 0 and z = 0)
+      // and at the data's two ends are boundary edges; all others must be closed.
+      const Eigen::Vector3f m = 0.5f * (t.vertices[e.first] + t.vertices[e.second]);
+      bool near_face = m.x() < 0.3f || m.x() > 19.7f;
+      for (int k = 0; k < 3; ++k) {
+        near_face = near_face || m[k] - t.index[k] * 10.0f < 0.15f || (t.index[k] + 1) * 10.0f - m[k] < 0.15f;
+      }
+      if (near_face) continue;
+      ++interior_edges;
+      EXPECT_EQ(count, 1);
+      if (!directed.count({e.second, e.first})) ++open_interior_edges;
+    }
+  }
+  EXPECT_GT(interior_edges, 10000);
+  EXPECT_EQ(open_interior_edges, 0);
+  // Area of the analytic tube, 2 pi r L, within 2 % (the data ends half a cell short).
+  EXPECT_NEAR(area, 2.0 * M_PI * 0.5 * 20.0, 0.02 * 2.0 * M_PI * 0.5 * 20.0);
+  settings.decimate_cell_m = 0.15;
+  double decimated_area = 0.0;
+  std::size_t full = 0, fewer = 0;
+  for (const auto& t : tiles) full += t.triangles.size();
+  for (const auto& t : ReconstructSurface(CylinderPoints(), axis, settings)) {
+    decimated_area += t.Area();
+    fewer += t.triangles.size();
+  }
+  EXPECT_LT(fewer, full / 2);
+  // Vertex clustering is crude: cut corners lose area (measured: 9 % at 15 cm on this tube).
+  EXPECT_NEAR(decimated_area, area, 0.10 * area);
+  EXPECT_TRUE(ReconstructSurface({}, axis, settings).empty());
 }
 
 }  // namespace

@@ -1,0 +1,297 @@
+#include "mapping/surface_mesh.h"
+
+#include <pcl/features/normal_3d.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+
+#include <Eigen/LU>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <stdexcept>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "core/atomic_file.h"
+
+namespace pipeslam {
+namespace {
+
+using Key = std::uint64_t;
+
+Key Pack(std::int64_t x, std::int64_t y, std::int64_t z) {
+  const auto a = [](std::int64_t v) { return static_cast<std::uint64_t>(v + (1 << 20)) & 0x1FFFFF; };
+  return a(x) | (a(y) << 21) | (a(z) << 42);
+}
+
+std::array<std::int64_t, 3> Unpack(Key k) {
+  const auto a = [](std::uint64_t v) { return static_cast<std::int64_t>(v & 0x1FFFFF) - (1 << 20); };
+  return {a(k), a(k >> 21), a(k >> 42)};
+}
+
+struct EdgeHash {
+  std::size_t operator()(const std::pair<Key, Key>& e) const {
+    return std::hash<Key>()(e.first) ^ (std::hash<Key>()(e.second) * 0x9E3779B97F4A7C15ull);
+  }
+};
+
+// The six tetrahedra of a cube around its main diagonal 0-7 (corner = x + 2y + 4z).
+constexpr int kTets[6][4] = {{0, 1, 3, 7}, {0, 3, 2, 7}, {0, 2, 6, 7},
+                             {0, 6, 4, 7}, {0, 4, 5, 7}, {0, 5, 1, 7}};
+
+class Field {
+ public:
+  Field(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, const SurfaceMeshSettings& s)
+      : cloud_(cloud), settings_(s) {
+    tree_.setInputCloud(cloud_);
+  }
+  // Signed distance at grid vertex v (local frame); NaN where the data is too far.
+  float At(Key v) {
+    const auto found = cache_.find(v);
+    if (found != cache_.end()) return found->second;
+    const auto i = Unpack(v);
+    const Eigen::Vector3f p = Position(i);
+    pcl::PointNormal q;
+    q.x = p.x();
+    q.y = p.y();
+    q.z = p.z();
+    float value = std::numeric_limits<float>::quiet_NaN();
+    if (tree_.nearestKSearch(q, 3, index_, dist2_) > 0 &&
+        dist2_[0] <= settings_.max_gap_m * settings_.max_gap_m) {
+      float sum = 0.0f;
+      for (int j : index_) {
+        const auto& n = (*cloud_)[j];
+        sum += n.normal_x * (p.x() - n.x) + n.normal_y * (p.y() - n.y) + n.normal_z * (p.z() - n.z);
+      }
+      value = sum / static_cast<float>(index_.size());
+      if (value == 0.0f) value = 1e-7f;  // on the surface: counted on the free side
+    }
+    cache_[v] = value;
+    return value;
+  }
+  Eigen::Vector3f Position(const std::array<std::int64_t, 3>& i) const {
+    const float h = static_cast<float>(settings_.cell_m);
+    return {h * i[0], h * i[1], h * i[2]};
+  }
+
+ private:
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud_;
+  SurfaceMeshSettings settings_;
+  pcl::KdTreeFLANN<pcl::PointNormal> tree_;
+  std::vector<int> index_;
+  std::vector<float> dist2_;
+  std::unordered_map<Key, float> cache_;
+};
+
+void Decimate(SurfaceTile& tile, double cell_m) {
+  std::unordered_map<Key, std::uint32_t> cluster_of;
+  std::vector<Eigen::Vector3d> sum;
+  std::vector<int> count;
+  std::vector<std::uint32_t> remap(tile.vertices.size());
+  for (std::size_t i = 0; i < tile.vertices.size(); ++i) {
+    const Eigen::Vector3f& v = tile.vertices[i];
+    const Key k = Pack(static_cast<std::int64_t>(std::floor(v.x() / cell_m)),
+                       static_cast<std::int64_t>(std::floor(v.y() / cell_m)),
+                       static_cast<std::int64_t>(std::floor(v.z() / cell_m)));
+    const auto [it, inserted] = cluster_of.emplace(k, static_cast<std::uint32_t>(sum.size()));
+    if (inserted) {
+      sum.emplace_back(Eigen::Vector3d::Zero());
+      count.push_back(0);
+    }
+    sum[it->second] += v.cast<double>();
+    ++count[it->second];
+    remap[i] = it->second;
+  }
+  std::vector<Eigen::Vector3f> vertices(sum.size());
+  for (std::size_t c = 0; c < sum.size(); ++c) vertices[c] = (sum[c] / count[c]).cast<float>();
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+  for (const auto& t : tile.triangles) {
+    const std::array<std::uint32_t, 3> m = {remap[t[0]], remap[t[1]], remap[t[2]]};
+    if (m[0] != m[1] && m[1] != m[2] && m[0] != m[2]) triangles.push_back(m);
+  }
+  tile.vertices = std::move(vertices);
+  tile.triangles = std::move(triangles);
+}
+
+}  // namespace
+
+double SurfaceTile::Area() const {
+  double a = 0.0;
+  for (const auto& t : triangles) {
+    a += 0.5 * (vertices[t[1]] - vertices[t[0]]).cross(vertices[t[2]] - vertices[t[0]]).cast<double>().norm();
+  }
+  return a;
+}
+
+std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& points,
+                                            const std::vector<Eigen::Vector3f>& viewpoints,
+                                            const SurfaceMeshSettings& settings) {
+  std::vector<SurfaceTile> tiles;
+  if (points.size() < 10 || viewpoints.empty()) return tiles;
+  // Work in a frame centred on the data: float precision over kilometres.
+  const Eigen::Vector3d origin = points.front().cast<double>();
+  const double h = settings.cell_m;
+  const Eigen::Vector3d snap = (origin / settings.tile_m).array().floor().matrix() * settings.tile_m;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const auto& p : points) {
+    const Eigen::Vector3f l = (p.cast<double>() - snap).cast<float>();
+    xyz->push_back(pcl::PointXYZ(l.x(), l.y(), l.z()));
+  }
+  pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+  ne.setInputCloud(xyz);
+  ne.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
+  ne.setKSearch(settings.normal_neighbours);
+  pcl::PointCloud<pcl::Normal> normals;
+  ne.compute(normals);
+  // Orient each normal towards the nearest sensor position.
+  pcl::PointCloud<pcl::PointXYZ>::Ptr views(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const auto& v : viewpoints) {
+    const Eigen::Vector3f l = (v.cast<double>() - snap).cast<float>();
+    views->push_back(pcl::PointXYZ(l.x(), l.y(), l.z()));
+  }
+  pcl::KdTreeFLANN<pcl::PointXYZ> view_tree;
+  view_tree.setInputCloud(views);
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud(new pcl::PointCloud<pcl::PointNormal>);
+  std::vector<int> idx(1);
+  std::vector<float> d2(1);
+  for (std::size_t i = 0; i < xyz->size(); ++i) {
+    Eigen::Vector3f n(normals[i].normal_x, normals[i].normal_y, normals[i].normal_z);
+    if (!n.allFinite()) continue;
+    view_tree.nearestKSearch((*xyz)[i], 1, idx, d2);
+    const Eigen::Vector3f to_view = (*views)[idx[0]].getVector3fMap() - (*xyz)[i].getVector3fMap();
+    if (n.dot(to_view) < 0.0f) n = -n;
+    pcl::PointNormal pn;
+    pn.x = (*xyz)[i].x;
+    pn.y = (*xyz)[i].y;
+    pn.z = (*xyz)[i].z;
+    pn.normal_x = n.x();
+    pn.normal_y = n.y();
+    pn.normal_z = n.z();
+    cloud->push_back(pn);
+  }
+  if (cloud->size() < 10) return tiles;
+  // Active cells: those holding a point and all their neighbours, grouped by tile.
+  const int per_tile = static_cast<int>(std::lround(settings.tile_m / h));
+  std::map<std::array<std::int64_t, 3>, std::unordered_set<Key>> cells_by_tile;
+  for (const auto& p : *cloud) {
+    const std::int64_t cx = static_cast<std::int64_t>(std::floor(p.x / h));
+    const std::int64_t cy = static_cast<std::int64_t>(std::floor(p.y / h));
+    const std::int64_t cz = static_cast<std::int64_t>(std::floor(p.z / h));
+    const auto floor_div = [&](std::int64_t v) {
+      return v >= 0 ? v / per_tile : -((-v + per_tile - 1) / per_tile);
+    };
+    for (int o = 0; o < 27; ++o) {
+      const std::int64_t x = cx + o % 3 - 1, y = cy + (o / 3) % 3 - 1, z = cz + o / 9 - 1;
+      cells_by_tile[{floor_div(x), floor_div(y), floor_div(z)}].insert(Pack(x, y, z));
+    }
+  }
+  Field field(cloud, settings);
+  const Eigen::Vector3i tile_offset = (snap / settings.tile_m).array().round().cast<int>();
+  for (const auto& [tile_index, cells] : cells_by_tile) {
+    SurfaceTile tile;
+    tile.index = {static_cast<int>(tile_index[0]) + tile_offset.x(),
+                  static_cast<int>(tile_index[1]) + tile_offset.y(),
+                  static_cast<int>(tile_index[2]) + tile_offset.z()};
+    std::unordered_map<std::pair<Key, Key>, std::uint32_t, EdgeHash> edge_vertex;
+    const auto vertex_on = [&](Key a, float fa, Key b, float fb) {
+      // A crossing at (or within 1e-4 of) a corner is that corner's vertex, shared by all its
+      // edges; the triangles that collapse are dropped below.
+      const float u0 = fa / (fa - fb);
+      if (u0 < 1e-4f) b = a;
+      if (u0 > 1.0f - 1e-4f) a = b;
+      const std::pair<Key, Key> e = a < b ? std::make_pair(a, b) : std::make_pair(b, a);
+      const auto found = edge_vertex.find(e);
+      if (found != edge_vertex.end()) return found->second;
+      const Eigen::Vector3f pa = field.Position(Unpack(a)), pb = field.Position(Unpack(b));
+      const float u = a == b ? 0.0f : u0;
+      tile.vertices.push_back(pa + u * (pb - pa));
+      const auto id = static_cast<std::uint32_t>(tile.vertices.size() - 1);
+      edge_vertex.emplace(e, id);
+      return id;
+    };
+    for (Key cell : cells) {
+      const auto c = Unpack(cell);
+      Key corner[8];
+      float f[8];
+      bool valid = true;
+      for (int k = 0; k < 8 && valid; ++k) {
+        corner[k] = Pack(c[0] + (k & 1), c[1] + ((k >> 1) & 1), c[2] + ((k >> 2) & 1));
+        f[k] = field.At(corner[k]);
+        valid = std::isfinite(f[k]);
+      }
+      if (!valid) continue;
+      for (const auto& t : kTets) {
+        std::vector<int> in, out;  // in: negative (behind the wall), out: free space
+        for (int k : t) (f[k] < 0.0f ? in : out).push_back(k);
+        if (in.empty() || out.empty()) continue;
+        // Winding from the exact (integer) corner coordinates, never from the interpolated
+        // vertices: a sliver's numerical normal could flip it. For a positively oriented
+        // tetrahedron (a, b, c, d) the triangle (ab, ac, ad) faces away from a, and the quad
+        // (i0o0, i0o1, i1o1, i1o0) of a positive (i0, i1, o0, o1) faces the o side.
+        const auto orientation = [&](int a, int b, int c, int d) {
+          const auto pa = Unpack(corner[a]), pb = Unpack(corner[b]), pc = Unpack(corner[c]),
+                     pd = Unpack(corner[d]);
+          Eigen::Matrix3d m;
+          for (int r = 0; r < 3; ++r) {
+            m(r, 0) = static_cast<double>(pb[r] - pa[r]);
+            m(r, 1) = static_cast<double>(pc[r] - pa[r]);
+            m(r, 2) = static_cast<double>(pd[r] - pa[r]);
+          }
+          return m.determinant() > 0.0;
+        };
+        std::vector<std::uint32_t> poly;
+        if (in.size() == 1 || out.size() == 1) {
+          const bool apex_in = in.size() == 1;
+          const int apex = apex_in ? in[0] : out[0];
+          std::vector<int> others = apex_in ? out : in;
+          if (!orientation(apex, others[0], others[1], others[2])) std::swap(others[1], others[2]);
+          if (!apex_in) std::swap(others[1], others[2]);  // face towards the free apex
+          for (int k : others) poly.push_back(vertex_on(corner[apex], f[apex], corner[k], f[k]));
+        } else {
+          if (!orientation(in[0], in[1], out[0], out[1])) std::swap(out[0], out[1]);
+          poly = {vertex_on(corner[in[0]], f[in[0]], corner[out[0]], f[out[0]]),
+                  vertex_on(corner[in[0]], f[in[0]], corner[out[1]], f[out[1]]),
+                  vertex_on(corner[in[1]], f[in[1]], corner[out[1]], f[out[1]]),
+                  vertex_on(corner[in[1]], f[in[1]], corner[out[0]], f[out[0]])};
+        }
+        for (std::size_t j = 1; j + 1 < poly.size(); ++j) {
+          const std::array<std::uint32_t, 3> tri = {poly[0], poly[j], poly[j + 1]};
+          if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) continue;
+          tile.triangles.push_back(tri);
+        }
+      }
+    }
+    if (settings.decimate_cell_m > 0.0) Decimate(tile, settings.decimate_cell_m);
+    if (tile.triangles.empty()) continue;
+    // Back to world coordinates.
+    const Eigen::Vector3f shift = snap.cast<float>();
+    tile.min = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
+    tile.max = -tile.min;
+    for (auto& v : tile.vertices) {
+      v += shift;
+      tile.min = tile.min.cwiseMin(v);
+      tile.max = tile.max.cwiseMax(v);
+    }
+    tiles.push_back(std::move(tile));
+  }
+  return tiles;
+}
+
+void WriteTilePly(const SurfaceTile& tile, const std::filesystem::path& path) {
+  std::string out = "ply\nformat binary_little_endian 1.0\ncomment pipeslam surface tile\nelement vertex " +
+                    std::to_string(tile.vertices.size()) +
+                    "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+                    std::to_string(tile.triangles.size()) +
+                    "\nproperty list uchar uint vertex_indices\nend_header\n";
+  for (const auto& v : tile.vertices) out.append(reinterpret_cast<const char*>(v.data()), 12);
+  for (const auto& t : tile.triangles) {
+    out.push_back(3);
+    out.append(reinterpret_cast<const char*>(t.data()), 12);
+  }
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  WriteFileAtomically(path, out);
+}
+
+}  // namespace pipeslam
