@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "eval/map_quality.h"
 #include "eval/trajectory_metrics.h"
@@ -9,6 +10,8 @@
 #include "geometry/route_wall.h"
 #include "mapping/icp_odometry.h"
 #include "mapping/pose_interpolation.h"
+#include "mapping/surface_mesh.h"
+#include "mapping/voxel_map.h"
 
 namespace pipeslam {
 
@@ -48,6 +51,43 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
                       {"mapping_online_s", run.map_online_s},
                       {"mapping_rebuild_s", run.map_rebuild_s}};
   if (files) {
+    // The surface mesh, tile by tile, with an index of the tiles' bounds.
+    const auto mesh_t0 = std::chrono::steady_clock::now();
+    std::vector<Eigen::Vector3f> viewpoints;
+    for (const StampedPose& p : run.smoothed.at(run.mapped_robot)) {
+      viewpoints.push_back(p.pose.ToWorld(RobotCalibration{}.body_p_lidar).cast<float>());
+    }
+    // From the map thinned to 10 cm: the mesh's 12.5 cm grid needs no more.
+    VoxelMap thinned(0.1);
+    for (const auto& p : run.map->Points()) thinned.Insert(p);
+    const auto tiles = ReconstructSurface(thinned.Points(), viewpoints, SurfaceMeshSettings{});
+    nlohmann::json index = nlohmann::json::array();
+    double area = 0.0, sum2 = 0.0;
+    std::size_t triangles = 0, vertices = 0;
+    for (const SurfaceTile& t : tiles) {
+      const std::string name = "map/mesh/tile_" + std::to_string(t.index[0]) + "_" +
+                               std::to_string(t.index[1]) + "_" + std::to_string(t.index[2]) + ".ply";
+      WriteTilePly(t, files->Path(name));
+      files->Register(name, "map/mesh_tile");
+      const double a = t.Area();
+      area += a;
+      triangles += t.triangles.size();
+      for (const auto& v : t.vertices) {
+        const double e = impl_->truth->Distance(v.cast<double>());
+        sum2 += e * e;
+      }
+      vertices += t.vertices.size();
+      index.push_back({{"file", name}, {"tile", t.index}, {"min", {t.min.x(), t.min.y(), t.min.z()}},
+                       {"max", {t.max.x(), t.max.y(), t.max.z()}}, {"triangles", t.triangles.size()},
+                       {"area_m2", a}});
+    }
+    files->WriteText("map/mesh/tiles.json", "map/mesh_index",
+                     nlohmann::json({{"tile_m", SurfaceMeshSettings{}.tile_m}, {"tiles", index}}).dump(1) + "\n");
+    j["mesh"] = {{"tiles", tiles.size()},
+                 {"triangles", triangles},
+                 {"area_m2", area},
+                 {"vertex_rmse_m", vertices ? std::sqrt(sum2 / vertices) : 0.0},
+                 {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - mesh_t0).count()}};
     run.map->WritePcd(files->Path("map/cloud.pcd"));
     files->Register("map/cloud.pcd", "map/cloud");
     run.map->WritePly(files->Path("map/cloud.ply"));

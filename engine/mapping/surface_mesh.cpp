@@ -58,7 +58,7 @@ class Field {
     q.y = p.y();
     q.z = p.z();
     float value = std::numeric_limits<float>::quiet_NaN();
-    if (tree_.nearestKSearch(q, 3, index_, dist2_) > 0 &&
+    if (tree_.nearestKSearch(q, 1, index_, dist2_) > 0 &&
         dist2_[0] <= settings_.max_gap_m * settings_.max_gap_m) {
       float sum = 0.0f;
       for (int j : index_) {

@@ -18,7 +18,7 @@
 namespace pipeslam {
 
 struct SurfaceMeshSettings {
-  double cell_m = 0.1;          // grid spacing of the distance field
+  double cell_m = 0.125;        // grid spacing of the distance field (tile_m a multiple)
   double tile_m = 10.0;         // tiles are cubes of this size, aligned to the world axes
   int normal_neighbours = 12;
   double max_gap_m = 0.2;       // no surface where the nearest point is farther than this
