@@ -21,7 +21,9 @@ const char* kUsage =
     "                                  controllers' dead-reckoning estimate to DIR\n"
     "  run --world W --out DIR [--seed N] [--no-lidar] [--force] [--quiet] [--json]\n"
     "                                  simulate both missions with the factor-graph estimator in\n"
-    "                                  the loop; write estimates (TUM) and report.json (APE, RPE)\n"
+    "                                  the loop; write estimates (TUM), the Leader's map (PCD,\n"
+    "                                  PLY, OctoMap .bt, surface mesh tiles), the LiDAR-only ICP\n"
+    "                                  peer's trajectory, and report.json (APE, RPE, map quality)\n"
     "  replay DIR [--json]             replay the recordings of a `simulate` folder into the\n"
     "                                  engine (no simulator) and compare with the live run's\n"
     "                                  dead-reckoning estimate\n"
@@ -38,7 +40,7 @@ const char* kUsage =
     "  version                         print the version\n"
     "\n"
     "W is a built-in world (room, simple-pipe, kunming) or a path to a world YAML file.\n"
-    "In progress: the factor-graph estimator (run). Not built yet: mapping, rendering, web UI.\n";
+    "Not built yet: rendering (images, GLB tiles), the web UI, CAD import.\n";
 
 }  // namespace
 
