@@ -169,10 +169,11 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
   }
   const bool gps_added = AttachGps(r);
   Record(r.graph.SolveWindow(), true);
-  if (gps_added && settings_.smooth_after_gps && ticks.stamp_s - last_full_smoothing_s_ > 30.0) {
+  // Full smoothing when GPS comes back at an opening (not again for every fix while there).
+  if (gps_added && settings_.smooth_after_gps && ticks.stamp_s - last_gps_keyframe_s_ > 120.0) {
     SmoothAll();
-    last_full_smoothing_s_ = ticks.stamp_s;
   }
+  if (gps_added) last_gps_keyframe_s_ = ticks.stamp_s;
   r.online.push_back({ticks.stamp_s, r.graph.Last().Pose()});
   stats_.range_factors = 0;
   stats_.ranges_inconsistent = 0;

@@ -93,7 +93,7 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   std::map<double, float> relayed_ranges_;             // the Follower's, by measurement time
   std::optional<BroadcastMessage> heard_[kRobotCount];  // latest pose heard by each robot
   EstimatorStats stats_;
-  double last_full_smoothing_s_ = -1e9;  // mission time
+  double last_gps_keyframe_s_ = -1e9;  // mission time of the last keyframe with a GPS fix
 };
 
 }  // namespace pipeslam

@@ -34,10 +34,14 @@ struct GraphSettings {
   double standstill_sigma_m = 1e-4;
   double standstill_rotation_sigma_rad = 1e-4;
   double range_sigma_m = 0.005;              // ultrasonic (HRLV datasheet)
-  double reference_sigma_m = 0.01;           // the reference robot's pose, along the beam
+  // The reference robot's pose as heard, along the beam: its own later windows move it by
+  // centimetres to decimetres after it was broadcast (measured on kunming).
+  double reference_sigma_m = 0.05;
   double range_loss_scale = 3.0;             // Cauchy loss, in units of sigma
   double range_gate_m = 0.3;                 // against the last range plus the mover's travel
-  double range_gate_absolute_m = 20.0;       // against the two robots' pose estimates
+  // Against the two robots' pose estimates. Off by default: once the estimates have drifted
+  // apart, such a gate rejects the very ranges that would pull them together (seen on kunming).
+  double range_gate_absolute_m = 1e9;
   int window_keyframes = 10;
   int max_iterations_window = 4;
   int max_iterations_full = 50;
