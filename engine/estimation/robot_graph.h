@@ -34,9 +34,7 @@ struct GraphSettings {
   double standstill_sigma_m = 1e-4;
   double standstill_rotation_sigma_rad = 1e-4;
   double range_sigma_m = 0.005;              // ultrasonic (HRLV datasheet)
-  // The reference robot's pose as heard, along the beam: its own later windows move it by
-  // centimetres to decimetres after it was broadcast (measured on kunming).
-  double reference_sigma_m = 0.05;
+  double reference_sigma_m = 0.01;           // the reference robot's pose, along the beam
   double range_loss_scale = 3.0;             // Cauchy loss, in units of sigma
   double range_gate_m = 0.3;                 // against the last range plus the mover's travel
   // Against the two robots' pose estimates. Off by default: once the estimates have drifted
