@@ -109,10 +109,10 @@ MissionRun RunMission(const MissionRequest& request) {
     }
     run.estimator = graph.Stats();
     if (run.map) {
-      run.map_online_s = run.map->Stats().seconds;
+      run.map_online_s = run.map->Seconds();
       const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
       run.map->Rebuild([&](double t) { return InterpolatePose(smoothed, t); });
-      run.map_rebuild_s = run.map->Stats().seconds - run.map_online_s;
+      run.map_rebuild_s = run.map->Seconds() - run.map_online_s;
     }
   }
   if (recorder) {

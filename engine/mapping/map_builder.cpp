@@ -141,6 +141,8 @@ const std::vector<Eigen::Quaterniond>& MapBuilder::ScanGyroAttitudes() const {
   return impl_->attitudes;
 }
 
+double MapBuilder::Seconds() const { return impl_->seconds; }
+
 MapStats MapBuilder::Stats() const {
   MapStats s;
   s.scans = impl_->scans_mapped;

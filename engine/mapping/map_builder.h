@@ -50,7 +50,8 @@ class MapBuilder {
   void Rebuild(const std::function<Pose3(double)>& pose_at);
 
   std::vector<Eigen::Vector3f> Points() const;
-  MapStats Stats() const;
+  MapStats Stats() const;  // walks the OctoMap's leaves
+  double Seconds() const;   // wall time spent projecting and inserting so far
   const std::vector<LidarScan>& Scans() const;
   // One per kept scan; identity where none was given.
   const std::vector<Eigen::Quaterniond>& ScanGyroAttitudes() const;
