@@ -16,10 +16,12 @@ add_library(pipeslam_app
   bench_command.cpp
   eval_command.cpp
   run_command.cpp
+  run_scene_loader.cpp
+  snapshot_command.cpp
 )
 target_include_directories(pipeslam_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pipeslam_app
-  PUBLIC pipeslam_sim pipeslam_web pipeslam_mapping pipeslam_engine nlohmann_json::nlohmann_json
+  PUBLIC pipeslam_sim pipeslam_web pipeslam_render pipeslam_mapping pipeslam_engine nlohmann_json::nlohmann_json
   PRIVATE pipeslam_warnings)
 
 add_executable(pipeslam main.cpp)

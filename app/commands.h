@@ -13,5 +13,6 @@ int ReplayCommand(const std::vector<std::string>& args);
 int BenchCommand(const std::vector<std::string>& args);
 int EvalCommand(const std::vector<std::string>& args);
 int RunCommand(const std::vector<std::string>& args);
+int SnapshotCommand(const std::vector<std::string>& args);
 
 }  // namespace pipeslam

@@ -8,6 +8,7 @@ add_library(pipeslam_engine
   eval/tum_io.cpp
   eval/trajectory_metrics.cpp
   io/recording.cpp
+  io/ply_reader.cpp
   estimation/imu_preintegration.cpp
   estimation/robot_graph.cpp
   estimation/cooperative_estimator.cpp

@@ -1,0 +1,54 @@
+// What the renderer draws, as plain data: the app fills it from a run folder and its world, so
+// render/ depends on nothing but Eigen (no simulator, no files).
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace pipeslam {
+
+struct SceneLabel {
+  std::string text;
+  Eigen::Vector3d world_p = Eigen::Vector3d::Zero();
+};
+
+// A trajectory; error_m (absolute position error per point, metres) may be empty.
+struct SceneTrajectory {
+  std::string name;
+  std::vector<double> stamp_s;
+  std::vector<Eigen::Vector3d> world_p;
+  std::vector<double> chainage_m;  // along the route, for plots; may be empty
+  std::vector<double> error_m;
+  bool colored_by_error = false;
+  float line_width_px = 2.0f;
+};
+
+// The route's centreline with its frame, for the interior camera.
+struct SceneRouteSample {
+  double s_m = 0.0;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Vector3d tangent = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  double radius_m = 0.0;  // 0 on a flat floor (room)
+};
+
+struct SceneMesh {
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+};
+
+struct RunScene {
+  std::string title;
+  std::vector<std::vector<Eigen::Vector3d>> network;  // pipe centrelines (room: its outline)
+  std::vector<SceneLabel> labels;                     // openings and junctions
+  std::vector<SceneRouteSample> route;
+  std::vector<SceneTrajectory> trajectories;          // drawn in this order
+  std::vector<Eigen::Vector3f> map_points;
+  std::vector<float> map_surface_distance_m;          // per map point; may be empty
+  std::vector<SceneMesh> mesh_tiles;
+};
+
+}  // namespace pipeslam

@@ -1,0 +1,620 @@
+#include "views.h"
+
+#include <vtkActor.h>
+#include <vtkAxis.h>
+#include <vtkCamera.h>
+#include <vtkCellArray.h>
+#include <vtkChartXY.h>
+#include <vtkContextActor.h>
+#include <vtkContextScene.h>
+#include <vtkDoubleArray.h>
+#include <vtkFloatArray.h>
+#include <vtkGenericOpenGLRenderWindow.h>
+#include <vtkLookupTable.h>
+#include <vtkNew.h>
+#include <vtkPlot.h>
+#include <vtkPlotBar.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataMapper.h>
+#include <vtkProperty.h>
+#include <vtkRenderer.h>
+#include <vtkScalarBarActor.h>
+#include <vtkTable.h>
+#include <vtkTextActor.h>
+#include <vtkTextProperty.h>
+#include <vtkUnsignedCharArray.h>
+#include <vtkWindowToImageFilter.h>
+#include <vtkImageData.h>
+#include <vtkCoordinate.h>
+#include <vtkPen.h>
+#include <vtkBrush.h>
+#include <vtkChartLegend.h>
+#include <vtkTextProperty.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+#include "osmesa_window.h"
+
+namespace pipeslam {
+
+namespace {
+
+const double kBackground[3] = {0.08, 0.09, 0.12};
+
+struct Bounds {
+  Eigen::Vector3d min = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d max = -Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  void Add(const Eigen::Vector3d& p) {
+    min = min.cwiseMin(p);
+    max = max.cwiseMax(p);
+  }
+  bool Empty() const { return !(min.x() <= max.x()); }
+  Eigen::Vector3d Center() const { return 0.5 * (min + max); }
+  Eigen::Vector3d Size() const { return max - min; }
+};
+
+// Blue (small error) to red (large), on a log scale so that a 5 cm and a 500 m error are both
+// told apart on one bar.
+vtkSmartPointer<vtkLookupTable> ErrorLookupTable(double lo, double hi, bool log_scale) {
+  auto lut = vtkSmartPointer<vtkLookupTable>::New();
+  lut->SetNumberOfTableValues(256);
+  lut->SetHueRange(0.667, 0.0);
+  lut->SetSaturationRange(0.85, 0.85);
+  lut->SetValueRange(1.0, 1.0);
+  if (log_scale) lut->SetScaleToLog10();
+  lut->SetTableRange(lo, hi);
+  lut->Build();
+  return lut;
+}
+
+vtkSmartPointer<vtkTextActor> Text(const std::string& text, int size, double x, double y,
+                                   const double rgb[3], bool normalized = false) {
+  auto actor = vtkSmartPointer<vtkTextActor>::New();
+  actor->SetInput(text.c_str());
+  actor->GetTextProperty()->SetFontSize(size);
+  actor->GetTextProperty()->SetColor(rgb[0], rgb[1], rgb[2]);
+  if (normalized) {
+    actor->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  }
+  actor->SetPosition(x, y);
+  return actor;
+}
+
+vtkSmartPointer<vtkActor> PolylineActor(const std::vector<Eigen::Vector3d>& points,
+                                        const std::vector<double>* values, vtkLookupTable* lut,
+                                        const double rgb[3], float width_px) {
+  vtkNew<vtkPoints> pts;
+  pts->SetDataTypeToDouble();
+  pts->SetNumberOfPoints(static_cast<vtkIdType>(points.size()));
+  for (std::size_t i = 0; i < points.size(); ++i) pts->SetPoint(static_cast<vtkIdType>(i), points[i].data());
+  vtkNew<vtkCellArray> lines;
+  lines->InsertNextCell(static_cast<vtkIdType>(points.size()));
+  for (std::size_t i = 0; i < points.size(); ++i) lines->InsertCellPoint(static_cast<vtkIdType>(i));
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(pts);
+  poly->SetLines(lines);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(poly);
+  if (values && lut) {
+    vtkNew<vtkDoubleArray> scalars;
+    scalars->SetNumberOfValues(static_cast<vtkIdType>(values->size()));
+    for (std::size_t i = 0; i < values->size(); ++i) {
+      scalars->SetValue(static_cast<vtkIdType>(i), (*values)[i]);
+    }
+    poly->GetPointData()->SetScalars(scalars);
+    mapper->SetLookupTable(lut);
+    mapper->SetScalarRange(lut->GetTableRange());
+    mapper->ScalarVisibilityOn();
+  } else {
+    mapper->ScalarVisibilityOff();
+  }
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(rgb[0], rgb[1], rgb[2]);
+  actor->GetProperty()->SetLineWidth(width_px);
+  actor->GetProperty()->LightingOff();
+  return actor;
+}
+
+// Every stride-th point, so that at most max_points are drawn (a 4 km map has millions).
+vtkSmartPointer<vtkActor> CloudActor(const std::vector<Eigen::Vector3f>& points,
+                                     const std::vector<float>& values, const std::vector<char>& keep,
+                                     vtkLookupTable* lut, float point_px) {
+  vtkNew<vtkPoints> pts;
+  vtkNew<vtkFloatArray> scalars;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (!keep[i]) continue;
+    pts->InsertNextPoint(points[i].data());
+    scalars->InsertNextValue(values[i]);
+  }
+  vtkNew<vtkCellArray> verts;
+  verts->AllocateEstimate(pts->GetNumberOfPoints(), 1);
+  for (vtkIdType i = 0; i < pts->GetNumberOfPoints(); ++i) verts->InsertNextCell(1, &i);
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(pts);
+  poly->SetVerts(verts);
+  poly->GetPointData()->SetScalars(scalars);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(poly);
+  mapper->SetLookupTable(lut);
+  mapper->SetScalarRange(lut->GetTableRange());
+  mapper->SetResolveCoincidentTopologyToPolygonOffset();
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetPointSize(point_px);
+  actor->GetProperty()->LightingOff();
+  return actor;
+}
+
+vtkSmartPointer<vtkActor> MeshActor(const std::vector<const SceneMesh*>& tiles) {
+  vtkNew<vtkPoints> pts;
+  vtkNew<vtkCellArray> polys;
+  for (const SceneMesh* tile : tiles) {
+    const vtkIdType base = pts->GetNumberOfPoints();
+    for (const Eigen::Vector3f& v : tile->vertices) pts->InsertNextPoint(v.data());
+    for (const auto& t : tile->triangles) {
+      const vtkIdType ids[3] = {base + t[0], base + t[1], base + t[2]};
+      polys->InsertNextCell(3, ids);
+    }
+  }
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(pts);
+  poly->SetPolys(polys);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(poly);
+  mapper->ScalarVisibilityOff();
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(0.62, 0.60, 0.55);
+  actor->GetProperty()->SetAmbient(0.25);
+  actor->GetProperty()->SetDiffuse(0.75);
+  actor->GetProperty()->BackfaceCullingOff();
+  return actor;
+}
+
+vtkSmartPointer<vtkScalarBarActor> ColorBar(vtkLookupTable* lut, const std::string& title) {
+  auto bar = vtkSmartPointer<vtkScalarBarActor>::New();
+  bar->SetLookupTable(lut);
+  bar->SetTitle(title.c_str());
+  bar->SetNumberOfLabels(5);
+  bar->SetLabelFormat("%-#6.3g");
+  bar->UnconstrainedFontSizeOn();
+  bar->GetTitleTextProperty()->SetFontSize(16);
+  bar->GetLabelTextProperty()->SetFontSize(14);
+  bar->GetTitleTextProperty()->ItalicOff();
+  bar->GetLabelTextProperty()->ItalicOff();
+  bar->GetTitleTextProperty()->ShadowOff();
+  bar->GetLabelTextProperty()->ShadowOff();
+  bar->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  bar->GetPositionCoordinate()->SetValue(0.90, 0.12);
+  bar->SetWidth(0.08);
+  bar->SetHeight(0.75);
+  return bar;
+}
+
+const double kWhite[3] = {0.95, 0.95, 0.95};
+const double kGrey[3] = {0.62, 0.66, 0.72};
+const double kLabel[3] = {1.0, 0.86, 0.45};
+
+std::pair<double, double> ErrorRange(const RunScene& scene) {
+  double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  for (const SceneTrajectory& t : scene.trajectories) {
+    if (!t.colored_by_error) continue;
+    for (double e : t.error_m) {
+      lo = std::min(lo, e);
+      hi = std::max(hi, e);
+    }
+  }
+  if (!(hi > 0.0)) return {0.001, 1.0};
+  lo = std::max(lo, std::max(1e-3, hi * 1e-4));
+  if (hi <= lo) hi = lo * 10.0;
+  return {lo, hi};
+}
+
+void AddTrajectories(vtkRenderer* renderer, const RunScene& scene, vtkLookupTable* lut) {
+  for (const SceneTrajectory& t : scene.trajectories) {
+    if (t.world_p.size() < 2) continue;
+    const bool colored = t.colored_by_error && t.error_m.size() == t.world_p.size();
+    renderer->AddActor(PolylineActor(t.world_p, colored ? &t.error_m : nullptr,
+                                     colored ? lut : nullptr, kWhite, t.line_width_px));
+  }
+}
+
+std::string Legend(const RunScene& scene) {
+  std::string legend;
+  for (const SceneTrajectory& t : scene.trajectories) {
+    char line[160];
+    std::snprintf(line, sizeof(line), "%s%s (%.0f px%s)", legend.empty() ? "" : "\n", t.name.c_str(),
+                  t.line_width_px, t.colored_by_error ? ", coloured by APE" : ", white");
+    legend += line;
+  }
+  return legend;
+}
+
+void NoMapYet(vtkRenderer* renderer, const ViewOptions& options) {
+  auto text = Text("no map yet", std::max(24, options.height_px / 12), 0.5, 0.5, kGrey, true);
+  text->GetTextProperty()->SetJustificationToCentered();
+  text->GetTextProperty()->SetVerticalJustificationToCentered();
+  renderer->AddActor2D(text);
+}
+
+// --- overview: the whole network from above -------------------------------------------------
+
+void BuildOverview(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
+  Bounds bounds;
+  for (const auto& line : scene.network) for (const auto& p : line) bounds.Add(p);
+  for (const auto& t : scene.trajectories) for (const auto& p : t.world_p) bounds.Add(p);
+  for (const auto& l : scene.labels) bounds.Add(l.world_p);
+  for (const auto& line : scene.network) {
+    if (line.size() >= 2) renderer->AddActor(PolylineActor(line, nullptr, nullptr, kGrey, 7.0f));
+  }
+  const auto [lo, hi] = ErrorRange(scene);
+  auto lut = ErrorLookupTable(lo, hi, hi / lo > 20.0);
+  AddTrajectories(renderer, scene, lut);
+  for (const SceneLabel& label : scene.labels) {
+    auto text = vtkSmartPointer<vtkTextActor>::New();
+    text->SetInput(label.text.c_str());
+    text->GetTextProperty()->SetFontSize(14);
+    text->GetTextProperty()->SetColor(kLabel[0], kLabel[1], kLabel[2]);
+    text->GetPositionCoordinate()->SetCoordinateSystemToWorld();
+    text->GetPositionCoordinate()->SetValue(label.world_p.x(), label.world_p.y(), label.world_p.z());
+    renderer->AddActor2D(text);
+  }
+  bool any_error = false;
+  for (const auto& t : scene.trajectories) any_error = any_error || (t.colored_by_error && !t.error_m.empty());
+  if (any_error) renderer->AddActor2D(ColorBar(lut, "APE (m)"));
+  renderer->AddActor2D(Text(scene.title + "  -  network overview", 20, 12, options.height_px - 32.0, kWhite));
+  renderer->AddActor2D(Text(Legend(scene), 14, 12, 12, kWhite));
+
+  vtkCamera* camera = renderer->GetActiveCamera();
+  camera->ParallelProjectionOn();
+  if (bounds.Empty()) bounds.Add(Eigen::Vector3d::Zero());
+  const Eigen::Vector3d c = bounds.Center();
+  const Eigen::Vector3d size = bounds.Size().cwiseMax(Eigen::Vector3d::Constant(1.0));
+  camera->SetFocalPoint(c.x(), c.y(), c.z());
+  camera->SetPosition(c.x(), c.y(), c.z() + size.norm() + 10.0);
+  camera->SetViewUp(0.0, 1.0, 0.0);
+  const double aspect = static_cast<double>(options.width_px) / options.height_px;
+  // The colour bar takes the right 12 %, the title and legend a band at top and bottom.
+  camera->SetParallelScale(0.5 * std::max(size.y() * 1.25, size.x() / (0.82 * aspect)));
+  camera->SetFocalPoint(c.x() + 0.04 * size.x(), c.y(), c.z());
+  camera->SetPosition(c.x() + 0.04 * size.x(), c.y(), c.z() + size.norm() + 10.0);
+  renderer->ResetCameraClippingRange();
+}
+
+// --- map coloring shared by the map and interior views -----------------------------------------
+
+struct CloudColoring {
+  std::vector<float> values;
+  vtkSmartPointer<vtkLookupTable> lut;
+  std::string title;
+};
+
+CloudColoring ColorCloud(const RunScene& scene, const ViewOptions& options,
+                         const std::vector<char>& keep) {
+  CloudColoring c;
+  const bool distance = scene.map_surface_distance_m.size() == scene.map_points.size() &&
+                        options.coloring != MapColoring::kHeight;
+  c.lut = vtkSmartPointer<vtkLookupTable>::New();
+  c.lut->SetNumberOfTableValues(256);
+  if (distance) {
+    c.values = scene.map_surface_distance_m;
+    // 0 to 10 cm: the LiDAR's noise sits at the blue end, ghosting shows as red.
+    c.lut->SetHueRange(0.667, 0.0);
+    c.lut->SetTableRange(0.0, 0.10);
+    c.title = "off true wall (m)";
+  } else {
+    c.values.resize(scene.map_points.size());
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
+      c.values[i] = scene.map_points[i].z();
+      if (!keep[i]) continue;
+      lo = std::min<double>(lo, c.values[i]);
+      hi = std::max<double>(hi, c.values[i]);
+    }
+    if (!(hi > lo)) hi = lo + 1.0;
+    c.lut->SetHueRange(0.75, 0.08);
+    c.lut->SetTableRange(lo, hi);
+    c.title = "height z (m)";
+  }
+  c.lut->Build();
+  return c;
+}
+
+std::vector<char> Thin(std::size_t n, std::size_t candidates, std::size_t max_points,
+                       const std::vector<char>& candidate) {
+  const std::size_t stride = std::max<std::size_t>(1, (candidates + max_points - 1) / std::max<std::size_t>(1, max_points));
+  std::vector<char> keep(n, 0);
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!candidate[i]) continue;
+    keep[i] = (k++ % stride) == 0;
+  }
+  return keep;
+}
+
+// --- map: the whole cloud, oblique ---------------------------------------------------------------
+
+void BuildMap(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
+  renderer->AddActor2D(Text(scene.title + "  -  map", 20, 12, options.height_px - 32.0, kWhite));
+  if (scene.map_points.empty()) {
+    NoMapYet(renderer, options);
+    return;
+  }
+  const std::vector<char> all(scene.map_points.size(), 1);
+  const std::vector<char> keep = Thin(all.size(), all.size(), options.max_points, all);
+  const CloudColoring coloring = ColorCloud(scene, options, keep);
+  renderer->AddActor(CloudActor(scene.map_points, coloring.values, keep, coloring.lut, 2.0f));
+  renderer->AddActor2D(ColorBar(coloring.lut, coloring.title));
+  char caption[128];
+  std::snprintf(caption, sizeof(caption), "%zu map points", scene.map_points.size());
+  renderer->AddActor2D(Text(caption, 14, 12, 12, kWhite));
+  Bounds bounds;
+  for (const auto& p : scene.map_points) bounds.Add(p.cast<double>());
+  const Eigen::Vector3d c = bounds.Center();
+  vtkCamera* camera = renderer->GetActiveCamera();
+  const Eigen::Vector3d size = bounds.Size();
+  // Long networks are flat: look down steeply; a room or a short pipe from a lower angle.
+  const Eigen::Vector3d direction = size.z() * 10.0 < std::max(size.x(), size.y())
+                                        ? Eigen::Vector3d(0.25, -0.45, 1.0).normalized()
+                                        : Eigen::Vector3d(0.55, -0.75, 0.65).normalized();
+  camera->SetFocalPoint(c.x(), c.y(), c.z());
+  camera->SetPosition(c.x() + direction.x(), c.y() + direction.y(), c.z() + direction.z());
+  camera->SetViewUp(0.0, 0.0, 1.0);
+  renderer->ResetCamera();
+  camera->Zoom(1.15);
+  renderer->ResetCameraClippingRange();
+}
+
+// --- interior: inside the pipe at a chainage, looking along the route ----------------------------
+
+SceneRouteSample RouteAt(const std::vector<SceneRouteSample>& route, double s) {
+  if (route.empty()) throw std::runtime_error("the interior view needs the route (none in this scene)");
+  if (s <= route.front().s_m) return route.front();
+  if (s >= route.back().s_m) return route.back();
+  const auto it = std::lower_bound(route.begin(), route.end(), s,
+                                   [](const SceneRouteSample& a, double v) { return a.s_m < v; });
+  const SceneRouteSample& b = *it;
+  const SceneRouteSample& a = *(it - 1);
+  const double u = (s - a.s_m) / std::max(1e-9, b.s_m - a.s_m);
+  SceneRouteSample r;
+  r.s_m = s;
+  r.center = a.center + u * (b.center - a.center);
+  r.tangent = (a.tangent + u * (b.tangent - a.tangent)).normalized();
+  r.up = (a.up + u * (b.up - a.up)).normalized();
+  r.radius_m = a.radius_m + u * (b.radius_m - a.radius_m);
+  return r;
+}
+
+void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
+  const double length = scene.route.empty() ? 0.0 : scene.route.back().s_m;
+  if (options.chainage_m < 0.0 || options.chainage_m > length) {
+    char what[128];
+    std::snprintf(what, sizeof(what), "chainage %.2f m is off the route (0 to %.2f m)",
+                  options.chainage_m, length);
+    throw std::runtime_error(what);
+  }
+  const SceneRouteSample at = RouteAt(scene.route, options.chainage_m);
+  const SceneRouteSample ahead = RouteAt(scene.route, std::min(length, options.chainage_m + 2.0));
+  // Flat floor (room): eye at 0.5 m; in a pipe on the axis, slightly above.
+  const Eigen::Vector3d eye = at.center + at.up * (at.radius_m > 0.0 ? 0.15 * at.radius_m : 0.5);
+  Eigen::Vector3d look = ahead.center + ahead.up * (at.radius_m > 0.0 ? 0.15 * at.radius_m : 0.5);
+  if ((look - eye).norm() < 0.5) look = eye + at.tangent;
+  vtkCamera* camera = renderer->GetActiveCamera();
+  camera->SetPosition(eye.data());
+  camera->SetFocalPoint(look.data());
+  camera->SetViewUp(at.up.data());
+  camera->SetViewAngle(75.0);
+  camera->SetClippingRange(0.02, options.interior_range_m * 1.5);
+
+  const double range2 = options.interior_range_m * options.interior_range_m;
+  std::vector<char> near(scene.map_points.size(), 0);
+  std::size_t candidates = 0;
+  for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
+    const Eigen::Vector3d d = scene.map_points[i].cast<double>() - eye;
+    // Behind the camera is never seen.
+    if (d.squaredNorm() <= range2 && d.dot(at.tangent) > -1.0) near[i] = 1, ++candidates;
+  }
+  std::vector<const SceneMesh*> tiles;
+  for (const SceneMesh& tile : scene.mesh_tiles) {
+    bool close = false;
+    for (std::size_t i = 0; i < tile.vertices.size() && !close; i += 64) {
+      close = (tile.vertices[i].cast<double>() - eye).squaredNorm() <= 4.0 * range2;
+    }
+    if (close) tiles.push_back(&tile);
+  }
+  char caption[192];
+  std::snprintf(caption, sizeof(caption), "%s  -  inside the pipe at chainage %.1f m of %.1f m",
+                scene.title.c_str(), options.chainage_m, length);
+  renderer->AddActor2D(Text(caption, 20, 12, options.height_px - 32.0, kWhite));
+  if (candidates == 0 && tiles.empty()) {
+    NoMapYet(renderer, options);
+    return;
+  }
+  if (!tiles.empty()) renderer->AddActor(MeshActor(tiles));
+  if (candidates > 0) {
+    const std::vector<char> keep = Thin(near.size(), candidates, options.max_points, near);
+    const CloudColoring coloring = ColorCloud(scene, options, keep);
+    renderer->AddActor(CloudActor(scene.map_points, coloring.values, keep, coloring.lut, 3.0f));
+    renderer->AddActor2D(ColorBar(coloring.lut, coloring.title));
+  }
+  const auto [lo, hi] = ErrorRange(scene);
+  AddTrajectories(renderer, scene, ErrorLookupTable(lo, hi, hi / lo > 20.0));
+  renderer->AddActor2D(Text(Legend(scene), 14, 12, 12, kWhite));
+}
+
+// --- plots like EVO's -------------------------------------------------------------------------
+
+const unsigned char kSeriesColors[][3] = {{235, 110, 60}, {70, 150, 235}, {120, 200, 90}, {200, 120, 220}};
+
+void AddChart(vtkRenderWindow* window, const double viewport[4], vtkSmartPointer<vtkChartXY> chart) {
+  vtkNew<vtkRenderer> renderer;
+  renderer->SetViewport(viewport[0], viewport[1], viewport[2], viewport[3]);
+  renderer->SetBackground(1.0, 1.0, 1.0);
+  vtkNew<vtkContextActor> actor;
+  actor->GetScene()->AddItem(chart);
+  actor->GetScene()->SetRenderer(renderer);
+  renderer->AddActor(actor);
+  window->AddRenderer(renderer);
+}
+
+vtkSmartPointer<vtkChartXY> LineChart(const RunScene& scene, bool over_chainage, int* plotted) {
+  auto chart = vtkSmartPointer<vtkChartXY>::New();
+  chart->SetTitle(over_chainage ? "APE over chainage" : "APE over time");
+  chart->GetTitleProperties()->SetFontSize(16);
+  chart->SetShowLegend(true);
+  chart->GetAxis(vtkAxis::BOTTOM)->SetTitle(over_chainage ? "chainage (m)" : "time (s)");
+  chart->GetAxis(vtkAxis::LEFT)->SetTitle("APE (m)");
+  double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  int color = 0;
+  *plotted = 0;
+  for (const SceneTrajectory& t : scene.trajectories) {
+    const std::vector<double>& x = over_chainage ? t.chainage_m : t.stamp_s;
+    if (t.error_m.empty() || x.size() != t.error_m.size()) continue;
+    vtkNew<vtkTable> table;
+    vtkNew<vtkDoubleArray> xs, ys;
+    xs->SetName(over_chainage ? "chainage" : "time");
+    ys->SetName(t.name.c_str());
+    const std::size_t stride = std::max<std::size_t>(1, x.size() / 4000);
+    for (std::size_t i = 0; i < x.size(); i += stride) {
+      xs->InsertNextValue(x[i]);
+      ys->InsertNextValue(std::max(t.error_m[i], 1e-4));
+      lo = std::min(lo, std::max(t.error_m[i], 1e-4));
+      hi = std::max(hi, t.error_m[i]);
+    }
+    table->AddColumn(xs);
+    table->AddColumn(ys);
+    vtkPlot* line = chart->AddPlot(vtkChart::LINE);
+    line->SetInputData(table, 0, 1);
+    const unsigned char* rgb = kSeriesColors[color++ % 4];
+    line->SetColor(rgb[0], rgb[1], rgb[2], 255);
+    line->SetWidth(2.0);
+    ++*plotted;
+  }
+  if (*plotted > 0 && hi / lo > 50.0) chart->GetAxis(vtkAxis::LEFT)->SetLogScale(true);
+  return chart;
+}
+
+vtkSmartPointer<vtkChartXY> Histogram(const SceneTrajectory& t, int color) {
+  auto chart = vtkSmartPointer<vtkChartXY>::New();
+  char title[160];
+  std::snprintf(title, sizeof(title), "APE histogram: %s", t.name.c_str());
+  chart->SetTitle(title);
+  chart->GetTitleProperties()->SetFontSize(16);
+  chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("APE (m)");
+  chart->GetAxis(vtkAxis::LEFT)->SetTitle("share of poses");
+  const double hi = *std::max_element(t.error_m.begin(), t.error_m.end());
+  const int bins = 40;
+  const double width = hi > 0.0 ? hi / bins : 1.0;
+  std::vector<double> counts(bins, 0.0);
+  for (double e : t.error_m) counts[std::min(bins - 1, static_cast<int>(e / width))] += 1.0;
+  vtkNew<vtkTable> table;
+  vtkNew<vtkDoubleArray> xs, ys;
+  xs->SetName("APE");
+  ys->SetName("share");
+  for (int b = 0; b < bins; ++b) {
+    xs->InsertNextValue((b + 0.5) * width);
+    ys->InsertNextValue(counts[b] / static_cast<double>(t.error_m.size()));
+  }
+  table->AddColumn(xs);
+  table->AddColumn(ys);
+  auto* bar = vtkPlotBar::SafeDownCast(chart->AddPlot(vtkChart::BAR));
+  bar->SetInputData(table, 0, 1);
+  const unsigned char* rgb = kSeriesColors[color % 4];
+  bar->SetColor(rgb[0], rgb[1], rgb[2], 255);
+  bar->SetWidth(static_cast<float>(width * 0.9));
+  return chart;
+}
+
+void BuildApePlot(vtkRenderWindow* window, vtkRenderer* base, const RunScene& scene,
+                  const ViewOptions& options) {
+  base->SetViewport(0.0, 0.94, 1.0, 1.0);
+  base->SetBackground(1.0, 1.0, 1.0);
+  const double black[3] = {0.1, 0.1, 0.1};
+  base->AddActor2D(Text(scene.title + "  -  absolute position error", 18, 0.01, 0.25, black, true));
+  std::vector<const SceneTrajectory*> with_error;
+  for (const auto& t : scene.trajectories) if (!t.error_m.empty()) with_error.push_back(&t);
+  if (with_error.empty()) {
+    auto text = Text("no trajectory errors in this run", 24, 0.5, 0.5, black, true);
+    text->GetTextProperty()->SetJustificationToCentered();
+    base->SetViewport(0.0, 0.0, 1.0, 1.0);
+    base->AddActor2D(text);
+    return;
+  }
+  int plotted = 0;
+  const double time_vp[4] = {0.0, 0.47, 0.5, 0.94}, chainage_vp[4] = {0.5, 0.47, 1.0, 0.94};
+  AddChart(window, time_vp, LineChart(scene, false, &plotted));
+  auto chainage = LineChart(scene, true, &plotted);
+  if (plotted > 0) AddChart(window, chainage_vp, chainage);
+  for (std::size_t i = 0; i < std::min<std::size_t>(2, with_error.size()); ++i) {
+    const double vp[4] = {0.5 * i, 0.0, 0.5 * (i + 1), 0.47};
+    AddChart(window, vp, Histogram(*with_error[i], static_cast<int>(i)));
+  }
+  (void)options;
+}
+
+Image ReadBack(vtkRenderWindow* window, int width, int height) {
+  vtkNew<vtkWindowToImageFilter> grab;
+  grab->SetInput(window);
+  grab->SetInputBufferTypeToRGB();
+  grab->ReadFrontBufferOff();
+  grab->ShouldRerenderOff();
+  grab->Update();
+  vtkImageData* data = grab->GetOutput();
+  int dims[3];
+  data->GetDimensions(dims);
+  if (dims[0] != width || dims[1] != height) throw std::runtime_error("offscreen read-back: wrong size");
+  Image image;
+  image.width = width;
+  image.height = height;
+  image.rgb.resize(static_cast<std::size_t>(width) * height * 3);
+  const auto* src = static_cast<const unsigned char*>(data->GetScalarPointer());
+  for (int y = 0; y < height; ++y) {
+    std::copy_n(src + static_cast<std::size_t>(height - 1 - y) * width * 3, width * 3, image.Pixel(0, y));
+  }
+  return image;
+}
+
+}  // namespace
+
+std::optional<ViewKind> ParseViewKind(const std::string& name) {
+  for (ViewKind k : {ViewKind::kOverview, ViewKind::kInterior, ViewKind::kMap, ViewKind::kApePlot}) {
+    if (name == ViewKindName(k)) return k;
+  }
+  return std::nullopt;
+}
+
+const char* ViewKindName(ViewKind kind) {
+  switch (kind) {
+    case ViewKind::kOverview: return "overview";
+    case ViewKind::kInterior: return "interior";
+    case ViewKind::kMap: return "map";
+    case ViewKind::kApePlot: return "ape-plot";
+  }
+  return "?";
+}
+
+Image RenderView(const RunScene& scene, const ViewOptions& options) {
+  OffscreenWindow offscreen(options.width_px, options.height_px);
+  vtkGenericOpenGLRenderWindow* window = offscreen.Window();
+  vtkNew<vtkRenderer> renderer;
+  renderer->SetBackground(kBackground[0], kBackground[1], kBackground[2]);
+  window->AddRenderer(renderer);
+  switch (options.kind) {
+    case ViewKind::kOverview: BuildOverview(renderer, scene, options); break;
+    case ViewKind::kInterior: BuildInterior(renderer, scene, options); break;
+    case ViewKind::kMap: BuildMap(renderer, scene, options); break;
+    case ViewKind::kApePlot: BuildApePlot(window, renderer, scene, options); break;
+  }
+  if (options.kind != ViewKind::kApePlot) renderer->UseFXAAOn();
+  window->Render();
+  return ReadBack(window, options.width_px, options.height_px);
+}
+
+}  // namespace pipeslam

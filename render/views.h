@@ -1,0 +1,33 @@
+// The standard pictures of a run, rendered offscreen (OSMesa, no display): the network overview,
+// the view inside the pipe at a chainage, the map, and the error plots (like EVO's).
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "image.h"
+#include "run_scene.h"
+
+namespace pipeslam {
+
+enum class ViewKind { kOverview, kInterior, kMap, kApePlot };
+// "overview", "interior", "map", "ape-plot"; nullopt for anything else.
+std::optional<ViewKind> ParseViewKind(const std::string& name);
+const char* ViewKindName(ViewKind kind);
+
+enum class MapColoring { kAuto, kHeight, kSurfaceDistance };
+
+struct ViewOptions {
+  ViewKind kind = ViewKind::kOverview;
+  int width_px = 1280, height_px = 720;
+  double chainage_m = 0.0;                   // interior view
+  double interior_range_m = 40.0;            // interior view: map drawn this far from the camera
+  MapColoring coloring = MapColoring::kAuto; // auto: distance to the true surface when known
+  std::size_t max_points = 1500000;          // clouds are thinned to this for drawing
+};
+
+// Throws std::runtime_error when no offscreen context can be made or the size is absurd. An
+// empty map renders a "no map yet" picture rather than failing.
+Image RenderView(const RunScene& scene, const ViewOptions& options);
+
+}  // namespace pipeslam
