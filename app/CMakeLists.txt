@@ -18,6 +18,8 @@ add_library(pipeslam_app
   run_command.cpp
   run_scene_loader.cpp
   snapshot_command.cpp
+  run_pictures.cpp
+  render_command.cpp
 )
 target_include_directories(pipeslam_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pipeslam_app

@@ -14,5 +14,6 @@ int BenchCommand(const std::vector<std::string>& args);
 int EvalCommand(const std::vector<std::string>& args);
 int RunCommand(const std::vector<std::string>& args);
 int SnapshotCommand(const std::vector<std::string>& args);
+int RenderCommand(const std::vector<std::string>& args);
 
 }  // namespace pipeslam

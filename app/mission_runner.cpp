@@ -82,6 +82,7 @@ MissionRun RunMission(const MissionRequest& request) {
   std::unique_ptr<OnlineMapFeed> map_feed;
   if (use_graph && request.map && request.options.lidar) {
     run.map = std::make_unique<MapBuilder>(RobotCalibration{}, *request.map);
+    for (MapListener* listener : request.map_listeners) run.map->AddListener(listener);
     run.mapped_robot = run.robots.front();  // the LiDAR rides on the first robot
     map_feed = std::make_unique<OnlineMapFeed>(run.mapped_robot, graph, *run.map);
     tee.Add(map_feed.get());

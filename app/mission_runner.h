@@ -52,6 +52,7 @@ struct MissionRequest {
   EstimatorSettings estimator_settings;
   std::optional<std::filesystem::path> recording;  // write the recording here
   std::optional<MapSettings> map;                  // build the map (factor graph, LiDAR on)
+  std::vector<MapListener*> map_listeners;         // told of each map increment while running
   std::function<void(double fraction, const Simulator&)> progress;
 };
 

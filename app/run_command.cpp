@@ -13,6 +13,8 @@
 #include "progress_bar.h"
 #include "mission_setup.h"
 #include "run_folder.h"
+#include "run_pictures.h"
+#include "live_frames.h"
 #include "world/world_loader.h"
 #include "world_info.h"
 
@@ -40,7 +42,7 @@ nlohmann::json MethodJson(const std::vector<StampedPose>& truth,
 
 int RunCommand(const std::vector<std::string>& args) {
   const CliArgs cli("run", args, {"world", "out", "seed"},
-                    {"no-lidar", "force", "quiet", "json"});
+                    {"no-lidar", "no-images", "force", "quiet", "json"});
   const auto setup = MissionSetup::FromCli(cli);
   const World& world = setup->world;
   const std::uint64_t seed = setup->seed;
@@ -56,6 +58,14 @@ int RunCommand(const std::vector<std::string>& args) {
     MissionRequest request = setup->Request(kind, label);
     request.estimator = EstimatorKind::kFactorGraph;
     if (setup->lidar) request.map = MapSettings{};
+    // Live frames of the cooperative map for the web stream.
+    std::unique_ptr<LiveFrameWriter> live;
+    if (setup->lidar && kind == MissionKind::kCooperative && !cli.Flag("no-images")) {
+      LiveFrameSettings live_settings;
+      live_settings.title = world.name + " live";
+      live = std::make_unique<LiveFrameWriter>(folder.Path("live"), live_settings);
+      request.map_listeners.push_back(live.get());
+    }
     const std::string recording = "recording/" + label + ".psrec";
     ProgressBar bar(label, setup->quiet);
     request.progress = [&](double fraction, const Simulator& sim) {
@@ -66,6 +76,11 @@ int RunCommand(const std::vector<std::string>& args) {
     MissionRun run = RunMission(request);
     bar.Finish(run.stats.status);
     folder.Register(recording, "recording");
+    if (live) {
+      for (const std::string& frame : live->Files()) folder.Register("live/" + frame, "image/live");
+      if (live->Frames() > 0) folder.Register("live/latest.json", "live");
+      timing[label + "_live_frames"] = {{"frames", live->Frames()}, {"render_s", live->RenderSeconds()}};
+    }
     for (RobotId id : run.robots) {
       const std::string name = RobotName(id);
       WriteTum(folder.Path("truth/" + name + ".tum"), run.truth.at(id), "ground truth, " + name);
@@ -98,9 +113,16 @@ int RunCommand(const std::vector<std::string>& args) {
   ok = mission(MissionKind::kBaseline, "baseline") && ok;
   // The paper's Leader row is the cooperative method.
   methods["cooperative"] = methods["cooperative_leader"];
-  const nlohmann::json report = {{"world", world.name}, {"seed", seed}, {"methods", methods},
-                                 {"missions", missions}, {"map", map}, {"timing", timing}};
+  nlohmann::json report = {{"world", world.name}, {"seed", seed}, {"methods", methods},
+                           {"missions", missions}, {"map", map}, {"timing", timing}};
   folder.WriteText("report.json", "report", report.dump(2) + "\n");
+  if (!cli.Flag("no-images")) {
+    // The pictures read the files just written, as `pipeslam render` would.
+    if (!setup->quiet) std::fprintf(stderr, "rendering images and mesh tiles...\n");
+    report["timing"]["render"] = WriteRunPictures(folder, setup->geometry.get(), RunPicturesSettings{});
+    report["timing"]["render"].erase("images");
+    folder.WriteText("report.json", "report", report.dump(2) + "\n");
+  }
   folder.WriteManifest({{"command", "run"}, {"world", WorldSummaryJson(world)}, {"seed", seed},
                         {"parameters", {{"lidar", !cli.Flag("no-lidar")}}}});
   if (cli.Flag("json")) {

@@ -1,5 +1,6 @@
 #include "run_folder.h"
 
+#include <fstream>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
@@ -54,6 +55,28 @@ void RunFolder::WriteManifest(const nlohmann::json& run_info) {
   }
   m["files"] = files;
   WriteFileAtomically(Path("manifest.json"), m.dump(2) + "\n");
+}
+
+nlohmann::json RunFolder::ReadManifest() {
+  const std::filesystem::path path = Path("manifest.json");
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path.string() + ": cannot open (not a finished run folder?)");
+  nlohmann::json m;
+  try {
+    m = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(path.string() + ": " + e.what());
+  }
+  if (!m.is_object() || !m.contains("files") || !m["files"].is_array()) {
+    throw std::runtime_error(path.string() + ": no file list");
+  }
+  for (const auto& f : m["files"]) {
+    if (!f.is_object() || !f.contains("path") || !f.contains("kind")) continue;
+    const std::string relative = f["path"].get<std::string>();
+    if (std::filesystem::exists(Path(relative))) Register(relative, f["kind"].get<std::string>());
+  }
+  m.erase("files");
+  return m;
 }
 
 }  // namespace pipeslam

@@ -20,6 +20,9 @@ class RunFolder {
   // Registers a file some other writer produced (it must exist).
   void Register(const std::string& relative, const std::string& kind);
   void WriteManifest(const nlohmann::json& run_info);
+  // Registers the files an existing manifest.json lists (those still present) and returns the
+  // manifest without its file list, so that a later command can add files and rewrite it.
+  nlohmann::json ReadManifest();
 
  private:
   struct Entry {

@@ -114,8 +114,13 @@ RunScene LoadRunScene(const std::filesystem::path& run_dir, const SceneRequest& 
       throw std::runtime_error((run_dir / "map/mesh/tiles.json").string() + ": " + e.what());
     }
     for (const auto& tile : index.value("tiles", nlohmann::json::array())) {
-      PlyMesh mesh = ReadPly(run_dir / tile.at("file").get<std::string>());
-      scene.mesh_tiles.push_back({std::move(mesh.vertices), std::move(mesh.triangles)});
+      const std::filesystem::path file = tile.at("file").get<std::string>();
+      if (file.is_absolute() || file.lexically_normal().string().rfind("..", 0) == 0) {
+        throw std::runtime_error((run_dir / "map/mesh/tiles.json").string() + ": tile file '" +
+                                 file.string() + "' is outside the run folder");
+      }
+      PlyMesh mesh = ReadPly(run_dir / file);
+      scene.mesh_tiles.push_back({file.stem().string(), std::move(mesh.vertices), std::move(mesh.triangles)});
     }
   }
   if (request.surface_distance && !scene.map_points.empty()) {

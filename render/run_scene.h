@@ -36,6 +36,7 @@ struct SceneRouteSample {
 };
 
 struct SceneMesh {
+  std::string name;  // e.g. "tile_-26_0_-1" (the surface tile's grid coordinates)
   std::vector<Eigen::Vector3f> vertices;
   std::vector<std::array<std::uint32_t, 3>> triangles;
 };
