@@ -1,5 +1,6 @@
 #include "mesh_tiles.h"
 
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>

@@ -47,6 +47,10 @@ namespace {
 
 const double kBackground[3] = {0.08, 0.09, 0.12};
 
+// Font sizes follow the picture's height so that a thumbnail and a 1080p overview read alike.
+int TitleFont(const ViewOptions& o) { return std::clamp(o.height_px / 36, 9, 30); }
+int SmallFont(const ViewOptions& o) { return std::clamp(o.height_px / 50, 8, 22); }
+
 struct Bounds {
   Eigen::Vector3d min = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d max = -Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -171,28 +175,31 @@ vtkSmartPointer<vtkActor> MeshActor(const std::vector<const SceneMesh*>& tiles) 
   mapper->ScalarVisibilityOff();
   auto actor = vtkSmartPointer<vtkActor>::New();
   actor->SetMapper(mapper);
-  actor->GetProperty()->SetColor(0.62, 0.60, 0.55);
-  actor->GetProperty()->SetAmbient(0.25);
-  actor->GetProperty()->SetDiffuse(0.75);
+  // Inside a pipe the headlight meets the wall at grazing angles: mostly ambient, so that the
+  // wall reads as a surface rather than a black hole.
+  actor->GetProperty()->SetColor(0.66, 0.63, 0.57);
+  actor->GetProperty()->SetAmbient(0.55);
+  actor->GetProperty()->SetDiffuse(0.6);
   actor->GetProperty()->BackfaceCullingOff();
   return actor;
 }
 
-vtkSmartPointer<vtkScalarBarActor> ColorBar(vtkLookupTable* lut, const std::string& title) {
+vtkSmartPointer<vtkScalarBarActor> ColorBar(vtkLookupTable* lut, const std::string& title,
+                                            const ViewOptions& options) {
   auto bar = vtkSmartPointer<vtkScalarBarActor>::New();
   bar->SetLookupTable(lut);
   bar->SetTitle(title.c_str());
   bar->SetNumberOfLabels(5);
   bar->SetLabelFormat("%-#6.3g");
   bar->UnconstrainedFontSizeOn();
-  bar->GetTitleTextProperty()->SetFontSize(16);
-  bar->GetLabelTextProperty()->SetFontSize(14);
+  bar->GetTitleTextProperty()->SetFontSize(SmallFont(options) + 2);
+  bar->GetLabelTextProperty()->SetFontSize(SmallFont(options));
   bar->GetTitleTextProperty()->ItalicOff();
   bar->GetLabelTextProperty()->ItalicOff();
   bar->GetTitleTextProperty()->ShadowOff();
   bar->GetLabelTextProperty()->ShadowOff();
   bar->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
-  bar->GetPositionCoordinate()->SetValue(0.90, 0.12);
+  bar->GetPositionCoordinate()->SetValue(0.87, 0.12);
   bar->SetWidth(0.08);
   bar->SetHeight(0.75);
   return bar;
@@ -251,8 +258,14 @@ void BuildOverview(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   for (const auto& line : scene.network) for (const auto& p : line) bounds.Add(p);
   for (const auto& t : scene.trajectories) for (const auto& p : t.world_p) bounds.Add(p);
   for (const auto& l : scene.labels) bounds.Add(l.world_p);
+  // The pipes are drawn below everything else (seen from above, the trajectories run inside
+  // them).
+  const double below = (bounds.Empty() ? 0.0 : bounds.Size().z()) + 5.0;
   for (const auto& line : scene.network) {
-    if (line.size() >= 2) renderer->AddActor(PolylineActor(line, nullptr, nullptr, kGrey, 7.0f));
+    if (line.size() < 2) continue;
+    auto pipe = PolylineActor(line, nullptr, nullptr, kGrey, 7.0f);
+    pipe->SetPosition(0.0, 0.0, -below);
+    renderer->AddActor(pipe);
   }
   const auto [lo, hi] = ErrorRange(scene);
   auto lut = ErrorLookupTable(lo, hi, hi / lo > 20.0);
@@ -260,7 +273,7 @@ void BuildOverview(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   for (const SceneLabel& label : scene.labels) {
     auto text = vtkSmartPointer<vtkTextActor>::New();
     text->SetInput(label.text.c_str());
-    text->GetTextProperty()->SetFontSize(14);
+    text->GetTextProperty()->SetFontSize(SmallFont(options));
     text->GetTextProperty()->SetColor(kLabel[0], kLabel[1], kLabel[2]);
     text->GetPositionCoordinate()->SetCoordinateSystemToWorld();
     text->GetPositionCoordinate()->SetValue(label.world_p.x(), label.world_p.y(), label.world_p.z());
@@ -268,9 +281,9 @@ void BuildOverview(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   }
   bool any_error = false;
   for (const auto& t : scene.trajectories) any_error = any_error || (t.colored_by_error && !t.error_m.empty());
-  if (any_error) renderer->AddActor2D(ColorBar(lut, "APE (m)"));
-  renderer->AddActor2D(Text(scene.title + "  -  network overview", 20, 12, options.height_px - 32.0, kWhite));
-  renderer->AddActor2D(Text(Legend(scene), 14, 12, 12, kWhite));
+  if (any_error) renderer->AddActor2D(ColorBar(lut, "APE (m)", options));
+  renderer->AddActor2D(Text(scene.title + "  -  network overview", TitleFont(options), 12, options.height_px - 1.6 * TitleFont(options), kWhite));
+  renderer->AddActor2D(Text(Legend(scene), SmallFont(options), 12, 12, kWhite));
 
   vtkCamera* camera = renderer->GetActiveCamera();
   camera->ParallelProjectionOn();
@@ -282,9 +295,9 @@ void BuildOverview(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   camera->SetViewUp(0.0, 1.0, 0.0);
   const double aspect = static_cast<double>(options.width_px) / options.height_px;
   // The colour bar takes the right 12 %, the title and legend a band at top and bottom.
-  camera->SetParallelScale(0.5 * std::max(size.y() * 1.25, size.x() / (0.82 * aspect)));
+  camera->SetParallelScale(0.5 * std::max(size.y() * 1.35, size.x() / (0.80 * aspect)));
   camera->SetFocalPoint(c.x() + 0.04 * size.x(), c.y(), c.z());
-  camera->SetPosition(c.x() + 0.04 * size.x(), c.y(), c.z() + size.norm() + 10.0);
+  camera->SetPosition(c.x() + 0.04 * size.x(), c.y(), c.z() + size.norm() + 20.0);
   renderer->ResetCameraClippingRange();
 }
 
@@ -342,7 +355,7 @@ std::vector<char> Thin(std::size_t n, std::size_t candidates, std::size_t max_po
 // --- map: the whole cloud, oblique ---------------------------------------------------------------
 
 void BuildMap(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
-  renderer->AddActor2D(Text(scene.title + "  -  map", 20, 12, options.height_px - 32.0, kWhite));
+  renderer->AddActor2D(Text(scene.title + "  -  map", TitleFont(options), 12, options.height_px - 1.6 * TitleFont(options), kWhite));
   if (scene.map_points.empty()) {
     NoMapYet(renderer, options);
     return;
@@ -351,10 +364,10 @@ void BuildMap(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& o
   const std::vector<char> keep = Thin(all.size(), all.size(), options.max_points, all);
   const CloudColoring coloring = ColorCloud(scene, options, keep);
   renderer->AddActor(CloudActor(scene.map_points, coloring.values, keep, coloring.lut, 2.0f));
-  renderer->AddActor2D(ColorBar(coloring.lut, coloring.title));
+  renderer->AddActor2D(ColorBar(coloring.lut, coloring.title, options));
   char caption[128];
   std::snprintf(caption, sizeof(caption), "%zu map points", scene.map_points.size());
-  renderer->AddActor2D(Text(caption, 14, 12, 12, kWhite));
+  renderer->AddActor2D(Text(caption, SmallFont(options), 12, 12, kWhite));
   Bounds bounds;
   for (const auto& p : scene.map_points) bounds.Add(p.cast<double>());
   const Eigen::Vector3d c = bounds.Center();
@@ -432,7 +445,7 @@ void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   char caption[192];
   std::snprintf(caption, sizeof(caption), "%s  -  inside the pipe at chainage %.1f m of %.1f m",
                 scene.title.c_str(), options.chainage_m, length);
-  renderer->AddActor2D(Text(caption, 20, 12, options.height_px - 32.0, kWhite));
+  renderer->AddActor2D(Text(caption, TitleFont(options), 12, options.height_px - 1.6 * TitleFont(options), kWhite));
   if (candidates == 0 && tiles.empty()) {
     NoMapYet(renderer, options);
     return;
@@ -442,11 +455,11 @@ void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
     const std::vector<char> keep = Thin(near.size(), candidates, options.max_points, near);
     const CloudColoring coloring = ColorCloud(scene, options, keep);
     renderer->AddActor(CloudActor(scene.map_points, coloring.values, keep, coloring.lut, 3.0f));
-    renderer->AddActor2D(ColorBar(coloring.lut, coloring.title));
+    renderer->AddActor2D(ColorBar(coloring.lut, coloring.title, options));
   }
   const auto [lo, hi] = ErrorRange(scene);
   AddTrajectories(renderer, scene, ErrorLookupTable(lo, hi, hi / lo > 20.0));
-  renderer->AddActor2D(Text(Legend(scene), 14, 12, 12, kWhite));
+  renderer->AddActor2D(Text(Legend(scene), SmallFont(options), 12, 12, kWhite));
 }
 
 // --- plots like EVO's -------------------------------------------------------------------------
@@ -537,7 +550,7 @@ void BuildApePlot(vtkRenderWindow* window, vtkRenderer* base, const RunScene& sc
   base->SetViewport(0.0, 0.94, 1.0, 1.0);
   base->SetBackground(1.0, 1.0, 1.0);
   const double black[3] = {0.1, 0.1, 0.1};
-  base->AddActor2D(Text(scene.title + "  -  absolute position error", 18, 0.01, 0.25, black, true));
+  base->AddActor2D(Text(scene.title + "  -  absolute position error", TitleFont(options), 0.01, 0.25, black, true));
   std::vector<const SceneTrajectory*> with_error;
   for (const auto& t : scene.trajectories) if (!t.error_m.empty()) with_error.push_back(&t);
   if (with_error.empty()) {
@@ -552,11 +565,37 @@ void BuildApePlot(vtkRenderWindow* window, vtkRenderer* base, const RunScene& sc
   AddChart(window, time_vp, LineChart(scene, false, &plotted));
   auto chainage = LineChart(scene, true, &plotted);
   if (plotted > 0) AddChart(window, chainage_vp, chainage);
-  for (std::size_t i = 0; i < std::min<std::size_t>(2, with_error.size()); ++i) {
-    const double vp[4] = {0.5 * i, 0.0, 0.5 * (i + 1), 0.47};
+  const std::size_t histograms = std::min<std::size_t>(2, with_error.size());
+  const double cell = 1.0 / static_cast<double>(histograms + 1);
+  for (std::size_t i = 0; i < histograms; ++i) {
+    const double vp[4] = {cell * i, 0.0, cell * (i + 1), 0.47};
     AddChart(window, vp, Histogram(*with_error[i], static_cast<int>(i)));
   }
-  (void)options;
+  // The figures beside the pictures, like the paper's table 2.
+  std::string table = "APE (m)          rmse     mean   median      std      max\n";
+  for (const SceneTrajectory* t : with_error) {
+    std::vector<double> e = t->error_m;
+    std::sort(e.begin(), e.end());
+    double sum = 0.0, sum2 = 0.0;
+    for (double v : e) sum += v, sum2 += v * v;
+    const double n = static_cast<double>(e.size());
+    const double mean = sum / n;
+    const double median = e.size() % 2 ? e[e.size() / 2] : 0.5 * (e[e.size() / 2 - 1] + e[e.size() / 2]);
+    char row[200];
+    std::snprintf(row, sizeof(row), "%-14.14s %8.4g %8.4g %8.4g %8.4g %8.4g\n", t->name.c_str(),
+                  std::sqrt(sum2 / n), mean, median, std::sqrt(std::max(0.0, sum2 / n - mean * mean)),
+                  e.back());
+    table += row;
+  }
+  table += "(over the poses plotted)";
+  vtkNew<vtkRenderer> stats;
+  stats->SetViewport(cell * histograms, 0.0, 1.0, 0.47);
+  stats->SetBackground(1.0, 1.0, 1.0);
+  auto text = Text(table, TitleFont(options), 0.04, 0.5, black, true);
+  text->GetTextProperty()->SetFontFamilyToCourier();
+  text->GetTextProperty()->SetVerticalJustificationToCentered();
+  stats->AddActor2D(text);
+  window->AddRenderer(stats);
 }
 
 Image ReadBack(vtkRenderWindow* window, int width, int height) {

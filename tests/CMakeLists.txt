@@ -13,4 +13,5 @@ endfunction()
 
 add_subdirectory(engine)
 add_subdirectory(sim)
+add_subdirectory(render)
 add_subdirectory(app)

@@ -1,0 +1,180 @@
+// GLB tiles and the 3D Tiles tileset: read back with assimp (an independent reader), every tile
+// inside its bounding volume, the tiles together covering the map.
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "golden_scene.h"
+#include "mesh_tiles.h"
+
+namespace pipeslam {
+namespace {
+
+// The golden pipe's wall cut into 5 m tiles along x and y, as the surface mesher would.
+std::vector<SceneMesh> CutIntoTiles(const SceneMesh& mesh, double tile_m) {
+  std::map<std::array<int, 3>, SceneMesh> tiles;
+  std::map<std::array<int, 3>, std::map<std::uint32_t, std::uint32_t>> remap;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3f c = (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3.0f;
+    const std::array<int, 3> key = {static_cast<int>(std::floor(c.x() / tile_m)),
+                                    static_cast<int>(std::floor(c.y() / tile_m)),
+                                    static_cast<int>(std::floor(c.z() / tile_m))};
+    SceneMesh& tile = tiles[key];
+    tile.name = "tile_" + std::to_string(key[0]) + "_" + std::to_string(key[1]) + "_" + std::to_string(key[2]);
+    std::array<std::uint32_t, 3> local{};
+    for (int k = 0; k < 3; ++k) {
+      auto [it, added] = remap[key].emplace(t[k], static_cast<std::uint32_t>(tile.vertices.size()));
+      if (added) tile.vertices.push_back(mesh.vertices[t[k]]);
+      local[k] = it->second;
+    }
+    tile.triangles.push_back(local);
+  }
+  std::vector<SceneMesh> out;
+  for (auto& [key, tile] : tiles) out.push_back(std::move(tile));
+  return out;
+}
+
+struct Box {
+  Eigen::Vector3d center, half;
+  bool Contains(const Eigen::Vector3d& p, double margin) const {
+    return ((p - center).cwiseAbs() - half).maxCoeff() <= margin;
+  }
+};
+
+Box ReadBox(const nlohmann::json& volume) {
+  const auto& b = volume.at("box");
+  EXPECT_EQ(b.size(), 12u);
+  // Axis-aligned boxes: the half-axes are diagonal.
+  EXPECT_EQ(b[4].get<double>(), 0.0);
+  EXPECT_EQ(b[5].get<double>(), 0.0);
+  return {Eigen::Vector3d(b[0].get<double>(), b[1].get<double>(), b[2].get<double>()),
+          Eigen::Vector3d(b[3].get<double>(), b[7].get<double>(), b[11].get<double>())};
+}
+
+// assimp's view of a GLB, back in the world's z-up frame.
+std::vector<Eigen::Vector3d> ReadGlbVertices(const std::filesystem::path& path, std::size_t* faces) {
+  Assimp::Importer importer;
+  const aiScene* scene = importer.ReadFile(path.string(), 0);
+  EXPECT_NE(scene, nullptr) << path << ": " << importer.GetErrorString();
+  std::vector<Eigen::Vector3d> vertices;
+  *faces = 0;
+  if (!scene) return vertices;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* mesh = scene->mMeshes[m];
+    EXPECT_TRUE(mesh->HasNormals());
+    *faces += mesh->mNumFaces;
+    for (unsigned i = 0; i < mesh->mNumVertices; ++i) {
+      const aiVector3D& v = mesh->mVertices[i];
+      vertices.emplace_back(v.x, -v.z, v.y);  // glTF y-up -> z-up
+    }
+  }
+  return vertices;
+}
+
+TEST(MeshTiles, GlbReadsBackWithAssimp) {
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_glb_test";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const SceneMesh mesh = testing::MakeGoldenScene(true).mesh_tiles[0];
+  const std::string glb = EncodeGlb(mesh);
+  EXPECT_EQ(glb.size() % 4, 0u);
+  EXPECT_EQ(glb.substr(0, 4), "glTF");
+  std::ofstream(dir / "wall.glb", std::ios::binary) << glb;
+  std::size_t faces = 0;
+  const auto vertices = ReadGlbVertices(dir / "wall.glb", &faces);
+  ASSERT_EQ(vertices.size(), mesh.vertices.size());
+  EXPECT_EQ(faces, mesh.triangles.size());
+  for (std::size_t i = 0; i < vertices.size(); i += 97) {
+    EXPECT_LT((vertices[i] - mesh.vertices[i].cast<double>()).norm(), 1e-5) << i;
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(MeshTiles, TilesetBoundsEveryTileAndCoversTheMap) {
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_tileset_test";
+  std::filesystem::remove_all(dir);
+  const RunScene scene = testing::MakeGoldenScene(true);
+  const std::vector<SceneMesh> tiles = CutIntoTiles(scene.mesh_tiles[0], 5.0);
+  ASSERT_GE(tiles.size(), 5u);
+  const TilesetSummary summary = WriteTileset(tiles, dir);
+  EXPECT_EQ(summary.tiles, tiles.size());
+  EXPECT_EQ(summary.triangles, scene.mesh_tiles[0].triangles.size());
+  EXPECT_GT(summary.coarse_triangles, 0u);
+  EXPECT_LT(summary.coarse_triangles, summary.triangles);
+
+  std::ifstream in(dir / "tileset.json");
+  const auto tileset = nlohmann::json::parse(in);
+  EXPECT_EQ(tileset["asset"]["version"], "1.1");
+  const auto& root = tileset["root"];
+  EXPECT_EQ(root["content"]["uri"], "coarse.glb");
+  EXPECT_EQ(root["refine"], "REPLACE");
+  EXPECT_GT(tileset["geometricError"].get<double>(), root["geometricError"].get<double>());
+  const Box root_box = ReadBox(root["boundingVolume"]);
+  std::size_t faces = 0;
+  for (const auto& v : ReadGlbVertices(dir / "coarse.glb", &faces)) EXPECT_TRUE(root_box.Contains(v, 1e-4));
+  EXPECT_EQ(faces, summary.coarse_triangles);
+
+  ASSERT_EQ(root["children"].size(), tiles.size());
+  std::vector<Box> boxes;
+  std::size_t all_faces = 0;
+  for (const auto& child : root["children"]) {
+    EXPECT_EQ(child["geometricError"].get<double>(), 0.0);
+    const Box box = ReadBox(child["boundingVolume"]);
+    for (int k = 0; k < 3; ++k) EXPECT_LE(std::abs(box.center[k] - root_box.center[k]) + box.half[k], root_box.half[k] + 1e-4);
+    const auto vertices = ReadGlbVertices(dir / child["content"]["uri"].get<std::string>(), &faces);
+    all_faces += faces;
+    ASSERT_FALSE(vertices.empty());
+    for (const auto& v : vertices) ASSERT_TRUE(box.Contains(v, 1e-4)) << child["content"]["uri"];
+    boxes.push_back(box);
+  }
+  EXPECT_EQ(all_faces, summary.triangles);
+  // Every map point (the wall with 2 cm noise) is inside some tile's box, within the noise.
+  std::size_t covered = 0;
+  for (const auto& p : scene.map_points) {
+    for (const Box& b : boxes) {
+      if (b.Contains(p.cast<double>(), 0.08)) {
+        ++covered;
+        break;
+      }
+    }
+  }
+  EXPECT_EQ(covered, scene.map_points.size());
+  std::filesystem::remove_all(dir);
+}
+
+TEST(MeshTiles, EmptyMeshWritesAnEmptyTileset) {
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_tileset_empty";
+  std::filesystem::remove_all(dir);
+  const TilesetSummary summary = WriteTileset({}, dir);
+  EXPECT_EQ(summary.tiles, 0u);
+  std::ifstream in(dir / "tileset.json");
+  const auto tileset = nlohmann::json::parse(in);
+  EXPECT_FALSE(tileset["root"].contains("content"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "coarse.glb"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(MeshTiles, VertexClusteringDropsDegenerateTriangles) {
+  const SceneMesh mesh = testing::MakeGoldenScene(true).mesh_tiles[0];
+  const SceneMesh coarse = ClusterVertices({mesh}, 0.3);
+  EXPECT_LT(coarse.vertices.size(), mesh.vertices.size());
+  EXPECT_GT(coarse.triangles.size(), 0u);
+  for (const auto& t : coarse.triangles) {
+    EXPECT_TRUE(t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
+    for (auto k : t) EXPECT_LT(k, coarse.vertices.size());
+  }
+  // The clustered wall stays on the pipe: every vertex within a cell of the 0.5 m radius.
+  for (const auto& v : coarse.vertices) {
+    if (v.x() > 0.5 && v.x() < 11.5) {
+      EXPECT_NEAR(std::hypot(v.y(), v.z()), 0.5, 0.3);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace pipeslam

@@ -1,0 +1,203 @@
+// Rendering regression tests: each view of a fixed analytic scene against a golden PNG under
+// tests/render/golden. Tolerance: a pixel differs when a channel is off by more than 24 of 255;
+// at most 1 % of the pixels may differ (llvmpipe is deterministic on one machine; the margin
+// covers another CPU's vector width). A failing comparison writes the actual image and a diff
+// image (differing pixels red) to PIPESLAM_ARTIFACTS_DIR. Goldens are rewritten only on
+// purpose: `cmake --build build/release --target update-goldens`.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "golden_scene.h"
+#include "image.h"
+#include "views.h"
+
+namespace pipeslam {
+namespace {
+
+constexpr int kChannelThreshold = 24;
+constexpr double kMaxDifferingShare = 0.01;
+
+const std::filesystem::path kGoldenDir = std::filesystem::path(PIPESLAM_SOURCE_DIR) / "tests/render/golden";
+const std::filesystem::path kArtifacts = PIPESLAM_ARTIFACTS_DIR;
+
+class Render : public ::testing::Test {
+ protected:
+  // The product path must never need X: every test renders with DISPLAY unset.
+  void SetUp() override { unsetenv("DISPLAY"); }
+};
+
+void ExpectMatchesGolden(const Image& actual, const std::string& name) {
+  const auto golden_path = kGoldenDir / (name + ".png");
+  if (std::getenv("PIPESLAM_UPDATE_GOLDENS")) {
+    WritePng(actual, golden_path);
+    std::printf("golden rewritten: %s\n", golden_path.c_str());
+    return;
+  }
+  ASSERT_TRUE(std::filesystem::exists(golden_path)) << golden_path << " missing; run the update-goldens target";
+  const Image golden = ReadPng(golden_path);
+  const ImageComparison c = CompareImages(actual, golden, kChannelThreshold);
+  const bool ok = c.same_size && c.differing_share <= kMaxDifferingShare;
+  if (!ok) {
+    std::filesystem::create_directories(kArtifacts);
+    WritePng(actual, kArtifacts / (name + "_actual.png"));
+    if (c.same_size) WritePng(c.diff, kArtifacts / (name + "_diff.png"));
+  }
+  EXPECT_TRUE(c.same_size) << name << ": " << actual.width << "x" << actual.height << " vs golden "
+                           << golden.width << "x" << golden.height;
+  EXPECT_LE(c.differing_share, kMaxDifferingShare)
+      << name << ": " << 100.0 * c.differing_share << " % of pixels differ (max channel difference "
+      << c.max_channel_difference << "); actual and diff in " << kArtifacts;
+}
+
+ViewOptions Options(ViewKind kind) {
+  ViewOptions o;
+  o.kind = kind;
+  o.width_px = 480;
+  o.height_px = 270;
+  return o;
+}
+
+// Share of pixels that are not the background: a picture that draws nothing fails here even
+// if its golden were wrong too.
+const std::uint8_t kDark[3] = {20, 23, 31};  // the 3D views' background
+const std::uint8_t kWhite[3] = {255, 255, 255};  // the plots'
+
+double DrawnShare(const Image& image, const std::uint8_t* bg = kDark) {
+  std::size_t drawn = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      const std::uint8_t* p = image.Pixel(x, y);
+      drawn += std::abs(p[0] - bg[0]) + std::abs(p[1] - bg[1]) + std::abs(p[2] - bg[2]) > 30;
+    }
+  }
+  return static_cast<double>(drawn) / (image.width * image.height);
+}
+
+// Pixels where red clearly dominates, and where blue does: the error colour bar's two ends.
+std::pair<int, int> RedAndBlue(const Image& image) {
+  int red = 0, blue = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      const std::uint8_t* p = image.Pixel(x, y);
+      red += p[0] > 180 && p[1] < 80 && p[2] < 80;
+      blue += p[2] > 180 && p[0] < 80 && p[1] < 120;
+    }
+  }
+  return {red, blue};
+}
+
+TEST_F(Render, OverviewMatchesGolden) {
+  ASSERT_EQ(std::getenv("DISPLAY"), nullptr);
+  const Image image = RenderView(testing::MakeGoldenScene(true), Options(ViewKind::kOverview));
+  EXPECT_EQ(image.width, 480);
+  EXPECT_EQ(image.height, 270);
+  EXPECT_GT(DrawnShare(image), 0.02);
+  const auto [red, blue] = RedAndBlue(image);
+  EXPECT_GT(red, 20);  // the estimate's large error at the far end, and the colour bar
+  EXPECT_GT(blue, 20);
+  ExpectMatchesGolden(image, "overview");
+}
+
+TEST_F(Render, InteriorOnTheStraightAndInTheBendMatchGoldens) {
+  const RunScene scene = testing::MakeGoldenScene(true);
+  ViewOptions o = Options(ViewKind::kInterior);
+  o.chainage_m = 4.0;
+  const Image straight = RenderView(scene, o);
+  EXPECT_GT(DrawnShare(straight), 0.5);  // inside a pipe the wall fills the picture
+  ExpectMatchesGolden(straight, "interior_straight");
+  o.chainage_m = 13.0;
+  ExpectMatchesGolden(RenderView(scene, o), "interior_bend");
+}
+
+TEST_F(Render, MapBySurfaceDistanceAndByHeightMatchGoldens) {
+  const RunScene scene = testing::MakeGoldenScene(true);
+  ViewOptions o = Options(ViewKind::kMap);
+  const Image distance = RenderView(scene, o);
+  EXPECT_GT(DrawnShare(distance), 0.05);
+  ExpectMatchesGolden(distance, "map_distance");
+  o.coloring = MapColoring::kHeight;
+  const Image height = RenderView(scene, o);
+  EXPECT_GT(CompareImages(height, distance, kChannelThreshold).differing_share, 0.02);
+  ExpectMatchesGolden(height, "map_height");
+}
+
+TEST_F(Render, ApePlotMatchesGolden) {
+  ViewOptions o = Options(ViewKind::kApePlot);
+  o.width_px = 800;
+  o.height_px = 450;
+  const Image image = RenderView(testing::MakeGoldenScene(false), o);
+  EXPECT_GT(DrawnShare(image, kWhite), 0.02);
+  ExpectMatchesGolden(image, "ape_plot");
+}
+
+TEST_F(Render, EmptyMapSaysSoInsteadOfFailing) {
+  const RunScene scene = testing::MakeGoldenScene(false);
+  const Image map = RenderView(scene, Options(ViewKind::kMap));
+  ExpectMatchesGolden(map, "map_empty");
+  ViewOptions o = Options(ViewKind::kInterior);
+  o.chainage_m = 4.0;
+  const Image interior = RenderView(scene, o);
+  ExpectMatchesGolden(interior, "interior_empty");
+  // "no map yet" is written across the middle of the picture.
+  int bright = 0;
+  for (int x = 0; x < interior.width; ++x) bright += interior.Pixel(x, interior.height / 2)[0] > 120;
+  EXPECT_GT(bright, 10);
+}
+
+TEST_F(Render, BadRequestsAreRefusedWithAReason) {
+  const RunScene scene = testing::MakeGoldenScene(true);
+  ViewOptions o = Options(ViewKind::kInterior);
+  o.chainage_m = 500.0;
+  try {
+    RenderView(scene, o);
+    FAIL() << "chainage off the route was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("off the route"), std::string::npos) << e.what();
+  }
+  o = Options(ViewKind::kOverview);
+  o.width_px = 0;
+  EXPECT_THROW(RenderView(scene, o), std::runtime_error);
+  EXPECT_EQ(ParseViewKind("sideways"), std::nullopt);
+  EXPECT_EQ(ParseViewKind("ape-plot"), ViewKind::kApePlot);
+}
+
+TEST(Image, PngRoundTripAndComparison) {
+  Image a;
+  a.width = 40;
+  a.height = 30;
+  a.rgb.resize(40 * 30 * 3);
+  for (std::size_t i = 0; i < a.rgb.size(); ++i) a.rgb[i] = static_cast<std::uint8_t>(i * 7);
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_image_test";
+  std::filesystem::remove_all(dir);
+  WritePng(a, dir / "a.png");
+  const Image b = ReadPng(dir / "a.png");
+  ASSERT_EQ(b.width, 40);
+  ASSERT_EQ(b.height, 30);
+  EXPECT_EQ(a.rgb, b.rgb);
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), {}), 1);  // no temp left
+  EXPECT_DOUBLE_EQ(CompareImages(a, b, 0).differing_share, 0.0);
+  Image c = a;
+  for (int x = 0; x < 12; ++x) c.Pixel(x, 5)[1] ^= 0x80;  // 12 of 1200 pixels
+  const ImageComparison diff = CompareImages(c, a, 24);
+  EXPECT_NEAR(diff.differing_share, 0.01, 1e-12);
+  EXPECT_EQ(diff.diff.Pixel(3, 5)[0], 255);
+  EXPECT_EQ(diff.diff.Pixel(3, 5)[1], 0);
+  Image small = a;
+  small.width = 20;
+  EXPECT_FALSE(CompareImages(small, a, 24).same_size);
+  std::ofstream(dir / "junk.png") << "this is not a png";
+  try {
+    ReadPng(dir / "junk.png");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("junk.png: not a PNG"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(ReadPng(dir / "missing.png"), std::runtime_error);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace pipeslam
