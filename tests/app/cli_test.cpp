@@ -15,8 +15,9 @@ struct Result {
   std::string out;  // stdout and stderr
 };
 
-Result Pipeslam(const std::string& args) {
-  const std::string command = std::string(PIPESLAM_BINARY) + " " + args + " 2>&1";
+Result Pipeslam(const std::string& args, bool no_display = false) {
+  const std::string command =
+      std::string(no_display ? "env -u DISPLAY " : "") + PIPESLAM_BINARY + " " + args + " 2>&1";
   Result r;
   FILE* p = popen(command.c_str(), "r");
   std::array<char, 4096> buf;
@@ -90,6 +91,11 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
   const Result self = Pipeslam("eval --json " + (out / "truth/leader.tum").string() + " " +
                                (out / "truth/leader.tum").string());
   EXPECT_EQ(nlohmann::json::parse(self.out)["ape"]["max"].get<double>(), 0.0);
+  // No map in a `simulate` folder: the map view says so rather than failing.
+  const Result snap = Pipeslam("snapshot " + out.string() + " --view map --size 320x180 --out " +
+                               (out / "map.png").string(), true);
+  EXPECT_EQ(snap.code, 0) << snap.out;
+  EXPECT_TRUE(std::filesystem::exists(out / "map.png"));
   const Result replay = Pipeslam("replay " + out.string());
   EXPECT_EQ(replay.code, 0) << replay.out;
   EXPECT_NE(replay.out.find("identical"), std::string::npos);
@@ -102,7 +108,8 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
 
 TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   const auto out = Temp("run_room");
-  const Result r = Pipeslam("run --world room --quiet --json --out " + out.string());
+  // No display: the pictures are rendered offscreen (OSMesa).
+  const Result r = Pipeslam("run --world room --quiet --json --out " + out.string(), true);
   ASSERT_EQ(r.code, 0) << r.out;
   const auto report = nlohmann::json::parse(r.out);
   for (const char* m : {"cooperative", "cooperative_leader", "cooperative_follower", "baseline",
@@ -129,10 +136,45 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   for (const auto& f : manifest["files"]) files.insert(f["path"].get<std::string>());
   for (const char* f : {"report.json", "cooperative/leader.tum", "cooperative/follower.tum",
                         "cooperative/leader_online.tum", "baseline/robot.tum", "map/cloud.pcd",
-                        "map/cloud.ply", "map/octomap.bt", "icp/leader.tum"}) {
+                        "map/cloud.ply", "map/octomap.bt", "icp/leader.tum", "images/overview.png",
+                        "images/map.png", "images/ape.png", "tiles/tileset.json", "tiles/coarse.glb",
+                        "live/latest.json"}) {
     EXPECT_TRUE(files.count(f)) << f;
     EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
   }
+  EXPECT_GT(report["timing"]["cooperative_live_frames"]["frames"].get<int>(), 2);
+  EXPECT_GT(report["timing"]["render"]["tiles"]["tiles"].get<int>(), 3);
+
+  // Snapshots of the finished run, with DISPLAY unset.
+  const auto png = out / "snap.png";
+  Result snap = Pipeslam("snapshot " + out.string() + " --view interior --chainage 10 --size 320x200 --json --out " + png.string(), true);
+  ASSERT_EQ(snap.code, 0) << snap.out;
+  EXPECT_EQ(nlohmann::json::parse(snap.out)["width"], 320);
+  EXPECT_GT(std::filesystem::file_size(png), 1000u);
+  snap = Pipeslam("snapshot " + out.string() + " --view ape-plot --out " + png.string(), true);
+  EXPECT_EQ(snap.code, 0) << snap.out;
+  // Refusals name the problem and write nothing.
+  const auto none = out / "none.png";
+  snap = Pipeslam("snapshot " + out.string() + " --view sideways --out " + none.string(), true);
+  EXPECT_EQ(snap.code, 1);
+  EXPECT_NE(snap.out.find("--view 'sideways'"), std::string::npos) << snap.out;
+  snap = Pipeslam("snapshot " + out.string() + " --view interior --chainage 9999 --out " + none.string(), true);
+  EXPECT_EQ(snap.code, 1);
+  EXPECT_NE(snap.out.find("off the route"), std::string::npos) << snap.out;
+  snap = Pipeslam("snapshot " + out.string() + " --size 10x10000 --out " + none.string(), true);
+  EXPECT_EQ(snap.code, 1);
+  EXPECT_NE(snap.out.find("--size '10x10000'"), std::string::npos) << snap.out;
+  snap = Pipeslam("snapshot /nonexistent/run --out " + none.string(), true);
+  EXPECT_EQ(snap.code, 1);
+  EXPECT_NE(snap.out.find("/nonexistent/run: not a folder"), std::string::npos) << snap.out;
+  EXPECT_FALSE(std::filesystem::exists(none));
+  // `render` rewrites the standard set and keeps the manifest whole.
+  const Result render = Pipeslam("render " + out.string() + " --no-tiles --size 640x360", true);
+  EXPECT_EQ(render.code, 0) << render.out;
+  std::ifstream again(out / "manifest.json");
+  const auto manifest2 = nlohmann::json::parse(again);
+  EXPECT_EQ(manifest2["files"].size(), manifest["files"].size());
+  EXPECT_EQ(manifest2["seed"], manifest["seed"]);
   std::filesystem::remove_all(out);
 }
 
