@@ -1,5 +1,6 @@
 #include <chrono>
 #include <cmath>
+#include <unistd.h>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -10,7 +11,10 @@
 #include "eval/trajectory_metrics.h"
 #include "geometry/world_geometry.h"
 #include "mission_runner.h"
+#include "mesh_tiles.h"
 #include "replay.h"
+#include "run_scene_loader.h"
+#include "views.h"
 #include "sensors/lidar_sensor.h"
 #include "world/world_loader.h"
 #include "world_info.h"
@@ -137,19 +141,72 @@ int BenchEstimator(const CliArgs& cli) {
   return 0;
 }
 
+// The renderer on a finished run folder: the network overview at 1920x1080 (OSMesa context,
+// VTK scene set-up, render, read-back; target 3 s) and the GLB tiles of its surface mesh
+// (target 60 s for kunming). Reading the run's files is timed apart: it is I/O, not rendering.
+int BenchRender(const CliArgs& cli) {
+  if (cli.Positional().size() != 2) cli.Fail("render needs a run folder (from run)");
+  const std::filesystem::path root = cli.Positional()[1];
+  auto seconds = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
+  auto t = std::chrono::steady_clock::now();
+  SceneRequest trajectories_only;
+  trajectories_only.map = trajectories_only.mesh = false;
+  const RunScene scene = LoadRunScene(root, trajectories_only);
+  const double load_s = seconds(t);
+  ViewOptions overview;
+  overview.width_px = 1920;
+  overview.height_px = 1080;
+  std::vector<double> overview_s;
+  for (int i = 0; i < 3; ++i) {
+    t = std::chrono::steady_clock::now();
+    const Image image = RenderView(scene, overview);
+    overview_s.push_back(seconds(t));
+    if (image.width != 1920) throw std::logic_error("overview has the wrong size");
+  }
+  t = std::chrono::steady_clock::now();
+  SceneRequest mesh_only;
+  mesh_only.map = false;
+  const RunScene with_mesh = LoadRunScene(root, mesh_only);
+  const double mesh_load_s = seconds(t);
+  const auto out = std::filesystem::temp_directory_path() / ("pipeslam_bench_tiles_" + std::to_string(getpid()));
+  t = std::chrono::steady_clock::now();
+  const TilesetSummary tiles = WriteTileset(with_mesh.mesh_tiles, out);
+  const double tiles_s = seconds(t);
+  std::filesystem::remove_all(out);
+  std::size_t points = 0;
+  for (const auto& tr : scene.trajectories) points += tr.world_p.size();
+  const nlohmann::json report = {
+      {"run", root.string()}, {"load_s", load_s}, {"trajectory_points", points},
+      {"overview_1920x1080_s", overview_s}, {"mesh_load_s", mesh_load_s}, {"tiles_s", tiles_s},
+      {"tiles", tiles.tiles}, {"triangles", tiles.triangles}, {"coarse_triangles", tiles.coarse_triangles},
+      {"tile_bytes", tiles.bytes}};
+  if (cli.Flag("json")) {
+    std::cout << report.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("run folder read in %.2f s (%zu trajectory points drawn)\n", load_s, points);
+  std::printf("overview 1920x1080 incl. scene set-up: %.2f s first, %.2f s, %.2f s (target 3 s)\n",
+              overview_s[0], overview_s[1], overview_s[2]);
+  std::printf("mesh tiles: read in %.2f s; %zu GLB tiles, %zu triangles (coarse level %zu), %.1f MB "
+              "written in %.2f s (target 60 s)\n",
+              mesh_load_s, tiles.tiles, tiles.triangles, tiles.coarse_triangles, tiles.bytes / 1e6, tiles_s);
+  return 0;
+}
+
 }  // namespace
 
 int BenchCommand(const std::vector<std::string>& args) {
   const CliArgs cli("bench", args, {"world", "seed", "sweeps"}, {"no-lidar", "json"});
-  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast or estimator");
+  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast, estimator or render");
   const std::string target = cli.Positional()[0];
-  if (target != "estimator" && cli.Positional().size() != 1) {
+  if (target != "estimator" && target != "render" && cli.Positional().size() != 1) {
     cli.Fail("'" + target + "' takes no folder argument");
   }
   if (target == "sim") return BenchSim(cli);
   if (target == "raycast") return BenchRaycast(cli);
   if (target == "estimator") return BenchEstimator(cli);
-  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator)");
+  if (target == "render") return BenchRender(cli);
+  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator, render)");
 }
 
 }  // namespace pipeslam

@@ -1,6 +1,7 @@
 #include "run_scene_loader.h"
 
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -38,19 +39,39 @@ void AddRoute(const RoutePath& path, RunScene& scene) {
 }
 
 // An estimate with its APE per pose against the truth (nearest stamp within 0.01 s, as evo).
-void AddTrajectory(const std::filesystem::path& run_dir, const std::string& estimate_file,
+// Each TUM file is read once (ground truth is large).
+class TumCache {
+ public:
+  explicit TumCache(std::filesystem::path run_dir) : run_dir_(std::move(run_dir)) {}
+  const std::vector<StampedPose>* Get(const std::string& file) {
+    if (file.empty()) return nullptr;
+    auto it = cache_.find(file);
+    if (it == cache_.end()) {
+      std::vector<StampedPose> poses;
+      if (std::filesystem::exists(run_dir_ / file)) poses = ReadTum(run_dir_ / file);
+      it = cache_.emplace(file, std::move(poses)).first;
+    }
+    return it->second.empty() ? nullptr : &it->second;
+  }
+
+ private:
+  std::filesystem::path run_dir_;
+  std::map<std::string, std::vector<StampedPose>> cache_;
+};
+
+void AddTrajectory(TumCache& files, const std::string& estimate_file,
                    const std::string& truth_file, const std::string& name, float width_px,
                    const RoutePath& path, const SceneRequest& request, RunScene& scene) {
-  if (!std::filesystem::exists(run_dir / estimate_file)) return;
-  const std::vector<StampedPose> estimate = ReadTum(run_dir / estimate_file);
+  const std::vector<StampedPose>* estimate_poses = files.Get(estimate_file);
+  if (!estimate_poses) return;
+  const std::vector<StampedPose>& estimate = *estimate_poses;
   SceneTrajectory t;
   t.name = name;
   t.line_width_px = width_px;
-  std::vector<StampedPose> truth;
-  if (!truth_file.empty() && std::filesystem::exists(run_dir / truth_file)) truth = ReadTum(run_dir / truth_file);
+  const std::vector<StampedPose>* truth = files.Get(truth_file);
   std::vector<StampedPose> shown = estimate, reference;
-  if (!truth.empty()) {
-    const Association a = Associate(truth, estimate);
+  if (truth) {
+    const Association a = Associate(*truth, estimate);
     if (!a.estimate.empty()) {
       shown = a.estimate;
       reference = a.reference;
@@ -66,7 +87,10 @@ void AddTrajectory(const std::filesystem::path& run_dir, const std::string& esti
     const Eigen::Vector3d on_route = reference.empty() ? p : reference[i].pose.world_p_body;
     hint = path.Project(on_route, hint, 200.0);
     t.chainage_m.push_back(hint);
-    if (!reference.empty()) t.error_m.push_back((p - reference[i].pose.world_p_body).norm());
+    if (!reference.empty()) {
+      t.error_m.push_back((p - reference[i].pose.world_p_body).norm());
+      t.truth_p.push_back(reference[i].pose.world_p_body);
+    }
   }
   scene.trajectories.push_back(std::move(t));
 }
@@ -93,11 +117,17 @@ RunScene LoadRunScene(const std::filesystem::path& run_dir, const SceneRequest& 
   AddNetwork(world, scene);
   const RoutePath path = geometry ? geometry->path : RoutePath::FromWorld(world);
   AddRoute(path, scene);
-  AddTrajectory(run_dir, "truth/leader.tum", "", "ground truth (Leader)", 1.5f, path, request, scene);
-  AddTrajectory(run_dir, "baseline/robot.tum", "truth/baseline.tum", "baseline (IMU + odometry)", 2.0f,
+  TumCache files(run_dir);
+  AddTrajectory(files, "truth/leader.tum", "", "ground truth (Leader)", 1.5f, path, request, scene);
+  AddTrajectory(files, "baseline/robot.tum", "truth/baseline.tum", "baseline (IMU + odometry)", 2.0f,
                 path, request, scene);
-  AddTrajectory(run_dir, "cooperative/leader.tum", "truth/leader.tum", "cooperative Leader", 4.0f,
+  AddTrajectory(files, "cooperative/leader.tum", "truth/leader.tum", "cooperative Leader", 4.0f,
                 path, request, scene);
+  // The map is the Leader's sweeps placed with the cooperative estimate.
+  if (!scene.trajectories.empty() && scene.trajectories.back().name == "cooperative Leader" &&
+      !scene.trajectories.back().truth_p.empty()) {
+    scene.map_trajectory = static_cast<int>(scene.trajectories.size()) - 1;
+  }
 
   if (request.map && std::filesystem::exists(run_dir / "map/cloud.ply")) {
     PlyMesh cloud = ReadPly(run_dir / "map/cloud.ply");

@@ -22,6 +22,7 @@ struct SceneTrajectory {
   std::vector<Eigen::Vector3d> world_p;
   std::vector<double> chainage_m;  // along the route, for plots; may be empty
   std::vector<double> error_m;
+  std::vector<Eigen::Vector3d> truth_p;  // the associated true positions; may be empty
   bool colored_by_error = false;
   float line_width_px = 2.0f;
 };
@@ -47,6 +48,9 @@ struct RunScene {
   std::vector<SceneLabel> labels;                     // openings and junctions
   std::vector<SceneRouteSample> route;
   std::vector<SceneTrajectory> trajectories;          // drawn in this order
+  // The trajectory the map was projected with (index into trajectories, -1: none). The map
+  // lies in that estimate's frame, so the interior camera rides on it, not on the truth.
+  int map_trajectory = -1;
   std::vector<Eigen::Vector3f> map_points;
   std::vector<float> map_surface_distance_m;          // per map point; may be empty
   std::vector<SceneMesh> mesh_tiles;

@@ -2,7 +2,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <charconv>
 #include <fstream>
+#include <iterator>
+#include <string_view>
 #include <sstream>
 #include <stdexcept>
 
@@ -25,40 +28,55 @@ std::vector<StampedPose> DropStationaryRepeats(const std::vector<StampedPose>& p
 }
 
 std::vector<StampedPose> ReadTum(const std::filesystem::path& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path.string() + ": cannot open for reading");
+  // Whole file, then std::from_chars: ground truth at 100 Hz over a 4 km mission is 60 MB, which
+  // a stream per line parses ten times slower.
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::vector<StampedPose> poses;
-  std::string line;
   int line_no = 0;
-  while (std::getline(in, line)) {
+  std::size_t at = 0;
+  while (at < text.size()) {
+    std::size_t end = text.find('\n', at);
+    if (end == std::string::npos) end = text.size();
     ++line_no;
-    const auto first = line.find_first_not_of(" \t\r");
-    if (first == std::string::npos || line[first] == '#') continue;
-    std::istringstream row(line);
+    const char* p = text.data() + at;
+    const char* const line_end = text.data() + end;
+    const std::string_view line(p, static_cast<std::size_t>(line_end - p));
+    at = end + 1;
+    auto skip_space = [&] {
+      while (p < line_end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
+    };
+    skip_space();
+    if (p == line_end || *p == '#') continue;
     double v[8];
     for (int i = 0; i < 8; ++i) {
-      if (!(row >> v[i]) || !std::isfinite(v[i])) {
+      skip_space();
+      const auto [next, ec] = std::from_chars(p, line_end, v[i]);
+      const bool separated = next == line_end || *next == ' ' || *next == '\t' || *next == '\r';
+      if (ec != std::errc() || !separated || !std::isfinite(v[i])) {
         throw std::runtime_error(path.string() + ":" + std::to_string(line_no) +
-                                 ": expected 8 numbers 't tx ty tz qx qy qz qw', got '" + line +
-                                 "'");
+                                 ": expected 8 numbers 't tx ty tz qx qy qz qw', got '" +
+                                 std::string(line) + "'");
       }
+      p = next;
     }
-    std::string extra;
-    if (row >> extra) {
+    skip_space();
+    if (p != line_end) {
       throw std::runtime_error(path.string() + ":" + std::to_string(line_no) +
                                ": more than 8 columns");
     }
-    StampedPose p;
-    p.stamp_s = v[0];
-    p.pose.world_p_body = {v[1], v[2], v[3]};
+    StampedPose pose;
+    pose.stamp_s = v[0];
+    pose.pose.world_p_body = {v[1], v[2], v[3]};
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     if (std::abs(q.norm() - 1.0) > 1e-3) {
       throw std::runtime_error(path.string() + ":" + std::to_string(line_no) +
                                ": quaternion is not unit length (norm " +
                                std::to_string(q.norm()) + ")");
     }
-    p.pose.world_q_body = q.normalized();
-    poses.push_back(p);
+    pose.pose.world_q_body = q.normalized();
+    poses.push_back(pose);
   }
   return poses;
 }
