@@ -79,7 +79,8 @@ int RunCommand(const std::vector<std::string>& args) {
     if (live) {
       for (const std::string& frame : live->Files()) folder.Register("live/" + frame, "image/live");
       if (live->Frames() > 0) folder.Register("live/latest.json", "live");
-      timing[label + "_live_frames"] = {{"frames", live->Frames()}, {"render_s", live->RenderSeconds()}};
+      timing[label + "_live_frames"] = {{"frames", live->Frames()}, {"skipped", live->Skipped()},
+                                        {"render_s", live->RenderSeconds()}};
     }
     for (RobotId id : run.robots) {
       const std::string name = RobotName(id);

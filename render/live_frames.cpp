@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "core/atomic_file.h"
@@ -13,15 +14,33 @@ namespace pipeslam {
 LiveFrameWriter::LiveFrameWriter(std::filesystem::path dir, LiveFrameSettings settings)
     : dir_(std::move(dir)), settings_(std::move(settings)) {}
 
+namespace {
+
+constexpr float kCell = 10.0f;
+
+std::array<int, 3> CellOf(const Eigen::Vector3f& p) {
+  return {static_cast<int>(std::floor(p.x() / kCell)), static_cast<int>(std::floor(p.y() / kCell)),
+          static_cast<int>(std::floor(p.z() / kCell))};
+}
+
+}  // namespace
+
 void LiveFrameWriter::OnMapIncrement(const MapIncrement& increment) {
-  points_.insert(points_.end(), increment.new_points.begin(), increment.new_points.end());
+  const auto now = std::chrono::steady_clock::now();
+  if (point_count_ == 0 && path_.empty()) first_increment_ = now;
+  for (const Eigen::Vector3f& p : increment.new_points) cells_[CellOf(p)].push_back(p);
+  point_count_ += increment.new_points.size();
   if (!increment.new_points.empty()) {
     path_.push_back((0.5f * (increment.region_min + increment.region_max)).cast<double>());
   }
-  if (increment.stamp_s - last_frame_s_ >= settings_.interval_s && !path_.empty()) {
-    WriteFrame(increment.stamp_s);
-    last_frame_s_ = increment.stamp_s;
+  if (increment.stamp_s - last_frame_s_ < settings_.interval_s || path_.empty()) return;
+  const double wall_s = std::chrono::duration<double>(now - first_increment_).count();
+  last_frame_s_ = increment.stamp_s;
+  if (frames_ > 0 && render_s_ > settings_.max_wall_share * wall_s) {
+    ++skipped_;
+    return;
   }
+  WriteFrame(increment.stamp_s);
 }
 
 void LiveFrameWriter::WriteFrame(double stamp_s) {
@@ -31,10 +50,20 @@ void LiveFrameWriter::WriteFrame(double stamp_s) {
   RunScene scene;
   char title[160];
   std::snprintf(title, sizeof(title), "%s, mission time %.0f s, %zu map points", settings_.title.c_str(),
-                stamp_s, points_.size());
+                stamp_s, point_count_);
   scene.title = title;
-  for (const Eigen::Vector3f& p : points_) {
-    if ((p - focus).squaredNorm() <= r2) scene.map_points.push_back(p);
+  const std::array<int, 3> c = CellOf(focus);
+  const int reach = static_cast<int>(std::ceil(settings_.window_m / kCell));
+  for (int dx = -reach; dx <= reach; ++dx) {
+    for (int dy = -reach; dy <= reach; ++dy) {
+      for (int dz = -reach; dz <= reach; ++dz) {
+        const auto it = cells_.find({c[0] + dx, c[1] + dy, c[2] + dz});
+        if (it == cells_.end()) continue;
+        for (const Eigen::Vector3f& p : it->second) {
+          if ((p - focus).squaredNorm() <= r2) scene.map_points.push_back(p);
+        }
+      }
+    }
   }
   ViewOptions options;
   options.kind = ViewKind::kMap;
@@ -47,7 +76,7 @@ void LiveFrameWriter::WriteFrame(double stamp_s) {
   std::snprintf(name, sizeof(name), "frame_%06d.png", frames_);
   WritePng(image, dir_ / name);
   const nlohmann::json latest = {{"frame", name}, {"stamp_s", stamp_s}, {"index", frames_},
-                                 {"map_points", points_.size()}};
+                                 {"map_points", point_count_}};
   WriteFileAtomically(dir_ / "latest.json", latest.dump() + "\n");
   files_.push_back(name);
   ++frames_;

@@ -5,7 +5,10 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
+#include <chrono>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -15,6 +18,9 @@ namespace pipeslam {
 
 struct LiveFrameSettings {
   double interval_s = 30.0;  // mission time between frames
+  // A frame is skipped while drawing has taken more than this share of the wall time since the
+  // first increment: the stream must never slow the mission down noticeably.
+  double max_wall_share = 0.05;
   double window_m = 30.0;
   int width_px = 960, height_px = 540;
   std::string title = "live";
@@ -26,6 +32,7 @@ class LiveFrameWriter : public MapListener {
   void OnMapIncrement(const MapIncrement& increment) override;
 
   int Frames() const { return frames_; }
+  int Skipped() const { return skipped_; }
   double RenderSeconds() const { return render_s_; }
   // Files written so far, relative to dir.
   const std::vector<std::string>& Files() const { return files_; }
@@ -35,8 +42,11 @@ class LiveFrameWriter : public MapListener {
 
   std::filesystem::path dir_;
   LiveFrameSettings settings_;
-  std::vector<Eigen::Vector3f> points_;
+  std::map<std::array<int, 3>, std::vector<Eigen::Vector3f>> cells_;  // points by 10 m cube
+  std::size_t point_count_ = 0;
   std::vector<Eigen::Vector3d> path_;  // centres of the increments' regions
+  std::chrono::steady_clock::time_point first_increment_;
+  int skipped_ = 0;
   double last_frame_s_ = -1e300;
   int frames_ = 0;
   double render_s_ = 0.0;

@@ -13,3 +13,6 @@ add_custom_target(update-goldens
   DEPENDS views_test
   COMMENT "Rewriting tests/render/golden/*.png from the current renderer"
   VERBATIM)
+
+pipeslam_test(live_frames_test live_frames_test.cpp pipeslam_render nlohmann_json::nlohmann_json)
+target_include_directories(live_frames_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
