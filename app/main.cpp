@@ -19,7 +19,7 @@ const char* kUsage =
     "           [--seed N] [--no-lidar] [--no-baseline] [--force] [--quiet] [--json]\n"
     "                                  write ground truth (TUM), the recording and the\n"
     "                                  controllers' dead-reckoning estimate to DIR\n"
-    "  run --world W --out DIR [--seed N] [--no-lidar] [--force] [--quiet] [--json]\n"
+    "  run --world W --out DIR [--seed N] [--no-lidar] [--no-images] [--force] [--quiet] [--json]\n"
     "                                  simulate both missions with the factor-graph estimator in\n"
     "                                  the loop; write estimates (TUM), the Leader's map (PCD,\n"
     "                                  PLY, OctoMap .bt, surface mesh tiles), the LiDAR-only ICP\n"
@@ -37,10 +37,18 @@ const char* kUsage =
     "                                  LiDAR ray-casting throughput on one core\n"
     "  bench estimator DIR [--json]    replay DIR's cooperative recording into the factor graph:\n"
     "                                  online window per keyframe (median, p99), full smoothing\n"
+    "  bench render DIR [--json]       overview at 1920x1080 and the GLB tiles of a run folder\n"
+    "  snapshot DIR --view V --out FILE.png [--chainage M] [--size WxH] [--color C] [--json]\n"
+    "                                  render one view of a run folder offscreen (no display):\n"
+    "                                  V = overview, interior (at chainage M), map, ape-plot;\n"
+    "                                  C = auto, height, error (distance to the true wall)\n"
+    "  render DIR [--size WxH] [--no-tiles] [--json]\n"
+    "                                  rewrite a run's images/ and tiles/ (GLB + tileset.json)\n"
     "  version                         print the version\n"
     "\n"
     "W is a built-in world (room, simple-pipe, kunming) or a path to a world YAML file.\n"
-    "Not built yet: rendering (images, GLB tiles), the web UI, CAD import.\n";
+    "`run` also writes images/, live/ and tiles/ (skip with --no-images).\n"
+    "Not built yet: the web UI, CAD import.\n";
 
 }  // namespace
 
