@@ -16,6 +16,8 @@ add_library(pipeslam_app
   bench_command.cpp
   eval_command.cpp
   run_command.cpp
+  run_job.cpp
+  mission_plan.cpp
   run_scene_loader.cpp
   snapshot_command.cpp
   run_pictures.cpp

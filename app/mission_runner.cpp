@@ -11,6 +11,22 @@
 #include "version.h"
 
 namespace pipeslam {
+
+namespace {
+
+// Remembers the creep stage from the simulator's stage events.
+struct StageTracker : MeasurementSink {
+  CreepStage stage = CreepStage::kStartup;
+  void OnImu(RobotId, const ImuSample&) override {}
+  void OnWheelTicks(RobotId, const WheelTicks&) override {}
+  void OnRange(const RangeReading&) override {}
+  void OnGps(RobotId, const GpsFix&) override {}
+  void OnLidar(const LidarScan&) override {}
+  void OnBroadcast(RobotId, const BroadcastMessage&) override {}
+  void OnStage(const StageEvent& event) override { stage = event.stage; }
+};
+
+}  // namespace
 namespace {
 
 // Ground truth is logged at the encoder clock while a robot moves and once a second while it
@@ -88,17 +104,46 @@ MissionRun RunMission(const MissionRequest& request) {
     tee.Add(map_feed.get());
   }
   std::map<RobotId, TruthThinner> thinners;
+  MissionSnapshot snapshot;
   auto truth = [&](RobotId id, const StampedPose& p) {
+    snapshot.truth[id] = p;
     if (!thinners[id].Keep(p)) return;
     run.truth[id].push_back(p);
     if (recorder) recorder->OnTruth(id, p);
   };
+  StageTracker stages;
+  tee.Add(&stages);
   long steps = 0;
+  double next_snapshot_s = 0.0;
+  bool cancelled = false;
+  auto observe = [&] {
+    snapshot.fraction = sim.Progress();
+    snapshot.mission_time_s = sim.Time();
+    snapshot.stage = stages.stage;
+    for (RobotId id : run.robots) {
+      if (auto e = estimates.Estimate(id)) snapshot.estimate[id] = *e;
+    }
+    return request.observer(snapshot);
+  };
   while (sim.Step(tee, estimates, truth)) {
     if (request.progress && (++steps % 2000) == 0) request.progress(sim.Progress(), sim);
+    if (request.observer && sim.Time() >= next_snapshot_s) {
+      next_snapshot_s = sim.Time() + 10.0;
+      if (!observe()) {
+        cancelled = true;
+        break;
+      }
+    }
   }
   if (request.progress) request.progress(sim.Progress(), sim);
+  if (request.observer && !cancelled) observe();
   run.stats = sim.Stats();
+  if (cancelled) {
+    run.stats.status = "cancelled";
+    if (recorder) recorder->Close();
+    run.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return run;
+  }
   for (RobotId id : run.robots) {
     run.dead_reckoning[id] = DropStationaryRepeats(dead_reckoning.Trajectory(id));
   }

@@ -21,6 +21,15 @@ namespace pipeslam {
 
 enum class EstimatorKind { kDeadReckoning, kFactorGraph };
 
+// The live state of a mission, for the web stream: what the estimator believes and what is true.
+struct MissionSnapshot {
+  double fraction = 0.0;        // along the route
+  double mission_time_s = 0.0;
+  CreepStage stage = CreepStage::kStartup;
+  std::map<RobotId, StampedPose> truth;
+  std::map<RobotId, StampedPose> estimate;
+};
+
 struct MissionRun {
   SimulationStats stats;
   std::vector<RobotId> robots;
@@ -54,6 +63,9 @@ struct MissionRequest {
   std::optional<MapSettings> map;                  // build the map (factor graph, LiDAR on)
   std::vector<MapListener*> map_listeners;         // told of each map increment while running
   std::function<void(double fraction, const Simulator&)> progress;
+  // Called about every 10 s of mission time; returning false cancels the mission (its status
+  // becomes "cancelled" and nothing is smoothed or mapped again).
+  std::function<bool(const MissionSnapshot&)> observer;
 };
 
 MissionRun RunMission(const MissionRequest& request);

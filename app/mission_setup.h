@@ -23,6 +23,11 @@ struct MissionSetup {
 
   // Reads --world, --out, --seed, --no-lidar, --force, --quiet, --json.
   static std::unique_ptr<MissionSetup> FromCli(const CliArgs& cli);
+  // world_yaml: the world file's text (as planned); source_name names it in messages.
+  static std::unique_ptr<MissionSetup> Create(const std::string& world_yaml,
+                                              const std::string& source_name,
+                                              const std::filesystem::path& out, std::uint64_t seed,
+                                              bool lidar, bool overwrite);
   // Records to recording/<label>.psrec in the folder.
   MissionRequest Request(MissionKind kind, const std::string& label) const;
 };

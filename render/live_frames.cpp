@@ -80,6 +80,7 @@ void LiveFrameWriter::WriteFrame(double stamp_s) {
   WriteFileAtomically(dir_ / "latest.json", latest.dump() + "\n");
   files_.push_back(name);
   ++frames_;
+  if (on_frame_) on_frame_(name);
   render_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 

@@ -8,6 +8,7 @@
 #include <array>
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -31,6 +32,8 @@ class LiveFrameWriter : public MapListener {
   LiveFrameWriter(std::filesystem::path dir, LiveFrameSettings settings);
   void OnMapIncrement(const MapIncrement& increment) override;
 
+  // Told the file name of each frame once it is in place (the web stream announces it).
+  void OnFrame(std::function<void(const std::string&)> callback) { on_frame_ = std::move(callback); }
   int Frames() const { return frames_; }
   int Skipped() const { return skipped_; }
   double RenderSeconds() const { return render_s_; }
@@ -51,6 +54,7 @@ class LiveFrameWriter : public MapListener {
   int frames_ = 0;
   double render_s_ = 0.0;
   std::vector<std::string> files_;
+  std::function<void(const std::string&)> on_frame_;
 };
 
 }  // namespace pipeslam

@@ -1,0 +1,188 @@
+#include "mission_plan.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <limits>
+#include <queue>
+
+#include "geometry/route_path.h"
+#include "world/world_loader.h"
+
+namespace pipeslam {
+
+namespace {
+
+// Measured on kunming (seed 1): 27 583 s for a 3681 m route at 0.3 m/s, both robots driving
+// the whole route in turns: 1.12 times 2 L / v. Stops, acceleration and pan-head waits make
+// the rest.
+constexpr double kCreepOverhead = 1.12;
+
+void ScaleKey(YAML::Node node, const char* key, double factor, double fallback) {
+  const double v = node[key] ? node[key].as<double>() : fallback;
+  node[key] = v * factor;
+}
+
+}  // namespace
+
+const std::vector<std::string>& NoisePresets() {
+  static const std::vector<std::string> presets = {"default", "low", "high", "no-gps"};
+  return presets;
+}
+
+std::vector<std::string> PlanRoute(const World& world, const std::string& entry, const std::string& exit) {
+  const PipeNetwork& net = world.network;
+  auto index = [&](const std::string& id, const char* field) {
+    const auto it = net.node_index.find(id);
+    if (it == net.node_index.end()) throw PlanError(std::string(field) + ": no node '" + id + "' in " + world.name);
+    if (net.nodes[it->second].type != NodeType::kOpening) {
+      throw PlanError(std::string(field) + ": '" + id + "' is a " + NodeTypeName(net.nodes[it->second].type) +
+                      ", not an opening");
+    }
+    return it->second;
+  };
+  if (world.kind != World::Kind::kPipes) throw PlanError("entry: " + world.name + " is a room; it has no openings");
+  const int from = index(entry, "entry"), to = index(exit, "exit");
+  if (from == to) throw PlanError("exit: must differ from the entry");
+  std::vector<std::vector<int>> adjacent(net.nodes.size());
+  for (const NetworkPipe& p : net.pipes) {
+    adjacent[p.from].push_back(p.to);
+    adjacent[p.to].push_back(p.from);
+  }
+  std::vector<double> dist(net.nodes.size(), std::numeric_limits<double>::infinity());
+  std::vector<int> previous(net.nodes.size(), -1);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  dist[from] = 0.0;
+  queue.push({0.0, from});
+  while (!queue.empty()) {
+    const auto [d, n] = queue.top();
+    queue.pop();
+    if (d > dist[n]) continue;
+    // A route passes through openings only at its ends.
+    if (n != from && net.nodes[n].type == NodeType::kOpening) continue;
+    for (int m : adjacent[n]) {
+      const double nd = d + (net.nodes[m].world_p - net.nodes[n].world_p).norm();
+      if (nd < dist[m]) {
+        dist[m] = nd;
+        previous[m] = n;
+        queue.push({nd, m});
+      }
+    }
+  }
+  if (previous[to] < 0) throw PlanError("exit: no pipe path from " + entry + " to " + exit);
+  std::vector<std::string> via;
+  for (int n = to; n >= 0; n = previous[n]) via.insert(via.begin(), net.nodes[n].id);
+  return via;
+}
+
+std::string ApplyPlan(const std::string& world_yaml, const World& world, const MissionPlan& plan) {
+  YAML::Node root = YAML::Load(world_yaml);
+  if (plan.entry.has_value() != plan.exit.has_value()) {
+    throw PlanError(plan.entry ? "exit: required with an entry" : "entry: required with an exit");
+  }
+  YAML::Node mission = root["mission"] ? root["mission"] : YAML::Node(YAML::NodeType::Map);
+  if (plan.entry) {
+    const std::vector<std::string> via = PlanRoute(world, *plan.entry, *plan.exit);
+    YAML::Node route;
+    route["name"] = "planned";
+    for (const auto& id : via) route["via"].push_back(id);
+    YAML::Node routes = root["routes"];
+    YAML::Node kept(YAML::NodeType::Sequence);
+    for (const auto& r : routes) {
+      if (!(r["name"] && r["name"].as<std::string>() == "planned")) kept.push_back(r);
+    }
+    kept.push_back(route);
+    root["routes"] = kept;
+    mission["route"] = "planned";
+  }
+  auto set = [&](const char* key, const std::optional<double>& v, double lo, double hi) {
+    if (!v) return;
+    if (!std::isfinite(*v) || *v < lo || *v > hi) {
+      throw PlanError(std::string(key) + ": " + std::to_string(*v) + " is outside " + std::to_string(lo) +
+                      " to " + std::to_string(hi));
+    }
+    mission[key] = *v;
+  };
+  set("d_max_cap_m", plan.d_max_cap_m, 0.8, 5.0);
+  set("d_min_m", plan.d_min_m, 0.3, 3.0);
+  set("mover_speed_m_s", plan.mover_speed_m_s, 0.05, 1.0);
+  root["mission"] = mission;
+  const auto& presets = NoisePresets();
+  if (std::find(presets.begin(), presets.end(), plan.noise) == presets.end()) {
+    throw PlanError("noise: '" + plan.noise + "' is not a preset (default, low, high, no-gps)");
+  }
+  if (plan.noise != "default") {
+    YAML::Node sensors = root["sensors"] ? root["sensors"] : YAML::Node(YAML::NodeType::Map);
+    const SensorSettings& s = world.sensors;
+    if (plan.noise == "no-gps") {
+      sensors["gps"]["reception_radius_m"] = 0.0;
+    } else {
+      // low halves, high doubles every noise and slip figure the estimator has to fight.
+      const double f = plan.noise == "low" ? 0.5 : 2.0;
+      ScaleKey(sensors["imu"], "gyro_noise_density", f, s.imu.gyro_noise_density);
+      ScaleKey(sensors["imu"], "gyro_random_walk", f, s.imu.gyro_random_walk);
+      ScaleKey(sensors["imu"], "accel_noise_density", f, s.imu.accel_noise_density);
+      ScaleKey(sensors["imu"], "accel_random_walk", f, s.imu.accel_random_walk);
+      ScaleKey(sensors["encoder"], "travel_noise_ratio", f, s.encoder.travel_noise_ratio);
+      ScaleKey(sensors["ultrasonic"], "sigma_m", f, s.ultrasonic.sigma_m);
+      ScaleKey(sensors["ultrasonic"], "outlier_probability", f, s.ultrasonic.outlier_probability);
+      YAML::Node slip = root["slip"] ? root["slip"] : YAML::Node(YAML::NodeType::Map);
+      ScaleKey(slip, "bend_slip_mean", f, world.slip.bend_slip_mean);
+      ScaleKey(slip, "straight_events_per_km", f, world.slip.straight_events_per_km);
+      root["slip"] = slip;
+    }
+    root["sensors"] = sensors;
+  }
+  YAML::Emitter out;
+  out << root;
+  std::string text = std::string(out.c_str()) + "\n";
+  // The planned world must load: the loader's checks (route along pipes, d_max above d_min...)
+  // speak for the plan.
+  try {
+    LoadWorldText(text, "plan");
+  } catch (const std::exception& e) {
+    throw PlanError(std::string("plan: ") + e.what());
+  }
+  return text;
+}
+
+nlohmann::json PlanSummary(const World& planned) {
+  const RoutePath path = RoutePath::FromWorld(planned);
+  const double length = path.Length();
+  const double speed = planned.mission.mover_speed_m_s;
+  nlohmann::json route = nlohmann::json::array();
+  const Route& r = planned.MissionRoute();
+  for (int n : r.via_nodes) route.push_back(planned.network.nodes[n].id);
+  return {{"route", r.name}, {"via", route}, {"length_m", length},
+          {"expected_mission_s", kCreepOverhead * 2.0 * length / speed},
+          {"expected_baseline_s", length / speed}};
+}
+
+nlohmann::json NetworkJson(const World& world) {
+  nlohmann::json nodes = nlohmann::json::array(), pipes = nlohmann::json::array(),
+                 routes = nlohmann::json::array();
+  for (const NetworkNode& n : world.network.nodes) {
+    nodes.push_back({{"id", n.id}, {"type", NodeTypeName(n.type)},
+                     {"at", {n.world_p.x(), n.world_p.y(), n.world_p.z()}}});
+  }
+  for (const NetworkPipe& p : world.network.pipes) {
+    pipes.push_back({{"from", world.network.nodes[p.from].id}, {"to", world.network.nodes[p.to].id},
+                     {"inner_diameter_m", p.inner_diameter_m}});
+  }
+  for (const Route& r : world.routes) {
+    nlohmann::json via = nlohmann::json::array();
+    for (int n : r.via_nodes) via.push_back(world.network.nodes[n].id);
+    nlohmann::json waypoints = nlohmann::json::array();
+    for (const auto& w : r.waypoints) waypoints.push_back({w.x(), w.y(), w.z()});
+    routes.push_back({{"name", r.name}, {"via", via}, {"waypoints", waypoints}});
+  }
+  nlohmann::json j = {{"kind", world.kind == World::Kind::kRoom ? "room" : "pipes"},
+                      {"nodes", nodes}, {"pipes", pipes}, {"routes", routes}};
+  if (world.kind == World::Kind::kRoom) {
+    j["room_size_m"] = {world.room.size_m.x(), world.room.size_m.y(), world.room.size_m.z()};
+  }
+  return j;
+}
+
+}  // namespace pipeslam

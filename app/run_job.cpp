@@ -1,0 +1,136 @@
+#include "run_job.h"
+
+#include "estimator_report.h"
+#include "eval/trajectory_metrics.h"
+#include "eval/tum_io.h"
+#include "live_frames.h"
+#include "map_report.h"
+#include "mission_setup.h"
+#include "run_folder.h"
+#include "run_pictures.h"
+#include "world_info.h"
+
+namespace pipeslam {
+
+nlohmann::json StatisticsJson(const ErrorStatistics& s);
+
+namespace {
+
+nlohmann::json MethodJson(const std::vector<StampedPose>& truth,
+                          const std::vector<StampedPose>& estimate) {
+  nlohmann::json j;
+  try {
+    const ApeResult ape = ComputeApe(truth, estimate, Alignment::kNone);
+    j["ape"] = StatisticsJson(ape.stats);
+    j["rpe"] = StatisticsJson(ComputeRpe(truth, estimate, 1.0).stats);
+    j["rpe"]["delta_m"] = 1.0;
+  } catch (const std::invalid_argument& e) {
+    j["error"] = e.what();
+  }
+  return j;
+}
+
+}  // namespace
+
+RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
+  const auto setup = MissionSetup::Create(spec.world_yaml, spec.world_source, spec.out, spec.seed,
+                                          spec.lidar, spec.overwrite);
+  const World& world = setup->world;
+  RunFolder& folder = *setup->folder;
+  RunOutcome outcome;
+
+  nlohmann::json methods = nlohmann::json::object();
+  nlohmann::json timing = nlohmann::json::object();
+  nlohmann::json missions = nlohmann::json::object();
+  nlohmann::json map = nlohmann::json::object();
+  std::unique_ptr<MapEvaluation> map_evaluation;
+  if (setup->lidar) map_evaluation = std::make_unique<MapEvaluation>(*setup->geometry);
+  auto mission = [&](MissionKind kind, const std::string& label) {
+    if (hooks.phase) hooks.phase(label);
+    MissionRequest request = setup->Request(kind, label);
+    request.estimator = EstimatorKind::kFactorGraph;
+    if (setup->lidar) request.map = MapSettings{};
+    // Live frames of the cooperative map for the web stream.
+    std::unique_ptr<LiveFrameWriter> live;
+    if (setup->lidar && kind == MissionKind::kCooperative && spec.images) {
+      LiveFrameSettings live_settings;
+      live_settings.title = world.name + " live";
+      live = std::make_unique<LiveFrameWriter>(folder.Path("live"), live_settings);
+      if (hooks.live_frame) live->OnFrame([&](const std::string& f) { hooks.live_frame("live/" + f); });
+      request.map_listeners.push_back(live.get());
+    }
+    const std::string recording = "recording/" + label + ".psrec";
+    if (hooks.progress) {
+      request.progress = [&](double fraction, const Simulator& sim) {
+        hooks.progress(label, fraction, sim.Time());
+      };
+    }
+    if (hooks.observer) {
+      request.observer = [&](const MissionSnapshot& s) { return hooks.observer(label, s); };
+    }
+    MissionRun run = RunMission(request);
+    folder.Register(recording, "recording");
+    if (live) {
+      for (const std::string& frame : live->Files()) folder.Register("live/" + frame, "image/live");
+      if (live->Frames() > 0) folder.Register("live/latest.json", "live");
+      timing[label + "_live_frames"] = {{"frames", live->Frames()}, {"skipped", live->Skipped()},
+                                        {"render_s", live->RenderSeconds()}};
+    }
+    missions[label] = {{"status", run.stats.status}, {"estimator", EstimatorStatsJson(run.estimator)},
+                       {"creep_cycles", run.stats.creep_cycles}};
+    timing[label] = {{"mission_time_s", run.stats.mission_time_s}, {"wall_time_s", run.wall_time_s}};
+    if (run.stats.status == "cancelled") {
+      outcome.cancelled = true;
+      return false;
+    }
+    for (RobotId id : run.robots) {
+      const std::string name = RobotName(id);
+      WriteTum(folder.Path("truth/" + name + ".tum"), run.truth.at(id), "ground truth, " + name);
+      folder.Register("truth/" + name + ".tum", "trajectory/truth");
+      const std::string dir = kind == MissionKind::kCooperative ? "cooperative/" : "baseline/";
+      const std::string file = kind == MissionKind::kCooperative ? name : "robot";
+      WriteTum(folder.Path(dir + file + ".tum"), run.smoothed.at(id), "smoothed, " + name);
+      folder.Register(dir + file + ".tum", "trajectory/smoothed");
+      WriteTum(folder.Path(dir + file + "_online.tum"), run.online.at(id), "online window, " + name);
+      folder.Register(dir + file + "_online.tum", "trajectory/online");
+      methods[kind == MissionKind::kCooperative ? "cooperative_" + name : "baseline"] =
+          MethodJson(run.truth.at(id), run.smoothed.at(id));
+      methods[kind == MissionKind::kCooperative ? "cooperative_" + name + "_online"
+                                                : "baseline_online"] =
+          MethodJson(run.truth.at(id), run.online.at(id));
+    }
+    if (map_evaluation && run.map) {
+      if (hooks.phase) hooks.phase(label + " map");
+      // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
+      const bool cooperative = kind == MissionKind::kCooperative;
+      map[label] = map_evaluation->Evaluate(run, cooperative ? &folder : nullptr);
+      if (cooperative) map["icp_lidar_only"] = map_evaluation->IcpPeer(run, folder);
+      timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
+    }
+    return run.stats.status == "completed";
+  };
+  bool ok = mission(MissionKind::kCooperative, "cooperative");
+  if (!outcome.cancelled) ok = mission(MissionKind::kBaseline, "baseline") && ok;
+  // The paper's Leader row is the cooperative method.
+  if (methods.contains("cooperative_leader")) methods["cooperative"] = methods["cooperative_leader"];
+  nlohmann::json report = {{"world", world.name}, {"seed", spec.seed}, {"methods", methods},
+                           {"missions", missions}, {"map", map}, {"timing", timing}};
+  if (outcome.cancelled) report["status"] = "cancelled";
+  folder.WriteText("report.json", "report", report.dump(2) + "\n");
+  if (spec.images && !outcome.cancelled) {
+    // The pictures read the files just written, as `pipeslam render` would.
+    if (hooks.phase) hooks.phase("rendering");
+    report["timing"]["render"] = WriteRunPictures(folder, setup->geometry.get(), RunPicturesSettings{});
+    report["timing"]["render"].erase("images");
+    folder.WriteText("report.json", "report", report.dump(2) + "\n");
+  }
+  nlohmann::json parameters = spec.parameters;
+  parameters["lidar"] = spec.lidar;
+  folder.WriteManifest({{"command", "run"}, {"world", WorldSummaryJson(world)}, {"seed", spec.seed},
+                        {"parameters", parameters}});
+  outcome.report = report;
+  outcome.completed = ok && !outcome.cancelled;
+  return outcome;
+}
+
+}  // namespace pipeslam

@@ -1,0 +1,46 @@
+// One `run`: both missions with the factor-graph estimator in the loop, the map, the ICP peer,
+// report.json, the pictures and the manifest. Shared by `pipeslam run` and the web server's
+// background workers, so both write the same run folder.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "mission_runner.h"
+
+namespace pipeslam {
+
+struct RunSpec {
+  std::string world_yaml;     // the world file's text (with any plan applied)
+  std::string world_source;   // names the world in messages
+  std::filesystem::path out;
+  std::uint64_t seed = 1;
+  bool lidar = true;
+  bool images = true;
+  bool overwrite = false;
+  nlohmann::json parameters = nlohmann::json::object();  // recorded in the manifest
+};
+
+struct RunHooks {
+  // Mission label ("cooperative", "baseline"), fraction along the route, mission time.
+  std::function<void(const std::string&, double, double)> progress;
+  // Live state about every 10 s of mission time; false cancels the run.
+  std::function<bool(const std::string&, const MissionSnapshot&)> observer;
+  // A live map frame was written (path relative to the run folder).
+  std::function<void(const std::string&)> live_frame;
+  std::function<void(const std::string&)> phase;  // "baseline", "rendering", ... for the UI
+};
+
+struct RunOutcome {
+  nlohmann::json report;
+  bool completed = false;  // both missions reached the exit
+  bool cancelled = false;
+};
+
+// Throws std::runtime_error for bad input (world, folder) before anything is written.
+RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks);
+
+}  // namespace pipeslam
