@@ -22,6 +22,7 @@ add_library(pipeslam_app
   snapshot_command.cpp
   run_pictures.cpp
   render_command.cpp
+  serve_command.cpp
 )
 target_include_directories(pipeslam_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pipeslam_app

@@ -15,5 +15,6 @@ int EvalCommand(const std::vector<std::string>& args);
 int RunCommand(const std::vector<std::string>& args);
 int SnapshotCommand(const std::vector<std::string>& args);
 int RenderCommand(const std::vector<std::string>& args);
+int ServeCommand(const std::vector<std::string>& args);
 
 }  // namespace pipeslam

@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
     if (command == "run") return pipeslam::RunCommand(args);
     if (command == "snapshot") return pipeslam::SnapshotCommand(args);
     if (command == "render") return pipeslam::RenderCommand(args);
+    if (command == "serve") return pipeslam::ServeCommand(args);
     if (command == "version" || command == "--version") {
       std::printf("pipeslam %s\n", pipeslam::kPipeslamVersion);
       return 0;

@@ -48,8 +48,10 @@ Image ReadPng(const std::filesystem::path& path) {
   return image;
 }
 
-void WritePng(const Image& image, const std::filesystem::path& path) {
-  vtkNew<vtkImageData> data;
+namespace {
+
+vtkSmartPointer<vtkImageData> ToVtk(const Image& image) {
+  auto data = vtkSmartPointer<vtkImageData>::New();
   data->SetDimensions(image.width, image.height, 1);
   data->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
   auto* dst = static_cast<unsigned char*>(data->GetScalarPointer());
@@ -57,6 +59,24 @@ void WritePng(const Image& image, const std::filesystem::path& path) {
     std::copy_n(image.Pixel(0, y), 3 * image.width,
                 dst + static_cast<std::size_t>(image.height - 1 - y) * image.width * 3);
   }
+  return data;
+}
+
+}  // namespace
+
+std::string EncodePng(const Image& image) {
+  vtkNew<vtkPNGWriter> writer;
+  writer->WriteToMemoryOn();
+  writer->SetInputData(ToVtk(image));
+  writer->Write();
+  vtkUnsignedCharArray* bytes = writer->GetResult();
+  if (!bytes || bytes->GetNumberOfValues() == 0) throw std::runtime_error("PNG encoding failed");
+  return std::string(reinterpret_cast<const char*>(bytes->GetPointer(0)),
+                     static_cast<std::size_t>(bytes->GetNumberOfValues()));
+}
+
+void WritePng(const Image& image, const std::filesystem::path& path) {
+  const vtkSmartPointer<vtkImageData> data = ToVtk(image);
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   const std::filesystem::path temp = path.string() + ".tmp." + std::to_string(getpid()) + ".png";
   vtkNew<vtkPNGWriter> writer;

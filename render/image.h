@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 namespace pipeslam {
@@ -20,6 +21,8 @@ struct Image {
 Image ReadPng(const std::filesystem::path& path);
 // Written to a temporary file and renamed into place.
 void WritePng(const Image& image, const std::filesystem::path& path);
+// The PNG file's bytes (for HTTP replies).
+std::string EncodePng(const Image& image);
 
 // A pixel differs when any channel differs by more than threshold (0-255). The diff image shows
 // differing pixels in red over a dimmed copy of the golden one.

@@ -37,6 +37,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 
 #include "osmesa_window.h"
@@ -659,6 +660,10 @@ const char* ViewKindName(ViewKind kind) {
 }
 
 Image RenderView(const RunScene& scene, const ViewOptions& options) {
+  // One picture at a time in the process: VTK's rendering and the GLEW function table behind
+  // it are not thread-safe, and the server renders snapshots while a run writes live frames.
+  static std::mutex one_at_a_time;
+  std::lock_guard lock(one_at_a_time);
   OffscreenWindow offscreen(options.width_px, options.height_px);
   vtkGenericOpenGLRenderWindow* window = offscreen.Window();
   vtkNew<vtkRenderer> renderer;

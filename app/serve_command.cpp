@@ -1,0 +1,190 @@
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+#include "cli_args.h"
+#include "commands.h"
+#include "mission_plan.h"
+#include "run_job.h"
+#include "run_scene_loader.h"
+#include "server.h"
+#include "views.h"
+#include "world/world_loader.h"
+#include "world_info.h"
+
+namespace pipeslam {
+
+namespace {
+
+nlohmann::json Position(const StampedPose& p) {
+  const Eigen::Vector3d& v = p.pose.world_p_body;
+  return {v.x(), v.y(), v.z()};
+}
+
+// Only built-in worlds by name: a request never names a file on the server.
+std::optional<World> BuiltinWorld(const std::string& name) {
+  const auto names = BuiltinWorldNames();
+  if (std::find(names.begin(), names.end(), name) == names.end()) return std::nullopt;
+  return LoadWorld(name);
+}
+
+nlohmann::json PlanRequest(const nlohmann::json& request) {
+  const std::string name = request.at("world").get<std::string>();
+  const auto world = BuiltinWorld(name);
+  if (!world) throw std::invalid_argument("world: no built-in world '" + name + "'");
+  MissionPlan plan;
+  if (request.contains("entry")) plan.entry = request["entry"].get<std::string>();
+  if (request.contains("exit")) plan.exit = request["exit"].get<std::string>();
+  if (request.contains("d_max_m")) plan.d_max_cap_m = request["d_max_m"].get<double>();
+  if (request.contains("d_min_m")) plan.d_min_m = request["d_min_m"].get<double>();
+  if (request.contains("speed_m_s")) plan.mover_speed_m_s = request["speed_m_s"].get<double>();
+  if (request.contains("noise")) plan.noise = request["noise"].get<std::string>();
+  const std::string yaml = ApplyPlan(ReadWorldText(*world), *world, plan);
+  const World planned = LoadWorldText(yaml, world->source_path + " (planned)");
+  return {{"world", name}, {"seed", request.value("seed", 1)}, {"lidar", request.value("lidar", true)},
+          {"world_yaml", yaml}, {"source", world->source_path}, {"summary", PlanSummary(planned)}};
+}
+
+JobResult RunJobInBackground(const RunJob& job, JobContext& context) {
+  const nlohmann::json& planned = job.request;
+  RunSpec spec;
+  spec.world_yaml = planned.at("world_yaml").get<std::string>();
+  spec.world_source = planned.at("source").get<std::string>() + " (planned)";
+  spec.out = job.dir;
+  spec.seed = planned.at("seed").get<std::uint64_t>();
+  spec.lidar = planned.at("lidar").get<bool>();
+  spec.parameters = {{"plan", planned["summary"]}};
+  RunHooks hooks;
+  auto last_progress = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+  std::map<std::string, double> max_error;
+  hooks.progress = [&](const std::string& mission, double fraction, double mission_s) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_progress < std::chrono::milliseconds(500)) return;
+    last_progress = now;
+    context.Publish("progress", {{"mission", mission}, {"fraction", fraction}, {"mission_time_s", mission_s}});
+  };
+  hooks.observer = [&](const std::string& mission, const MissionSnapshot& s) {
+    nlohmann::json robots = nlohmann::json::object();
+    for (const auto& [id, truth] : s.truth) {
+      nlohmann::json r = {{"truth", Position(truth)}};
+      if (const auto e = s.estimate.find(id); e != s.estimate.end()) {
+        const double error = (e->second.pose.world_p_body - truth.pose.world_p_body).norm();
+        double& worst = max_error[mission + "/" + RobotName(id)];
+        worst = std::max(worst, error);
+        r["estimate"] = Position(e->second);
+        r["error_m"] = error;
+        r["max_error_m"] = worst;
+      }
+      robots[RobotName(id)] = r;
+    }
+    context.Publish("live", {{"mission", mission}, {"stage", CreepStageName(s.stage)}, {"fraction", s.fraction},
+                             {"mission_time_s", s.mission_time_s}, {"robots", robots}});
+    return !context.Cancelled();
+  };
+  hooks.live_frame = [&](const std::string& path) { context.Publish("frame", {{"path", path}}); };
+  hooks.phase = [&](const std::string& phase) { context.Publish("phase", {{"phase", phase}}); };
+  const RunOutcome outcome = ExecuteRun(spec, hooks);
+  JobResult result;
+  for (const char* m : {"cooperative", "baseline"}) {
+    const auto& methods = outcome.report["methods"];
+    if (methods.contains(m) && methods[m].contains("ape")) result.figures[m] = methods[m]["ape"]["rmse"];
+  }
+  if (outcome.cancelled) {
+    result.status = "cancelled";
+    result.message = "cancelled by the operator";
+  } else if (!outcome.completed) {
+    result.status = "failed";
+    result.message = "a mission did not reach the exit (report.json, missions)";
+  }
+  return result;
+}
+
+std::string Snapshot(const std::filesystem::path& run_dir, const std::string& view, double chainage, int w, int h) {
+  const auto kind = ParseViewKind(view);
+  if (!kind) throw std::invalid_argument("view: '" + view + "' is not overview, interior, map or ape-plot");
+  SceneRequest request;
+  request.map = *kind == ViewKind::kMap || *kind == ViewKind::kInterior;
+  request.mesh = *kind == ViewKind::kInterior;
+  request.surface_distance = request.map;
+  const RunScene scene = LoadRunScene(run_dir, request);
+  ViewOptions options;
+  options.kind = *kind;
+  options.chainage_m = chainage;
+  options.width_px = w;
+  options.height_px = h;
+  try {
+    return EncodePng(RenderView(scene, options));
+  } catch (const std::runtime_error& e) {
+    // Off-route chainage and the like are the request's fault.
+    throw std::invalid_argument(e.what());
+  }
+}
+
+}  // namespace
+
+ServerServices MakeServerServices() {
+  ServerServices s;
+  s.list_worlds = [] {
+    nlohmann::json all = nlohmann::json::array();
+    for (const auto& name : BuiltinWorldNames()) all.push_back(WorldSummaryJson(LoadWorld(name)));
+    return all;
+  };
+  s.world = [](const std::string& name) -> std::optional<nlohmann::json> {
+    const auto world = BuiltinWorld(name);
+    if (!world) return std::nullopt;
+    nlohmann::json j = WorldSummaryJson(*world);
+    j["network"] = NetworkJson(*world);
+    j["default_plan"] = PlanSummary(*world);
+    j["mission"] = {{"d_max_m", world->mission.d_max_cap_m}, {"d_min_m", world->mission.d_min_m},
+                    {"speed_m_s", world->mission.mover_speed_m_s}};
+    j["noise_presets"] = NoisePresets();
+    return j;
+  };
+  s.plan = PlanRequest;
+  s.run = RunJobInBackground;
+  s.snapshot = Snapshot;
+  return s;
+}
+
+int ServeCommand(const std::vector<std::string>& args) {
+  const CliArgs cli("serve", args, {"host", "port", "runs", "token", "workers", "web"}, {});
+  if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
+  ServerConfig config;
+  config.host = cli.Value("host", "127.0.0.1");
+  const std::uint64_t port = cli.UnsignedValue("port", 8080);
+  if (port > 65535) cli.Fail("--port must be 0 to 65535");
+  config.port = static_cast<int>(port);
+  config.runs_dir = cli.Value("runs", "runs");
+  config.token = cli.Value("token", "");
+  const std::uint64_t workers = cli.UnsignedValue("workers", 1);
+  if (workers < 1 || workers > 16) cli.Fail("--workers must be 1 to 16");
+  config.run_workers = static_cast<int>(workers);
+  config.web_dir = cli.Value("web", PIPESLAM_WEB_DIR);
+  if (!std::filesystem::exists(config.web_dir / "index.html")) {
+    throw std::runtime_error(config.web_dir.string() + ": no index.html (the UI folder; --web DIR)");
+  }
+  // SIGINT and SIGTERM stop the server from a thread of its own (no work in a signal handler).
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  WebServer server(config, MakeServerServices());
+  const int bound = server.Bind();
+  std::thread stopper([&] {
+    int sig = 0;
+    sigwait(&signals, &sig);
+    std::fprintf(stderr, "\nstopping (signal %d)\n", sig);
+    server.Stop();
+  });
+  std::printf("pipeslam UI: http://%s:%d/%s   (runs in %s; Ctrl-C stops)\n", config.host.c_str(), bound,
+              config.token.empty() ? "" : ("?token=" + config.token).c_str(), config.runs_dir.c_str());
+  std::fflush(stdout);
+  server.Serve();
+  pthread_kill(stopper.native_handle(), SIGTERM);
+  stopper.join();
+  return 0;
+}
+
+}  // namespace pipeslam

@@ -1,0 +1,411 @@
+#include "server.h"
+
+#include <httplib.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <regex>
+#include <set>
+
+namespace pipeslam {
+
+namespace {
+
+const char* kJson = "application/json";
+
+void Reply(httplib::Response& res, int status, const nlohmann::json& body) {
+  res.status = status;
+  res.set_content(body.dump(), kJson);
+}
+
+void Error(httplib::Response& res, int status, const std::string& message) {
+  Reply(res, status, {{"error", message}});
+}
+
+bool SafeId(const std::string& id) {
+  static const std::regex pattern("[A-Za-z0-9][A-Za-z0-9._-]{0,127}");
+  return std::regex_match(id, pattern) && id.find("..") == std::string::npos;
+}
+
+// A path below root that stays below it (no "..", no absolute path, no symlink out).
+std::optional<std::filesystem::path> Inside(const std::filesystem::path& root, const std::string& relative) {
+  if (relative.empty() || relative.find('\0') != std::string::npos || relative.front() == '/') return std::nullopt;
+  const std::filesystem::path rel(relative);
+  for (const auto& part : rel) {
+    if (part == ".." || part == ".") return std::nullopt;
+  }
+  std::error_code ec;
+  const auto base = std::filesystem::weakly_canonical(root, ec);
+  if (ec) return std::nullopt;
+  const auto full = std::filesystem::weakly_canonical(root / rel, ec);
+  if (ec) return std::nullopt;
+  const auto [b, f] = std::mismatch(base.begin(), base.end(), full.begin(), full.end());
+  if (b != base.end()) return std::nullopt;
+  return full;
+}
+
+std::string ContentType(const std::filesystem::path& p) {
+  static const std::map<std::string, std::string> types = {
+      {".json", "application/json"}, {".png", "image/png"}, {".glb", "model/gltf-binary"},
+      {".tum", "text/plain; charset=utf-8"}, {".yaml", "text/yaml; charset=utf-8"},
+      {".txt", "text/plain; charset=utf-8"}, {".ply", "application/octet-stream"},
+      {".pcd", "application/octet-stream"}, {".bt", "application/octet-stream"},
+      {".psrec", "application/octet-stream"}};
+  const auto it = types.find(p.extension().string());
+  return it == types.end() ? "application/octet-stream" : it->second;
+}
+
+// Streams a file without holding it in memory (maps and recordings run to gigabytes).
+void SendFile(httplib::Response& res, const std::filesystem::path& path) {
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec || !std::filesystem::is_regular_file(path)) {
+    Error(res, 404, "no such file");
+    return;
+  }
+  auto file = std::make_shared<std::ifstream>(path, std::ios::binary);
+  res.set_content_provider(
+      static_cast<std::size_t>(size), ContentType(path),
+      [file](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+        std::vector<char> buffer(std::min<std::size_t>(length, 1 << 16));
+        file->seekg(static_cast<std::streamoff>(offset));
+        file->read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+        const auto got = file->gcount();
+        if (got <= 0) return false;
+        sink.write(buffer.data(), static_cast<std::size_t>(got));
+        return true;
+      });
+}
+
+std::string NewRunId(const std::string& world, std::uint64_t seed) {
+  static std::mt19937_64 rng(std::random_device{}());
+  static std::mutex m;
+  std::lock_guard lock(m);
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char stamp[32];
+  std::strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &tm);
+  char suffix[8];
+  std::snprintf(suffix, sizeof(suffix), "%04x", static_cast<unsigned>(rng() & 0xffff));
+  std::string safe_world;
+  for (char c : world) safe_world += std::isalnum(static_cast<unsigned char>(c)) ? c : '-';
+  return safe_world.substr(0, 40) + "-s" + std::to_string(seed) + "-" + stamp + "-" + suffix;
+}
+
+// The body of POST /api/runs: known fields with the right types, or a 400 naming the field.
+nlohmann::json ValidateRunRequest(const std::string& body) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(body);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument(std::string("body: not JSON (") + e.what() + ")");
+  }
+  if (!j.is_object()) throw std::invalid_argument("body: expected a JSON object");
+  static const std::map<std::string, std::string> fields = {
+      {"world", "string"}, {"seed", "integer"}, {"lidar", "boolean"}, {"entry", "string"},
+      {"exit", "string"}, {"d_max_m", "number"}, {"d_min_m", "number"}, {"speed_m_s", "number"},
+      {"noise", "string"}, {"label", "string"}};
+  for (auto& [key, value] : j.items()) {
+    const auto it = fields.find(key);
+    if (it == fields.end()) throw std::invalid_argument(key + ": not a known field");
+    const std::string& type = it->second;
+    const bool ok = (type == "string" && value.is_string() && value.get<std::string>().size() <= 200) ||
+                    (type == "integer" && value.is_number_integer()) ||
+                    (type == "boolean" && value.is_boolean()) || (type == "number" && value.is_number());
+    if (!ok) throw std::invalid_argument(key + (type == "integer" ? ": expected an " : ": expected a ") + type + (type == "string" ? " (at most 200 characters)" : ""));
+  }
+  if (!j.contains("world")) throw std::invalid_argument("world: required");
+  if (j.contains("seed") && (j["seed"].get<long long>() < 0 || j["seed"].get<long long>() > 2147483647)) {
+    throw std::invalid_argument("seed: must be 0 to 2147483647");
+  }
+  return j;
+}
+
+}  // namespace
+
+bool IsLoopback(const std::string& host) {
+  return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+struct WebServer::Impl {
+  httplib::Server http;
+};
+
+WebServer::WebServer(ServerConfig config, ServerServices services)
+    : config_(std::move(config)), services_(std::move(services)), impl_(std::make_unique<Impl>()) {
+  if (!IsLoopback(config_.host) && config_.token.empty()) {
+    throw std::invalid_argument("--host " + config_.host +
+                                ": serving beyond this machine needs --token (checked on every request)");
+  }
+  store_ = std::make_unique<RunStore>(config_.runs_dir);
+  const int interrupted = store_->MarkInterrupted();
+  const int imported = store_->ImportFolders();
+  if (interrupted || imported) {
+    std::fprintf(stderr, "run index: %d interrupted run(s) marked, %d run folder(s) imported\n", interrupted, imported);
+  }
+  manager_ = std::make_unique<RunManager>(*store_, services_.run, config_.run_workers, config_.max_queued_runs);
+
+  httplib::Server& http = impl_->http;
+  const int threads = config_.http_threads;
+  http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
+  http.set_payload_max_length(config_.max_body_bytes);
+  http.set_keep_alive_max_count(1000);
+  const std::string token = config_.token;
+  http.set_pre_routing_handler([token](const httplib::Request& req, httplib::Response& res) {
+    if (token.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    const bool ok = req.get_header_value("Authorization") == "Bearer " + token ||
+                    (req.has_param("token") && req.get_param_value("token") == token);
+    if (ok) return httplib::Server::HandlerResponse::Unhandled;
+    Error(res, 401, "missing or wrong token (Authorization: Bearer TOKEN, or ?token=TOKEN)");
+    return httplib::Server::HandlerResponse::Handled;
+  });
+  http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+    if (!res.body.empty()) return;
+    if (res.status == 404) Error(res, 404, "no such route or file: " + req.path);
+    else if (res.status == 413) Error(res, 413, "body too large");
+    else Error(res, res.status, "request failed");
+  });
+  http.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+    try {
+      std::rethrow_exception(ep);
+    } catch (const std::invalid_argument& e) {
+      Error(res, 400, e.what());
+    } catch (const std::exception& e) {
+      Error(res, 500, e.what());
+    }
+  });
+
+  RunStore& store = *store_;
+  RunManager& manager = *manager_;
+  const ServerServices& svc = services_;
+  const std::filesystem::path runs_dir = config_.runs_dir;
+
+  http.Get("/api/worlds", [&svc](const httplib::Request&, httplib::Response& res) {
+    Reply(res, 200, svc.list_worlds());
+  });
+  http.Get(R"(/api/worlds/([^/]+))", [&svc](const httplib::Request& req, httplib::Response& res) {
+    const auto world = svc.world(req.matches[1]);
+    if (!world) return Error(res, 404, "no world '" + std::string(req.matches[1]) + "'");
+    Reply(res, 200, *world);
+  });
+  // Route length and expected duration of a plan, without starting anything.
+  http.Post("/api/plan", [&svc](const httplib::Request& req, httplib::Response& res) {
+    const nlohmann::json request = ValidateRunRequest(req.body);
+    Reply(res, 200, svc.plan(request)["summary"]);
+  });
+  http.Get("/api/runs", [&store](const httplib::Request&, httplib::Response& res) {
+    nlohmann::json runs = nlohmann::json::array();
+    for (const RunRecord& r : store.List()) runs.push_back(r.Json());
+    Reply(res, 200, runs);
+  });
+  http.Post("/api/runs", [&svc, &store, &manager, runs_dir](const httplib::Request& req, httplib::Response& res) {
+    const nlohmann::json request = ValidateRunRequest(req.body);
+    const nlohmann::json planned = svc.plan(request);
+    RunRecord r;
+    r.world = planned.at("world").get<std::string>();
+    r.seed = planned.at("seed").get<std::uint64_t>();
+    r.id = NewRunId(r.world, r.seed);
+    r.status = "queued";
+    r.parameters = request;
+    r.parameters["summary"] = planned["summary"];
+    r.created_at = UtcNow();
+    store.Add(r);
+    RunJob job{r.id, runs_dir / r.id, planned};
+    try {
+      manager.Submit(std::move(job));
+    } catch (const QueueFull& e) {
+      store.Remove(r.id);
+      return Error(res, 429, e.what());
+    }
+    res.set_header("Location", "/api/runs/" + r.id);
+    Reply(res, 201, store.Get(r.id)->Json());
+  });
+  auto find_run = [&store](const httplib::Request& req, httplib::Response& res) -> std::optional<RunRecord> {
+    const std::string id = req.matches[1];
+    if (!SafeId(id)) {
+      Error(res, 400, "run id '" + id + "': letters, digits, '.', '_' and '-' only");
+      return std::nullopt;
+    }
+    auto r = store.Get(id);
+    if (!r) Error(res, 404, "no run '" + id + "'");
+    return r;
+  };
+  http.Get(R"(/api/runs/([^/]+))", [find_run, runs_dir](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    nlohmann::json j = r->Json();
+    if (std::ifstream in(runs_dir / r->id / "report.json"); in) {
+      try {
+        j["report"] = nlohmann::json::parse(in);
+      } catch (const nlohmann::json::exception&) {
+        j["report"] = nullptr;
+      }
+    }
+    if (std::ifstream in(runs_dir / r->id / "manifest.json"); in) {
+      try {
+        const auto m = nlohmann::json::parse(in);
+        nlohmann::json files = nlohmann::json::array();
+        for (const auto& f : m.value("files", nlohmann::json::array())) files.push_back(f);
+        j["files"] = files;
+      } catch (const nlohmann::json::exception&) {
+      }
+    }
+    Reply(res, 200, j);
+  });
+  http.Post(R"(/api/runs/([^/]+)/cancel)", [find_run, &manager](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    if (!manager.Cancel(r->id)) return Error(res, 409, "run '" + r->id + "' is " + r->status + ", not queued or running");
+    Reply(res, 202, {{"id", r->id}, {"cancelling", true}});
+  });
+  http.Delete(R"(/api/runs/([^/]+))", [find_run, &manager, &store, runs_dir](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    if (manager.Active(r->id)) return Error(res, 409, "run '" + r->id + "' is " + r->status + "; cancel it first");
+    std::error_code ec;
+    std::filesystem::remove_all(runs_dir / r->id, ec);
+    if (ec) return Error(res, 500, "cannot delete the run folder: " + ec.message());
+    store.Remove(r->id);
+    manager.Forget(r->id);
+    res.status = 204;
+  });
+  http.Get(R"(/api/runs/([^/]+)/events)", [find_run, &manager](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    long after = 0;
+    const std::string last = req.get_header_value("Last-Event-ID");
+    if (!last.empty()) after = std::atol(last.c_str());
+    const auto channel = manager.Channel(r->id);
+    res.set_header("Cache-Control", "no-cache");
+    if (!channel) {
+      // A run of an earlier server: one status event and done.
+      const std::string event = "event: status\ndata: " +
+                                nlohmann::json({{"status", r->status}, {"message", r->message}, {"figures", r->figures}}).dump() +
+                                "\n\n";
+      res.set_content(event, "text/event-stream");
+      return;
+    }
+    res.set_chunked_content_provider("text/event-stream", [channel, after](std::size_t, httplib::DataSink& sink) mutable {
+      bool closed = false;
+      const auto events = channel->Wait(after, std::chrono::seconds(10), &closed);
+      std::string out;
+      if (events.empty() && !closed) out = ": keep-alive\n\n";
+      for (const LiveEvent& e : events) {
+        out += "id: " + std::to_string(e.seq) + "\nevent: " + e.type + "\ndata: " + e.data.dump() + "\n\n";
+        after = e.seq;
+      }
+      if (!out.empty() && !sink.write(out.data(), out.size())) return false;
+      if (closed) sink.done();
+      return true;
+    });
+  });
+  http.Get(R"(/api/runs/([^/]+)/files/(.+))", [find_run, runs_dir](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    const auto path = Inside(runs_dir / r->id, req.matches[2]);
+    if (!path) return Error(res, 400, "file path '" + std::string(req.matches[2]) + "' leaves the run folder");
+    SendFile(res, *path);
+  });
+  http.Get(R"(/api/runs/([^/]+)/snapshot)", [find_run, &svc, runs_dir](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    const std::string view = req.has_param("view") ? req.get_param_value("view") : "overview";
+    double chainage = 0.0;
+    int w = 960, h = 540;
+    if (req.has_param("chainage")) {
+      char* end = nullptr;
+      const std::string text = req.get_param_value("chainage");
+      chainage = std::strtod(text.c_str(), &end);
+      if (text.empty() || *end != '\0' || !std::isfinite(chainage)) return Error(res, 400, "chainage: expected a number of metres");
+    }
+    if (req.has_param("size")) {
+      const std::string text = req.get_param_value("size");
+      char x = 0, extra = 0;
+      if (std::sscanf(text.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || x != 'x' || w < 16 || h < 16 ||
+          w > 3840 || h > 2160) {
+        return Error(res, 400, "size: expected WxH, 16..3840 by 16..2160");
+      }
+    }
+    const std::string png = svc.snapshot(runs_dir / r->id, view, chainage, w, h);
+    res.set_content(png, "image/png");
+  });
+  http.Get(R"(/api/runs/([^/]+)/annotations)", [find_run, &store](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    nlohmann::json list = nlohmann::json::array();
+    for (const Annotation& a : store.Annotations(r->id)) list.push_back(a.Json());
+    Reply(res, 200, list);
+  });
+  http.Post(R"(/api/runs/([^/]+)/annotations)", [find_run, &store](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(req.body);
+    } catch (const nlohmann::json::exception&) {
+      return Error(res, 400, "body: not JSON");
+    }
+    if (!j.is_object()) return Error(res, 400, "body: expected a JSON object");
+    for (auto& [key, value] : j.items()) {
+      if (key != "chainage_m" && key != "note") return Error(res, 400, key + ": not a known field");
+    }
+    if (!j.contains("chainage_m") || !j["chainage_m"].is_number() || !std::isfinite(j["chainage_m"].get<double>()) ||
+        j["chainage_m"].get<double>() < 0.0) {
+      return Error(res, 400, "chainage_m: required, a number of metres, 0 or more");
+    }
+    if (!j.contains("note") || !j["note"].is_string() || j["note"].get<std::string>().empty() ||
+        j["note"].get<std::string>().size() > 2000) {
+      return Error(res, 400, "note: required, 1 to 2000 characters");
+    }
+    const long id = store.AddAnnotation(r->id, j["chainage_m"], j["note"]);
+    for (const Annotation& a : store.Annotations(r->id)) {
+      if (a.id == id) return Reply(res, 201, a.Json());
+    }
+  });
+  http.Delete(R"(/api/runs/([^/]+)/annotations/([0-9]+))", [find_run, &store](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    if (!store.RemoveAnnotation(r->id, std::atol(std::string(req.matches[2]).c_str()))) {
+      return Error(res, 404, "no such annotation");
+    }
+    res.status = 204;
+  });
+  http.Get(R"(/api/.*)", [](const httplib::Request& req, httplib::Response& res) {
+    Error(res, 404, "no such route: " + req.path);
+  });
+  if (!config_.web_dir.empty()) {
+    if (std::filesystem::exists(config_.web_dir / "node_modules/three/build")) {
+      http.set_mount_point("/vendor/three", (config_.web_dir / "node_modules/three").string());
+    }
+    http.set_mount_point("/", config_.web_dir.string());
+    http.set_file_extension_and_mimetype_mapping("mjs", "text/javascript");
+    http.set_file_extension_and_mimetype_mapping("js", "text/javascript");
+  }
+}
+
+WebServer::~WebServer() {
+  Stop();
+  manager_.reset();  // cancels and joins the workers before the store goes
+}
+
+int WebServer::Bind() {
+  int port = config_.port;
+  if (port == 0) {
+    port = impl_->http.bind_to_any_port(config_.host);
+    if (port <= 0) throw std::runtime_error(config_.host + ": cannot bind any port");
+  } else if (!impl_->http.bind_to_port(config_.host, port)) {
+    throw std::runtime_error(config_.host + ":" + std::to_string(port) + ": cannot bind (in use, or not an address here)");
+  }
+  return port;
+}
+
+void WebServer::Serve() { impl_->http.listen_after_bind(); }
+
+void WebServer::Stop() {
+  if (impl_->http.is_running()) impl_->http.stop();
+}
+
+}  // namespace pipeslam
