@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -36,7 +37,7 @@ void LiveFrameWriter::OnMapIncrement(const MapIncrement& increment) {
   if (increment.stamp_s - last_frame_s_ < settings_.interval_s || path_.empty()) return;
   const double wall_s = std::chrono::duration<double>(now - first_increment_).count();
   last_frame_s_ = increment.stamp_s;
-  if (frames_ > 0 && render_s_ > settings_.max_wall_share * wall_s) {
+  if (frames_ > 0 && render_s_ > std::max(settings_.free_render_s, settings_.max_wall_share * wall_s)) {
     ++skipped_;
     return;
   }

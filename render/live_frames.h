@@ -22,6 +22,7 @@ struct LiveFrameSettings {
   // A frame is skipped while drawing has taken more than this share of the wall time since the
   // first increment: the stream must never slow the mission down noticeably.
   double max_wall_share = 0.05;
+  double free_render_s = 2.0;  // drawing time allowed before the share applies (short missions)
   double window_m = 30.0;
   int width_px = 960, height_px = 540;
   std::string title = "live";

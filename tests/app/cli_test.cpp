@@ -142,7 +142,11 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
     EXPECT_TRUE(files.count(f)) << f;
     EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
   }
-  EXPECT_GT(report["timing"]["cooperative_live_frames"]["frames"].get<int>(), 2);
+  // A frame every 30 s of mission time (227 s here): some may be skipped on a busy machine,
+  // where drawing would take more than its share of the wall time, but never the first.
+  const auto& live = report["timing"]["cooperative_live_frames"];
+  EXPECT_GE(live["frames"].get<int>(), 1);
+  EXPECT_GE(live["frames"].get<int>() + live["skipped"].get<int>(), 5);
   EXPECT_GT(report["timing"]["render"]["tiles"]["tiles"].get<int>(), 3);
 
   // Snapshots of the finished run, with DISPLAY unset.
