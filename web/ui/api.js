@@ -1,0 +1,41 @@
+// The server's JSON API. A token given in the page's address (?token=...) goes with every
+// request: as a header for fetch, as a parameter where the browser cannot set one (EventSource,
+// images).
+const token = new URLSearchParams(location.search).get('token');
+
+export function withToken(url) {
+  if (!token) return url;
+  return url + (url.includes('?') ? '&' : '?') + 'token=' + encodeURIComponent(token);
+}
+
+export async function api(path, options = {}) {
+  const headers = {...(options.headers || {})};
+  if (token) headers.Authorization = 'Bearer ' + token;
+  if (options.body !== undefined) headers['Content-Type'] = 'application/json';
+  const response = await fetch(path, {...options, headers,
+                                      body: options.body === undefined ? undefined : JSON.stringify(options.body)});
+  if (response.status === 204) return null;
+  const type = response.headers.get('Content-Type') || '';
+  const data = type.includes('json') ? await response.json() : await response.text();
+  if (!response.ok) throw new Error(data && data.error ? data.error : `${response.status} ${response.statusText}`);
+  return data;
+}
+
+export function fileUrl(runId, path) {
+  return withToken(`/api/runs/${encodeURIComponent(runId)}/files/${path}`);
+}
+
+export function events(runId) {
+  return new EventSource(withToken(`/api/runs/${encodeURIComponent(runId)}/events`));
+}
+
+// TUM rows "t x y z qx qy qz qw" -> [{t, p: [x, y, z]}].
+export function parseTum(text) {
+  const poses = [];
+  for (const line of text.split('\n')) {
+    if (!line || line[0] === '#') continue;
+    const v = line.trim().split(/\s+/).map(Number);
+    if (v.length === 8) poses.push({t: v[0], p: [v[1], v[2], v[3]]});
+  }
+  return poses;
+}

@@ -1,0 +1,339 @@
+// pipeslam's operator UI: plan an inspection, watch it run, review and compare results.
+import {api, events, fileUrl, parseTum, withToken} from './api.js';
+import {NetworkCanvas} from './network_canvas.js';
+
+const $ = (id) => document.getElementById(id);
+const state = {runs: [], selected: null, world: null, source: null, map3d: null, liveEvents: 0};
+window.pipeslam = state;  // for the browser tests and for curious operators
+
+const fmt = (v, digits = 4) => (typeof v === 'number' ? v.toFixed(digits) : '-');
+const duration = (s) => s >= 3600 ? `${(s / 3600).toFixed(1)} h` : s >= 60 ? `${(s / 60).toFixed(0)} min` : `${s.toFixed(0)} s`;
+
+function show(page) {
+  for (const b of document.querySelectorAll('nav button')) b.classList.toggle('active', b.dataset.page === page);
+  for (const p of document.querySelectorAll('.page')) p.classList.toggle('active', p.id === `page-${page}`);
+  if (page === 'compare') fillCompare();
+}
+
+// --- runs list ------------------------------------------------------------------------------
+
+async function refreshRuns() {
+  try {
+    state.runs = await api('/api/runs');
+    $('server-status').textContent = '';
+  } catch (e) {
+    $('server-status').textContent = 'server unreachable: ' + e.message;
+    return;
+  }
+  const list = $('run-list');
+  list.innerHTML = '';
+  for (const r of state.runs) {
+    const li = document.createElement('li');
+    li.dataset.id = r.id;
+    li.classList.toggle('selected', r.id === state.selected);
+    const figure = r.figures && typeof r.figures.cooperative === 'number' ? ` · APE ${r.figures.cooperative.toFixed(3)} m` : '';
+    li.innerHTML = `<b>${r.world}</b> seed ${r.seed} <span class="status-${r.status}">${r.status}</span>${figure}<br><small>${r.id}</small>`;
+    li.onclick = () => {
+      if (r.status === 'running' || r.status === 'queued') watch(r.id);
+      else openReview(r.id);
+    };
+    list.appendChild(li);
+  }
+}
+
+// --- plan -----------------------------------------------------------------------------------
+
+const planCanvas = new NetworkCanvas($('plan-canvas'));
+
+async function loadWorlds() {
+  const worlds = await api('/api/worlds');
+  const select = $('plan-world');
+  select.innerHTML = worlds.map(w => `<option value="${w.name}">${w.name}</option>`).join('');
+  select.value = worlds.some(w => w.name === 'room') ? 'room' : worlds[0].name;
+  await selectWorld(select.value);
+}
+
+async function selectWorld(name) {
+  const w = await api(`/api/worlds/${encodeURIComponent(name)}`);
+  state.world = w;
+  const openings = w.network.nodes.filter(n => n.type === 'opening').map(n => n.id);
+  const route = w.default_plan.via;
+  for (const [id, value] of [['plan-entry', route[0]], ['plan-exit', route[route.length - 1]]]) {
+    const s = $(id);
+    s.innerHTML = openings.length ? openings.map(o => `<option>${o}</option>`).join('') : '<option value="">(room: none)</option>';
+    s.disabled = !openings.length;
+    if (value) s.value = value;
+  }
+  $('plan-noise').innerHTML = w.noise_presets.map(n => `<option>${n}</option>`).join('');
+  const form = $('plan-form');
+  form.d_max_m.value = w.mission.d_max_m;
+  form.d_min_m.value = w.mission.d_min_m;
+  form.speed_m_s.value = w.mission.speed_m_s;
+  planCanvas.setNetwork(w.network);
+  await updatePlan();
+}
+
+function planRequest() {
+  const f = $('plan-form');
+  const body = {world: f.world.value, seed: Number(f.seed.value), lidar: f.lidar.checked, noise: f.noise.value,
+                d_max_m: Number(f.d_max_m.value), d_min_m: Number(f.d_min_m.value), speed_m_s: Number(f.speed_m_s.value)};
+  if (!f.entry.disabled) {
+    body.entry = f.entry.value;
+    body.exit = f.exit.value;
+  }
+  return body;
+}
+
+async function updatePlan() {
+  try {
+    const s = await api('/api/plan', {method: 'POST', body: planRequest()});
+    $('plan-error').textContent = '';
+    $('plan-summary').textContent = `route ${s.route}: ${s.length_m.toFixed(1)} m; expected mission ${duration(s.expected_mission_s)} ` +
+                                    `(baseline ${duration(s.expected_baseline_s)}) of simulated time`;
+    planCanvas.setRoute(s.via);
+    $('plan-start').disabled = false;
+  } catch (e) {
+    $('plan-error').textContent = e.message;
+    $('plan-start').disabled = true;
+  }
+}
+
+async function startRun(event) {
+  event.preventDefault();
+  try {
+    const run = await api('/api/runs', {method: 'POST', body: planRequest()});
+    await refreshRuns();
+    watch(run.id);
+  } catch (e) {
+    $('plan-error').textContent = e.message;
+  }
+}
+
+// --- live -----------------------------------------------------------------------------------
+
+const liveCanvas = new NetworkCanvas($('live-canvas'));
+
+async function watch(id) {
+  show('live');
+  state.selected = id;
+  state.liveEvents = 0;
+  $('live-run').textContent = id;
+  $('live-review').disabled = true;
+  $('live-events').textContent = '0';
+  $('live-frame').removeAttribute('src');
+  const run = await api(`/api/runs/${encodeURIComponent(id)}`);
+  $('live-status').textContent = run.status;
+  const world = await api(`/api/worlds/${encodeURIComponent(run.world)}`);
+  liveCanvas.setNetwork(world.network);
+  if (run.parameters && run.parameters.summary) liveCanvas.setRoute(run.parameters.summary.via);
+  if (state.source) state.source.close();
+  const source = events(id);
+  state.source = source;
+  const count = () => { $('live-events').textContent = String(++state.liveEvents); };
+  source.addEventListener('status', (e) => {
+    count();
+    const d = JSON.parse(e.data);
+    $('live-status').textContent = d.status + (d.message ? ` (${d.message})` : '');
+    if (!['queued', 'running'].includes(d.status)) {
+      source.close();
+      $('live-review').disabled = false;
+      refreshRuns();
+    }
+  });
+  source.addEventListener('phase', (e) => { count(); $('live-phase').textContent = JSON.parse(e.data).phase; });
+  source.addEventListener('progress', (e) => {
+    count();
+    const d = JSON.parse(e.data);
+    $('live-progress').value = d.fraction;
+    $('live-time').textContent = `${d.mission} ${d.mission_time_s.toFixed(0)} s`;
+  });
+  source.addEventListener('live', (e) => {
+    count();
+    const d = JSON.parse(e.data);
+    $('live-stage').textContent = d.stage;
+    $('live-progress').value = d.fraction;
+    $('live-time').textContent = `${d.mission} ${d.mission_time_s.toFixed(0)} s`;
+    liveCanvas.setRobots(d.robots);
+    $('live-errors').tBodies[0].innerHTML = Object.entries(d.robots).map(([name, r]) =>
+      `<tr><td>${d.mission} ${name}</td><td>${fmt(r.error_m, 3)}</td><td>${fmt(r.max_error_m, 3)}</td></tr>`).join('');
+  });
+  source.addEventListener('frame', (e) => {
+    count();
+    const d = JSON.parse(e.data);
+    $('live-frame').src = fileUrl(id, d.path);
+    $('live-frame-caption').textContent = d.path;
+  });
+}
+
+// --- review ---------------------------------------------------------------------------------
+
+function apeTable(report) {
+  const rows = [['baseline', 'baseline (IMU + odometry)'], ['cooperative_leader', 'cooperative Leader'],
+                ['cooperative_follower', 'cooperative Follower'], ['baseline_online', 'baseline, online'],
+                ['cooperative_leader_online', 'cooperative Leader, online']];
+  let html = '<tr><th>method (APE, m)</th><th>rmse</th><th>mean</th><th>median</th><th>std</th><th>min</th><th>max</th></tr>';
+  for (const [key, label] of rows) {
+    const m = report.methods && report.methods[key];
+    if (!m || !m.ape) continue;
+    const a = m.ape;
+    html += `<tr><td>${label}</td><td>${fmt(a.rmse)}</td><td>${fmt(a.mean)}</td><td>${fmt(a.median)}</td><td>${fmt(a.std)}</td><td>${fmt(a.min)}</td><td>${fmt(a.max)}</td></tr>`;
+  }
+  html += '<tr><td><i>paper: IMU fusion Odom</i></td><td>0.1810</td><td>0.1199</td><td>0.0718</td><td>0.1355</td><td>0.0011</td><td>1.5434</td></tr>';
+  html += '<tr><td><i>paper: cooperative (Leader)</i></td><td>0.0681</td><td>0.0472</td><td>0.0391</td><td>0.0490</td><td>0.0008</td><td>0.7131</td></tr>';
+  return html;
+}
+
+function mapTable(report) {
+  const map = report.map || {};
+  let html = '<tr><th>map</th><th>points</th><th>surface rmse (m)</th><th>p95 (m)</th><th>ghosting</th><th>coverage</th></tr>';
+  for (const key of ['cooperative', 'baseline']) {
+    const q = map[key];
+    if (!q || q.points === undefined) continue;
+    html += `<tr><td>${key}</td><td>${q.points}</td><td>${fmt(q.surface_rmse_m)}</td><td>${fmt(q.surface_p95_m)}</td>` +
+            `<td>${(100 * q.ghosting).toFixed(1)} %</td><td>${(100 * q.coverage).toFixed(1)} %</td></tr>`;
+  }
+  const icp = map.icp_lidar_only;
+  if (icp && icp.ape) {
+    html += `<tr><td>LiDAR-only ICP</td><td colspan="5">APE rmse ${fmt(icp.ape.rmse, 3)} m; ${icp.degenerate_frames} of ${icp.frames} sweeps degenerate</td></tr>`;
+  }
+  return html;
+}
+
+async function openReview(id) {
+  show('review');
+  state.selected = id;
+  refreshRuns();
+  const run = await api(`/api/runs/${encodeURIComponent(id)}`);
+  state.review = run;
+  $('review-run').textContent = `${run.id} (${run.status})`;
+  $('review-empty').hidden = true;
+  $('review-body').hidden = false;
+  const report = run.report || {};
+  $('review-ape').innerHTML = apeTable(report);
+  $('review-map').innerHTML = mapTable(report);
+  const files = run.files || [];
+  $('review-files').innerHTML = files.filter(f => !f.path.startsWith('live/') && !f.path.startsWith('tiles/tile_'))
+    .map(f => `<li><a href="${fileUrl(id, f.path)}" download>${f.path}</a> <small>${f.kind}, ${(f.bytes / 1e6).toFixed(2)} MB</small></li>`).join('');
+  $('review-images').innerHTML = files.filter(f => f.path.startsWith('images/'))
+    .map(f => `<img src="${fileUrl(id, f.path)}" alt="${f.path}" title="${f.path}">`).join('');
+  const length = run.parameters && run.parameters.summary ? run.parameters.summary.length_m : 0;
+  const slider = $('review-chainage');
+  slider.max = String(Math.floor(length || 100));
+  slider.value = String(Math.floor((length || 100) / 2));
+  updateInterior();
+  await loadAnnotations();
+  await load3d(run);
+}
+
+function updateInterior() {
+  if (!state.review) return;
+  const s = Number($('review-chainage').value);
+  $('review-chainage-value').textContent = `${s.toFixed(1)} m`;
+  $('review-interior').src = withToken(`/api/runs/${encodeURIComponent(state.review.id)}/snapshot?view=interior&chainage=${s}&size=640x360`);
+}
+
+async function load3d(run) {
+  const { Map3D } = await import('./map3d.js');
+  if (state.map3d) state.map3d.dispose();
+  const status = $('review-3d-status');
+  state.map3d = new Map3D($('review-3d'), status);
+  const has = (p) => (run.files || []).some(f => f.path === p);
+  if (!has('tiles/tileset.json')) {
+    status.textContent = 'no mesh tiles in this run (run with LiDAR)';
+    return;
+  }
+  try {
+    const tileset = await api(fileUrl(run.id, 'tiles/tileset.json'));
+    if (!tileset.root.content) {
+      status.textContent = 'the map has no surface yet';
+      return;
+    }
+    await state.map3d.load((uri) => fileUrl(run.id, 'tiles/' + uri), tileset);
+    if (has('cooperative/leader.tum')) {
+      const text = await (await fetch(fileUrl(run.id, 'cooperative/leader.tum'))).text();
+      state.map3d.setTrajectory(parseTum(text));
+      state.map3d.setAnnotations(state.annotations || []);
+    }
+  } catch (e) {
+    status.textContent = 'could not load the tiles: ' + e.message;
+  }
+}
+
+async function loadAnnotations() {
+  const list = await api(`/api/runs/${encodeURIComponent(state.review.id)}/annotations`);
+  state.annotations = list;
+  $('annotation-list').innerHTML = list.map(a =>
+    `<li data-id="${a.id}">${a.chainage_m.toFixed(1)} m: ${a.note.replace(/[<>&]/g, c => ({'<': '&lt;', '>': '&gt;', '&': '&amp;'}[c]))}` +
+    ` <small>${a.created_at}</small> <button data-delete="${a.id}">delete</button></li>`).join('');
+  for (const b of document.querySelectorAll('#annotation-list button')) {
+    b.onclick = async () => {
+      await api(`/api/runs/${encodeURIComponent(state.review.id)}/annotations/${b.dataset.delete}`, {method: 'DELETE'});
+      loadAnnotations();
+    };
+  }
+  if (state.map3d) state.map3d.setAnnotations(list);
+}
+
+async function addAnnotation(event) {
+  event.preventDefault();
+  const f = $('annotation-form');
+  try {
+    await api(`/api/runs/${encodeURIComponent(state.review.id)}/annotations`,
+              {method: 'POST', body: {chainage_m: Number(f.chainage_m.value), note: f.note.value}});
+    f.note.value = '';
+    await loadAnnotations();
+  } catch (e) {
+    alert(e.message);
+  }
+}
+
+// --- compare --------------------------------------------------------------------------------
+
+function fillCompare() {
+  const finished = state.runs.filter(r => r.status === 'finished');
+  for (const id of ['compare-a', 'compare-b']) {
+    const s = $(id);
+    const keep = s.value;
+    s.innerHTML = finished.map(r => `<option value="${r.id}">${r.world} seed ${r.seed} · ${r.id}</option>`).join('');
+    if (keep) s.value = keep;
+  }
+  if (finished.length > 1 && $('compare-a').value === $('compare-b').value) $('compare-b').selectedIndex = 1;
+  renderCompare();
+}
+
+async function renderCompare() {
+  const body = $('compare-body');
+  body.innerHTML = '';
+  for (const id of [$('compare-a').value, $('compare-b').value]) {
+    if (!id) continue;
+    const run = await api(`/api/runs/${encodeURIComponent(id)}`);
+    const div = document.createElement('div');
+    div.innerHTML = `<h3>${run.world} seed ${run.seed}</h3><small>${run.id}</small>` +
+                    `<table>${apeTable(run.report || {})}</table><table>${mapTable(run.report || {})}</table>` +
+                    ((run.files || []).some(f => f.path === 'images/overview.png') ? `<img class="compare" src="${fileUrl(id, 'images/overview.png')}" width="480">` : '');
+    body.appendChild(div);
+  }
+}
+
+// --- wiring ---------------------------------------------------------------------------------
+
+for (const b of document.querySelectorAll('nav button')) b.onclick = () => show(b.dataset.page);
+$('plan-world').onchange = (e) => selectWorld(e.target.value);
+$('plan-form').onchange = (e) => { if (e.target.name !== 'world') updatePlan(); };
+$('plan-form').onsubmit = startRun;
+$('live-cancel').onclick = async () => {
+  if (!state.selected) return;
+  try { await api(`/api/runs/${encodeURIComponent(state.selected)}/cancel`, {method: 'POST'}); } catch (e) { alert(e.message); }
+};
+$('live-review').onclick = () => openReview(state.selected);
+$('review-chainage').oninput = () => { $('review-chainage-value').textContent = `${Number($('review-chainage').value).toFixed(1)} m`; };
+$('review-chainage').onchange = updateInterior;
+$('annotation-form').onsubmit = addAnnotation;
+$('compare-a').onchange = renderCompare;
+$('compare-b').onchange = renderCompare;
+
+await loadWorlds();
+await refreshRuns();
+setInterval(refreshRuns, 5000);
+const wanted = new URLSearchParams(location.search).get('run');
+if (wanted) openReview(wanted);
