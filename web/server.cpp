@@ -8,6 +8,7 @@
 #include <random>
 #include <regex>
 #include <set>
+#include <thread>
 
 namespace pipeslam {
 
@@ -132,6 +133,8 @@ bool IsLoopback(const std::string& host) {
 
 struct WebServer::Impl {
   httplib::Server http;
+  std::atomic<bool> serving{false};
+  std::atomic<bool> stop_requested{false};
 };
 
 WebServer::WebServer(ServerConfig config, ServerServices services)
@@ -402,10 +405,18 @@ int WebServer::Bind() {
   return port;
 }
 
-void WebServer::Serve() { impl_->http.listen_after_bind(); }
+void WebServer::Serve() {
+  impl_->serving = true;
+  if (!impl_->stop_requested) impl_->http.listen_after_bind();
+  impl_->serving = false;
+}
 
 void WebServer::Stop() {
-  if (impl_->http.is_running()) impl_->http.stop();
+  impl_->stop_requested = true;
+  // httplib's stop() does nothing before listen has started: wait for it, or a Stop() right
+  // after Serve() began would leave the server listening.
+  while (impl_->serving && !impl_->http.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  impl_->http.stop();
 }
 
 }  // namespace pipeslam

@@ -1,0 +1,264 @@
+// The HTTP API against an in-process server, through a real HTTP client (cpp-httplib's), with
+// stand-in services: the routes, validation, security and the run life cycle are the server's,
+// whatever computes the runs.
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "server.h"
+
+namespace pipeslam {
+namespace {
+
+// A run that writes a small folder and publishes progress; "slow" runs wait to be cancelled.
+JobResult FakeRun(const RunJob& job, JobContext& context) {
+  std::filesystem::create_directories(job.dir / "images");
+  std::ofstream(job.dir / "report.json") << R"({"methods": {"cooperative": {"ape": {"rmse": 0.05}}}})";
+  std::ofstream(job.dir / "images" / "overview.png") << "not really a png";
+  std::ofstream(job.dir / "manifest.json") << R"({"files": [{"path": "report.json", "kind": "report", "bytes": 10}]})";
+  const bool slow = job.request.value("slow", false);
+  for (int i = 0; i < (slow ? 600 : 3); ++i) {
+    context.Publish("progress", {{"fraction", i / 3.0}});
+    if (context.Cancelled()) return {"cancelled", "cancelled by the operator", {}};
+    std::this_thread::sleep_for(std::chrono::milliseconds(slow ? 50 : 20));
+  }
+  return {"finished", "", {{"cooperative", 0.05}}};
+}
+
+ServerServices FakeServices() {
+  ServerServices s;
+  s.list_worlds = [] { return nlohmann::json::array({{{"name", "room"}}}); };
+  s.world = [](const std::string& name) -> std::optional<nlohmann::json> {
+    if (name != "room") return std::nullopt;
+    return nlohmann::json{{"name", "room"}};
+  };
+  s.plan = [](const nlohmann::json& request) {
+    if (request["world"] != "room") throw std::invalid_argument("world: no built-in world '" + request["world"].get<std::string>() + "'");
+    return nlohmann::json{{"world", "room"}, {"seed", request.value("seed", 1)}, {"slow", request.value("label", "") == "slow"},
+                          {"summary", {{"length_m", 30.0}}}};
+  };
+  s.run = FakeRun;
+  s.snapshot = [](const std::filesystem::path&, const std::string& view, double, int, int) -> std::string {
+    if (view != "overview") throw std::invalid_argument("view: '" + view + "' is not a view");
+    return "PNG";
+  };
+  return s;
+}
+
+class Server : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("pipeslam_server_test_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    Start("");
+  }
+  void TearDown() override {
+    Stop();
+    std::filesystem::remove_all(dir_);
+  }
+  void Start(const std::string& token) {
+    ServerConfig config;
+    config.port = 0;
+    config.runs_dir = dir_;
+    config.token = token;
+    config.web_dir = dir_ / "ui";
+    std::filesystem::create_directories(config.web_dir);
+    std::ofstream(config.web_dir / "index.html") << "<!doctype html><title>ui</title>";
+    server_ = std::make_unique<WebServer>(config, FakeServices());
+    port_ = server_->Bind();
+    thread_ = std::thread([this] { server_->Serve(); });
+    client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
+    client_->set_read_timeout(10, 0);
+  }
+  void Stop() {
+    if (!server_) return;
+    server_->Stop();
+    thread_.join();
+    server_.reset();
+  }
+  nlohmann::json Json(const httplib::Result& r) { return nlohmann::json::parse(r->body); }
+  std::string CreateRun(const std::string& body) {
+    auto r = client_->Post("/api/runs", body, "application/json");
+    EXPECT_EQ(r->status, 201) << r->body;
+    return Json(r)["id"];
+  }
+  std::string WaitForStatus(const std::string& id, const std::string& wanted) {
+    for (int i = 0; i < 200; ++i) {
+      auto r = client_->Get(("/api/runs/" + id).c_str());
+      if (Json(r)["status"] == wanted) return wanted;
+      std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    }
+    return Json(client_->Get(("/api/runs/" + id).c_str()))["status"];
+  }
+
+  std::filesystem::path dir_;
+  std::unique_ptr<WebServer> server_;
+  std::thread thread_;
+  std::unique_ptr<httplib::Client> client_;
+  int port_ = 0;
+};
+
+TEST_F(Server, WorldsAndTheUi) {
+  auto r = client_->Get("/api/worlds");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(Json(r)[0]["name"], "room");
+  EXPECT_EQ(client_->Get("/api/worlds/room")->status, 200);
+  r = client_->Get("/api/worlds/atlantis");
+  EXPECT_EQ(r->status, 404);
+  EXPECT_NE(r->body.find("atlantis"), std::string::npos);
+  r = client_->Get("/");
+  EXPECT_EQ(r->status, 200);
+  EXPECT_NE(r->body.find("<title>ui</title>"), std::string::npos);
+  r = client_->Get("/api/no/such/route");
+  EXPECT_EQ(r->status, 404);
+  EXPECT_NE(Json(r)["error"].get<std::string>().find("no such route"), std::string::npos);
+}
+
+TEST_F(Server, BadRunRequestsGet400NamingTheField) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"{\"world\": ", "body: not JSON"},
+      {"[1, 2]", "body: expected a JSON object"},
+      {"{}", "world: required"},
+      {R"({"world": "room", "sed": 1})", "sed: not a known field"},
+      {R"({"world": "room", "seed": "one"})", "seed: expected an integer"},
+      {R"({"world": "room", "seed": -3})", "seed: must be 0 to"},
+      {R"({"world": "room", "lidar": "yes"})", "lidar: expected a boolean"},
+      {R"({"world": "room", "d_max_m": "far"})", "d_max_m: expected a number"},
+      {R"({"world": "atlantis"})", "world: no built-in world 'atlantis'"}};
+  for (const auto& [body, message] : cases) {
+    auto r = client_->Post("/api/runs", body, "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << body;
+    EXPECT_NE(Json(r)["error"].get<std::string>().find(message), std::string::npos) << body << " -> " << r->body;
+  }
+  EXPECT_EQ(Json(client_->Get("/api/runs")).size(), 0u);  // nothing was created
+  // Bodies are size-limited.
+  auto r = client_->Post("/api/runs", std::string(2 << 20, ' '), "application/json");
+  EXPECT_EQ(r->status, 413);
+}
+
+TEST_F(Server, RunLifeCycleWithTheEventStream) {
+  const std::string id = CreateRun(R"({"world": "room", "seed": 4})");
+  // The event stream ends when the run does, with its final status.
+  std::string stream;
+  auto r = client_->Get(("/api/runs/" + id + "/events").c_str(), [&](const char* data, size_t n) {
+    stream.append(data, n);
+    return true;
+  });
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->get_header_value("Content-Type"), "text/event-stream");
+  EXPECT_NE(stream.find("event: status\ndata: {\"status\":\"queued\"}"), std::string::npos) << stream;
+  EXPECT_NE(stream.find("event: progress"), std::string::npos);
+  EXPECT_NE(stream.find("\"status\":\"finished\""), std::string::npos) << stream;
+  auto run = Json(client_->Get(("/api/runs/" + id).c_str()));
+  EXPECT_EQ(run["status"], "finished");
+  EXPECT_EQ(run["seed"], 4);
+  EXPECT_DOUBLE_EQ(run["report"]["methods"]["cooperative"]["ape"]["rmse"].get<double>(), 0.05);
+  // Files of the run folder, and nothing outside it.
+  r = client_->Get(("/api/runs/" + id + "/files/images/overview.png").c_str());
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->body, "not really a png");
+  EXPECT_EQ(r->get_header_value("Content-Type"), "image/png");
+  EXPECT_EQ(client_->Get(("/api/runs/" + id + "/files/images/none.png").c_str())->status, 404);
+  for (const std::string bad : {"../pipeslam.sqlite", "images/../../pipeslam.sqlite", "%2e%2e/pipeslam.sqlite",
+                                "..%2f..%2fetc%2fpasswd"}) {
+    r = client_->Get(("/api/runs/" + id + "/files/" + bad).c_str());
+    EXPECT_EQ(r->status, 400) << bad << ": " << r->body;
+  }
+  r = client_->Get("/api/runs/..%2f..%2fetc/files/passwd");
+  EXPECT_GE(r->status, 400);
+  EXPECT_EQ(r->body.find("root:"), std::string::npos);
+  EXPECT_EQ(client_->Get("/api/runs/nosuchrun")->status, 404);
+  // Snapshots: the service's refusal is a 400.
+  EXPECT_EQ(client_->Get(("/api/runs/" + id + "/snapshot?view=overview").c_str())->body, "PNG");
+  EXPECT_EQ(client_->Get(("/api/runs/" + id + "/snapshot?view=sideways").c_str())->status, 400);
+  EXPECT_EQ(client_->Get(("/api/runs/" + id + "/snapshot?chainage=abc").c_str())->status, 400);
+  EXPECT_EQ(client_->Get(("/api/runs/" + id + "/snapshot?size=99999x2").c_str())->status, 400);
+  // A finished run cannot be cancelled; it can be deleted.
+  EXPECT_EQ(client_->Post(("/api/runs/" + id + "/cancel").c_str(), "", "application/json")->status, 409);
+  EXPECT_EQ(client_->Delete(("/api/runs/" + id).c_str())->status, 204);
+  EXPECT_FALSE(std::filesystem::exists(dir_ / id));
+  EXPECT_EQ(client_->Get(("/api/runs/" + id).c_str())->status, 404);
+}
+
+TEST_F(Server, CancelARunningRunAndDeleteOnlyWhenDone) {
+  const std::string id = CreateRun(R"({"world": "room", "label": "slow"})");
+  EXPECT_EQ(WaitForStatus(id, "running"), "running");
+  EXPECT_EQ(client_->Delete(("/api/runs/" + id).c_str())->status, 409);
+  // The server answers while the run computes.
+  EXPECT_EQ(client_->Get("/api/runs")->status, 200);
+  EXPECT_EQ(client_->Post(("/api/runs/" + id + "/cancel").c_str(), "", "application/json")->status, 202);
+  EXPECT_EQ(WaitForStatus(id, "cancelled"), "cancelled");
+  EXPECT_EQ(client_->Delete(("/api/runs/" + id).c_str())->status, 204);
+}
+
+TEST_F(Server, AnnotationsAreValidatedAndKeptAcrossARestart) {
+  const std::string id = CreateRun(R"({"world": "room"})");
+  EXPECT_EQ(WaitForStatus(id, "finished"), "finished");
+  const std::string path = "/api/runs/" + id + "/annotations";
+  auto r = client_->Post(path.c_str(), R"({"chainage_m": 12.5, "note": "joint offset"})", "application/json");
+  ASSERT_EQ(r->status, 201) << r->body;
+  for (const std::string bad : {R"({"chainage_m": -1, "note": "x"})", R"({"chainage_m": 3})",
+                                R"({"chainage_m": 3, "note": ""})", R"({"chainage_m": 3, "note": "x", "colour": 1})", "nope"}) {
+    EXPECT_EQ(client_->Post(path.c_str(), bad, "application/json")->status, 400) << bad;
+  }
+  Stop();
+  Start("");
+  r = client_->Get(path.c_str());
+  ASSERT_EQ(r->status, 200);
+  const auto list = Json(r);
+  ASSERT_EQ(list.size(), 1u);
+  EXPECT_EQ(list[0]["note"], "joint offset");
+  EXPECT_DOUBLE_EQ(list[0]["chainage_m"].get<double>(), 12.5);
+  EXPECT_EQ(client_->Delete((path + "/" + std::to_string(list[0]["id"].get<long>())).c_str())->status, 204);
+  EXPECT_EQ(client_->Delete((path + "/999").c_str())->status, 404);
+}
+
+TEST_F(Server, ARunLeftRunningByADeadServerIsMarkedInterrupted) {
+  Stop();
+  {
+    RunStore store(dir_);
+    RunRecord r;
+    r.id = "room-s1-dead";
+    r.world = "room";
+    r.status = "running";
+    r.created_at = UtcNow();
+    store.Add(r);
+  }
+  // A finished folder the index never saw (copied in by hand) is imported.
+  std::filesystem::create_directories(dir_ / "copied-run");
+  std::ofstream(dir_ / "copied-run" / "manifest.json") << R"({"world": {"name": "kunming"}, "seed": 7, "files": []})";
+  std::ofstream(dir_ / "copied-run" / "report.json") << R"({"methods": {}})";
+  Start("");
+  auto run = Json(client_->Get("/api/runs/room-s1-dead"));
+  EXPECT_EQ(run["status"], "interrupted");
+  run = Json(client_->Get("/api/runs/copied-run"));
+  EXPECT_EQ(run["status"], "finished");
+  EXPECT_EQ(run["world"], "kunming");
+  EXPECT_EQ(run["seed"], 7);
+}
+
+TEST_F(Server, TokenIsCheckedOnEveryRequest) {
+  Stop();
+  Start("s3cret");
+  EXPECT_EQ(client_->Get("/api/runs")->status, 401);
+  EXPECT_EQ(client_->Get("/")->status, 401);
+  EXPECT_EQ(client_->Get("/api/runs?token=wrong")->status, 401);
+  EXPECT_EQ(client_->Get("/api/runs?token=s3cret")->status, 200);
+  httplib::Headers headers = {{"Authorization", "Bearer s3cret"}};
+  EXPECT_EQ(client_->Get("/api/worlds", headers)->status, 200);
+  // Beyond loopback only with a token.
+  ServerConfig open;
+  open.host = "0.0.0.0";
+  open.runs_dir = dir_;
+  EXPECT_THROW(WebServer(open, FakeServices()), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace pipeslam
