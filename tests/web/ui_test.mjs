@@ -1,0 +1,116 @@
+// Browser test of the operator UI: Debian's chromium driven by playwright-core (never a
+// downloaded browser), against a real `pipeslam serve` on a free port with an empty runs
+// folder. Plans and starts a run in the room, watches the live stream advance, opens the
+// review, loads mesh tiles in the 3D view (WebGL through SwiftShader), adds an annotation,
+// reloads and finds it kept. Screenshots go to the artefacts folder.
+//   node ui_test.mjs PIPESLAM_BINARY ARTIFACTS_DIR
+import {spawn} from 'node:child_process';
+import {mkdirSync, mkdtempSync, rmSync} from 'node:fs';
+import {tmpdir} from 'node:os';
+import {join, dirname} from 'node:path';
+import {fileURLToPath} from 'node:url';
+import {createRequire} from 'node:module';
+
+const [binary, artifacts] = process.argv.slice(2);
+if (!binary || !artifacts) throw new Error('usage: node ui_test.mjs PIPESLAM_BINARY ARTIFACTS_DIR');
+const uiDir = join(dirname(fileURLToPath(import.meta.url)), '../../web/ui');
+let chromium;
+try {
+  chromium = createRequire(join(uiDir, 'package.json'))('playwright-core').chromium;
+} catch (e) {
+  console.error(`playwright-core is not installed in ${uiDir}/node_modules: run "npm ci" there (setup.sh does)`);
+  process.exit(1);
+}
+mkdirSync(artifacts, {recursive: true});
+const runs = mkdtempSync(join(tmpdir(), 'pipeslam-ui-test-'));
+
+function check(condition, what) {
+  if (!condition) throw new Error('check failed: ' + what);
+  console.log('ok:', what);
+}
+
+const server = spawn(binary, ['serve', '--port', '0', '--runs', runs], {stdio: ['ignore', 'pipe', 'inherit']});
+const url = await new Promise((resolve, reject) => {
+  let out = '';
+  const timer = setTimeout(() => reject(new Error('server did not start: ' + out)), 20000);
+  server.stdout.on('data', (d) => {
+    out += d;
+    const m = out.match(/http:\/\/127\.0\.0\.1:(\d+)\//);
+    if (m) { clearTimeout(timer); resolve(m[0]); }
+  });
+  server.on('exit', (code) => reject(new Error(`server exited with ${code}: ${out}`)));
+});
+
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-gpu',
+         '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+});
+let failed = false;
+try {
+  const page = await browser.newPage({viewport: {width: 1400, height: 1000}});
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(e.message));
+
+  // Plan.
+  await page.goto(url);
+  await page.waitForFunction(() => document.querySelector('#plan-summary').textContent.includes('route'));
+  check(await page.locator('#plan-world option').count() >= 3, 'the built-in worlds are offered');
+  await page.selectOption('#plan-world', 'simple-pipe');
+  await page.waitForFunction(() => document.querySelector('#plan-entry').options.length >= 2);
+  await page.waitForFunction(() => /route planned: [0-9.]+ m/.test(document.querySelector('#plan-summary').textContent));
+  check(true, 'simple-pipe: a route between two openings is planned and its length shown');
+  await page.screenshot({path: join(artifacts, '1-plan.png')});
+  await page.selectOption('#plan-world', 'room');
+  await page.waitForFunction(() => document.querySelector('#plan-entry').disabled);
+  await page.fill('#plan-form input[name=seed]', '3');
+  await page.dispatchEvent('#plan-form input[name=seed]', 'change');
+  await page.waitForFunction(() => /expected mission/.test(document.querySelector('#plan-summary').textContent));
+
+  // Start and watch.
+  await page.click('#plan-start');
+  await page.waitForFunction(() => document.querySelector('#page-live').classList.contains('active'));
+  await page.waitForFunction(() => window.pipeslam.liveEvents >= 5 && document.querySelector('#live-progress').value > 0,
+                             null, {timeout: 120000});
+  const firstProgress = await page.evaluate(() => document.querySelector('#live-progress').value);
+  await page.waitForFunction((v) => document.querySelector('#live-progress').value > v, firstProgress, {timeout: 120000});
+  check(true, 'the live stream advances (progress, stage, errors)');
+  await page.waitForFunction(() => document.querySelector('#live-frame').getAttribute('src'), null, {timeout: 120000});
+  check(true, 'a live map frame arrives');
+  await page.screenshot({path: join(artifacts, '2-live.png')});
+  await page.waitForFunction(() => document.querySelector('#live-status').textContent.startsWith('finished'),
+                             null, {timeout: 300000});
+  check(true, 'the run finishes');
+
+  // Review.
+  await page.click('#live-review');
+  await page.waitForFunction(() => document.querySelector('#review-ape').textContent.includes('cooperative Leader'));
+  check(true, 'the APE table lists the cooperative Leader beside the paper');
+  await page.waitForFunction(() => window.pipeslam.map3d && window.pipeslam.map3d.loadedTiles > 0, null, {timeout: 120000});
+  check(true, 'mesh tiles load in the 3D view (GLTFLoader, WebGL)');
+  await page.waitForFunction(() => document.querySelector('#review-interior').naturalWidth > 0, null, {timeout: 60000});
+  check(true, 'the interior view at the chainage is rendered by the server');
+  await page.screenshot({path: join(artifacts, '3-review.png'), fullPage: true});
+
+  // Annotate, reload, find it kept.
+  const runId = await page.evaluate(() => window.pipeslam.review.id);
+  await page.fill('#annotation-form input[name=chainage_m]', '7.5');
+  await page.fill('#annotation-form input[name=note]', 'deposit on the invert');
+  await page.click('#annotation-form button[type=submit]');
+  await page.waitForFunction(() => document.querySelector('#annotation-list').textContent.includes('deposit on the invert'));
+  await page.goto(`${url}?run=${encodeURIComponent(runId)}`);
+  await page.waitForFunction(() => document.querySelector('#annotation-list').textContent.includes('7.5 m: deposit on the invert'),
+                             null, {timeout: 30000});
+  check(true, 'the annotation is kept across a reload');
+  await page.screenshot({path: join(artifacts, '4-annotation-kept.png'), fullPage: true});
+  check(errors.length === 0, 'no script errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
+} catch (e) {
+  failed = true;
+  console.error(e);
+} finally {
+  await browser.close();
+  server.kill('SIGTERM');
+  await new Promise((r) => server.on('exit', r));
+  rmSync(runs, {recursive: true, force: true});
+}
+process.exit(failed ? 1 : 0);
