@@ -3,20 +3,23 @@
 # Idempotent: a second run installs nothing and rebuilds only what changed.
 #   ./setup.sh            set up and build
 #   ./setup.sh test       set up, build, run every test (CTest)
-#   ./setup.sh run        set up, build, run the main job (simulate the default world)
+#   ./setup.sh run        set up, build, run the main job (simulate and estimate the default world,
+#                         then serve the UI on it)
 set -euo pipefail
 cd "$(dirname "$0")"
 
 PACKAGES=(build-essential cmake pkg-config git
           libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libembree-dev libgtest-dev
-          libceres-dev libpcl-dev liboctomap-dev libvtk9-dev libosmesa6-dev libassimp-dev)
+          libceres-dev libpcl-dev liboctomap-dev libvtk9-dev libosmesa6-dev libassimp-dev
+          libcpp-httplib-dev libsqlite3-dev chromium wrk)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-# Node.js and npm are part of the toolchain for the browser UI that is still to come (issue 6);
-# Debian's packages are used only when no node is on the PATH already.
+# Node.js and npm: three.js for the UI and playwright-core for the browser tests (which drive
+# Debian's chromium, never a downloaded browser). Debian's packages only when no node is on the
+# PATH already.
 command -v node >/dev/null 2>&1 || missing+=(nodejs)
 command -v npm >/dev/null 2>&1 || missing+=(npm)
 if [ ${#missing[@]} -gt 0 ]; then
@@ -25,6 +28,12 @@ if [ ${#missing[@]} -gt 0 ]; then
   [ "$(id -u)" -ne 0 ] && SUDO="sudo"
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# The UI's npm packages, exactly as locked (again only when the lock file changed).
+if [ ! -f web/ui/node_modules/.package-lock.json ] || \
+   [ web/ui/package-lock.json -nt web/ui/node_modules/.package-lock.json ]; then
+  (cd web/ui && npm ci --no-audit --no-fund --loglevel=error)
 fi
 
 PRESET=${PIPESLAM_PRESET:-release}
@@ -36,9 +45,15 @@ case "${1:-build}" in
   test) ctest --preset "$PRESET" -j"$(nproc)" ;;
   run)
     shift
+    RUN=${PIPESLAM_RUN:-demo}
     ./build/"$PRESET"/app/pipeslam worlds
-    ./build/"$PRESET"/app/pipeslam simulate --world "${PIPESLAM_WORLD:-kunming}" \
-      --out "runs/${PIPESLAM_RUN:-demo}" --force "$@"
+    # The default world's run, once: a finished run folder is kept, not recomputed.
+    if [ ! -f "runs/$RUN/manifest.json" ]; then
+      ./build/"$PRESET"/app/pipeslam run --world "${PIPESLAM_WORLD:-kunming}" --out "runs/$RUN" --force "$@" ||
+        echo "setup: a mission did not complete (see runs/$RUN/report.json); serving what was written"
+    fi
+    echo "review the run: http://127.0.0.1:${PIPESLAM_PORT:-8080}/?run=$RUN"
+    exec ./build/"$PRESET"/app/pipeslam serve --runs runs --port "${PIPESLAM_PORT:-8080}"
     ;;
   *) echo "usage: ./setup.sh [build|test|run]" >&2; exit 2 ;;
 esac

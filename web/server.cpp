@@ -156,6 +156,9 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
   http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
   http.set_payload_max_length(config_.max_body_bytes);
   http.set_keep_alive_max_count(1000);
+  // Headers and body go out in two writes: without TCP_NODELAY, Nagle and delayed ACKs add
+  // 40 ms to every keep-alive reply (measured with wrk: 178 requests/s at 44 ms).
+  http.set_tcp_nodelay(true);
   const std::string token = config_.token;
   http.set_pre_routing_handler([token](const httplib::Request& req, httplib::Response& res) {
     if (token.empty()) return httplib::Server::HandlerResponse::Unhandled;
