@@ -44,11 +44,14 @@ const char* kUsage =
     "                                  C = auto, height, error (distance to the true wall)\n"
     "  render DIR [--size WxH] [--no-tiles] [--json]\n"
     "                                  rewrite a run's images/ and tiles/ (GLB + tileset.json)\n"
+    "  serve [--host H] [--port P] [--runs DIR] [--token T] [--workers N] [--web DIR]\n"
+    "                                  the operator's browser app and HTTP API on 127.0.0.1:8080\n"
+    "                                  (another host needs --token); runs in DIR (default runs)\n"
     "  version                         print the version\n"
     "\n"
     "W is a built-in world (room, simple-pipe, kunming) or a path to a world YAML file.\n"
     "`run` also writes images/, live/ and tiles/ (skip with --no-images).\n"
-    "Not built yet: the web UI, CAD import.\n";
+    "Not built yet: CAD import.\n";
 
 }  // namespace
 
