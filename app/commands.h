@@ -16,5 +16,6 @@ int RunCommand(const std::vector<std::string>& args);
 int SnapshotCommand(const std::vector<std::string>& args);
 int RenderCommand(const std::vector<std::string>& args);
 int ServeCommand(const std::vector<std::string>& args);
+int ImportCommand(const std::vector<std::string>& args);
 
 }  // namespace pipeslam

@@ -47,11 +47,15 @@ const char* kUsage =
     "  serve [--host H] [--port P] [--runs DIR] [--token T] [--workers N] [--web DIR]\n"
     "                                  the operator's browser app and HTTP API on 127.0.0.1:8080\n"
     "                                  (another host needs --token); runs in DIR (default runs)\n"
+    "  import FILE [--unit m|mm|cm|inch|ft] [--up z|y] [--json]\n"
+    "                                  read a CAD mesh (STL, OBJ, DAE, glTF, PLY, ...) and extract\n"
+    "                                  its network: openings, bends, centreline, inner size and\n"
+    "                                  profile (writing a world file from it: not built yet)\n"
     "  version                         print the version\n"
     "\n"
     "W is a built-in world (room, simple-pipe, kunming) or a path to a world YAML file.\n"
     "`run` also writes images/, live/ and tiles/ (skip with --no-images).\n"
-    "Not built yet: CAD import.\n";
+    "Not built yet: worlds from CAD files (import only reports the network), CAD upload in the UI.\n";
 
 }  // namespace
 
@@ -79,6 +83,7 @@ int main(int argc, char** argv) {
     if (command == "snapshot") return pipeslam::SnapshotCommand(args);
     if (command == "render") return pipeslam::RenderCommand(args);
     if (command == "serve") return pipeslam::ServeCommand(args);
+    if (command == "import") return pipeslam::ImportCommand(args);
     if (command == "version" || command == "--version") {
       std::printf("pipeslam %s\n", pipeslam::kPipeslamVersion);
       return 0;

@@ -12,6 +12,8 @@ add_library(pipeslam_sim
   geometry/ray_caster.cpp
   geometry/world_geometry.cpp
   geometry/route_wall.cpp
+  cad/cad_mesh.cpp
+  cad/network_extraction.cpp
   robot/diff_drive_robot.cpp
   control/pan_head.cpp
   control/follower_controller.cpp
@@ -29,6 +31,7 @@ add_library(pipeslam_sim
 target_include_directories(pipeslam_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(pipeslam_sim PRIVATE
   PIPESLAM_SOURCE_ASSETS="${PROJECT_SOURCE_DIR}/assets")
+find_package(assimp REQUIRED)
 target_link_libraries(pipeslam_sim
   PUBLIC pipeslam_engine Eigen3::Eigen
-  PRIVATE yaml-cpp embree pipeslam_warnings)
+  PRIVATE yaml-cpp embree assimp::assimp pipeslam_warnings)

@@ -88,6 +88,17 @@ std::optional<double> RayCaster::Cast(const Ray& ray) const {
   return static_cast<double>(rh.ray.tfar);
 }
 
+std::optional<RayCaster::Hit> RayCaster::CastHit(const Ray& ray) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  FillRay(rh, (ray.origin - impl_->offset).cast<float>(), ray.direction.cast<float>(),
+          static_cast<float>(ray.max_range_m));
+  rtcIntersect1(impl_->scene, &context, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+  return Hit{static_cast<double>(rh.ray.tfar), static_cast<int>(rh.hit.primID)};
+}
+
 void RayCaster::CastMany(const std::vector<Ray>& rays, std::vector<double>& ranges) const {
   std::vector<RTCRayHit> batch(rays.size());
   for (std::size_t i = 0; i < rays.size(); ++i) {

@@ -27,6 +27,12 @@ class RayCaster {
 
   // Distance to the first hit, if any, within max_range_m.
   std::optional<double> Cast(const Ray& ray) const;
+  // The first hit with the triangle it is on (to tell front faces from back faces).
+  struct Hit {
+    double distance_m;
+    int triangle;
+  };
+  std::optional<Hit> CastHit(const Ray& ray) const;
   // Distances for many rays at once (Embree's stream path); negative = no hit.
   void CastMany(const std::vector<Ray>& rays, std::vector<double>& ranges) const;
   // Batch form for hot loops: origin shared, directions given as floats in world axes.

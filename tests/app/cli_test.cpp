@@ -204,6 +204,12 @@ TEST(Cli, BadInputsGetClearMessages) {
   EXPECT_NE(r.out.find("bad.tum:2: expected 8 numbers"), std::string::npos) << r.out;
   r = Pipeslam("replay " + dir.string());
   EXPECT_EQ(r.code, 1);
+  std::ofstream(dir / "junk.stl") << "";
+  r = Pipeslam("import " + (dir / "junk.stl").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("junk.stl: empty file"), std::string::npos) << r.out;
+  r = Pipeslam("import " + (dir / "junk.stl").string() + " --unit furlong");
+  EXPECT_NE(r.out.find("--unit 'furlong'"), std::string::npos) << r.out;
   std::filesystem::remove_all(dir);
 }
 

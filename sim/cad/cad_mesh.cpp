@@ -1,0 +1,124 @@
+#include "cad/cad_mesh.h"
+
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cctype>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+
+namespace pipeslam {
+
+std::optional<double> ParseUnit(const std::string& name) {
+  if (name == "m") return 1.0;
+  if (name == "mm") return 0.001;
+  if (name == "cm") return 0.01;
+  if (name == "inch" || name == "in") return 0.0254;
+  if (name == "ft") return 0.3048;
+  return std::nullopt;
+}
+
+CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& options) {
+  const std::string where = file.string() + ": ";
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) throw std::runtime_error(where + "no such file");
+  const auto bytes = std::filesystem::file_size(file, ec);
+  if (ec || bytes == 0) throw std::runtime_error(where + "empty file");
+  std::string ext = file.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  // A binary STL states its triangle count: a shorter file is truncated, which assimp would
+  // otherwise read as a smaller mesh.
+  if (ext == ".stl" && bytes >= 84) {
+    std::ifstream in(file, std::ios::binary);
+    char header[84];
+    in.read(header, 84);
+    const bool ascii = std::string(header, 5) == "solid" &&
+                       std::string(header, 84).find('\0') == std::string::npos;
+    if (!ascii) {
+      std::uint32_t count = 0;
+      std::memcpy(&count, header + 80, 4);
+      if (84ull + 50ull * count != bytes) {
+        throw std::runtime_error(where + "binary STL says " + std::to_string(count) + " triangles (" +
+                                 std::to_string(84ull + 50ull * count) + " bytes) but the file has " +
+                                 std::to_string(bytes) + " bytes: truncated or not an STL");
+      }
+    }
+  }
+  Assimp::Importer importer;
+  // Points and lines are not surfaces; degenerate triangles are dropped.
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* scene = importer.ReadFile(
+      file.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
+                         aiProcess_SortByPType | aiProcess_FindDegenerates);
+  if (!scene) throw std::runtime_error(where + "not a readable mesh (" + importer.GetErrorString() + ")");
+  CadMesh out;
+  // Units: assimp applies Collada's <unit>; FBX states a scale factor in centimetres.
+  double file_scale = 1.0;
+  out.unit_source = "format default (metres)";
+  if (ext == ".dae") out.unit_source = "file metadata (Collada unit, applied by the reader)";
+  if (scene->mMetaData) {
+    double factor = 0.0;
+    if (scene->mMetaData->Get("UnitScaleFactor", factor) && factor > 0.0 && ext == ".fbx") {
+      file_scale = factor / 100.0;
+      out.unit_source = "file metadata (UnitScaleFactor)";
+    }
+  }
+  out.metres_per_unit = file_scale;
+  if (options.metres_per_unit) {
+    out.metres_per_unit = *options.metres_per_unit;
+    out.unit_source = "--unit";
+  }
+  // Up axis: Collada and glTF come out of the reader y-up; STL and PLY are CAD's z-up; OBJ has
+  // no convention (y-up is the common one).
+  out.up = (ext == ".dae" || ext == ".gltf" || ext == ".glb" || ext == ".obj" || ext == ".fbx") ? UpAxis::kY : UpAxis::kZ;
+  out.up_source = "format convention";
+  if (options.up) {
+    out.up = *options.up;
+    out.up_source = "--up";
+  }
+  const double s = out.metres_per_unit;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* mesh = scene->mMeshes[m];
+    if (!(mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    ++out.source_meshes;
+    const int base = static_cast<int>(out.mesh.vertices.size());
+    for (unsigned i = 0; i < mesh->mNumVertices; ++i) {
+      const aiVector3D& v = mesh->mVertices[i];
+      const Eigen::Vector3d p = out.up == UpAxis::kZ ? Eigen::Vector3d(v.x, v.y, v.z) : Eigen::Vector3d(v.x, -v.z, v.y);
+      if (!p.allFinite()) throw std::runtime_error(where + "vertex " + std::to_string(i) + " is not a finite number");
+      out.mesh.vertices.push_back(s * p);
+    }
+    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+      const aiFace& face = mesh->mFaces[f];
+      if (face.mNumIndices != 3) continue;
+      out.mesh.triangles.emplace_back(base + static_cast<int>(face.mIndices[0]), base + static_cast<int>(face.mIndices[1]),
+                                      base + static_cast<int>(face.mIndices[2]));
+    }
+  }
+  if (out.mesh.triangles.empty()) throw std::runtime_error(where + "no triangles (points, lines or nothing)");
+  Eigen::Vector3d lo = out.mesh.vertices[0], hi = lo;
+  for (const auto& t : out.mesh.triangles) {
+    const Eigen::Vector3d& a = out.mesh.vertices[t[0]];
+    out.area_m2 += 0.5 * (out.mesh.vertices[t[1]] - a).cross(out.mesh.vertices[t[2]] - a).norm();
+  }
+  for (const auto& v : out.mesh.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const double extent = (hi - lo).maxCoeff();
+  if (!(out.area_m2 > 1e-9)) throw std::runtime_error(where + "zero surface area");
+  // A pipe a robot drives through is decimetres to kilometres; anything else is a wrong unit.
+  if (extent < 0.2 || extent > 50000.0) {
+    char what[200];
+    std::snprintf(what, sizeof(what), "absurd size: %.4g m across (at %.4g m per unit); give --unit", extent,
+                  out.metres_per_unit);
+    throw std::runtime_error(where + what);
+  }
+  return out;
+}
+
+}  // namespace pipeslam

@@ -1,0 +1,36 @@
+// A CAD or mesh file (whatever assimp reads: STL, OBJ, Collada, glTF/GLB, PLY, ...) as one
+// triangle mesh in metres with z up, all meshes and node transforms applied. Refuses, with the
+// file and the reason, what is not a usable mesh.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "geometry/triangle_mesh.h"
+
+namespace pipeslam {
+
+enum class UpAxis { kZ, kY };
+
+struct CadImportOptions {
+  std::optional<double> metres_per_unit;  // --unit: m 1, mm 0.001, inch 0.0254; else the file's
+  std::optional<UpAxis> up;               // --up; else the format's convention
+};
+
+struct CadMesh {
+  TriangleMesh mesh;            // metres, z up
+  double metres_per_unit = 1.0; // what was applied
+  std::string unit_source;      // "file metadata", "--unit", "format default (metres)"
+  UpAxis up = UpAxis::kZ;
+  std::string up_source;
+  int source_meshes = 0;
+  double area_m2 = 0.0;
+};
+
+// Throws std::runtime_error("<file>: <what is wrong>").
+CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& options);
+
+std::optional<double> ParseUnit(const std::string& name);  // m, mm, cm, inch, in, ft
+
+}  // namespace pipeslam

@@ -1,0 +1,566 @@
+#include "cad/network_extraction.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+
+#include "geometry/ray_caster.h"
+
+namespace pipeslam {
+
+namespace {
+
+std::vector<Eigen::Vector3d> SphereDirections() {
+  std::vector<Eigen::Vector3d> d;
+  for (int x = -1; x <= 1; ++x)
+    for (int y = -1; y <= 1; ++y)
+      for (int z = -1; z <= 1; ++z)
+        if (x || y || z) d.push_back(Eigen::Vector3d(x, y, z).normalized());
+  return d;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+struct Grid {
+  Eigen::Vector3d origin;
+  double h = 0.0;
+  int nx = 0, ny = 0, nz = 0;
+  std::size_t Index(int x, int y, int z) const { return (static_cast<std::size_t>(z) * ny + y) * nx + x; }
+  bool Inside(int x, int y, int z) const { return x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz; }
+  Eigen::Vector3d Centre(int x, int y, int z) const { return origin + h * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5); }
+};
+
+// Simple-point test on the 3x3x3 neighbourhood (foreground 26-connected, background
+// 6-connected): removing the centre changes no topology.
+bool IsSimple(const std::array<bool, 27>& n) {
+  auto at = [](int x, int y, int z) { return (z + 1) * 9 + (y + 1) * 3 + (x + 1); };
+  // Foreground components in N26 without the centre.
+  std::array<int, 27> label{};
+  int components = 0;
+  for (int i = 0; i < 27; ++i) {
+    if (i == 13 || !n[i] || label[i]) continue;
+    if (++components > 1) return false;
+    std::vector<int> stack = {i};
+    label[i] = components;
+    while (!stack.empty()) {
+      const int c = stack.back();
+      stack.pop_back();
+      const int cx = c % 3 - 1, cy = (c / 3) % 3 - 1, cz = c / 9 - 1;
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int x = cx + dx, y = cy + dy, z = cz + dz;
+            if (std::abs(x) > 1 || std::abs(y) > 1 || std::abs(z) > 1) continue;
+            const int j = at(x, y, z);
+            if (j == 13 || !n[j] || label[j]) continue;
+            label[j] = components;
+            stack.push_back(j);
+          }
+    }
+  }
+  if (components != 1) return false;
+  // Background components in N18, 6-connected, that touch the centre's 6-neighbours.
+  auto in18 = [](int x, int y, int z) { return std::abs(x) + std::abs(y) + std::abs(z) <= 2; };
+  std::array<int, 27> bl{};
+  int background = 0;
+  const int six[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (const auto& s : six) {
+    const int i = at(s[0], s[1], s[2]);
+    if (n[i] || bl[i]) continue;
+    if (++background > 1) return false;
+    std::vector<int> stack = {i};
+    bl[i] = background;
+    while (!stack.empty()) {
+      const int c = stack.back();
+      stack.pop_back();
+      const int cx = c % 3 - 1, cy = (c / 3) % 3 - 1, cz = c / 9 - 1;
+      for (const auto& t : six) {
+        const int x = cx + t[0], y = cy + t[1], z = cz + t[2];
+        if (std::abs(x) > 1 || std::abs(y) > 1 || std::abs(z) > 1 || !in18(x, y, z)) continue;
+        const int j = at(x, y, z);
+        if (j == 13 || n[j] || bl[j]) continue;
+        bl[j] = background;
+        stack.push_back(j);
+      }
+    }
+  }
+  return background == 1;
+}
+
+struct CrossSection {
+  bool ok = false;
+  Eigen::Vector3d centre;
+  double radius = 0.0, width = 0.0, height = 0.0, clear = 0.0;
+};
+
+// The wall around p in the plane normal to t: centroid of the hits, median distance, extents.
+CrossSection Section(const RayCaster& caster, const Eigen::Vector3d& p, const Eigen::Vector3d& t, double reach) {
+  Eigen::Vector3d u = t.cross(Eigen::Vector3d::UnitZ());
+  if (u.norm() < 0.3) u = t.cross(Eigen::Vector3d::UnitX());
+  u.normalize();
+  const Eigen::Vector3d v = t.cross(u).normalized();  // mostly up
+  const int k = 32;
+  std::vector<double> d(k, -1.0);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int hits = 0;
+  for (int i = 0; i < k; ++i) {
+    const double a = 2.0 * M_PI * i / k;
+    const Eigen::Vector3d dir = std::cos(a) * u + std::sin(a) * v;
+    if (const auto r = caster.Cast({p, dir, reach})) {
+      d[i] = *r;
+      sum += p + *r * dir;
+      ++hits;
+    }
+  }
+  CrossSection s;
+  if (hits < k * 7 / 8) return s;
+  s.ok = true;
+  s.centre = sum / hits;
+  std::vector<double> valid;
+  for (double x : d) if (x > 0) valid.push_back(x);
+  s.radius = Median(valid);
+  s.clear = 1e9;
+  for (int i = 0; i < k / 2; ++i) {
+    if (d[i] > 0 && d[i + k / 2] > 0) s.clear = std::min(s.clear, d[i] + d[i + k / 2]);
+  }
+  const bool horizontal_known = d[0] > 0 && d[k / 2] > 0, vertical_known = d[k / 4] > 0 && d[3 * k / 4] > 0;
+  s.width = horizontal_known ? d[0] + d[k / 2] : 0.0;
+  s.height = vertical_known ? d[k / 4] + d[3 * k / 4] : 0.0;
+  return s;
+}
+
+struct Line {
+  Eigen::Vector3d point, direction;
+};
+
+Line FitLine(const std::vector<Eigen::Vector3d>& pts) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) mean += p;
+  mean /= static_cast<double>(pts.size());
+  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) c += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(c);
+  Eigen::Vector3d dir = es.eigenvectors().col(2);
+  if (dir.dot(pts.back() - pts.front()) < 0) dir = -dir;
+  return {mean, dir};
+}
+
+// Least-squares point nearest to all lines.
+Eigen::Vector3d NearestToLines(const std::vector<Line>& lines) {
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const Line& l : lines) {
+    const Eigen::Matrix3d m = Eigen::Matrix3d::Identity() - l.direction * l.direction.transpose();
+    a += m;
+    b += m * l.point;
+  }
+  return a.ldlt().solve(b);
+}
+
+void DouglasPeucker(const std::vector<Eigen::Vector3d>& p, int i, int j, double tol, std::vector<int>& keep) {
+  double worst = 0.0;
+  int at = -1;
+  const Eigen::Vector3d d = (p[j] - p[i]).normalized();
+  for (int k = i + 1; k < j; ++k) {
+    const Eigen::Vector3d w = p[k] - p[i];
+    const double dist = (w - w.dot(d) * d).norm();
+    if (dist > worst) worst = dist, at = k;
+  }
+  if (at < 0 || worst <= tol) return;
+  DouglasPeucker(p, i, at, tol, keep);
+  keep.push_back(at);
+  DouglasPeucker(p, at, j, tol, keep);
+}
+
+}  // namespace
+
+ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSettings& settings) {
+  ExtractedNetwork out;
+  const RayCaster caster(mesh);
+  Eigen::Vector3d lo = mesh.vertices[0], hi = lo;
+  for (const auto& v : mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  const double extent = (hi - lo).norm();
+
+  // 1. Bore size: across the bore along the normals (or against them if the mesh is wound
+  // the other way).
+  std::vector<double> area(mesh.triangles.size());
+  std::vector<Eigen::Vector3d> normal(mesh.triangles.size());
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+    const auto& t = mesh.triangles[i];
+    const Eigen::Vector3d n = (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+    area[i] = 0.5 * n.norm();
+    normal[i] = n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
+  }
+  std::mt19937 rng(1);
+  std::discrete_distribution<std::size_t> pick(area.begin(), area.end());
+  std::vector<double> along, against;
+  for (int k = 0; k < 3000; ++k) {
+    const std::size_t i = pick(rng);
+    const auto& t = mesh.triangles[i];
+    const Eigen::Vector3d c = (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3.0;
+    const double eps = 1e-4 * std::max(1.0, extent / 10.0);
+    if (auto r = caster.Cast({c + eps * normal[i], normal[i], extent})) along.push_back(*r + eps);
+    if (auto r = caster.Cast({c - eps * normal[i], -normal[i], extent})) against.push_back(*r + eps);
+  }
+  // With a modelled wall, against the normals the ray crosses the wall (thin); along them it
+  // crosses the bore from the inner surface, or escapes from the outer one.
+  const bool inward = Median(along) >= Median(against) || against.empty();
+  const std::vector<double>& across = inward ? along : against;
+  if (across.size() < 100) throw std::runtime_error("no bore: rays across the surface find no opposite wall");
+  out.bore_diameter_m = Median(across);
+  const double bore = out.bore_diameter_m;
+  const double h = std::max(0.004, bore / settings.cells_across_bore);
+  out.cell_m = h;
+
+  // 2. Bore voxels.
+  Grid g;
+  g.h = h;
+  g.origin = lo - Eigen::Vector3d::Constant(h);
+  const Eigen::Vector3d size = hi - lo + Eigen::Vector3d::Constant(2 * h);
+  g.nx = static_cast<int>(std::ceil(size.x() / h));
+  g.ny = static_cast<int>(std::ceil(size.y() / h));
+  g.nz = static_cast<int>(std::ceil(size.z() / h));
+  const double cells = static_cast<double>(g.nx) * g.ny * g.nz;
+  if (cells > static_cast<double>(settings.max_cells)) {
+    char what[200];
+    std::snprintf(what, sizeof(what), "%.0f voxels of %.3f m (bore %.3f m over %.1f m) exceed the importer's %zu",
+                  cells, h, bore, extent, settings.max_cells);
+    throw std::runtime_error(what);
+  }
+  const auto dirs = SphereDirections();
+  std::vector<std::uint8_t> fg(static_cast<std::size_t>(cells), 0);
+  std::vector<float> dist(fg.size(), 0.0f);
+  const double reach = 3.0 * bore;
+  long front = 0, back = 0;
+  for (int z = 0; z < g.nz; ++z)
+    for (int y = 0; y < g.ny; ++y)
+      for (int x = 0; x < g.nx; ++x) {
+        const Eigen::Vector3d c = g.Centre(x, y, z);
+        int hits = 0, facing = 0;
+        double nearest = 1e9;
+        for (const auto& d : dirs) {
+          const auto hit = caster.CastHit({c, d, reach});
+          if (!hit) continue;
+          ++hits;
+          nearest = std::min(nearest, hit->distance_m);
+          // Front face seen from the bore: the wall's normal points back at us (inward mesh).
+          const double dot = d.dot(normal[static_cast<std::size_t>(hit->triangle)]);
+          facing += inward ? dot < 0 : dot > 0;
+        }
+        if (hits < static_cast<int>(dirs.size()) - 2) continue;
+        if (facing * 4 >= hits * 3) {
+          fg[g.Index(x, y, z)] = 1;
+          dist[g.Index(x, y, z)] = static_cast<float>(nearest);
+          ++front;
+        } else if (facing * 4 <= hits) {
+          ++back;
+        }
+      }
+  out.bore_cells = static_cast<std::size_t>(front);
+  if (front == 0) throw std::runtime_error("no bore: no voxel is enclosed by the wall");
+
+  // 3. Thinning, thinnest first.
+  auto neighbourhood = [&](int x, int y, int z) {
+    std::array<bool, 27> n{};
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = x + dx, yy = y + dy, zz = z + dz;
+          n[(dz + 1) * 9 + (dy + 1) * 3 + (dx + 1)] = g.Inside(xx, yy, zz) && fg[g.Index(xx, yy, zz)];
+        }
+    return n;
+  };
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::vector<std::pair<float, std::size_t>> border;
+    for (int z = 1; z + 1 < g.nz; ++z)
+      for (int y = 1; y + 1 < g.ny; ++y)
+        for (int x = 1; x + 1 < g.nx; ++x) {
+          const std::size_t i = g.Index(x, y, z);
+          if (!fg[i]) continue;
+          if (fg[i - 1] && fg[i + 1] && fg[g.Index(x, y - 1, z)] && fg[g.Index(x, y + 1, z)] &&
+              fg[g.Index(x, y, z - 1)] && fg[g.Index(x, y, z + 1)]) continue;
+          border.push_back({dist[i], i});
+        }
+    std::sort(border.begin(), border.end());
+    for (const auto& [d, i] : border) {
+      const int x = static_cast<int>(i % g.nx), y = static_cast<int>((i / g.nx) % g.ny), z = static_cast<int>(i / (static_cast<std::size_t>(g.nx) * g.ny));
+      const auto n = neighbourhood(x, y, z);
+      const int count = static_cast<int>(std::count(n.begin(), n.end(), true)) - 1;
+      if (count <= 1) continue;  // an end of the skeleton
+      if (!IsSimple(n)) continue;
+      fg[i] = 0;
+      changed = true;
+    }
+  }
+
+  // 4. The skeleton as a graph.
+  std::map<std::size_t, std::vector<std::size_t>> adjacent;
+  for (std::size_t i = 0; i < fg.size(); ++i) {
+    if (!fg[i]) continue;
+    const int x = static_cast<int>(i % g.nx), y = static_cast<int>((i / g.nx) % g.ny), z = static_cast<int>(i / (static_cast<std::size_t>(g.nx) * g.ny));
+    auto& list = adjacent[i];
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (!dx && !dy && !dz) continue;
+          const int xx = x + dx, yy = y + dy, zz = z + dz;
+          if (g.Inside(xx, yy, zz) && fg[g.Index(xx, yy, zz)]) list.push_back(g.Index(xx, yy, zz));
+        }
+  }
+  out.skeleton_cells = adjacent.size();
+  auto centre_of = [&](std::size_t i) {
+    return g.Centre(static_cast<int>(i % g.nx), static_cast<int>((i / g.nx) % g.ny), static_cast<int>(i / (static_cast<std::size_t>(g.nx) * g.ny)));
+  };
+  // Junction voxels (degree >= 3) in clusters; every other non-2 voxel is an end.
+  std::map<std::size_t, int> node_of;
+  std::vector<std::vector<std::size_t>> clusters;
+  for (const auto& [i, list] : adjacent) {
+    if (list.size() == 2 || node_of.count(i)) continue;
+    const bool junction = list.size() >= 3;
+    std::vector<std::size_t> cluster = {i};
+    node_of[i] = static_cast<int>(clusters.size());
+    for (std::size_t k = 0; k < cluster.size() && junction; ++k) {
+      for (std::size_t j : adjacent[cluster[k]]) {
+        if (adjacent[j].size() >= 3 && !node_of.count(j)) {
+          node_of[j] = static_cast<int>(clusters.size());
+          cluster.push_back(j);
+        }
+      }
+    }
+    clusters.push_back(cluster);
+  }
+  struct Branch {
+    int a, b;
+    std::vector<Eigen::Vector3d> points;
+  };
+  std::vector<Branch> branches;
+  std::map<std::pair<std::size_t, std::size_t>, bool> walked;
+  for (const auto& [start, node] : node_of) {
+    for (std::size_t next : adjacent[start]) {
+      if (node_of.count(next) && node_of[next] == node) continue;
+      if (walked[{start, next}]) continue;
+      std::vector<Eigen::Vector3d> pts = {centre_of(start)};
+      std::size_t prev = start, cur = next;
+      while (!node_of.count(cur)) {
+        pts.push_back(centre_of(cur));
+        const auto& list = adjacent[cur];
+        const std::size_t following = list[0] == prev ? list[1] : list[0];
+        prev = cur;
+        cur = following;
+      }
+      pts.push_back(centre_of(cur));
+      walked[{start, next}] = true;
+      walked[{cur, prev}] = true;
+      branches.push_back({node, node_of[cur], pts});
+    }
+  }
+  if (branches.empty()) throw std::runtime_error("no centreline: the bore thinned to nothing (a closed cavity?)");
+  // Spurs: short branches from an end to a junction.
+  auto degree = [&](int node) {
+    int d = 0;
+    for (const Branch& b : branches) d += (b.a == node) + (b.b == node);
+    return d;
+  };
+  auto length = [](const std::vector<Eigen::Vector3d>& p) {
+    double s = 0.0;
+    for (std::size_t i = 1; i < p.size(); ++i) s += (p[i] - p[i - 1]).norm();
+    return s;
+  };
+  for (bool pruned = true; pruned;) {
+    pruned = false;
+    for (std::size_t k = 0; k < branches.size(); ++k) {
+      const Branch& b = branches[k];
+      const bool a_end = degree(b.a) == 1, b_end = degree(b.b) == 1;
+      if (a_end == b_end) continue;
+      if (degree(a_end ? b.b : b.a) < 3) continue;
+      if (length(b.points) >= settings.spur_factor * bore) continue;
+      branches.erase(branches.begin() + static_cast<long>(k));
+      pruned = true;
+      break;
+    }
+  }
+
+  // 5. Re-centre every branch on its cross-sections; walk the ends out.
+  std::vector<Eigen::Vector3d> node_p(clusters.size());
+  for (std::size_t c = 0; c < clusters.size(); ++c) {
+    Eigen::Vector3d s = Eigen::Vector3d::Zero();
+    for (std::size_t i : clusters[c]) s += centre_of(i);
+    node_p[c] = s / static_cast<double>(clusters[c].size());
+  }
+  struct Refined {
+    int a, b;
+    std::vector<Eigen::Vector3d> p;
+    std::vector<CrossSection> s;
+  };
+  std::vector<Refined> refined;
+  for (const Branch& b : branches) {
+    Refined r{b.a, b.b, {}, {}};
+    const auto& p = b.points;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const std::size_t i0 = i >= 3 ? i - 3 : 0, i1 = std::min(p.size() - 1, i + 3);
+      if (i1 == i0) continue;
+      const Eigen::Vector3d t = (p[i1] - p[i0]).normalized();
+      CrossSection s = Section(caster, p[i], t, 2.0 * bore);
+      if (!s.ok) continue;
+      // Twice, the second time from the better centre.
+      const CrossSection s2 = Section(caster, s.centre, t, 2.0 * bore);
+      if (s2.ok) s = s2;
+      r.p.push_back(s.centre);
+      r.s.push_back(s);
+    }
+    if (r.p.size() < 2) continue;
+    refined.push_back(std::move(r));
+  }
+  if (refined.empty()) throw std::runtime_error("no centreline: no cross-section of the bore closes");
+  // Ends walk out along the axis while the wall still surrounds them.
+  auto walk_out = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& dir) {
+    Eigen::Vector3d p = from, last = from;
+    bool open = false;
+    for (int k = 0; k < 400; ++k) {
+      p += 0.5 * h * dir;
+      if (!Section(caster, p, dir, 2.0 * bore).ok) {
+        open = true;
+        break;
+      }
+      last = p;
+    }
+    if (!open) return last;
+    // Where the wall ends, to a millimetre or so: bisect between the last closed section and
+    // the first open one.
+    Eigen::Vector3d a = last, b = p;
+    for (int k = 0; k < 10; ++k) {
+      const Eigen::Vector3d m = 0.5 * (a + b);
+      (Section(caster, m, dir, 2.0 * bore).ok ? a : b) = m;
+    }
+    return a;
+  };
+  std::map<int, std::vector<Line>> lines_at;  // the straights meeting at each node
+  std::map<int, int> ends;
+  for (const Refined& r : refined) ++ends[r.a], ++ends[r.b];
+
+  // 6. Straights and bends per branch.
+  std::vector<ExtractedNode>& nodes = out.nodes;
+  std::map<int, int> world_node;  // cluster -> node index
+  auto node_for = [&](int cluster, const std::string& type) {
+    if (auto it = world_node.find(cluster); it != world_node.end()) return it->second;
+    nodes.push_back({type, node_p[static_cast<std::size_t>(cluster)], 0.0});
+    world_node[cluster] = static_cast<int>(nodes.size()) - 1;
+    return world_node[cluster];
+  };
+  for (Refined& r : refined) {
+    for (int side = 0; side < 2; ++side) {
+      const int cluster = side == 0 ? r.a : r.b;
+      if (ends[cluster] != 1) continue;
+      const std::size_t n = r.p.size();
+      const Eigen::Vector3d tip = side == 0 ? r.p.front() : r.p.back();
+      const Eigen::Vector3d inner = side == 0 ? r.p[std::min<std::size_t>(n - 1, 6)] : r.p[n >= 7 ? n - 7 : 0];
+      const Eigen::Vector3d out_p = walk_out(tip, (tip - inner).normalized());
+      if (side == 0) r.p.insert(r.p.begin(), out_p), r.s.insert(r.s.begin(), r.s.front());
+      else r.p.push_back(out_p), r.s.push_back(r.s.back());
+    }
+    std::vector<int> keep = {0};
+    DouglasPeucker(r.p, 0, static_cast<int>(r.p.size()) - 1, settings.simplify_factor * bore, keep);
+    keep.push_back(static_cast<int>(r.p.size()) - 1);
+    std::sort(keep.begin(), keep.end());
+    // Segments long enough are straights; runs of short ones between two straights are one
+    // bend (Douglas-Peucker cuts an arc into several chords).
+    struct Segment {
+      int i0, i1;
+      bool straight;
+    };
+    std::vector<Segment> segments;
+    for (std::size_t k = 0; k + 1 < keep.size(); ++k) {
+      const double len = (r.p[static_cast<std::size_t>(keep[k + 1])] - r.p[static_cast<std::size_t>(keep[k])]).norm();
+      segments.push_back({keep[k], keep[k + 1], len >= 1.5 * bore});
+    }
+    segments.front().straight = segments.back().straight = true;
+    // Merge neighbouring straights (a slight kink is not a bend) and neighbouring curve chords.
+    std::vector<Segment> merged;
+    for (const Segment& seg : segments) {
+      if (!merged.empty() && merged.back().straight == seg.straight && !seg.straight) {
+        merged.back().i1 = seg.i1;
+      } else {
+        merged.push_back(seg);
+      }
+    }
+    auto fit = [&](const Segment& seg, bool trim_start, bool trim_end) {
+      std::vector<Eigen::Vector3d> run;
+      const int margin = (seg.i1 - seg.i0) / 6;
+      for (int i = seg.i0 + (trim_start ? margin : 0); i <= seg.i1 - (trim_end ? margin : 0); ++i) {
+        run.push_back(r.p[static_cast<std::size_t>(i)]);
+      }
+      if (run.size() < 2) run = {r.p[static_cast<std::size_t>(seg.i0)], r.p[static_cast<std::size_t>(seg.i1)]};
+      return FitLine(run);
+    };
+    std::vector<Line> straights;
+    std::vector<std::pair<int, int>> curves;  // point ranges of the bends, between straights
+    for (std::size_t k = 0; k < merged.size(); ++k) {
+      if (!merged[k].straight) {
+        curves.push_back({merged[k].i0, merged[k].i1});
+        continue;
+      }
+      if (k > 0 && merged[k - 1].straight) curves.push_back({merged[k].i0, merged[k].i0});
+      straights.push_back(fit(merged[k], k > 0, k + 1 < merged.size()));
+    }
+    const int a = node_for(r.a, ends[r.a] == 1 ? "opening" : "junction");
+    const int b = node_for(r.b, ends[r.b] == 1 ? "opening" : "junction");
+    if (ends[r.a] == 1) nodes[static_cast<std::size_t>(a)].world_p = r.p.front();
+    else lines_at[r.a].push_back(straights.front());
+    if (ends[r.b] == 1) nodes[static_cast<std::size_t>(b)].world_p = r.p.back();
+    else lines_at[r.b].push_back(straights.back());
+    std::vector<int> chain = {a};
+    for (std::size_t k = 0; k + 1 < straights.size() && k < curves.size(); ++k) {
+      const Line& l0 = straights[k];
+      const Line& l1 = straights[k + 1];
+      const Eigen::Vector3d corner = NearestToLines({l0, l1});
+      const double turn = std::acos(std::clamp(l0.direction.dot(l1.direction), -1.0, 1.0));
+      if (turn < 2.0 * M_PI / 180.0) continue;  // not a bend
+      double offset = 1e9;
+      for (int i = curves[k].first; i <= curves[k].second; ++i) {
+        offset = std::min(offset, (r.p[static_cast<std::size_t>(i)] - corner).norm());
+      }
+      const double radius = offset / (1.0 / std::cos(turn / 2.0) - 1.0);
+      nodes.push_back({"bend", corner, radius});
+      chain.push_back(static_cast<int>(nodes.size()) - 1);
+    }
+    chain.push_back(b);
+    std::vector<double> radii, widths, heights;
+    double clear = 1e9;
+    for (const CrossSection& s : r.s) {
+      radii.push_back(s.radius);
+      if (s.width > 0) widths.push_back(s.width);
+      if (s.height > 0) heights.push_back(s.height);
+      clear = std::min(clear, s.clear);
+    }
+    for (std::size_t k = 0; k + 1 < chain.size(); ++k) {
+      out.pipes.push_back({chain[k], chain[k + 1], 2.0 * Median(radii), clear, Median(widths), Median(heights)});
+    }
+    out.branches.push_back(r.p);
+  }
+  // Junctions where their straights meet; typed by how many pipes meet there.
+  for (auto& [cluster, lines] : lines_at) {
+    ExtractedNode& n = nodes[static_cast<std::size_t>(world_node[cluster])];
+    if (lines.size() >= 2) n.world_p = NearestToLines(lines);
+    n.type = lines.size() == 3 ? "tee" : lines.size() == 4 ? "four-way" : "junction-" + std::to_string(lines.size());
+  }
+  for (const ExtractedPipe& p : out.pipes) {
+    out.centreline_length_m += (nodes[static_cast<std::size_t>(p.to)].world_p - nodes[static_cast<std::size_t>(p.from)].world_p).norm();
+  }
+  out.normals_consistent = back > 0 || front > 0;
+  return out;
+}
+
+}  // namespace pipeslam
