@@ -78,14 +78,9 @@ RayCaster::~RayCaster() {
 }
 
 std::optional<double> RayCaster::Cast(const Ray& ray) const {
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  RTCRayHit rh;
-  FillRay(rh, (ray.origin - impl_->offset).cast<float>(), ray.direction.cast<float>(),
-          static_cast<float>(ray.max_range_m));
-  rtcIntersect1(impl_->scene, &context, &rh);
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
-  return static_cast<double>(rh.ray.tfar);
+  const auto hit = CastHit(ray);
+  if (!hit) return std::nullopt;
+  return hit->distance_m;
 }
 
 std::optional<RayCaster::Hit> RayCaster::CastHit(const Ray& ray) const {
