@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <deque>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <random>
@@ -390,6 +391,40 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       branches.erase(branches.begin() + static_cast<long>(k));
       pruned = true;
       break;
+    }
+  }
+
+  // A junction's skeleton is a knot of short branches between several junction voxels: every
+  // junction cluster joined to another by a branch shorter than the bore is one junction.
+  std::vector<int> parent(clusters.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  std::function<int(int)> root = [&](int c) { return parent[static_cast<std::size_t>(c)] == c ? c : parent[static_cast<std::size_t>(c)] = root(parent[static_cast<std::size_t>(c)]); };
+  for (const Branch& b : branches) {
+    if (degree(b.a) >= 3 && degree(b.b) >= 3 && length(b.points) < 1.2 * bore) parent[static_cast<std::size_t>(root(b.a))] = root(b.b);
+  }
+  {
+    std::vector<Branch> external;
+    for (Branch b : branches) {
+      b.a = root(b.a);
+      b.b = root(b.b);
+      if (b.a != b.b) external.push_back(std::move(b));
+    }
+    branches = std::move(external);
+  }
+  // Inside a junction the skeleton runs to its centre, not along a pipe: drop that part.
+  for (Branch& b : branches) {
+    for (int side = 0; side < 2; ++side) {
+      if (degree(side == 0 ? b.a : b.b) < 3) continue;
+      auto& p = b.points;
+      if (side == 1) std::reverse(p.begin(), p.end());
+      double s = 0.0;
+      std::size_t cut = 0;
+      while (cut + 1 < p.size() && s < 0.75 * bore) {
+        s += (p[cut + 1] - p[cut]).norm();
+        ++cut;
+      }
+      if (p.size() - cut >= 4) p.erase(p.begin(), p.begin() + static_cast<long>(cut));
+      if (side == 1) std::reverse(p.begin(), p.end());
     }
   }
 

@@ -108,9 +108,7 @@ TEST_P(CadImport, ExtractsTheNetworkItWasMadeFrom) {
   for (const auto& p : net.pipes) EXPECT_NEAR(p.inner_diameter_m, 0.5, 0.02) << c.name;
 }
 
-// Straights and bends. Tees and four-ways are not extracted correctly yet (the skeleton of a
-// junction leaves spurs that end as false openings): not tested until they are.
-INSTANTIATE_TEST_SUITE_P(Networks, CadImport, ::testing::Combine(::testing::Range(0, 2), ::testing::Range(0, 3)));
+INSTANTIATE_TEST_SUITE_P(Networks, CadImport, ::testing::Combine(::testing::Range(0, 4), ::testing::Range(0, 3)));
 
 TEST(CadImportReal, Pipes22IsAUOfThreeStraightsWithTwoBends) {
   const CadMesh cad = LoadCadMesh(std::filesystem::path(PIPESLAM_SOURCE_DIR) / "../shared/cad/pipes22.stl", {});
