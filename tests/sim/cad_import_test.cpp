@@ -4,7 +4,9 @@
 // Malformed files are refused with the file and the reason.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <filesystem>
 #include <fstream>
 
@@ -110,8 +112,22 @@ TEST_P(CadImport, ExtractsTheNetworkItWasMadeFrom) {
 
 INSTANTIATE_TEST_SUITE_P(Networks, CadImport, ::testing::Combine(::testing::Range(0, 4), ::testing::Range(0, 3)));
 
+// The real models live beside the repository (../shared/cad, see its SOURCES.md), not in it.
+std::optional<std::filesystem::path> RealModel(const std::string& name) {
+  std::vector<std::filesystem::path> places;
+  if (const char* dir = std::getenv("PIPESLAM_CAD_DIR")) places.emplace_back(dir);
+  places.push_back(std::filesystem::path(PIPESLAM_SOURCE_DIR) / "../shared/cad");
+  places.push_back("/work/shared/cad");
+  for (const auto& p : places) {
+    if (std::filesystem::exists(p / name)) return p / name;
+  }
+  return std::nullopt;
+}
+
 TEST(CadImportReal, Pipes22IsAUOfThreeStraightsWithTwoBends) {
-  const CadMesh cad = LoadCadMesh(std::filesystem::path(PIPESLAM_SOURCE_DIR) / "../shared/cad/pipes22.stl", {});
+  const auto file = RealModel("pipes22.stl");
+  if (!file) GTEST_SKIP() << "pipes22.stl not found (set PIPESLAM_CAD_DIR to the shared cad folder)";
+  const CadMesh cad = LoadCadMesh(*file, {});
   EXPECT_EQ(cad.mesh.triangles.size(), 29376u);  // SOURCES.md
   const ExtractedNetwork net = ExtractPipeNetwork(cad.mesh);
   std::map<std::string, int> types;
