@@ -9,6 +9,11 @@
 #include "cli_args.h"
 #include "commands.h"
 #include "core/atomic_file.h"
+#include "mission_plan.h"
+#include "world/world_loader.h"
+
+#include <algorithm>
+#include <sstream>
 
 namespace pipeslam {
 
@@ -36,9 +41,88 @@ nlohmann::json NetworkSummary(const ExtractedNetwork& net) {
 
 }  // namespace
 
+// The world file of an extracted network: nodes, pipes, the route between the two openings
+// farthest apart along the pipes, and the mesh the simulator ray casts against.
+std::string WorldYaml(const ExtractedNetwork& net, const CadMesh& cad, const std::filesystem::path& file,
+                      const std::string& name) {
+  std::map<std::string, int> counters;
+  std::vector<std::string> ids;
+  for (const auto& n : net.nodes) {
+    const std::string prefix = n.type == "opening" ? "O" : n.type == "bend" ? "B" : n.type == "tee" ? "T"
+                             : n.type == "four-way" ? "X" : "";
+    if (prefix.empty()) {
+      throw std::runtime_error(file.string() + ": a junction of " + n.type.substr(9) +
+                               " pipes; worlds have tees (3) and four-ways (4) only");
+    }
+    ids.push_back(prefix + std::to_string(++counters[prefix]));
+  }
+  std::vector<double> diameters;
+  for (const auto& p : net.pipes) diameters.push_back(p.inner_diameter_m);
+  std::sort(diameters.begin(), diameters.end());
+  const double diameter = diameters[diameters.size() / 2];
+  std::ostringstream y;
+  y.precision(6);
+  y << std::fixed;
+  y << "format: pipeslam-world/1\nname: " << name << "\n";
+  y << "description: >-\n  Imported by pipeslam import from " << file.filename().string() << " ("
+    << cad.mesh.triangles.size() << " triangles); network extracted from the geometry.\n";
+  y << "kind: pipes\ninner_diameter_m: " << diameter << "\n";
+  y << "mesh: {file: \"" << std::filesystem::absolute(file).string() << "\", metres_per_unit: " << cad.metres_per_unit
+    << ", up: " << (cad.up == UpAxis::kZ ? "z" : "y") << "}\n";
+  y << "nodes:\n";
+  for (std::size_t i = 0; i < net.nodes.size(); ++i) {
+    const auto& n = net.nodes[i];
+    y << "  - {id: " << ids[i] << ", type: " << n.type << ", at: [" << n.world_p.x() << ", " << n.world_p.y() << ", "
+      << n.world_p.z() << "]";
+    if (n.type == "bend") y << ", radius_m: " << n.bend_radius_m;
+    y << "}\n";
+  }
+  y << "pipes:\n";
+  for (const auto& p : net.pipes) y << "  - [" << ids[static_cast<std::size_t>(p.from)] << ", " << ids[static_cast<std::size_t>(p.to)] << "]\n";
+  // The main route: between the two openings farthest apart along the pipes.
+  World skeleton;
+  skeleton.name = name;
+  for (std::size_t i = 0; i < net.nodes.size(); ++i) {
+    NetworkNode node;
+    node.id = ids[i];
+    node.type = net.nodes[i].type == "opening" ? NodeType::kOpening : net.nodes[i].type == "bend" ? NodeType::kBend
+              : net.nodes[i].type == "tee" ? NodeType::kTee : NodeType::kFourWay;
+    node.world_p = net.nodes[i].world_p;
+    skeleton.network.node_index[node.id] = static_cast<int>(i);
+    skeleton.network.nodes.push_back(node);
+  }
+  for (const auto& p : net.pipes) skeleton.network.pipes.push_back({p.from, p.to, p.inner_diameter_m, 0});
+  std::vector<std::string> openings;
+  for (std::size_t i = 0; i < ids.size(); ++i) if (net.nodes[i].type == "opening") openings.push_back(ids[i]);
+  if (openings.size() < 2) throw std::runtime_error(file.string() + ": fewer than two openings; no route to drive");
+  std::vector<std::string> best;
+  double best_length = -1.0;
+  for (std::size_t a = 0; a < openings.size(); ++a) {
+    for (std::size_t b = a + 1; b < openings.size(); ++b) {
+      std::vector<std::string> via;
+      try {
+        via = PlanRoute(skeleton, openings[a], openings[b]);
+      } catch (const PlanError&) {
+        continue;
+      }
+      double length = 0.0;
+      for (std::size_t k = 1; k < via.size(); ++k) {
+        length += (skeleton.network.nodes[skeleton.network.node_index.at(via[k])].world_p -
+                   skeleton.network.nodes[skeleton.network.node_index.at(via[k - 1])].world_p).norm();
+      }
+      if (length > best_length) best_length = length, best = via;
+    }
+  }
+  if (best.empty()) throw std::runtime_error(file.string() + ": no two openings are joined by pipes");
+  y << "routes:\n  - {name: main, via: [";
+  for (std::size_t k = 0; k < best.size(); ++k) y << (k ? ", " : "") << best[k];
+  y << "]}\nmission: {route: main}\n";
+  return y.str();
+}
+
 int ImportCommand(const std::vector<std::string>& args) {
-  const CliArgs cli("import", args, {"unit", "up"}, {"json"});
-  if (cli.Positional().size() != 1) cli.Fail("expected one CAD file: pipeslam import FILE [--unit U] [--up z|y] [--json]");
+  const CliArgs cli("import", args, {"out", "unit", "up", "name"}, {"json"});
+  if (cli.Positional().size() != 1) cli.Fail("expected one CAD file: pipeslam import FILE [--out WORLD.yaml] [--unit U] [--up z|y] [--json]");
   CadImportOptions options;
   if (const auto unit = cli.Value("unit")) {
     options.metres_per_unit = ParseUnit(*unit);
@@ -61,6 +145,28 @@ int ImportCommand(const std::vector<std::string>& args) {
   }
   const auto t2 = std::chrono::steady_clock::now();
   nlohmann::json summary = NetworkSummary(net);
+  // The robots (150 mm bodies on 70 mm wheels, the pan head and the LiDAR above) need this much.
+  constexpr double kRobotClearM = 0.25;
+  const double narrowest = summary["min_clear_m"].get<double>();
+  if (narrowest < kRobotClearM) {
+    char what[200];
+    std::snprintf(what, sizeof(what), ": the pipe is %.3f m across at its narrowest; the robots need %.2f m "
+                  "(150 mm bodies, 70 mm wheels, sensors above)", narrowest, kRobotClearM);
+    throw std::runtime_error(file + what);
+  }
+  if (const auto out = cli.Value("out")) {
+    const std::filesystem::path out_path = *out;
+    const std::string name = cli.Value("name", out_path.stem().string());
+    const std::string yaml = WorldYaml(net, cad, file, name);
+    // The world must load (bends, fittings, slopes checked) before anything is written.
+    try {
+      LoadWorldText(yaml, out_path.string());
+    } catch (const std::exception& e) {
+      throw std::runtime_error(file + ": the extracted network is not a valid world: " + e.what());
+    }
+    WriteFileAtomically(out_path, yaml);
+    summary["world_file"] = out_path.string();
+  }
   summary["file"] = file;
   summary["triangles"] = cad.mesh.triangles.size();
   summary["area_m2"] = cad.area_m2;
@@ -84,6 +190,7 @@ int ImportCommand(const std::vector<std::string>& args) {
                   p.inner_diameter_m, p.width_m, p.height_m, p.min_inner_m);
     }
     std::printf("read in %.2f s, extracted in %.2f s\n", summary["read_s"].get<double>(), summary["extract_s"].get<double>());
+    if (summary.contains("world_file")) std::printf("world written: %s\n", summary["world_file"].get<std::string>().c_str());
   }
   return 0;
 }

@@ -567,7 +567,31 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       for (int i = curves[k].first; i <= curves[k].second; ++i) {
         offset = std::min(offset, (r.p[static_cast<std::size_t>(i)] - corner).norm());
       }
-      const double radius = offset / (1.0 / std::cos(turn / 2.0) - 1.0);
+      double radius = offset / (1.0 / std::cos(turn / 2.0) - 1.0);
+      // Refine with a circle fitted to the arc: the points nearer the corner than the tangent
+      // points (R tan(turn / 2)), in the plane of the two straights.
+      const Eigen::Vector3d axis = l0.direction.cross(l1.direction).normalized();
+      const Eigen::Vector3d e1 = l0.direction, e2 = axis.cross(e1).normalized();
+      for (int pass = 0; pass < 2; ++pass) {
+        const double tangent = radius * std::tan(turn / 2.0);
+        Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+        Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+        int used = 0;
+        for (const auto& q : r.p) {
+          if ((q - corner).norm() > tangent) continue;
+          const double x = (q - corner).dot(e1), y = (q - corner).dot(e2);
+          // Kasa fit: x^2 + y^2 + D x + E y + F = 0.
+          const Eigen::Vector3d row(x, y, 1.0);
+          a += row * row.transpose();
+          rhs -= row * (x * x + y * y);
+          ++used;
+        }
+        if (used < 8) break;
+        const Eigen::Vector3d def = a.ldlt().solve(rhs);
+        const double fitted = std::sqrt(std::max(0.0, 0.25 * (def[0] * def[0] + def[1] * def[1]) - def[2]));
+        if (!(fitted > 0.0) || fitted > 10.0 * radius) break;
+        radius = fitted;
+      }
       nodes.push_back({"bend", corner, radius});
       chain.push_back(static_cast<int>(nodes.size()) - 1);
     }

@@ -77,6 +77,14 @@ struct MissionSettings {
   double time_limit_factor = 4.0;    // give up after this many times the nominal mission time
 };
 
+// A world whose wall is a CAD mesh (`pipeslam import`): the simulator ray casts against it; the
+// network (from the same import) gives the route and the floor.
+struct ImportedMesh {
+  std::string file;               // absolute, or relative to the world file's folder
+  double metres_per_unit = 1.0;
+  bool y_up = false;
+};
+
 struct World {
   std::string name;
   std::string description;
@@ -88,6 +96,7 @@ struct World {
   MissionSettings mission;
   SensorSettings sensors;
   SlipSettings slip;
+  std::optional<ImportedMesh> mesh;
 
   const Route& MissionRoute() const;
 };

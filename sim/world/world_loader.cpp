@@ -1,5 +1,7 @@
 #include "world/world_loader.h"
 
+#include <filesystem>
+
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -407,7 +409,7 @@ World Parse(const YAML::Node& root, const std::string& source) {
   if (!root || root.IsNull()) throw std::runtime_error(source + ":1: the file is empty");
   p.ExpectMap(root, "a world file");
   p.CheckKeys(root, {"format", "name", "description", "kind", "inner_diameter_m", "bend_radius_m",
-                     "nodes", "pipes", "routes", "room", "objects", "mission", "sensors", "slip"},
+                     "nodes", "pipes", "routes", "room", "objects", "mission", "sensors", "slip", "mesh"},
               "the world file");
   const YAML::Node format = p.Required(root, "format", "a world file");
   if (p.String(format, "format") != "pipeslam-world/1") {
@@ -430,6 +432,21 @@ World Parse(const YAML::Node& root, const std::string& source) {
   if (root["mission"]) ParseMission(p, root["mission"], w.mission);
   if (root["sensors"]) ParseSensors(p, root["sensors"], w.sensors);
   if (root["slip"]) ParseSlip(p, root["slip"], w.slip);
+  if (const YAML::Node m = root["mesh"]) {
+    p.ExpectMap(m, "mesh");
+    p.CheckKeys(m, {"file", "metres_per_unit", "up"}, "mesh");
+    ImportedMesh mesh;
+    std::filesystem::path file = p.String(p.Required(m, "file", "mesh"), "mesh.file");
+    if (file.is_relative()) file = std::filesystem::path(source).parent_path() / file;
+    mesh.file = file.string();
+    if (m["metres_per_unit"]) mesh.metres_per_unit = p.Positive(m["metres_per_unit"], "mesh.metres_per_unit");
+    if (m["up"]) {
+      const std::string up = p.String(m["up"], "mesh.up");
+      if (up != "z" && up != "y") p.Fail(m["up"], "mesh.up must be z or y");
+      mesh.y_up = up == "y";
+    }
+    w.mesh = mesh;
+  }
   w.MissionRoute();  // the named route must exist
   return w;
 }

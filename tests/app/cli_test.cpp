@@ -8,6 +8,9 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "geometry/world_geometry.h"
+#include "world/world_loader.h"
+
 namespace {
 
 struct Result {
@@ -180,6 +183,70 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   EXPECT_EQ(manifest2["files"].size(), manifest["files"].size());
   EXPECT_EQ(manifest2["seed"], manifest["seed"]);
   std::filesystem::remove_all(out);
+}
+
+// A CAD file of a known network, imported into a world, simulated in the imported mesh.
+TEST(Cli, ImportedCadWorldIsSimulated) {
+  const auto dir = Temp("import");
+  std::filesystem::create_directories(dir);
+  const pipeslam::World world = pipeslam::LoadWorldText(
+      "format: pipeslam-world/1\nname: b\nkind: pipes\ninner_diameter_m: 0.6\nbend_radius_m: 1.2\nnodes:\n"
+      "  - {id: A, type: opening, at: [0, 0, 0]}\n  - {id: K, type: bend, at: [8, 0, 0]}\n"
+      "  - {id: B, type: opening, at: [8, 6, 0]}\npipes:\n  - [A, K]\n  - [K, B]\n"
+      "routes:\n  - {name: main, via: [A, K, B]}\n", "bend");
+  const pipeslam::TriangleMesh mesh = pipeslam::WorldGeometry::Build(world).mesh;
+  {
+    std::ofstream out(dir / "bend.stl", std::ios::binary);
+    const std::string header(80, ' ');
+    out.write(header.data(), 80);
+    const std::uint32_t n = static_cast<std::uint32_t>(mesh.triangles.size());
+    out.write(reinterpret_cast<const char*>(&n), 4);
+    for (const auto& t : mesh.triangles) {
+      const float zero[3] = {0, 0, 0};
+      out.write(reinterpret_cast<const char*>(zero), 12);
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector3f v = mesh.vertices[t[k]].cast<float>();
+        out.write(reinterpret_cast<const char*>(v.data()), 12);
+      }
+      const std::uint16_t attr = 0;
+      out.write(reinterpret_cast<const char*>(&attr), 2);
+    }
+  }
+  Result r = Pipeslam("import " + (dir / "bend.stl").string() + " --out " + (dir / "bend.yaml").string() + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_EQ(summary["openings"], 2);
+  EXPECT_EQ(summary["bends"], 1);
+  EXPECT_NEAR(summary["bore_diameter_m"].get<double>(), 0.6, 0.02);
+  r = Pipeslam("simulate --world " + (dir / "bend.yaml").string() + " --no-lidar --no-baseline --json --out " +
+               (dir / "run").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["missions"]["cooperative"]["status"], "completed");
+  // Narrower than the robots: refused with both sizes, nothing written.
+  pipeslam::TriangleMesh small = mesh;
+  for (auto& v : small.vertices) v *= 0.35;  // a 0.21 m bore
+  {
+    std::ofstream out(dir / "small.stl", std::ios::binary);
+    const std::string header(80, ' ');
+    out.write(header.data(), 80);
+    const std::uint32_t n = static_cast<std::uint32_t>(small.triangles.size());
+    out.write(reinterpret_cast<const char*>(&n), 4);
+    for (const auto& t : small.triangles) {
+      const float zero[3] = {0, 0, 0};
+      out.write(reinterpret_cast<const char*>(zero), 12);
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector3f v = small.vertices[t[k]].cast<float>();
+        out.write(reinterpret_cast<const char*>(v.data()), 12);
+      }
+      const std::uint16_t attr = 0;
+      out.write(reinterpret_cast<const char*>(&attr), 2);
+    }
+  }
+  r = Pipeslam("import " + (dir / "small.stl").string() + " --out " + (dir / "small.yaml").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("the robots need 0.25 m"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "small.yaml"));
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Cli, BadInputsGetClearMessages) {
