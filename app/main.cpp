@@ -47,15 +47,15 @@ const char* kUsage =
     "  serve [--host H] [--port P] [--runs DIR] [--token T] [--workers N] [--web DIR]\n"
     "                                  the operator's browser app and HTTP API on 127.0.0.1:8080\n"
     "                                  (another host needs --token); runs in DIR (default runs)\n"
-    "  import FILE [--unit m|mm|cm|inch|ft] [--up z|y] [--json]\n"
-    "                                  read a CAD mesh (STL, OBJ, DAE, glTF, PLY, ...) and extract\n"
-    "                                  its network: openings, bends, centreline, inner size and\n"
-    "                                  profile (writing a world file from it: not built yet)\n"
+    "  import FILE [--out WORLD.yaml] [--name N] [--unit m|mm|cm|inch|ft] [--up z|y] [--json]\n"
+    "                                  read a CAD mesh (STL, OBJ, DAE, glTF, PLY, ...), extract its\n"
+    "                                  network (openings, junctions, bends, centreline, inner size\n"
+    "                                  and profile) and write a world that simulates in that mesh\n"
     "  version                         print the version\n"
     "\n"
     "W is a built-in world (room, simple-pipe, kunming) or a path to a world YAML file.\n"
     "`run` also writes images/, live/ and tiles/ (skip with --no-images).\n"
-    "Not built yet: worlds from CAD files (import only reports the network), CAD upload in the UI.\n";
+    "Not built yet: CAD upload in the UI; import of tall non-circular profiles is unreliable.\n";
 
 }  // namespace
 
