@@ -9,6 +9,8 @@
 #include <cctype>
 #include <cstring>
 #include <fstream>
+#include <set>
+#include <sstream>
 #include <stdexcept>
 
 namespace pipeslam {
@@ -46,6 +48,39 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
                                  std::to_string(84ull + 50ull * count) + " bytes) but the file has " +
                                  std::to_string(bytes) + " bytes: truncated or not an STL");
       }
+    }
+  }
+  // assimp 5.2's PLY reader hangs on a header without end_header and aborts the process on one
+  // whose vertices lack x, y or z (both found by the fuzz target, tests/fuzz): check the header
+  // first.
+  if (ext == ".ply") {
+    std::ifstream in(file, std::ios::binary);
+    std::string head(65536, '\0');
+    in.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<std::size_t>(in.gcount()));
+    if (head.rfind("ply", 0) != 0) throw std::runtime_error(where + "not a PLY file (no 'ply' magic)");
+    const auto end = head.find("\nend_header");
+    if (end == std::string::npos) throw std::runtime_error(where + "PLY header has no end_header line in its first 64 KB");
+    std::istringstream lines(head.substr(0, end));
+    std::string line, element;
+    std::set<std::string> vertex_properties;
+    bool has_vertex = false;
+    while (std::getline(lines, line)) {
+      std::istringstream words(line);
+      std::string key;
+      words >> key;
+      if (key == "element") {
+        words >> element;
+        has_vertex = has_vertex || element == "vertex";
+      } else if (key == "property" && element == "vertex") {
+        std::string type, name;
+        words >> type >> name;
+        if (type == "list") throw std::runtime_error(where + "PLY vertex element has a list property");
+        vertex_properties.insert(name);
+      }
+    }
+    if (!has_vertex || !vertex_properties.count("x") || !vertex_properties.count("y") || !vertex_properties.count("z")) {
+      throw std::runtime_error(where + "PLY header declares no vertex element with x, y and z");
     }
   }
   Assimp::Importer importer;

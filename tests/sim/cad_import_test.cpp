@@ -177,6 +177,15 @@ TEST(CadImportRefusals, BrokenFilesGetTheReason) {
     EXPECT_NE(std::string(e.what()).find("absurd size"), std::string::npos) << e.what();
   }
   EXPECT_THROW(LoadCadMesh(kDir / "missing.stl", {}), std::runtime_error);
+  // Found by the fuzz target: assimp's PLY reader hung on a header without end_header.
+  ExpectRefused("no_end_header.ply",
+                "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                "element face 1\nproperty list uchar int vertex_indices\nand_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 4\n",
+                "no end_header");
+  ExpectRefused("no_x.ply",
+                "ply\nformat ascii 1.0\nelement vertex 3\nproperty float  y\nproperty float z\nelement face 1\n"
+                "property list uchar int vertex_indices\nend_header\n1 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+                "no vertex element with x, y and z");
 }
 
 }  // namespace
