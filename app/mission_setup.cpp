@@ -9,15 +9,12 @@ std::unique_ptr<MissionSetup> MissionSetup::FromCli(const CliArgs& cli) {
   if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
   const auto out = cli.Value("out");
   if (!out) cli.Fail("--out DIR is required (the run folder to write)");
-  auto setup = std::make_unique<MissionSetup>();
-  setup->world = LoadWorld(cli.Value("world", "kunming"));
-  setup->seed = cli.UnsignedValue("seed", 1);
+  // World and seed are checked before the folder exists: bad input leaves nothing behind.
+  const World world = LoadWorld(cli.Value("world", "kunming"));
+  const std::uint64_t seed = cli.UnsignedValue("seed", 1);
+  auto setup = Create(ReadWorldText(world), world.source_path, *out, seed, !cli.Flag("no-lidar"),
+                      cli.Flag("force"));
   setup->quiet = cli.Flag("quiet") || cli.Flag("json");
-  setup->lidar = !cli.Flag("no-lidar");
-  setup->folder = std::make_unique<RunFolder>(*out, cli.Flag("force"));
-  setup->world_yaml = ReadWorldText(setup->world);
-  setup->folder->WriteText("world.yaml", "world", setup->world_yaml);
-  setup->geometry = std::make_unique<WorldGeometry>(WorldGeometry::Build(setup->world));
   return setup;
 }
 

@@ -1,6 +1,8 @@
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <memory>
+#include <mutex>
 #include <thread>
 
 #include "cli_args.h"
@@ -100,21 +102,46 @@ JobResult RunJobInBackground(const RunJob& job, JobContext& context) {
   return result;
 }
 
-std::string Snapshot(const std::filesystem::path& run_dir, const std::string& view, double chainage, int w, int h) {
+// The scene of the run last asked for, kept while its manifest is unchanged: moving the review's
+// chainage slider over a kunming run would otherwise read 60 MB of ground truth, the map and
+// its mesh, and rebuild the world's surface for every picture.
+class SceneCache {
+ public:
+  std::shared_ptr<const RunScene> Get(const std::filesystem::path& run_dir) {
+    std::error_code ec;
+    const auto stamp = std::filesystem::last_write_time(run_dir / "manifest.json", ec);
+    std::lock_guard lock(mutex_);
+    if (!ec && scene_ && run_dir == run_dir_ && stamp == stamp_) return scene_;
+    SceneRequest request;
+    request.surface_distance = true;
+    auto scene = std::make_shared<const RunScene>(LoadRunScene(run_dir, request));
+    if (!ec) {  // a run still computing has no manifest yet: not kept
+      run_dir_ = run_dir;
+      stamp_ = stamp;
+      scene_ = scene;
+    }
+    return scene;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::filesystem::path run_dir_;
+  std::filesystem::file_time_type stamp_;
+  std::shared_ptr<const RunScene> scene_;
+};
+
+std::string Snapshot(SceneCache& cache, const std::filesystem::path& run_dir, const std::string& view,
+                     double chainage, int w, int h) {
   const auto kind = ParseViewKind(view);
   if (!kind) throw std::invalid_argument("view: '" + view + "' is not overview, interior, map or ape-plot");
-  SceneRequest request;
-  request.map = *kind == ViewKind::kMap || *kind == ViewKind::kInterior;
-  request.mesh = *kind == ViewKind::kInterior;
-  request.surface_distance = request.map;
-  const RunScene scene = LoadRunScene(run_dir, request);
+  const std::shared_ptr<const RunScene> scene = cache.Get(run_dir);
   ViewOptions options;
   options.kind = *kind;
   options.chainage_m = chainage;
   options.width_px = w;
   options.height_px = h;
   try {
-    return EncodePng(RenderView(scene, options));
+    return EncodePng(RenderView(*scene, options));
   } catch (const std::runtime_error& e) {
     // Off-route chainage and the like are the request's fault.
     throw std::invalid_argument(e.what());
@@ -143,7 +170,10 @@ ServerServices MakeServerServices() {
   };
   s.plan = PlanRequest;
   s.run = RunJobInBackground;
-  s.snapshot = Snapshot;
+  auto cache = std::make_shared<SceneCache>();
+  s.snapshot = [cache](const std::filesystem::path& run_dir, const std::string& view, double chainage, int w, int h) {
+    return Snapshot(*cache, run_dir, view, chainage, w, h);
+  };
   return s;
 }
 

@@ -12,8 +12,8 @@
 // Debian's VTK resolves GL entry points through the system GLEW, which is a GLX build: it asks
 // glXGetProcAddressARB and, in glewInit, glxewInit. The executable defines both (exported with
 // -rdynamic, see render/CMakeLists.txt) so that GLEW gets OSMesa's functions and never touches
-// X. glX* names get null: OSMesa would answer them with no-op stubs and GLEW would believe in a
-// GLX that is not there.
+// X. glX* names get null: OSMesa would answer them with functions that do nothing, and GLEW
+// would believe in a GLX that is not there.
 extern "C" {
 __attribute__((visibility("default"))) void (*glXGetProcAddressARB(const unsigned char* name))() {
   const char* n = reinterpret_cast<const char*>(name);

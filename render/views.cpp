@@ -24,14 +24,9 @@
 #include <vtkTable.h>
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
-#include <vtkUnsignedCharArray.h>
 #include <vtkWindowToImageFilter.h>
-#include <vtkImageData.h>
 #include <vtkCoordinate.h>
-#include <vtkPen.h>
-#include <vtkBrush.h>
-#include <vtkChartLegend.h>
-#include <vtkTextProperty.h>
+#include <vtkImageData.h>
 
 #include <algorithm>
 #include <cmath>

@@ -244,7 +244,7 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
   std::vector<std::uint8_t> fg(static_cast<std::size_t>(cells), 0);
   std::vector<float> dist(fg.size(), 0.0f);
   const double reach = 3.0 * bore;
-  long front = 0, back = 0;
+  long front = 0;
   for (int z = 0; z < g.nz; ++z)
     for (int y = 0; y < g.ny; ++y)
       for (int x = 0; x < g.nx; ++x) {
@@ -265,8 +265,6 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
           fg[g.Index(x, y, z)] = 1;
           dist[g.Index(x, y, z)] = static_cast<float>(nearest);
           ++front;
-        } else if (facing * 4 <= hits) {
-          ++back;
         }
       }
   out.bore_cells = static_cast<std::size_t>(front);
@@ -618,7 +616,6 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
   for (const ExtractedPipe& p : out.pipes) {
     out.centreline_length_m += (nodes[static_cast<std::size_t>(p.to)].world_p - nodes[static_cast<std::size_t>(p.from)].world_p).norm();
   }
-  out.normals_consistent = back > 0 || front > 0;
   return out;
 }
 

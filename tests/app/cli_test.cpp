@@ -30,6 +30,24 @@ Result Pipeslam(const std::string& args, bool no_display = false) {
   return r;
 }
 
+void WriteBinaryStl(const pipeslam::TriangleMesh& mesh, const std::filesystem::path& path, double scale) {
+  std::ofstream out(path, std::ios::binary);
+  const std::string header(80, ' ');
+  out.write(header.data(), 80);
+  const std::uint32_t n = static_cast<std::uint32_t>(mesh.triangles.size());
+  out.write(reinterpret_cast<const char*>(&n), 4);
+  for (const auto& t : mesh.triangles) {
+    const float zero[3] = {0, 0, 0};  // the normal: readers recompute it
+    out.write(reinterpret_cast<const char*>(zero), 12);
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3f v = (scale * mesh.vertices[t[k]]).cast<float>();
+      out.write(reinterpret_cast<const char*>(v.data()), 12);
+    }
+    const std::uint16_t attr = 0;
+    out.write(reinterpret_cast<const char*>(&attr), 2);
+  }
+}
+
 std::filesystem::path Temp(const std::string& name) {
   const auto p = std::filesystem::temp_directory_path() / ("pipeslam_cli_" + name);
   std::filesystem::remove_all(p);
@@ -195,23 +213,7 @@ TEST(Cli, ImportedCadWorldIsSimulated) {
       "  - {id: B, type: opening, at: [8, 6, 0]}\npipes:\n  - [A, K]\n  - [K, B]\n"
       "routes:\n  - {name: main, via: [A, K, B]}\n", "bend");
   const pipeslam::TriangleMesh mesh = pipeslam::WorldGeometry::Build(world).mesh;
-  {
-    std::ofstream out(dir / "bend.stl", std::ios::binary);
-    const std::string header(80, ' ');
-    out.write(header.data(), 80);
-    const std::uint32_t n = static_cast<std::uint32_t>(mesh.triangles.size());
-    out.write(reinterpret_cast<const char*>(&n), 4);
-    for (const auto& t : mesh.triangles) {
-      const float zero[3] = {0, 0, 0};
-      out.write(reinterpret_cast<const char*>(zero), 12);
-      for (int k = 0; k < 3; ++k) {
-        const Eigen::Vector3f v = mesh.vertices[t[k]].cast<float>();
-        out.write(reinterpret_cast<const char*>(v.data()), 12);
-      }
-      const std::uint16_t attr = 0;
-      out.write(reinterpret_cast<const char*>(&attr), 2);
-    }
-  }
+  WriteBinaryStl(mesh, dir / "bend.stl", 1.0);
   Result r = Pipeslam("import " + (dir / "bend.stl").string() + " --out " + (dir / "bend.yaml").string() + " --json");
   ASSERT_EQ(r.code, 0) << r.out;
   const auto summary = nlohmann::json::parse(r.out);
@@ -223,25 +225,7 @@ TEST(Cli, ImportedCadWorldIsSimulated) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(nlohmann::json::parse(r.out)["missions"]["cooperative"]["status"], "completed");
   // Narrower than the robots: refused with both sizes, nothing written.
-  pipeslam::TriangleMesh small = mesh;
-  for (auto& v : small.vertices) v *= 0.35;  // a 0.21 m bore
-  {
-    std::ofstream out(dir / "small.stl", std::ios::binary);
-    const std::string header(80, ' ');
-    out.write(header.data(), 80);
-    const std::uint32_t n = static_cast<std::uint32_t>(small.triangles.size());
-    out.write(reinterpret_cast<const char*>(&n), 4);
-    for (const auto& t : small.triangles) {
-      const float zero[3] = {0, 0, 0};
-      out.write(reinterpret_cast<const char*>(zero), 12);
-      for (int k = 0; k < 3; ++k) {
-        const Eigen::Vector3f v = small.vertices[t[k]].cast<float>();
-        out.write(reinterpret_cast<const char*>(v.data()), 12);
-      }
-      const std::uint16_t attr = 0;
-      out.write(reinterpret_cast<const char*>(&attr), 2);
-    }
-  }
+  WriteBinaryStl(mesh, dir / "small.stl", 0.35);  // a 0.21 m bore
   r = Pipeslam("import " + (dir / "small.stl").string() + " --out " + (dir / "small.yaml").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("the robots need 0.25 m"), std::string::npos) << r.out;
