@@ -605,7 +605,6 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     for (std::size_t k = 0; k + 1 < chain.size(); ++k) {
       out.pipes.push_back({chain[k], chain[k + 1], 2.0 * Median(radii), clear, Median(widths), Median(heights)});
     }
-    out.branches.push_back(r.p);
   }
   // Junctions where their straights meet; typed by how many pipes meet there.
   for (auto& [cluster, lines] : lines_at) {

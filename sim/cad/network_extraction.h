@@ -47,7 +47,6 @@ struct ExtractedNetwork {
   double cell_m = 0.0;
   double centreline_length_m = 0.0;
   std::size_t bore_cells = 0, skeleton_cells = 0;
-  std::vector<std::vector<Eigen::Vector3d>> branches;  // re-centred polylines, for inspection
 };
 
 // Throws std::runtime_error with the reason when no network can be found (no bore, grid too
