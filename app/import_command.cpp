@@ -26,7 +26,8 @@ nlohmann::json NetworkSummary(const ExtractedNetwork& net) {
   double min_inner = 1e9;
   for (const auto& p : net.pipes) {
     pipes.push_back({{"from", p.from}, {"to", p.to}, {"inner_diameter_m", p.inner_diameter_m},
-                     {"min_clear_m", p.min_inner_m}, {"width_m", p.width_m}, {"height_m", p.height_m}});
+                     {"min_clear_m", p.min_inner_m}, {"width_m", p.width_m}, {"height_m", p.height_m},
+                     {"floor_below_axis_m", p.floor_below_axis_m}, {"profile", p.circular ? "round" : "non-circular"}});
     min_inner = std::min(min_inner, p.min_inner_m);
   }
   nlohmann::json nodes = nlohmann::json::array();
@@ -36,7 +37,7 @@ nlohmann::json NetworkSummary(const ExtractedNetwork& net) {
   return {{"openings", types["opening"]}, {"junctions", {{"tee", types["tee"]}, {"four-way", types["four-way"]}}},
           {"bends", types["bend"]}, {"centreline_length_m", net.centreline_length_m},
           {"bore_diameter_m", net.bore_diameter_m}, {"min_clear_m", min_inner}, {"cell_m", net.cell_m},
-          {"bore_cells", net.bore_cells}, {"skeleton_cells", net.skeleton_cells}, {"nodes", nodes}, {"pipes", pipes}};
+          {"bore_cells", net.bore_cells}, {"skeleton_cells", net.skeleton_cells}, {"two_sided_triangles", net.two_sided_triangles}, {"nodes", nodes}, {"pipes", pipes}};
 }
 
 }  // namespace
@@ -56,17 +57,35 @@ std::string WorldYaml(const ExtractedNetwork& net, const CadMesh& cad, const std
     }
     ids.push_back(prefix + std::to_string(++counters[prefix]));
   }
-  std::vector<double> diameters;
-  for (const auto& p : net.pipes) diameters.push_back(p.inner_diameter_m);
-  std::sort(diameters.begin(), diameters.end());
-  const double diameter = diameters[diameters.size() / 2];
+  // Round pipes: the median inner diameter. A network of other profiles (a vault, an egg): its
+  // width (what bends and the robots' side clearance see) and the floor's depth.
+  std::vector<double> diameters, widths, floors;
+  for (const auto& p : net.pipes) {
+    diameters.push_back(p.inner_diameter_m);
+    if (!p.circular) widths.push_back(p.width_m), floors.push_back(p.floor_below_axis_m);
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  const bool round = widths.size() * 2 <= net.pipes.size();
+  const double diameter = round ? median(diameters) : median(widths);
   std::ostringstream y;
   y.precision(6);
   y << std::fixed;
   y << "format: pipeslam-world/1\nname: " << name << "\n";
   y << "description: >-\n  Imported by pipeslam import from " << file.filename().string() << " ("
     << cad.mesh.triangles.size() << " triangles); network extracted from the geometry.\n";
-  y << "kind: pipes\ninner_diameter_m: " << diameter << "\n";
+  y << "kind: pipes\n";
+  if (round) {
+    y << "inner_diameter_m: " << diameter << "\n";
+  } else {
+    std::vector<double> heights;
+    for (const auto& p : net.pipes) heights.push_back(p.height_m);
+    y << "# Not round: profile " << diameter << " m wide x " << median(heights) << " m high; inner_diameter_m is\n"
+      << "# its width, and the floor lies floor_below_axis_m below the centreline.\n";
+    y << "inner_diameter_m: " << diameter << "\nfloor_below_axis_m: " << median(floors) << "\n";
+  }
   y << "mesh: {file: \"" << std::filesystem::absolute(file).string() << "\", metres_per_unit: " << cad.metres_per_unit
     << ", up: " << (cad.up == UpAxis::kZ ? "z" : "y") << "}\n";
   y << "nodes:\n";
@@ -186,8 +205,9 @@ int ImportCommand(const std::vector<std::string>& args) {
                 summary["junctions"]["four-way"].get<int>(), summary["bends"].get<int>(),
                 net.centreline_length_m, net.bore_diameter_m);
     for (const auto& p : net.pipes) {
-      std::printf("  pipe %d-%d: inner %.3f m (profile %.3f x %.3f m, clear %.3f m)\n", p.from, p.to,
-                  p.inner_diameter_m, p.width_m, p.height_m, p.min_inner_m);
+      std::printf("  pipe %d-%d: inner %.3f m (%s profile %.3f x %.3f m, floor %.3f m below the axis, clear %.3f m)\n",
+                  p.from, p.to, p.inner_diameter_m, p.circular ? "round" : "non-circular", p.width_m, p.height_m,
+                  p.floor_below_axis_m, p.min_inner_m);
     }
     std::printf("read in %.2f s, extracted in %.2f s\n", summary["read_s"].get<double>(), summary["extract_s"].get<double>());
     if (summary.contains("world_file")) std::printf("world written: %s\n", summary["world_file"].get<std::string>().c_str());

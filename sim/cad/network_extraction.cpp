@@ -10,8 +10,12 @@
 #include <functional>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <random>
+#include <set>
 #include <stdexcept>
+#include <cstdint>
+#include <cstdio>
 
 #include "geometry/ray_caster.h"
 
@@ -19,12 +23,15 @@ namespace pipeslam {
 
 namespace {
 
+// The 26 grid directions, turned a little off the axes: CAD models are axis-aligned as often
+// as the voxel grid is, and a ray along a mesh edge slips between its two triangles.
 std::vector<Eigen::Vector3d> SphereDirections() {
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.061, Eigen::Vector3d(0.3, 0.5, 0.81).normalized()).toRotationMatrix();
   std::vector<Eigen::Vector3d> d;
   for (int x = -1; x <= 1; ++x)
     for (int y = -1; y <= 1; ++y)
       for (int z = -1; z <= 1; ++z)
-        if (x || y || z) d.push_back(Eigen::Vector3d(x, y, z).normalized());
+        if (x || y || z) d.push_back(turn * Eigen::Vector3d(x, y, z).normalized());
   return d;
 }
 
@@ -104,6 +111,9 @@ struct CrossSection {
   bool ok = false;
   Eigen::Vector3d centre;
   double radius = 0.0, width = 0.0, height = 0.0, clear = 0.0;
+  double below = 0.0;      // from the centre down to the lowest wall point (the floor)
+  double roundness = 0.0;  // (farthest - nearest wall) / median distance: 0 for a circle
+  bool closed = false;     // every ray met the wall (no part of it past an open end)
 };
 
 // The wall around p in the plane normal to t: centroid of the hits, median distance, extents.
@@ -111,7 +121,8 @@ CrossSection Section(const RayCaster& caster, const Eigen::Vector3d& p, const Ei
   Eigen::Vector3d u = t.cross(Eigen::Vector3d::UnitZ());
   if (u.norm() < 0.3) u = t.cross(Eigen::Vector3d::UnitX());
   u.normalize();
-  const Eigen::Vector3d v = t.cross(u).normalized();  // mostly up
+  Eigen::Vector3d v = t.cross(u).normalized();
+  if (v.z() < 0) v = -v;  // up, for a pipe that is not vertical
   const int k = 32;
   std::vector<double> d(k, -1.0);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -128,6 +139,7 @@ CrossSection Section(const RayCaster& caster, const Eigen::Vector3d& p, const Ei
   CrossSection s;
   if (hits < k * 7 / 8) return s;
   s.ok = true;
+  s.closed = hits == k;
   s.centre = sum / hits;
   std::vector<double> valid;
   for (double x : d) if (x > 0) valid.push_back(x);
@@ -136,9 +148,20 @@ CrossSection Section(const RayCaster& caster, const Eigen::Vector3d& p, const Ei
   for (int i = 0; i < k / 2; ++i) {
     if (d[i] > 0 && d[i + k / 2] > 0) s.clear = std::min(s.clear, d[i] + d[i + k / 2]);
   }
-  const bool horizontal_known = d[0] > 0 && d[k / 2] > 0, vertical_known = d[k / 4] > 0 && d[3 * k / 4] > 0;
-  s.width = horizontal_known ? d[0] + d[k / 2] : 0.0;
-  s.height = vertical_known ? d[k / 4] + d[3 * k / 4] : 0.0;
+  // Extents of the profile about the centroid (u across, v up), from the same wall points.
+  double u_lo = 0.0, u_hi = 0.0, v_lo = 0.0, v_hi = 0.0, nearest = 1e9, farthest = 0.0;
+  for (int i = 0; i < k; ++i) {
+    if (d[i] <= 0) continue;
+    const double a = 2.0 * M_PI * i / k;
+    const Eigen::Vector3d q = p + d[i] * (std::cos(a) * u + std::sin(a) * v) - s.centre;
+    u_lo = std::min(u_lo, q.dot(u)), u_hi = std::max(u_hi, q.dot(u));
+    v_lo = std::min(v_lo, q.dot(v)), v_hi = std::max(v_hi, q.dot(v));
+    nearest = std::min(nearest, q.norm()), farthest = std::max(farthest, q.norm());
+  }
+  s.width = u_hi - u_lo;
+  s.height = v_hi - v_lo;
+  s.below = -v_lo;
+  s.roundness = s.radius > 0 && farthest > 0 ? (farthest - nearest) / s.radius : 0.0;
   return s;
 }
 
@@ -168,6 +191,124 @@ Eigen::Vector3d NearestToLines(const std::vector<Line>& lines) {
     b += m * l.point;
   }
   return a.ldlt().solve(b);
+}
+
+// Triangles whose three corners (to within tol) another triangle repeats with the opposite
+// winding.
+std::vector<bool> TwoSidedTriangles(const TriangleMesh& mesh, double tol) {
+  using Key = std::array<std::int64_t, 9>;
+  auto corner = [&](int v) {
+    const Eigen::Vector3d& p = mesh.vertices[static_cast<std::size_t>(v)];
+    return std::array<std::int64_t, 3>{std::llround(p.x() / tol), std::llround(p.y() / tol), std::llround(p.z() / tol)};
+  };
+  // Key: the corners from the smallest one on, in winding order; the reversed face has the
+  // same corners in the other order.
+  auto key = [&](std::array<std::array<std::int64_t, 3>, 3> c) {
+    const int first = static_cast<int>(std::min_element(c.begin(), c.end()) - c.begin());
+    Key k{};
+    for (int j = 0; j < 3; ++j)
+      for (int a = 0; a < 3; ++a) k[static_cast<std::size_t>(3 * j + a)] = c[static_cast<std::size_t>((first + j) % 3)][static_cast<std::size_t>(a)];
+    return k;
+  };
+  std::map<Key, std::vector<std::size_t>> faces;
+  std::vector<Key> reversed(mesh.triangles.size());
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+    const auto& t = mesh.triangles[i];
+    faces[key({corner(t[0]), corner(t[1]), corner(t[2])})].push_back(i);
+    reversed[i] = key({corner(t[0]), corner(t[2]), corner(t[1])});
+  }
+  std::vector<bool> out(mesh.triangles.size(), false);
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) out[i] = faces.count(reversed[i]) > 0;
+  return out;
+}
+
+// Caps over the mesh's open ends: every loop of boundary edges (edges of one triangle, a face
+// written twice counted once) closed by a fan about its centroid, the loop's points taken in
+// angle order in its best-fit plane (pipe ends are round, vaulted or annular: star-shaped
+// about the centre). Only the bore-voxel test sees them: without them a voxel near an open
+// end sees the sky along the axis while one beside the wall does not, and the bore there
+// becomes a ring that thins into loops.
+struct OpenEnd {
+  Eigen::Vector3d centre;
+  double radius;  // farthest loop point from the centre
+};
+
+struct Caps {
+  TriangleMesh mesh;
+  std::vector<OpenEnd> ends;
+};
+
+Caps CapOpenEnds(const TriangleMesh& mesh, const std::vector<bool>& two_sided, double tol) {
+  using Key = std::array<std::int64_t, 3>;
+  auto key = [&](int v) {
+    const Eigen::Vector3d& p = mesh.vertices[static_cast<std::size_t>(v)];
+    return Key{std::llround(p.x() / tol), std::llround(p.y() / tol), std::llround(p.z() / tol)};
+  };
+  std::map<Key, int> id;
+  std::vector<Eigen::Vector3d> point;
+  auto vertex = [&](int v) {
+    const auto [it, fresh] = id.try_emplace(key(v), static_cast<int>(point.size()));
+    if (fresh) point.push_back(mesh.vertices[static_cast<std::size_t>(v)]);
+    return it->second;
+  };
+  // Undirected edge use counts; of each two-sided pair only one copy counts.
+  std::map<std::pair<int, int>, int> uses;
+  std::set<std::array<int, 3>> seen_faces;
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+    const auto& t = mesh.triangles[i];
+    std::array<int, 3> f = {vertex(t[0]), vertex(t[1]), vertex(t[2])};
+    if (two_sided[i]) {
+      std::array<int, 3> sorted = f;
+      std::sort(sorted.begin(), sorted.end());
+      if (!seen_faces.insert(sorted).second) continue;
+    }
+    for (int k = 0; k < 3; ++k) {
+      const int a = f[static_cast<std::size_t>(k)], b = f[static_cast<std::size_t>((k + 1) % 3)];
+      if (a != b) ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  }
+  std::map<int, std::vector<int>> next;
+  for (const auto& [e, n] : uses) {
+    if (n != 1) continue;
+    next[e.first].push_back(e.second);
+    next[e.second].push_back(e.first);
+  }
+  Caps out;
+  TriangleMesh& caps = out.mesh;
+  std::set<int> done;
+  for (const auto& [start, unused] : next) {
+    if (done.count(start)) continue;
+    std::vector<int> loop, stack = {start};
+    done.insert(start);
+    while (!stack.empty()) {
+      const int v = stack.back();
+      stack.pop_back();
+      loop.push_back(v);
+      for (int w : next[v]) if (done.insert(w).second) stack.push_back(w);
+    }
+    if (loop.size() < 3) continue;
+    std::vector<Eigen::Vector3d> pts;
+    for (int v : loop) pts.push_back(point[static_cast<std::size_t>(v)]);
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& q : pts) c += q;
+    c /= static_cast<double>(pts.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& q : pts) cov += (q - c) * (q - c).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    const Eigen::Vector3d e1 = es.eigenvectors().col(2), e2 = es.eigenvectors().col(1);
+    std::vector<std::pair<double, Eigen::Vector3d>> around;
+    for (const auto& q : pts) around.push_back({std::atan2((q - c).dot(e2), (q - c).dot(e1)), q});
+    std::sort(around.begin(), around.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    double radius = 0.0;
+    for (const auto& q : pts) radius = std::max(radius, (q - c).norm());
+    out.ends.push_back({c, radius});
+    const int centre = caps.AddVertex(c);
+    const int first = static_cast<int>(caps.vertices.size());
+    for (const auto& [a, q] : around) caps.AddVertex(q);
+    const int n = static_cast<int>(around.size());
+    for (int k = 0; k < n; ++k) caps.triangles.push_back({centre, first + k, first + (k + 1) % n});
+  }
+  return out;
 }
 
 void DouglasPeucker(const std::vector<Eigen::Vector3d>& p, int i, int j, double tol, std::vector<int>& keep) {
@@ -204,6 +345,10 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     area[i] = 0.5 * n.norm();
     normal[i] = n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
   }
+  // Two-sided surfaces (SketchUp and other exporters write every face twice, once per side):
+  // either copy may be the one a ray meets, so such a face tells no inside from outside.
+  const std::vector<bool> two_sided = TwoSidedTriangles(mesh, 1e-6 * std::max(1.0, extent));
+  out.two_sided_triangles = static_cast<std::size_t>(std::count(two_sided.begin(), two_sided.end(), true));
   std::mt19937 rng(1);
   std::discrete_distribution<std::size_t> pick(area.begin(), area.end());
   std::vector<double> along, against;
@@ -212,8 +357,20 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     const auto& t = mesh.triangles[i];
     const Eigen::Vector3d c = (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3.0;
     const double eps = 1e-4 * std::max(1.0, extent / 10.0);
-    if (auto r = caster.Cast({c + eps * normal[i], normal[i], extent})) along.push_back(*r + eps);
-    if (auto r = caster.Cast({c - eps * normal[i], -normal[i], extent})) against.push_back(*r + eps);
+    const auto up = caster.Cast({c + eps * normal[i], normal[i], extent});
+    const auto down = caster.Cast({c - eps * normal[i], -normal[i], extent});
+    if (two_sided[i]) {
+      // The side that meets a wall faces the bore (the other sees the sky), or the shorter
+      // one does when both do.
+      if (up || down) {
+        const double r = std::min(up.value_or(1e300), down.value_or(1e300)) + eps;
+        along.push_back(r);
+        against.push_back(r);
+      }
+      continue;
+    }
+    if (up) along.push_back(*up + eps);
+    if (down) against.push_back(*down + eps);
   }
   // With a modelled wall, against the normals the ray crosses the wall (thin); along them it
   // crosses the bore from the inner surface, or escapes from the outer one.
@@ -240,6 +397,22 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
                   cells, h, bore, extent, settings.max_cells);
     throw std::runtime_error(what);
   }
+  // The bore test casts against the mesh with its open ends capped (caps face both ways).
+  TriangleMesh capped = mesh;
+  std::vector<bool> capped_two_sided = two_sided;
+  const Caps open_ends = CapOpenEnds(mesh, two_sided, 1e-6 * std::max(1.0, extent));
+  {
+    const TriangleMesh& caps = open_ends.mesh;
+    out.capped_ends_triangles = caps.triangles.size();
+    capped.Append(caps);
+    capped_two_sided.resize(capped.triangles.size(), true);
+    for (const auto& t : caps.triangles) {
+      const Eigen::Vector3d n = (caps.vertices[static_cast<std::size_t>(t[1])] - caps.vertices[static_cast<std::size_t>(t[0])])
+                                    .cross(caps.vertices[static_cast<std::size_t>(t[2])] - caps.vertices[static_cast<std::size_t>(t[0])]);
+      normal.push_back(n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero());
+    }
+  }
+  const RayCaster bore_caster(capped);
   const auto dirs = SphereDirections();
   std::vector<std::uint8_t> fg(static_cast<std::size_t>(cells), 0);
   std::vector<float> dist(fg.size(), 0.0f);
@@ -252,13 +425,14 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
         int hits = 0, facing = 0;
         double nearest = 1e9;
         for (const auto& d : dirs) {
-          const auto hit = caster.CastHit({c, d, reach});
+          const auto hit = bore_caster.CastHit({c, d, reach});
           if (!hit) continue;
           ++hits;
           nearest = std::min(nearest, hit->distance_m);
           // Front face seen from the bore: the wall's normal points back at us (inward mesh).
-          const double dot = d.dot(normal[static_cast<std::size_t>(hit->triangle)]);
-          facing += inward ? dot < 0 : dot > 0;
+          const auto tri = static_cast<std::size_t>(hit->triangle);
+          const double dot = d.dot(normal[tri]);
+          facing += capped_two_sided[tri] || (inward ? dot < 0 : dot > 0);
         }
         if (hits < static_cast<int>(dirs.size()) - 2) continue;
         if (facing * 4 >= hits * 3) {
@@ -320,6 +494,7 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
         }
   }
   out.skeleton_cells = adjacent.size();
+
   auto centre_of = [&](std::size_t i) {
     return g.Centre(static_cast<int>(i % g.nx), static_cast<int>((i / g.nx) % g.ny), static_cast<int>(i / (static_cast<std::size_t>(g.nx) * g.ny)));
   };
@@ -367,7 +542,6 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     }
   }
   if (branches.empty()) throw std::runtime_error("no centreline: the bore thinned to nothing (a closed cavity?)");
-  // Spurs: short branches from an end to a junction.
   auto degree = [&](int node) {
     int d = 0;
     for (const Branch& b : branches) d += (b.a == node) + (b.b == node);
@@ -378,8 +552,66 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     for (std::size_t i = 1; i < p.size(); ++i) s += (p[i] - p[i - 1]).norm();
     return s;
   };
-  for (bool pruned = true; pruned;) {
-    pruned = false;
+  // A fork whose spurs were pruned joins just two branches: one branch through it (a tall
+  // profile's skeleton grows a comb of spurs off a stair-stepped wall). A short loop from a
+  // junction back to itself is a knot of its skeleton, not a pipe. One change per call.
+  auto join_through_forks = [&]() {
+    for (std::size_t k = 0; k < branches.size(); ++k) {
+      if (branches[k].a == branches[k].b && length(branches[k].points) < 3.0 * bore) {
+        branches.erase(branches.begin() + static_cast<long>(k));
+        return true;
+      }
+    }
+    for (std::size_t k = 0; k < branches.size(); ++k) {
+      for (int side = 0; side < 2; ++side) {
+        const int node = side == 0 ? branches[k].a : branches[k].b;
+        if (degree(node) != 2 || branches[k].a == branches[k].b) continue;
+        std::size_t other = branches.size();
+        for (std::size_t j = 0; j < branches.size(); ++j) {
+          if (j != k && (branches[j].a == node || branches[j].b == node)) other = j;
+        }
+        if (other == branches.size() || branches[other].a == branches[other].b) continue;
+        // first ends at the fork, second starts there.
+        Branch first = branches[k], second = branches[other];
+        if (first.b != node) std::swap(first.a, first.b), std::reverse(first.points.begin(), first.points.end());
+        if (second.a != node) std::swap(second.a, second.b), std::reverse(second.points.begin(), second.points.end());
+        first.points.insert(first.points.end(), second.points.begin() + 1, second.points.end());
+        first.b = second.b;
+        branches.erase(branches.begin() + static_cast<long>(std::max(k, other)));
+        branches.erase(branches.begin() + static_cast<long>(std::min(k, other)));
+        branches.push_back(std::move(first));
+        return true;
+      }
+    }
+    return false;
+  };
+  // At a capped end of a tall or square profile the skeleton forks towards the corners: of
+  // the end branches that reach the same open end from a fork, the one ending nearest the
+  // end's centre stays.
+  auto prune_twin_ends = [&]() {
+    for (const OpenEnd& e : open_ends.ends) {
+      std::size_t keep = branches.size();
+      double keep_d = 1e300;
+      std::vector<std::size_t> here;
+      for (std::size_t k = 0; k < branches.size(); ++k) {
+        const Branch& b = branches[k];
+        const bool a_end = degree(b.a) == 1, b_end = degree(b.b) == 1;
+        if (a_end == b_end || degree(a_end ? b.b : b.a) < 3) continue;
+        const double d = ((a_end ? b.points.front() : b.points.back()) - e.centre).norm();
+        if (d > e.radius + 0.5 * bore) continue;
+        here.push_back(k);
+        if (d < keep_d) keep_d = d, keep = k;
+      }
+      if (here.size() < 2) continue;
+      for (std::size_t j = here.size(); j-- > 0;) {
+        if (here[j] != keep) branches.erase(branches.begin() + static_cast<long>(here[j]));
+      }
+      return true;
+    }
+    return false;
+  };
+  // Spurs: short branches from an end to a fork.
+  auto prune_spurs = [&]() {
     for (std::size_t k = 0; k < branches.size(); ++k) {
       const Branch& b = branches[k];
       const bool a_end = degree(b.a) == 1, b_end = degree(b.b) == 1;
@@ -387,9 +619,11 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       if (degree(a_end ? b.b : b.a) < 3) continue;
       if (length(b.points) >= settings.spur_factor * bore) continue;
       branches.erase(branches.begin() + static_cast<long>(k));
-      pruned = true;
-      break;
+      return true;
     }
+    return false;
+  };
+  while (join_through_forks() || prune_twin_ends() || prune_spurs()) {
   }
 
   // A junction's skeleton is a knot of short branches between several junction voxels: every
@@ -408,6 +642,8 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       if (b.a != b.b) external.push_back(std::move(b));
     }
     branches = std::move(external);
+  }
+  while (join_through_forks()) {
   }
   // Inside a junction the skeleton runs to its centre, not along a pipe: drop that part.
   for (Branch& b : branches) {
@@ -439,38 +675,74 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     std::vector<CrossSection> s;
   };
   std::vector<Refined> refined;
+  // The axis direction at point i of a polyline: the chord over about half a bore each side
+  // (the voxel skeleton wanders by a cell or two, more in a tall profile).
+  const std::size_t half_window = std::max<std::size_t>(3, static_cast<std::size_t>(std::lround(0.5 * bore / h)));
+  auto tangent_at = [&](const std::vector<Eigen::Vector3d>& p, std::size_t i) -> std::optional<Eigen::Vector3d> {
+    const std::size_t i0 = i >= half_window ? i - half_window : 0, i1 = std::min(p.size() - 1, i + half_window);
+    if (i1 == i0 || (p[i1] - p[i0]).norm() < 1e-9) return std::nullopt;
+    return (p[i1] - p[i0]).normalized();
+  };
   for (const Branch& b : branches) {
-    Refined r{b.a, b.b, {}, {}};
-    const auto& p = b.points;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      const std::size_t i0 = i >= 3 ? i - 3 : 0, i1 = std::min(p.size() - 1, i + 3);
-      if (i1 == i0) continue;
-      const Eigen::Vector3d t = (p[i1] - p[i0]).normalized();
-      CrossSection s = Section(caster, p[i], t, 2.0 * bore);
-      if (!s.ok) continue;
-      // Twice, the second time from the better centre.
-      const CrossSection s2 = Section(caster, s.centre, t, 2.0 * bore);
-      if (s2.ok) s = s2;
-      r.p.push_back(s.centre);
-      r.s.push_back(s);
+    Refined r{b.a, b.b, b.points, {}};
+    // Sections normal to the skeleton, then again normal to the re-centred line: a section
+    // tilted by a wandering skeleton has a shifted centroid.
+    for (int pass = 0; pass < 3; ++pass) {
+      std::vector<Eigen::Vector3d> p;
+      std::vector<CrossSection> sections;
+      for (std::size_t i = 0; i < r.p.size(); ++i) {
+        const auto t = tangent_at(r.p, i);
+        if (!t) continue;
+        CrossSection s = Section(caster, r.p[i], *t, 2.0 * bore);
+        if (!s.ok) continue;
+        // Twice, the second time from the better centre.
+        const CrossSection s2 = Section(caster, s.centre, *t, 2.0 * bore);
+        if (s2.ok) s = s2;
+        p.push_back(s.centre);
+        sections.push_back(s);
+      }
+      if (p.size() < 2) break;
+      r.p = std::move(p);
+      r.s = std::move(sections);
     }
-    if (r.p.size() < 2) continue;
+    if (r.p.size() < 2 || r.s.size() != r.p.size()) continue;
     refined.push_back(std::move(r));
   }
   if (refined.empty()) throw std::runtime_error("no centreline: no cross-section of the bore closes");
-  // Ends walk out along the axis while the wall still surrounds them.
-  auto walk_out = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& dir) {
-    Eigen::Vector3d p = from, last = from;
+  // Ends walk out along the axis while the wall still surrounds them, re-centred on every
+  // section (a thinned skeleton stops short of an open end, its last cells hooked).
+  struct Walk {
+    std::vector<Eigen::Vector3d> p;
+    std::vector<CrossSection> s;
+  };
+  auto walk_out = [&](Eigen::Vector3d p, Eigen::Vector3d dir) {
+    Walk w;
+    Eigen::Vector3d last = p;
     bool open = false;
-    for (int k = 0; k < 400; ++k) {
-      p += 0.5 * h * dir;
-      if (!Section(caster, p, dir, 2.0 * bore).ok) {
+    const std::size_t per_bore = static_cast<std::size_t>(std::ceil(bore / (0.5 * h)));
+    for (int k = 0; k < 4000; ++k) {
+      // The direction from the re-centred walk itself once it is a bore long (the skeleton's
+      // direction is off by a degree or two in a tall profile, enough to cut the end short).
+      if (w.p.size() >= per_bore && w.s.back().closed) {
+        const std::vector<Eigen::Vector3d> recent(w.p.end() - static_cast<long>(std::min(w.p.size(), 2 * per_bore)), w.p.end());
+        const Eigen::Vector3d fitted = FitLine(recent).direction;
+        dir = fitted.dot(dir) >= 0 ? fitted : Eigen::Vector3d(-fitted);
+      }
+      const Eigen::Vector3d next = last + 0.5 * h * dir;
+      const CrossSection s = Section(caster, next, dir, 2.0 * bore);
+      if (!s.ok) {
+        p = next;
         open = true;
         break;
       }
-      last = p;
+      // Re-centre across the axis only, so that the walk keeps moving; not from a section
+      // that reaches past the open end (its centroid is pulled to the side still walled).
+      const Eigen::Vector3d c = s.closed ? Eigen::Vector3d(s.centre - (s.centre - next).dot(dir) * dir) : next;
+      w.p.push_back(c);
+      w.s.push_back(s);
+      last = c;
     }
-    if (!open) return last;
+    if (!open) return w;
     // Where the wall ends, to a millimetre or so: bisect between the last closed section and
     // the first open one.
     Eigen::Vector3d a = last, b = p;
@@ -478,7 +750,11 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       const Eigen::Vector3d m = 0.5 * (a + b);
       (Section(caster, m, dir, 2.0 * bore).ok ? a : b) = m;
     }
-    return a;
+    if ((a - last).norm() > 1e-9) {
+      w.p.push_back(a);
+      w.s.push_back(w.s.empty() ? CrossSection{} : w.s.back());
+    }
+    return w;
   };
   std::map<int, std::vector<Line>> lines_at;  // the straights meeting at each node
   std::map<int, int> ends;
@@ -497,12 +773,30 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     for (int side = 0; side < 2; ++side) {
       const int cluster = side == 0 ? r.a : r.b;
       if (ends[cluster] != 1) continue;
-      const std::size_t n = r.p.size();
-      const Eigen::Vector3d tip = side == 0 ? r.p.front() : r.p.back();
-      const Eigen::Vector3d inner = side == 0 ? r.p[std::min<std::size_t>(n - 1, 6)] : r.p[n >= 7 ? n - 7 : 0];
-      const Eigen::Vector3d out_p = walk_out(tip, (tip - inner).normalized());
-      if (side == 0) r.p.insert(r.p.begin(), out_p), r.s.insert(r.s.begin(), r.s.front());
-      else r.p.push_back(out_p), r.s.push_back(r.s.back());
+      if (side == 0) std::reverse(r.p.begin(), r.p.end()), std::reverse(r.s.begin(), r.s.end());
+      // Drop the skeleton's hooked tip (half a bore), take the direction of the bore before
+      // it, and walk out from there.
+      double cut = 0.0;
+      while (r.p.size() > 6 && cut < 0.5 * bore) {
+        cut += (r.p[r.p.size() - 1] - r.p[r.p.size() - 2]).norm();
+        r.p.pop_back();
+        r.s.pop_back();
+      }
+      std::vector<Eigen::Vector3d> tail;
+      double back = 0.0;
+      for (std::size_t i = r.p.size(); i-- > 0 && (tail.size() < 3 || back < bore);) {
+        if (!tail.empty()) back += (r.p[i] - tail.back()).norm();
+        tail.push_back(r.p[i]);
+      }
+      std::reverse(tail.begin(), tail.end());
+      const Line axis = FitLine(tail);
+      Walk w = walk_out(r.p.back(), axis.direction);
+      if (!w.s.empty() && !w.s.back().ok) w.s.back() = r.s.back();
+      for (std::size_t i = 0; i < w.p.size(); ++i) {
+        r.p.push_back(w.p[i]);
+        r.s.push_back(w.s[i].ok ? w.s[i] : r.s.back());
+      }
+      if (side == 0) std::reverse(r.p.begin(), r.p.end()), std::reverse(r.s.begin(), r.s.end());
     }
     std::vector<int> keep = {0};
     DouglasPeucker(r.p, 0, static_cast<int>(r.p.size()) - 1, settings.simplify_factor * bore, keep);
@@ -594,16 +888,27 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       chain.push_back(static_cast<int>(nodes.size()) - 1);
     }
     chain.push_back(b);
-    std::vector<double> radii, widths, heights;
+    std::vector<double> radii, widths, heights, below, roundness;
     double clear = 1e9;
     for (const CrossSection& s : r.s) {
       radii.push_back(s.radius);
       if (s.width > 0) widths.push_back(s.width);
       if (s.height > 0) heights.push_back(s.height);
+      if (s.below > 0) below.push_back(s.below);
+      roundness.push_back(s.roundness);
       clear = std::min(clear, s.clear);
     }
     for (std::size_t k = 0; k + 1 < chain.size(); ++k) {
-      out.pipes.push_back({chain[k], chain[k + 1], 2.0 * Median(radii), clear, Median(widths), Median(heights)});
+      ExtractedPipe pipe;
+      pipe.from = chain[k];
+      pipe.to = chain[k + 1];
+      pipe.inner_diameter_m = 2.0 * Median(radii);
+      pipe.min_inner_m = clear;
+      pipe.width_m = Median(widths);
+      pipe.height_m = Median(heights);
+      pipe.floor_below_axis_m = Median(below);
+      pipe.circular = Median(roundness) < settings.round_tolerance;
+      out.pipes.push_back(pipe);
     }
   }
   // Junctions where their straights meet; typed by how many pipes meet there.

@@ -25,6 +25,7 @@ struct ExtractionSettings {
   std::size_t max_cells = 60000000;  // larger grids are refused with the reason
   double spur_factor = 1.0;          // branches from an end shorter than this x bore are noise
   double simplify_factor = 0.08;     // Douglas-Peucker tolerance x bore diameter
+  double round_tolerance = 0.1;      // profile spread (farthest - nearest) / radius below this: round
 };
 
 struct ExtractedNode {
@@ -38,6 +39,8 @@ struct ExtractedPipe {
   double inner_diameter_m = 0.0;   // 2 x median distance from the centreline to the wall
   double min_inner_m = 0.0;        // smallest clear width along it
   double width_m = 0.0, height_m = 0.0;  // median profile extents (horizontal, vertical)
+  double floor_below_axis_m = 0.0;       // centreline down to the lowest wall point
+  bool circular = true;                  // false: a vault, an egg, a box culvert
 };
 
 struct ExtractedNetwork {
@@ -47,6 +50,8 @@ struct ExtractedNetwork {
   double cell_m = 0.0;
   double centreline_length_m = 0.0;
   std::size_t bore_cells = 0, skeleton_cells = 0;
+  std::size_t two_sided_triangles = 0;  // faces written twice, once per side
+  std::size_t capped_ends_triangles = 0; // caps over open ends, for the bore test only
 };
 
 // Throws std::runtime_error with the reason when no network can be found (no bore, grid too

@@ -93,12 +93,13 @@ RoutePath RoutePath::FromWorld(const World& world) {
       corners.push_back(c);
     }
     const NodeBranches b = BranchesAt(net, route.via_nodes[0]);
-    radius = 0.5 * net.pipes[b.pipes[0]].inner_diameter_m;
+    const double pipe_radius = 0.5 * net.pipes[b.pipes[0]].inner_diameter_m;
+    radius = world.floor_below_axis_m > 0.0 ? world.floor_below_axis_m : pipe_radius;
     // A turn inside a junction: a tight fillet that stays inside the junction's mitred region.
     for (std::size_t k = 1; k + 1 < corners.size(); ++k) {
       const NetworkNode& node = net.nodes[route.via_nodes[k]];
       if (node.type != NodeType::kTee && node.type != NodeType::kFourWay) continue;
-      corners[k].fillet_radius_m = 0.8 * radius;
+      corners[k].fillet_radius_m = 0.8 * pipe_radius;
     }
   } else {
     for (const auto& w : route.waypoints) corners.push_back({w, route.corner_radius_m});

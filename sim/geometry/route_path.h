@@ -6,7 +6,8 @@
 // invert (the lowest line) sits at angle y / r around the axis. In a room the floor is the
 // plane z = 0 and y is a plain sideways offset. Inside a junction the floor is approximated by
 // the filleted invert line (the true union-of-cylinders floor is within millimetres of it for
-// the robots' lateral excursions).
+// the robots' lateral excursions). A world with a non-round profile gives the floor's depth
+// below the centreline; the floor is then taken as a circle of that radius about the axis.
 #pragma once
 
 #include <Eigen/Core>

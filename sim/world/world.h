@@ -97,6 +97,9 @@ struct World {
   SensorSettings sensors;
   SlipSettings slip;
   std::optional<ImportedMesh> mesh;
+  // Pipes whose profile is not round (a walk-in sewer's vault): the floor lies this far below
+  // the centreline instead of one inner radius. 0: round pipes.
+  double floor_below_axis_m = 0.0;
 
   const Route& MissionRoute() const;
 };

@@ -409,7 +409,8 @@ World Parse(const YAML::Node& root, const std::string& source) {
   if (!root || root.IsNull()) throw std::runtime_error(source + ":1: the file is empty");
   p.ExpectMap(root, "a world file");
   p.CheckKeys(root, {"format", "name", "description", "kind", "inner_diameter_m", "bend_radius_m",
-                     "nodes", "pipes", "routes", "room", "objects", "mission", "sensors", "slip", "mesh"},
+                     "nodes", "pipes", "routes", "room", "objects", "mission", "sensors", "slip", "mesh",
+                     "floor_below_axis_m"},
               "the world file");
   const YAML::Node format = p.Required(root, "format", "a world file");
   if (p.String(format, "format") != "pipeslam-world/1") {
@@ -423,6 +424,7 @@ World Parse(const YAML::Node& root, const std::string& source) {
   if (kind == "pipes") {
     w.kind = World::Kind::kPipes;
     ParseNetwork(p, root, w);
+    if (root["floor_below_axis_m"]) w.floor_below_axis_m = p.Positive(root["floor_below_axis_m"], "floor_below_axis_m");
   } else if (kind == "room") {
     w.kind = World::Kind::kRoom;
     ParseRoom(p, root, w);

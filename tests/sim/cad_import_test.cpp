@@ -138,6 +138,85 @@ TEST(CadImportReal, Pipes22IsAUOfThreeStraightsWithTwoBends) {
   for (const auto& p : net.pipes) EXPECT_NEAR(p.inner_diameter_m, 0.400, 0.005);  // SOURCES.md: 400 mm
 }
 
+TEST(CadImportReal, T114AIsOneVaultedStraight) {
+  const auto file = RealModel("T114A_straight_5m.dae");
+  if (!file) GTEST_SKIP() << "T114A_straight_5m.dae not found (set PIPESLAM_CAD_DIR to the shared cad folder)";
+  const CadMesh cad = LoadCadMesh(*file, {});
+  const ExtractedNetwork net = ExtractPipeNetwork(cad.mesh);
+  // SketchUp wrote every face once per side.
+  EXPECT_EQ(net.two_sided_triangles, cad.mesh.triangles.size());
+  ASSERT_EQ(net.nodes.size(), 2u);
+  EXPECT_EQ(net.nodes[0].type, "opening");
+  EXPECT_EQ(net.nodes[1].type, "opening");
+  ASSERT_EQ(net.pipes.size(), 1u);
+  EXPECT_NEAR(net.centreline_length_m, 5.0, 0.05);  // SOURCES.md: a 5 m straight
+  const ExtractedPipe& p = net.pipes[0];
+  EXPECT_FALSE(p.circular);
+  EXPECT_NEAR(p.width_m, 0.90, 0.03);   // SOURCES.md: 0.90 m wide
+  EXPECT_NEAR(p.height_m, 1.60, 0.03);  // and 1.60 m high
+  // The floor (the gutter's bottom, the model's z = 0) below the centreline.
+  EXPECT_NEAR(net.nodes[0].world_p.z() - p.floor_below_axis_m, 0.0, 0.02);
+}
+
+// A walk-in sewer's profile: vertical walls to 1.15 m, a semicircular vault of 0.45 m on top,
+// a flat floor; 0.9 m x 1.6 m. Extruded `length` along `axis` (horizontal), open at both ends.
+TriangleMesh VaultMesh(const Eigen::Vector3d& start, const Eigen::Vector3d& axis, double length, bool two_sided) {
+  std::vector<Eigen::Vector2d> profile;  // (across, up), counter-clockwise seen along +axis
+  const int wall = 12, arc = 24, floor = 10;
+  for (int i = 0; i < floor; ++i) profile.push_back({-0.45 + 0.9 * i / floor, 0.0});
+  for (int i = 0; i < wall; ++i) profile.push_back({0.45, 1.15 * i / wall});
+  for (int i = 0; i < arc; ++i) {
+    const double a = M_PI * i / arc;
+    profile.push_back({0.45 * std::cos(a), 1.15 + 0.45 * std::sin(a)});
+  }
+  for (int i = 0; i < wall; ++i) profile.push_back({-0.45, 1.15 - 1.15 * i / wall});
+  const Eigen::Vector3d t = axis.normalized(), up = Eigen::Vector3d::UnitZ(), left = up.cross(t);
+  TriangleMesh m;
+  const int rings = 40, n = static_cast<int>(profile.size());
+  for (int r = 0; r <= rings; ++r) {
+    for (const auto& q : profile) m.AddVertex(start + length * r / rings * t - q.x() * left + q.y() * up);
+  }
+  for (int r = 0; r < rings; ++r) {
+    for (int i = 0; i < n; ++i) {
+      const int a = r * n + i, b = r * n + (i + 1) % n, c = a + n, d = b + n;
+      // Normals into the bore.
+      m.triangles.push_back({a, c, b});
+      m.triangles.push_back({b, c, d});
+      if (two_sided) {
+        m.triangles.push_back({a, b, c});
+        m.triangles.push_back({b, d, c});
+      }
+    }
+  }
+  return m;
+}
+
+TEST(CadImportProfile, VaultIsOneStraightWithItsProfileOneOrTwoSided) {
+  const Eigen::Vector3d start(2.0, -1.0, 0.5), axis(std::cos(0.5), std::sin(0.5), 0.0);
+  for (const bool two_sided : {false, true}) {
+    const TriangleMesh mesh = VaultMesh(start, axis, 6.0, two_sided);
+    const auto file = kDir / (two_sided ? "vault_two_sided.stl" : "vault.stl");
+    WriteStl(mesh, file, 1.0, false);
+    const ExtractedNetwork net = ExtractPipeNetwork(LoadCadMesh(file, {}).mesh);
+    const std::string what = two_sided ? "two-sided" : "one-sided";
+    EXPECT_EQ(net.two_sided_triangles, two_sided ? mesh.triangles.size() : 0u) << what;
+    ASSERT_EQ(net.nodes.size(), 2u) << what;
+    ASSERT_EQ(net.pipes.size(), 1u) << what;
+    EXPECT_NEAR(net.centreline_length_m, 6.0, 0.06) << what;
+    const ExtractedPipe& p = net.pipes[0];
+    EXPECT_FALSE(p.circular) << what;
+    EXPECT_NEAR(p.width_m, 0.90, 0.02) << what;
+    EXPECT_NEAR(p.height_m, 1.60, 0.02) << what;
+    for (const auto& node : net.nodes) {
+      EXPECT_EQ(node.type, "opening");
+      // On the axis line, and the floor found at z = 0.5.
+      const Eigen::Vector3d w = node.world_p - start;
+      EXPECT_LT((w - w.dot(axis) * axis).head<2>().norm(), 0.01) << what;
+      EXPECT_NEAR(node.world_p.z() - p.floor_below_axis_m, 0.5, 0.01) << what;
+    }
+  }
+}
+
 void ExpectRefused(const std::string& name, const std::string& bytes, const std::string& reason) {
   const auto file = kDir / name;
   std::filesystem::create_directories(kDir);
