@@ -5,7 +5,14 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include <map>
+#include <optional>
+#include <sys/resource.h>
+
+#include "cad/cad_mesh.h"
+#include "cad/network_extraction.h"
 #include "cli_args.h"
+#include "geometry/pipe_mesh.h"
 #include "commands.h"
 #include "estimator_report.h"
 #include "eval/trajectory_metrics.h"
@@ -193,20 +200,113 @@ int BenchRender(const CliArgs& cli) {
   return 0;
 }
 
+// CAD import of a large model (target: 1 million triangles in 30 s). Without a file, a mesh
+// of simple-pipe (four-way, two bends, 195 m of 0.6 m pipe) tessellated finely enough to
+// pass --triangles (default 1 000 000) is written as binary STL and imported, and the
+// extracted network is compared with the world's.
+int BenchImport(const CliArgs& cli) {
+  auto seconds = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
+  std::filesystem::path file;
+  std::optional<World> truth;
+  std::filesystem::path generated;
+  if (cli.Positional().size() == 2) {
+    file = cli.Positional()[1];
+  } else {
+    const long wanted = std::stol(cli.Value("triangles", "1000000"));
+    if (wanted < 1000 || wanted > 50000000) cli.Fail("--triangles: between 1000 and 50000000");
+    truth = LoadWorld("simple-pipe");
+    PipeMeshSettings fine;
+    fine.segments_around = 128;
+    fine.bend_step_deg = 0.5;
+    // Triangles grow as a + b / ring spacing: two meshes give a and b, then the spacing for
+    // the count wanted (shrunk by 2 % steps should the model be off).
+    fine.max_section_m = 1.0;
+    const double n1 = static_cast<double>(BuildPipeMesh(truth->network, fine).triangles.size());
+    fine.max_section_m = 0.5;
+    const double n2 = static_cast<double>(BuildPipeMesh(truth->network, fine).triangles.size());
+    const double b = n2 - n1, a = n1 - b;
+    fine.max_section_m = wanted > a ? std::min(1.0, b / (static_cast<double>(wanted) - a)) : 1.0;
+    TriangleMesh mesh = BuildPipeMesh(truth->network, fine);
+    while (static_cast<long>(mesh.triangles.size()) < wanted && fine.max_section_m > 1e-3) {
+      fine.max_section_m *= 0.98;
+      mesh = BuildPipeMesh(truth->network, fine);
+    }
+    generated = std::filesystem::temp_directory_path() / ("pipeslam_bench_import_" + std::to_string(getpid()) + ".stl");
+    WriteBinaryStl(mesh, generated);
+    file = generated;
+  }
+  auto t = std::chrono::steady_clock::now();
+  CadMesh cad;
+  ExtractedNetwork net;
+  try {
+    cad = LoadCadMesh(file, {});
+  } catch (...) {
+    if (!generated.empty()) std::filesystem::remove(generated);
+    throw;
+  }
+  const double read_s = seconds(t);
+  const auto bytes = std::filesystem::file_size(file);
+  if (!generated.empty()) std::filesystem::remove(generated);
+  t = std::chrono::steady_clock::now();
+  try {
+    net = ExtractPipeNetwork(cad.mesh);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(file.string() + ": " + e.what());
+  }
+  const double extract_s = seconds(t);
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  std::map<std::string, int> found, expected;
+  for (const auto& n : net.nodes) ++found[n.type];
+  nlohmann::json report = {{"file", generated.empty() ? file.string() : "generated simple-pipe mesh"},
+                           {"triangles", cad.mesh.triangles.size()}, {"file_mb", bytes / 1e6},
+                           {"read_s", read_s}, {"extract_s", extract_s}, {"total_s", read_s + extract_s},
+                           {"peak_rss_mb", usage.ru_maxrss / 1024.0}, {"bore_cells", net.bore_cells},
+                           {"centreline_length_m", net.centreline_length_m}, {"found", found}};
+  if (truth) {
+    for (const auto& n : truth->network.nodes) ++expected[NodeTypeName(n.type)];
+    double length = 0.0;
+    for (const auto& p : truth->network.pipes) {
+      length += (truth->network.nodes[static_cast<std::size_t>(p.to)].world_p - truth->network.nodes[static_cast<std::size_t>(p.from)].world_p).norm();
+    }
+    report["expected"] = expected;
+    report["expected_length_m"] = length;
+  }
+  if (cli.Flag("json")) {
+    std::cout << report.dump(2) << "\n";
+  } else {
+    std::printf("%s: %zu triangles (%.1f MB)\n", report["file"].get<std::string>().c_str(), cad.mesh.triangles.size(), bytes / 1e6);
+    std::printf("read %.2f s + extraction %.2f s = %.2f s (target 30 s for 1 M triangles); peak RSS %.0f MB\n", read_s,
+                extract_s, read_s + extract_s, usage.ru_maxrss / 1024.0);
+    auto counts = [](const std::map<std::string, int>& m) {
+      std::string s;
+      for (const auto& [k, v] : m) s += (s.empty() ? "" : ", ") + std::to_string(v) + " " + k;
+      return s;
+    };
+    std::printf("found: %s; centreline %.2f m\n", counts(found).c_str(), net.centreline_length_m);
+    if (truth) std::printf("world: %s; centreline %.2f m\n", counts(expected).c_str(), report["expected_length_m"].get<double>());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int BenchCommand(const std::vector<std::string>& args) {
-  const CliArgs cli("bench", args, {"world", "seed", "sweeps"}, {"no-lidar", "json"});
-  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast, estimator or render");
+  const CliArgs cli("bench", args, {"world", "seed", "sweeps", "triangles"}, {"no-lidar", "json"});
+  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast, estimator, render or import");
   const std::string target = cli.Positional()[0];
-  if (target != "estimator" && target != "render" && cli.Positional().size() != 1) {
+  if (target != "estimator" && target != "render" && target != "import" && cli.Positional().size() != 1) {
     cli.Fail("'" + target + "' takes no folder argument");
   }
   if (target == "sim") return BenchSim(cli);
   if (target == "raycast") return BenchRaycast(cli);
   if (target == "estimator") return BenchEstimator(cli);
   if (target == "render") return BenchRender(cli);
-  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator, render)");
+  if (target == "import") {
+    if (cli.Positional().size() > 2) cli.Fail("import takes at most one CAD file");
+    return BenchImport(cli);
+  }
+  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator, render, import)");
 }
 
 }  // namespace pipeslam

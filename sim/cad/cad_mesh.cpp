@@ -6,7 +6,10 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <array>
+#include <unordered_map>
 #include <cctype>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <set>
@@ -34,6 +37,7 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   // A binary STL states its triangle count: a shorter file is truncated, which assimp would
   // otherwise read as a smaller mesh.
+  bool binary_stl = false;
   if (ext == ".stl" && bytes >= 84) {
     std::ifstream in(file, std::ios::binary);
     char header[84];
@@ -41,6 +45,7 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
     const bool ascii = std::string(header, 5) == "solid" &&
                        std::string(header, 84).find('\0') == std::string::npos;
     if (!ascii) {
+      binary_stl = true;
       std::uint32_t count = 0;
       std::memcpy(&count, header + 80, 4);
       if (84ull + 50ull * count != bytes) {
@@ -83,23 +88,83 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
       throw std::runtime_error(where + "PLY header declares no vertex element with x, y and z");
     }
   }
-  Assimp::Importer importer;
-  // Points and lines are not surfaces; degenerate triangles are dropped.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene = importer.ReadFile(
-      file.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
-                         aiProcess_SortByPType | aiProcess_FindDegenerates);
-  if (!scene) throw std::runtime_error(where + "not a readable mesh (" + importer.GetErrorString() + ")");
+  // The mesh in the file's units and axes.
+  std::vector<Eigen::Vector3d> raw;
+  std::vector<Eigen::Vector3i> faces;
   CadMesh out;
-  // Units: assimp applies Collada's <unit>; FBX states a scale factor in centimetres.
   double file_scale = 1.0;
   out.unit_source = "format default (metres)";
-  if (ext == ".dae") out.unit_source = "file metadata (Collada unit, applied by the reader)";
-  if (scene->mMetaData) {
-    double factor = 0.0;
-    if (scene->mMetaData->Get("UnitScaleFactor", factor) && factor > 0.0 && ext == ".fbx") {
-      file_scale = factor / 100.0;
-      out.unit_source = "file metadata (UnitScaleFactor)";
+  if (binary_stl) {
+    // Our own reader for binary STL, the big models' format: assimp's takes 5 s and a
+    // gigabyte for 2 M triangles. Corners are welded where their coordinates are identical.
+    std::ifstream in(file, std::ios::binary);
+    in.seekg(84);
+    const std::size_t count = (bytes - 84) / 50;
+    std::unordered_map<std::uint64_t, std::vector<int>> buckets;
+    std::vector<std::array<float, 3>> corners;
+    buckets.reserve(count);
+    std::vector<char> block(50 * 4096);
+    for (std::size_t done = 0; done < count;) {
+      const std::size_t n = std::min<std::size_t>(4096, count - done);
+      in.read(block.data(), static_cast<std::streamsize>(50 * n));
+      if (!in) throw std::runtime_error(where + "read failed at triangle " + std::to_string(done));
+      for (std::size_t k = 0; k < n; ++k) {
+        int index[3];
+        for (int v = 0; v < 3; ++v) {
+          std::array<float, 3> c;
+          std::memcpy(c.data(), block.data() + 50 * k + 12 + 12 * v, 12);
+          std::uint32_t bits[3];
+          std::memcpy(bits, c.data(), 12);
+          const std::uint64_t h = (static_cast<std::uint64_t>(bits[0]) * 0x9E3779B97F4A7C15ull) ^
+                                  (static_cast<std::uint64_t>(bits[1]) * 0xC2B2AE3D27D4EB4Full) ^ bits[2];
+          auto& bucket = buckets[h];
+          int found = -1;
+          for (int id : bucket) {
+            if (corners[static_cast<std::size_t>(id)] == c) found = id;
+          }
+          if (found < 0) {
+            found = static_cast<int>(corners.size());
+            corners.push_back(c);
+            bucket.push_back(found);
+          }
+          index[v] = found;
+        }
+        if (index[0] != index[1] && index[1] != index[2] && index[0] != index[2]) faces.emplace_back(index[0], index[1], index[2]);
+      }
+      done += n;
+    }
+    raw.reserve(corners.size());
+    for (const auto& c : corners) raw.emplace_back(c[0], c[1], c[2]);
+    out.source_meshes = 1;
+  } else {
+    Assimp::Importer importer;
+    // Points and lines are not surfaces; degenerate triangles are dropped.
+    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+    const aiScene* scene = importer.ReadFile(
+        file.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
+                           aiProcess_SortByPType | aiProcess_FindDegenerates);
+    if (!scene) throw std::runtime_error(where + "not a readable mesh (" + importer.GetErrorString() + ")");
+    // Units: assimp applies Collada's <unit>; FBX states a scale factor in centimetres.
+    if (ext == ".dae") out.unit_source = "file metadata (Collada unit, applied by the reader)";
+    if (scene->mMetaData) {
+      double factor = 0.0;
+      if (scene->mMetaData->Get("UnitScaleFactor", factor) && factor > 0.0 && ext == ".fbx") {
+        file_scale = factor / 100.0;
+        out.unit_source = "file metadata (UnitScaleFactor)";
+      }
+    }
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+      const aiMesh* mesh = scene->mMeshes[m];
+      if (!(mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+      ++out.source_meshes;
+      const int base = static_cast<int>(raw.size());
+      for (unsigned i = 0; i < mesh->mNumVertices; ++i) raw.emplace_back(mesh->mVertices[i].x, mesh->mVertices[i].y, mesh->mVertices[i].z);
+      for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+        const aiFace& face = mesh->mFaces[f];
+        if (face.mNumIndices != 3) continue;
+        faces.emplace_back(base + static_cast<int>(face.mIndices[0]), base + static_cast<int>(face.mIndices[1]),
+                           base + static_cast<int>(face.mIndices[2]));
+      }
     }
   }
   out.metres_per_unit = file_scale;
@@ -116,24 +181,14 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
     out.up_source = "--up";
   }
   const double s = out.metres_per_unit;
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-    const aiMesh* mesh = scene->mMeshes[m];
-    if (!(mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
-    ++out.source_meshes;
-    const int base = static_cast<int>(out.mesh.vertices.size());
-    for (unsigned i = 0; i < mesh->mNumVertices; ++i) {
-      const aiVector3D& v = mesh->mVertices[i];
-      const Eigen::Vector3d p = out.up == UpAxis::kZ ? Eigen::Vector3d(v.x, v.y, v.z) : Eigen::Vector3d(v.x, -v.z, v.y);
-      if (!p.allFinite()) throw std::runtime_error(where + "vertex " + std::to_string(i) + " is not a finite number");
-      out.mesh.vertices.push_back(s * p);
-    }
-    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
-      const aiFace& face = mesh->mFaces[f];
-      if (face.mNumIndices != 3) continue;
-      out.mesh.triangles.emplace_back(base + static_cast<int>(face.mIndices[0]), base + static_cast<int>(face.mIndices[1]),
-                                      base + static_cast<int>(face.mIndices[2]));
-    }
+  out.mesh.vertices.reserve(raw.size());
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    const Eigen::Vector3d& v = raw[i];
+    const Eigen::Vector3d p = out.up == UpAxis::kZ ? v : Eigen::Vector3d(v.x(), -v.z(), v.y());
+    if (!p.allFinite()) throw std::runtime_error(where + "vertex " + std::to_string(i) + " is not a finite number");
+    out.mesh.vertices.push_back(s * p);
   }
+  out.mesh.triangles = std::move(faces);
   if (out.mesh.triangles.empty()) throw std::runtime_error(where + "no triangles (points, lines or nothing)");
   Eigen::Vector3d lo = out.mesh.vertices[0], hi = lo;
   for (const auto& t : out.mesh.triangles) {
@@ -154,6 +209,29 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
     throw std::runtime_error(where + what);
   }
   return out;
+}
+
+void WriteBinaryStl(const TriangleMesh& mesh, const std::filesystem::path& file) {
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  if (!out) throw std::runtime_error(file.string() + ": cannot write");
+  char header[80] = "pipeslam binary STL, metres";
+  out.write(header, sizeof(header));
+  const auto n = static_cast<std::uint32_t>(mesh.triangles.size());
+  out.write(reinterpret_cast<const char*>(&n), sizeof(n));
+  char record[50] = {};
+  for (const auto& t : mesh.triangles) {
+    float f[12] = {};
+    const Eigen::Vector3d& a = mesh.vertices[static_cast<std::size_t>(t[0])];
+    const Eigen::Vector3d cross = (mesh.vertices[static_cast<std::size_t>(t[1])] - a).cross(mesh.vertices[static_cast<std::size_t>(t[2])] - a);
+    const Eigen::Vector3d normal = cross.norm() > 0 ? Eigen::Vector3d(cross.normalized()) : Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) f[k] = static_cast<float>(normal[k]);
+    for (int v = 0; v < 3; ++v)
+      for (int k = 0; k < 3; ++k) f[3 + 3 * v + k] = static_cast<float>(mesh.vertices[static_cast<std::size_t>(t[v])][k]);
+    std::memcpy(record, f, sizeof(f));
+    out.write(record, sizeof(record));
+  }
+  out.close();
+  if (!out) throw std::runtime_error(file.string() + ": write failed");
 }
 
 }  // namespace pipeslam

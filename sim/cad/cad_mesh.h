@@ -31,6 +31,10 @@ struct CadMesh {
 // Throws std::runtime_error("<file>: <what is wrong>").
 CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& options);
 
+// Binary STL in metres (the benchmark's generated models). Throws std::runtime_error naming
+// the file when it cannot be written.
+void WriteBinaryStl(const TriangleMesh& mesh, const std::filesystem::path& file);
+
 std::optional<double> ParseUnit(const std::string& name);  // m, mm, cm, inch, in, ft
 
 }  // namespace pipeslam

@@ -14,6 +14,7 @@
 #include <random>
 #include <set>
 #include <stdexcept>
+#include <thread>
 #include <cstdint>
 #include <cstdio>
 
@@ -117,7 +118,19 @@ struct CrossSection {
 };
 
 // The wall around p in the plane normal to t: centroid of the hits, median distance, extents.
-CrossSection Section(const RayCaster& caster, const Eigen::Vector3d& p, const Eigen::Vector3d& t, double reach) {
+// Rays against the wall only: the mesh's first `walls` triangles; a hit on a cap over an
+// open end (appended after them) is no wall.
+struct WallRays {
+  const RayCaster& caster;
+  std::size_t walls;
+  std::optional<double> Cast(const Ray& ray) const {
+    const auto hit = caster.CastHit(ray);
+    if (!hit || static_cast<std::size_t>(hit->triangle) >= walls) return std::nullopt;
+    return hit->distance_m;
+  }
+};
+
+CrossSection Section(const WallRays& caster, const Eigen::Vector3d& p, const Eigen::Vector3d& t, double reach) {
   Eigen::Vector3d u = t.cross(Eigen::Vector3d::UnitZ());
   if (u.norm() < 0.3) u = t.cross(Eigen::Vector3d::UnitX());
   u.normalize();
@@ -330,7 +343,6 @@ void DouglasPeucker(const std::vector<Eigen::Vector3d>& p, int i, int j, double 
 
 ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSettings& settings) {
   ExtractedNetwork out;
-  const RayCaster caster(mesh);
   Eigen::Vector3d lo = mesh.vertices[0], hi = lo;
   for (const auto& v : mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
   const double extent = (hi - lo).norm();
@@ -349,6 +361,21 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
   // either copy may be the one a ray meets, so such a face tells no inside from outside.
   const std::vector<bool> two_sided = TwoSidedTriangles(mesh, 1e-6 * std::max(1.0, extent));
   out.two_sided_triangles = static_cast<std::size_t>(std::count(two_sided.begin(), two_sided.end(), true));
+  // One ray caster over the mesh with its open ends capped (caps face both ways): the bore
+  // test sees the caps, everything else sees the wall only.
+  TriangleMesh capped = mesh;
+  std::vector<bool> capped_two_sided = two_sided;
+  const Caps open_ends = CapOpenEnds(mesh, two_sided, 1e-6 * std::max(1.0, extent));
+  out.capped_ends_triangles = open_ends.mesh.triangles.size();
+  capped.Append(open_ends.mesh);
+  capped_two_sided.resize(capped.triangles.size(), true);
+  for (const auto& t : open_ends.mesh.triangles) {
+    const auto& v = open_ends.mesh.vertices;
+    const Eigen::Vector3d n = (v[static_cast<std::size_t>(t[1])] - v[static_cast<std::size_t>(t[0])]).cross(v[static_cast<std::size_t>(t[2])] - v[static_cast<std::size_t>(t[0])]);
+    normal.push_back(n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero());
+  }
+  const RayCaster bore_caster(capped);
+  const WallRays caster{bore_caster, mesh.triangles.size()};
   std::mt19937 rng(1);
   std::discrete_distribution<std::size_t> pick(area.begin(), area.end());
   std::vector<double> along, against;
@@ -372,9 +399,13 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     if (up) along.push_back(*up + eps);
     if (down) against.push_back(*down + eps);
   }
-  // With a modelled wall, against the normals the ray crosses the wall (thin); along them it
-  // crosses the bore from the inner surface, or escapes from the outer one.
-  const bool inward = Median(along) >= Median(against) || against.empty();
+  // A single surface: the rays of one side cross the bore, those of the other escape (a few
+  // find a far wall through an opening). A modelled wall: against the normals the ray crosses
+  // the wall (thin); along them it crosses the bore from the inner surface, or escapes from
+  // the outer one.
+  const bool inward = against.size() * 4 < along.size()   ? true
+                      : along.size() * 4 < against.size() ? false
+                                                          : Median(along) >= Median(against);
   const std::vector<double>& across = inward ? along : against;
   if (across.size() < 100) throw std::runtime_error("no bore: rays across the surface find no opposite wall");
   out.bore_diameter_m = Median(across);
@@ -397,50 +428,95 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
                   cells, h, bore, extent, settings.max_cells);
     throw std::runtime_error(what);
   }
-  // The bore test casts against the mesh with its open ends capped (caps face both ways).
-  TriangleMesh capped = mesh;
-  std::vector<bool> capped_two_sided = two_sided;
-  const Caps open_ends = CapOpenEnds(mesh, two_sided, 1e-6 * std::max(1.0, extent));
+  // Opposite directions next to each other: a voxel outside the pipe sees the sky one way or
+  // the other within the first few rays.
+  std::vector<Eigen::Vector3d> dirs;
   {
-    const TriangleMesh& caps = open_ends.mesh;
-    out.capped_ends_triangles = caps.triangles.size();
-    capped.Append(caps);
-    capped_two_sided.resize(capped.triangles.size(), true);
-    for (const auto& t : caps.triangles) {
-      const Eigen::Vector3d n = (caps.vertices[static_cast<std::size_t>(t[1])] - caps.vertices[static_cast<std::size_t>(t[0])])
-                                    .cross(caps.vertices[static_cast<std::size_t>(t[2])] - caps.vertices[static_cast<std::size_t>(t[0])]);
-      normal.push_back(n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero());
-    }
+    const auto all = SphereDirections();
+    for (std::size_t i = 0; i < all.size() / 2; ++i) dirs.push_back(all[i]), dirs.push_back(all[all.size() - 1 - i]);
   }
-  const RayCaster bore_caster(capped);
-  const auto dirs = SphereDirections();
   std::vector<std::uint8_t> fg(static_cast<std::size_t>(cells), 0);
   std::vector<float> dist(fg.size(), 0.0f);
-  const double reach = 3.0 * bore;
-  long front = 0;
-  for (int z = 0; z < g.nz; ++z)
-    for (int y = 0; y < g.ny; ++y)
-      for (int x = 0; x < g.nx; ++x) {
-        const Eigen::Vector3d c = g.Centre(x, y, z);
-        int hits = 0, facing = 0;
-        double nearest = 1e9;
-        for (const auto& d : dirs) {
-          const auto hit = bore_caster.CastHit({c, d, reach});
-          if (!hit) continue;
-          ++hits;
-          nearest = std::min(nearest, hit->distance_m);
-          // Front face seen from the bore: the wall's normal points back at us (inward mesh).
-          const auto tri = static_cast<std::size_t>(hit->triangle);
-          const double dot = d.dot(normal[tri]);
-          facing += capped_two_sided[tri] || (inward ? dot < 0 : dot > 0);
+  // Only voxels within a bore of the wall can be bore: the wall sampled at half a voxel,
+  // dilated by a bore (the bore estimate is at least a profile's width).
+  {
+    std::vector<std::uint8_t> near(fg.size(), 0);
+    for (const auto& t : mesh.triangles) {
+      const Eigen::Vector3d a = mesh.vertices[static_cast<std::size_t>(t[0])], b = mesh.vertices[static_cast<std::size_t>(t[1])],
+                            c = mesh.vertices[static_cast<std::size_t>(t[2])];
+      const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+      const int n = std::max(1, static_cast<int>(std::ceil(longest / (0.5 * h))));
+      for (int i = 0; i <= n; ++i)
+        for (int j = 0; i + j <= n; ++j) {
+          const Eigen::Vector3d q = a + (b - a) * (static_cast<double>(i) / n) + (c - a) * (static_cast<double>(j) / n);
+          const Eigen::Vector3d u = (q - g.origin) / h;
+          const int x = static_cast<int>(u.x()), y = static_cast<int>(u.y()), z = static_cast<int>(u.z());
+          if (g.Inside(x, y, z)) near[g.Index(x, y, z)] = 1;
         }
-        if (hits < static_cast<int>(dirs.size()) - 2) continue;
-        if (facing * 4 >= hits * 3) {
-          fg[g.Index(x, y, z)] = 1;
-          dist[g.Index(x, y, z)] = static_cast<float>(nearest);
+    }
+    const int r = static_cast<int>(std::ceil(bore / h));
+    // Separable box dilation, axis by axis, with a running count over the window.
+    auto dilate = [&](int axis) {
+      const int n[3] = {g.nx, g.ny, g.nz};
+      const int len = n[axis];
+      const std::size_t stride = axis == 0 ? 1 : axis == 1 ? static_cast<std::size_t>(g.nx) : static_cast<std::size_t>(g.nx) * g.ny;
+      std::vector<std::uint8_t> line(static_cast<std::size_t>(len));
+      for (int p = 0; p < n[(axis + 1) % 3]; ++p)
+        for (int q = 0; q < n[(axis + 2) % 3]; ++q) {
+          int c[3];
+          c[axis] = 0, c[(axis + 1) % 3] = p, c[(axis + 2) % 3] = q;
+          const std::size_t base = g.Index(c[0], c[1], c[2]);
+          for (int i = 0; i < len; ++i) line[static_cast<std::size_t>(i)] = near[base + static_cast<std::size_t>(i) * stride];
+          int count = 0;
+          for (int i = 0; i < std::min(len, r); ++i) count += line[static_cast<std::size_t>(i)];
+          for (int i = 0; i < len; ++i) {
+            if (i + r < len) count += line[static_cast<std::size_t>(i + r)];
+            if (i - r - 1 >= 0) count -= line[static_cast<std::size_t>(i - r - 1)];
+            near[base + static_cast<std::size_t>(i) * stride] = count > 0;
+          }
+        }
+    };
+    dilate(0), dilate(1), dilate(2);
+    fg.swap(near);  // fg holds the candidates until the ray test below decides
+  }
+  const double reach = 3.0 * bore;
+  const int max_misses = 2, max_back = static_cast<int>(dirs.size()) / 4;  // of 26: 24 hits, 3/4 front faces
+  auto classify = [&](int z0, int step, long& front) {
+    for (int z = z0; z < g.nz; z += step)
+      for (int y = 0; y < g.ny; ++y)
+        for (int x = 0; x < g.nx; ++x) {
+          const std::size_t i = g.Index(x, y, z);
+          if (!fg[i]) continue;
+          fg[i] = 0;
+          const Eigen::Vector3d c = g.Centre(x, y, z);
+          int misses = 0, back = 0;
+          double nearest = 1e9;
+          for (const auto& d : dirs) {
+            const auto hit = bore_caster.CastHit({c, d, reach});
+            if (!hit) {
+              if (++misses > max_misses) break;
+              continue;
+            }
+            nearest = std::min(nearest, hit->distance_m);
+            // Front face seen from the bore: the wall's normal points back at us (inward mesh).
+            const auto tri = static_cast<std::size_t>(hit->triangle);
+            const double dot = d.dot(normal[tri]);
+            if (!(capped_two_sided[tri] || (inward ? dot < 0 : dot > 0)) && ++back > max_back) break;
+          }
+          if (misses > max_misses || back > max_back) continue;
+          fg[i] = 1;
+          dist[i] = static_cast<float>(nearest);
           ++front;
         }
-      }
+  };
+  const int workers = static_cast<int>(std::max(1u, std::min(4u, std::thread::hardware_concurrency())));
+  std::vector<long> fronts(static_cast<std::size_t>(workers), 0);
+  {
+    std::vector<std::thread> pool;
+    for (int w = 0; w < workers; ++w) pool.emplace_back(classify, w, workers, std::ref(fronts[static_cast<std::size_t>(w)]));
+    for (auto& t : pool) t.join();
+  }
+  const long front = std::accumulate(fronts.begin(), fronts.end(), 0L);
   out.bore_cells = static_cast<std::size_t>(front);
   if (front == 0) throw std::runtime_error("no bore: no voxel is enclosed by the wall");
 

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "cad/cad_mesh.h"
 #include "geometry/world_geometry.h"
 #include "world/world_loader.h"
 
@@ -30,22 +31,9 @@ Result Pipeslam(const std::string& args, bool no_display = false) {
   return r;
 }
 
-void WriteBinaryStl(const pipeslam::TriangleMesh& mesh, const std::filesystem::path& path, double scale) {
-  std::ofstream out(path, std::ios::binary);
-  const std::string header(80, ' ');
-  out.write(header.data(), 80);
-  const std::uint32_t n = static_cast<std::uint32_t>(mesh.triangles.size());
-  out.write(reinterpret_cast<const char*>(&n), 4);
-  for (const auto& t : mesh.triangles) {
-    const float zero[3] = {0, 0, 0};  // the normal: readers recompute it
-    out.write(reinterpret_cast<const char*>(zero), 12);
-    for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3f v = (scale * mesh.vertices[t[k]]).cast<float>();
-      out.write(reinterpret_cast<const char*>(v.data()), 12);
-    }
-    const std::uint16_t attr = 0;
-    out.write(reinterpret_cast<const char*>(&attr), 2);
-  }
+void WriteBinaryStl(pipeslam::TriangleMesh mesh, const std::filesystem::path& path, double scale) {
+  for (auto& v : mesh.vertices) v *= scale;
+  pipeslam::WriteBinaryStl(mesh, path);
 }
 
 std::filesystem::path Temp(const std::string& name) {
@@ -231,6 +219,20 @@ TEST(Cli, ImportedCadWorldIsSimulated) {
   EXPECT_NE(r.out.find("the robots need 0.25 m"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir / "small.yaml"));
   std::filesystem::remove_all(dir);
+}
+
+TEST(Cli, BenchImportFindsTheGeneratedNetwork) {
+  const Result r = Pipeslam("bench import --triangles 20000 --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GE(j["triangles"].get<long>(), 20000);
+  EXPECT_EQ(j["found"], j["expected"]);
+  EXPECT_NEAR(j["centreline_length_m"].get<double>(), j["expected_length_m"].get<double>(),
+              0.01 * j["expected_length_m"].get<double>());
+  EXPECT_GT(j["peak_rss_mb"].get<double>(), 0.0);
+  const Result missing = Pipeslam("bench import /nonexistent/model.stl");
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_NE(missing.out.find("/nonexistent/model.stl: no such file"), std::string::npos) << missing.out;
 }
 
 TEST(Cli, BadInputsGetClearMessages) {

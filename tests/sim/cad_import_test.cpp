@@ -25,24 +25,10 @@ std::string WorldYaml(const std::string& nodes, const std::string& pipes, const 
          "nodes:\n" + nodes + "pipes:\n" + pipes + "routes:\n  - {name: main, via: [" + via + "]}\n";
 }
 
-void WriteStl(const TriangleMesh& mesh, const std::filesystem::path& path, double units_per_metre, bool y_up) {
+void WriteStl(TriangleMesh mesh, const std::filesystem::path& path, double units_per_metre, bool y_up) {
   std::filesystem::create_directories(path.parent_path());
-  std::ofstream out(path, std::ios::binary);
-  char header[80] = "pipeslam test mesh";
-  out.write(header, 80);
-  const std::uint32_t n = static_cast<std::uint32_t>(mesh.triangles.size());
-  out.write(reinterpret_cast<const char*>(&n), 4);
-  auto put = [&](const Eigen::Vector3d& p) {
-    const Eigen::Vector3d q = units_per_metre * (y_up ? Eigen::Vector3d(p.x(), p.z(), -p.y()) : p);
-    const float f[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())};
-    out.write(reinterpret_cast<const char*>(f), 12);
-  };
-  for (const auto& t : mesh.triangles) {
-    put(Eigen::Vector3d::Zero());  // the normal: readers recompute it
-    for (int k = 0; k < 3; ++k) put(mesh.vertices[t[k]]);
-    const std::uint16_t attr = 0;
-    out.write(reinterpret_cast<const char*>(&attr), 2);
-  }
+  for (auto& p : mesh.vertices) p = units_per_metre * (y_up ? Eigen::Vector3d(p.x(), p.z(), -p.y()) : p);
+  WriteBinaryStl(mesh, path);
 }
 
 struct Case {
@@ -111,6 +97,104 @@ TEST_P(CadImport, ExtractsTheNetworkItWasMadeFrom) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Networks, CadImport, ::testing::Combine(::testing::Range(0, 4), ::testing::Range(0, 3)));
+
+// The same network from every format the importer promises (assimp reads all but binary
+// STL), each in its own convention: STL and PLY z-up, OBJ and glTF y-up.
+std::string Base64(const std::string& bytes) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (std::size_t i = 0; i < bytes.size(); i += 3) {
+    const std::uint32_t n = (static_cast<std::uint8_t>(bytes[i]) << 16) |
+                            (i + 1 < bytes.size() ? static_cast<std::uint8_t>(bytes[i + 1]) << 8 : 0) |
+                            (i + 2 < bytes.size() ? static_cast<std::uint8_t>(bytes[i + 2]) : 0);
+    out += k[(n >> 18) & 63];
+    out += k[(n >> 12) & 63];
+    out += i + 1 < bytes.size() ? k[(n >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? k[n & 63] : '=';
+  }
+  return out;
+}
+
+void WriteFormat(const TriangleMesh& mesh, const std::filesystem::path& path) {
+  const std::string ext = path.extension().string();
+  const bool y_up = ext == ".obj" || ext == ".gltf";
+  auto at = [&](int v) {
+    const Eigen::Vector3d& p = mesh.vertices[static_cast<std::size_t>(v)];
+    return y_up ? Eigen::Vector3d(p.x(), p.z(), -p.y()) : p;
+  };
+  std::ofstream out(path, std::ios::binary);
+  out.precision(9);
+  if (ext == ".stl") {
+    out << "solid pipe\n";
+    for (const auto& t : mesh.triangles) {
+      out << "facet normal 0 0 0\nouter loop\n";
+      for (int k = 0; k < 3; ++k) out << "vertex " << at(t[k]).x() << " " << at(t[k]).y() << " " << at(t[k]).z() << "\n";
+      out << "endloop\nendfacet\n";
+    }
+    out << "endsolid pipe\n";
+  } else if (ext == ".obj") {
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+      const Eigen::Vector3d p = at(static_cast<int>(i));
+      out << "v " << p.x() << " " << p.y() << " " << p.z() << "\n";
+    }
+    for (const auto& t : mesh.triangles) out << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
+  } else if (ext == ".ply") {
+    out << "ply\nformat ascii 1.0\nelement vertex " << mesh.vertices.size()
+        << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << mesh.triangles.size()
+        << "\nproperty list uchar int vertex_indices\nend_header\n";
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+      const Eigen::Vector3d p = at(static_cast<int>(i));
+      out << p.x() << " " << p.y() << " " << p.z() << "\n";
+    }
+    for (const auto& t : mesh.triangles) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  } else if (ext == ".gltf") {
+    std::string positions, indices;
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+      const Eigen::Vector3f p = at(static_cast<int>(i)).cast<float>();
+      lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+      positions.append(reinterpret_cast<const char*>(p.data()), 12);
+    }
+    for (const auto& t : mesh.triangles) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = static_cast<std::uint32_t>(t[k]);
+        indices.append(reinterpret_cast<const char*>(&v), 4);
+      }
+    }
+    out << R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],)"
+        << R"("meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],)"
+        << R"("buffers":[{"byteLength":)" << positions.size() + indices.size()
+        << R"(,"uri":"data:application/octet-stream;base64,)" << Base64(positions + indices) << R"("}],)"
+        << R"("bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":)" << positions.size()
+        << R"(},{"buffer":0,"byteOffset":)" << positions.size() << R"(,"byteLength":)" << indices.size() << "}],"
+        << R"("accessors":[{"bufferView":0,"componentType":5126,"count":)" << mesh.vertices.size()
+        << R"(,"type":"VEC3","min":[)" << lo.x() << "," << lo.y() << "," << lo.z() << "],\"max\":[" << hi.x() << ","
+        << hi.y() << "," << hi.z() << "]},"
+        << R"({"bufferView":1,"componentType":5125,"count":)" << 3 * mesh.triangles.size() << R"(,"type":"SCALAR"}]})";
+  }
+}
+
+TEST(CadImportFormats, EveryFormatGivesTheSameNetwork) {
+  const Case& c = Cases()[1];  // the bend
+  const World world = LoadWorldText(c.yaml, c.name);
+  const TriangleMesh mesh = WorldGeometry::Build(world).mesh;
+  std::filesystem::create_directories(kDir);
+  for (const std::string ext : {".stl", ".obj", ".ply", ".gltf"}) {
+    const auto file = kDir / ("bend_ascii" + ext);
+    WriteFormat(mesh, file);
+    const CadMesh cad = LoadCadMesh(file, {});
+    EXPECT_EQ(cad.mesh.triangles.size(), mesh.triangles.size()) << ext;
+    const ExtractedNetwork net = ExtractPipeNetwork(cad.mesh);
+    ASSERT_EQ(net.nodes.size(), 3u) << ext;
+    for (const NetworkNode& truth : world.network.nodes) {
+      double best = 1e9;
+      for (const auto& n : net.nodes) {
+        if (n.type == NodeTypeName(truth.type)) best = std::min(best, (n.world_p - truth.world_p).norm());
+      }
+      EXPECT_LT(best, 0.01) << ext << ": node " << truth.id;
+    }
+  }
+}
 
 // The real models live beside the repository (../shared/cad, see its SOURCES.md), not in it.
 std::optional<std::filesystem::path> RealModel(const std::string& name) {
@@ -233,7 +317,8 @@ void ExpectRefused(const std::string& name, const std::string& bytes, const std:
 
 TEST(CadImportRefusals, BrokenFilesGetTheReason) {
   ExpectRefused("empty.stl", "", "empty file");
-  ExpectRefused("garbage.obj", std::string("\x01\x02\x03 not a mesh at all \xff\xfe", 26), "");
+  const char garbage[] = "\x01\x02\x03 not a mesh at all \xff\xfe";
+  ExpectRefused("garbage.obj", std::string(garbage, sizeof(garbage) - 1), "");
   // A binary STL cut short.
   std::string stl(80, ' ');
   const std::uint32_t n = 1000;
