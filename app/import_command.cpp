@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cad/cad_mesh.h"
+#include "cad_world.h"
 #include "cad/network_extraction.h"
 #include "cli_args.h"
 #include "commands.h"
@@ -42,10 +43,13 @@ nlohmann::json NetworkSummary(const ExtractedNetwork& net) {
 
 }  // namespace
 
+// The robots (150 mm bodies on 70 mm wheels, the pan head and the LiDAR above) need this much.
+constexpr double kRobotClearM = 0.25;
+
 // The world file of an extracted network: nodes, pipes, the route between the two openings
 // farthest apart along the pipes, and the mesh the simulator ray casts against.
 std::string WorldYaml(const ExtractedNetwork& net, const CadMesh& cad, const std::filesystem::path& file,
-                      const std::string& name) {
+                      const std::string& name, const std::filesystem::path& mesh_ref) {
   std::map<std::string, int> counters;
   std::vector<std::string> ids;
   for (const auto& n : net.nodes) {
@@ -86,7 +90,7 @@ std::string WorldYaml(const ExtractedNetwork& net, const CadMesh& cad, const std
       << "# its width, and the floor lies floor_below_axis_m below the centreline.\n";
     y << "inner_diameter_m: " << diameter << "\nfloor_below_axis_m: " << median(floors) << "\n";
   }
-  y << "mesh: {file: \"" << std::filesystem::absolute(file).string() << "\", metres_per_unit: " << cad.metres_per_unit
+  y << "mesh: {file: \"" << mesh_ref.string() << "\", metres_per_unit: " << cad.metres_per_unit
     << ", up: " << (cad.up == UpAxis::kZ ? "z" : "y") << "}\n";
   y << "nodes:\n";
   for (std::size_t i = 0; i < net.nodes.size(); ++i) {
@@ -139,6 +143,50 @@ std::string WorldYaml(const ExtractedNetwork& net, const CadMesh& cad, const std
   return y.str();
 }
 
+CadWorldImport ImportCadWorld(const std::filesystem::path& path, const CadImportOptions& options,
+                              const std::optional<WorldTarget>& target) {
+  const std::string file = path.string();
+  const auto t0 = std::chrono::steady_clock::now();
+  const CadMesh cad = LoadCadMesh(path, options);
+  const auto t1 = std::chrono::steady_clock::now();
+  ExtractedNetwork net;
+  try {
+    net = ExtractPipeNetwork(cad.mesh);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(file + ": " + e.what());
+  }
+  const auto t2 = std::chrono::steady_clock::now();
+  CadWorldImport result;
+  nlohmann::json& summary = result.summary;
+  summary = NetworkSummary(net);
+  const double narrowest = summary["min_clear_m"].get<double>();
+  if (narrowest < kRobotClearM) {
+    char what[200];
+    std::snprintf(what, sizeof(what), ": the pipe is %.3f m across at its narrowest; the robots need %.2f m "
+                  "(150 mm bodies, 70 mm wheels, sensors above)", narrowest, kRobotClearM);
+    throw std::runtime_error(file + what);
+  }
+  if (target) {
+    result.yaml = WorldYaml(net, cad, path, target->name, target->mesh_ref);
+    // The world must load (bends, fittings, slopes checked) before anything is written.
+    try {
+      LoadWorldText(result.yaml, target->name + ".yaml");
+    } catch (const std::exception& e) {
+      throw std::runtime_error(file + ": the extracted network is not a valid world: " + e.what());
+    }
+  }
+  summary["file"] = file;
+  summary["triangles"] = cad.mesh.triangles.size();
+  summary["area_m2"] = cad.area_m2;
+  summary["metres_per_unit"] = cad.metres_per_unit;
+  summary["unit_from"] = cad.unit_source;
+  summary["up"] = cad.up == UpAxis::kZ ? "z" : "y";
+  summary["up_from"] = cad.up_source;
+  summary["read_s"] = std::chrono::duration<double>(t1 - t0).count();
+  summary["extract_s"] = std::chrono::duration<double>(t2 - t1).count();
+  return result;
+}
+
 int ImportCommand(const std::vector<std::string>& args) {
   const CliArgs cli("import", args, {"out", "unit", "up", "name"}, {"json"});
   if (cli.Positional().size() != 1) cli.Fail("expected one CAD file: pipeslam import FILE [--out WORLD.yaml] [--unit U] [--up z|y] [--json]");
@@ -152,62 +200,34 @@ int ImportCommand(const std::vector<std::string>& args) {
     else if (*up == "y") options.up = UpAxis::kY;
     else cli.Fail("--up '" + *up + "': expected z or y");
   }
-  const auto t0 = std::chrono::steady_clock::now();
   const std::string file = cli.Positional()[0];
-  const CadMesh cad = LoadCadMesh(file, options);
-  const auto t1 = std::chrono::steady_clock::now();
-  ExtractedNetwork net;
-  try {
-    net = ExtractPipeNetwork(cad.mesh);
-  } catch (const std::runtime_error& e) {
-    throw std::runtime_error(file + ": " + e.what());
-  }
-  const auto t2 = std::chrono::steady_clock::now();
-  nlohmann::json summary = NetworkSummary(net);
-  // The robots (150 mm bodies on 70 mm wheels, the pan head and the LiDAR above) need this much.
-  constexpr double kRobotClearM = 0.25;
-  const double narrowest = summary["min_clear_m"].get<double>();
-  if (narrowest < kRobotClearM) {
-    char what[200];
-    std::snprintf(what, sizeof(what), ": the pipe is %.3f m across at its narrowest; the robots need %.2f m "
-                  "(150 mm bodies, 70 mm wheels, sensors above)", narrowest, kRobotClearM);
-    throw std::runtime_error(file + what);
-  }
-  if (const auto out = cli.Value("out")) {
+  std::optional<WorldTarget> target;
+  const auto out = cli.Value("out");
+  if (out) {
     const std::filesystem::path out_path = *out;
-    const std::string name = cli.Value("name", out_path.stem().string());
-    const std::string yaml = WorldYaml(net, cad, file, name);
-    // The world must load (bends, fittings, slopes checked) before anything is written.
-    try {
-      LoadWorldText(yaml, out_path.string());
-    } catch (const std::exception& e) {
-      throw std::runtime_error(file + ": the extracted network is not a valid world: " + e.what());
-    }
-    WriteFileAtomically(out_path, yaml);
-    summary["world_file"] = out_path.string();
+    target = WorldTarget{cli.Value("name", out_path.stem().string()), std::filesystem::absolute(file)};
   }
-  summary["file"] = file;
-  summary["triangles"] = cad.mesh.triangles.size();
-  summary["area_m2"] = cad.area_m2;
-  summary["metres_per_unit"] = cad.metres_per_unit;
-  summary["unit_from"] = cad.unit_source;
-  summary["up"] = cad.up == UpAxis::kZ ? "z" : "y";
-  summary["up_from"] = cad.up_source;
-  summary["read_s"] = std::chrono::duration<double>(t1 - t0).count();
-  summary["extract_s"] = std::chrono::duration<double>(t2 - t1).count();
+  CadWorldImport result = ImportCadWorld(file, options, target);
+  nlohmann::json& summary = result.summary;
+  if (out) {
+    WriteFileAtomically(*out, result.yaml);
+    summary["world_file"] = *out;
+  }
   if (cli.Flag("json")) {
     std::cout << summary.dump(2) << "\n";
   } else {
-    std::printf("%s: %zu triangles, %.3g m per unit (%s), %s up (%s)\n", file.c_str(), cad.mesh.triangles.size(),
-                cad.metres_per_unit, cad.unit_source.c_str(), cad.up == UpAxis::kZ ? "z" : "y", cad.up_source.c_str());
+    std::printf("%s: %zu triangles, %.3g m per unit (%s), %s up (%s)\n", file.c_str(), summary["triangles"].get<std::size_t>(),
+                summary["metres_per_unit"].get<double>(), summary["unit_from"].get<std::string>().c_str(),
+                summary["up"].get<std::string>().c_str(), summary["up_from"].get<std::string>().c_str());
     std::printf("network: %d openings, %d tees, %d four-ways, %d bends; centreline %.3f m; bore %.3f m\n",
                 summary["openings"].get<int>(), summary["junctions"]["tee"].get<int>(),
                 summary["junctions"]["four-way"].get<int>(), summary["bends"].get<int>(),
-                net.centreline_length_m, net.bore_diameter_m);
-    for (const auto& p : net.pipes) {
+                summary["centreline_length_m"].get<double>(), summary["bore_diameter_m"].get<double>());
+    for (const auto& p : summary["pipes"]) {
       std::printf("  pipe %d-%d: inner %.3f m (%s profile %.3f x %.3f m, floor %.3f m below the axis, clear %.3f m)\n",
-                  p.from, p.to, p.inner_diameter_m, p.circular ? "round" : "non-circular", p.width_m, p.height_m,
-                  p.floor_below_axis_m, p.min_inner_m);
+                  p["from"].get<int>(), p["to"].get<int>(), p["inner_diameter_m"].get<double>(),
+                  p["profile"].get<std::string>().c_str(), p["width_m"].get<double>(), p["height_m"].get<double>(),
+                  p["floor_below_axis_m"].get<double>(), p["min_clear_m"].get<double>());
     }
     std::printf("read in %.2f s, extracted in %.2f s\n", summary["read_s"].get<double>(), summary["extract_s"].get<double>());
     if (summary.contains("world_file")) std::printf("world written: %s\n", summary["world_file"].get<std::string>().c_str());

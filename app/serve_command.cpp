@@ -5,11 +5,20 @@
 #include <mutex>
 #include <thread>
 
+#include <atomic>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <unistd.h>
+
+#include "cad_world.h"
 #include "cli_args.h"
+#include "core/atomic_file.h"
 #include "commands.h"
 #include "mission_plan.h"
 #include "run_job.h"
 #include "run_scene_loader.h"
+#include "serve_services.h"
 #include "server.h"
 #include "views.h"
 #include "world/world_loader.h"
@@ -24,17 +33,93 @@ nlohmann::json Position(const StampedPose& p) {
   return {v.x(), v.y(), v.z()};
 }
 
-// Only built-in worlds by name: a request never names a file on the server.
-std::optional<World> BuiltinWorld(const std::string& name) {
-  const auto names = BuiltinWorldNames();
-  if (std::find(names.begin(), names.end(), name) == names.end()) return std::nullopt;
-  return LoadWorld(name);
+// Worlds by name only, built in or imported into the worlds folder: a request never names a
+// file on the server.
+bool ImportedName(const std::string& name) {
+  static const std::regex pattern("[a-z0-9][a-z0-9_-]{0,39}");
+  return std::regex_match(name, pattern);
 }
 
-nlohmann::json PlanRequest(const nlohmann::json& request) {
+std::optional<World> KnownWorld(const std::filesystem::path& worlds_dir, const std::string& name) {
+  const auto names = BuiltinWorldNames();
+  if (std::find(names.begin(), names.end(), name) != names.end()) return LoadWorld(name);
+  if (!ImportedName(name)) return std::nullopt;
+  const auto file = worlds_dir / name / "world.yaml";
+  if (!std::filesystem::is_regular_file(file)) return std::nullopt;
+  return LoadWorld(file.string());
+}
+
+std::vector<std::string> ImportedWorldNames(const std::filesystem::path& worlds_dir) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(worlds_dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (ImportedName(name) && std::filesystem::is_regular_file(entry.path() / "world.yaml")) names.push_back(name);
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// An uploaded model becomes worlds/NAME/{NAME.ext, world.yaml, import.json}: staged in a
+// hidden folder beside it and renamed into place only once the import succeeded, so a refused
+// or interrupted upload leaves nothing behind and an existing world is never touched.
+nlohmann::json ImportUploadedWorld(const std::filesystem::path& worlds_dir, const WorldUpload& upload) {
+  const auto builtin = BuiltinWorldNames();
+  if (std::find(builtin.begin(), builtin.end(), upload.name) != builtin.end() ||
+      std::filesystem::exists(worlds_dir / upload.name)) {
+    throw HttpError(409, "name: a world '" + upload.name + "' exists already");
+  }
+  std::string ext = std::filesystem::path(upload.filename).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  static const std::set<std::string> formats = {".stl", ".obj", ".dae", ".gltf", ".glb", ".ply", ".fbx"};
+  if (!formats.count(ext)) {
+    throw std::invalid_argument("filename: '" + upload.filename + "' is not a model pipeslam reads (.stl, .obj, .dae, .gltf, .glb, .ply, .fbx)");
+  }
+  CadImportOptions options;
+  if (!upload.unit.empty()) options.metres_per_unit = ParseUnit(upload.unit);
+  if (upload.up == "z") options.up = UpAxis::kZ;
+  if (upload.up == "y") options.up = UpAxis::kY;
+  std::filesystem::create_directories(worlds_dir);
+  static std::atomic<unsigned> counter{0};
+  const auto staging = worlds_dir / (".upload-" + upload.name + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+  const auto final_dir = std::filesystem::absolute(worlds_dir / upload.name);
+  const std::string model = upload.name + ext;
+  std::filesystem::create_directories(staging);
+  try {
+    {
+      std::ofstream out(staging / model, std::ios::binary);
+      out.write(upload.bytes->data(), static_cast<std::streamsize>(upload.bytes->size()));
+      if (!out) throw std::runtime_error("cannot write the upload");
+    }
+    CadWorldImport result;
+    try {
+      result = ImportCadWorld(staging / model, options, WorldTarget{upload.name, final_dir / model});
+    } catch (const std::runtime_error& e) {
+      // The importer names the staged file; the operator knows the one they sent.
+      std::string what = e.what();
+      const std::string staged = (staging / model).string();
+      if (what.rfind(staged, 0) == 0) what = upload.filename + what.substr(staged.size());
+      throw HttpError(422, what);
+    }
+    result.summary["file"] = upload.filename;
+    result.summary["world"] = upload.name;
+    WriteFileAtomically(staging / "world.yaml", result.yaml);
+    WriteFileAtomically(staging / "import.json", result.summary.dump(2));
+    std::error_code ec;
+    std::filesystem::rename(staging, final_dir, ec);  // fails if another upload took the name
+    if (ec) throw HttpError(409, "name: a world '" + upload.name + "' exists already");
+    return result.summary;
+  } catch (...) {
+    std::error_code ignored;
+    std::filesystem::remove_all(staging, ignored);
+    throw;
+  }
+}
+
+nlohmann::json PlanRequest(const std::filesystem::path& worlds_dir, const nlohmann::json& request) {
   const std::string name = request.at("world").get<std::string>();
-  const auto world = BuiltinWorld(name);
-  if (!world) throw std::invalid_argument("world: no built-in world '" + name + "'");
+  const auto world = KnownWorld(worlds_dir, name);
+  if (!world) throw std::invalid_argument("world: no world '" + name + "'");
   MissionPlan plan;
   if (request.contains("entry")) plan.entry = request["entry"].get<std::string>();
   if (request.contains("exit")) plan.exit = request["exit"].get<std::string>();
@@ -150,17 +235,28 @@ std::string Snapshot(SceneCache& cache, const std::filesystem::path& run_dir, co
 
 }  // namespace
 
-ServerServices MakeServerServices() {
+ServerServices MakeServerServices(const std::filesystem::path& worlds_dir) {
   ServerServices s;
-  s.list_worlds = [] {
+  s.list_worlds = [worlds_dir] {
     nlohmann::json all = nlohmann::json::array();
     for (const auto& name : BuiltinWorldNames()) all.push_back(WorldSummaryJson(LoadWorld(name)));
+    for (const auto& name : ImportedWorldNames(worlds_dir)) {
+      try {
+        nlohmann::json j = WorldSummaryJson(*KnownWorld(worlds_dir, name));
+        j["name"] = name;
+        j["imported"] = true;
+        all.push_back(j);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "worlds: %s skipped: %s\n", name.c_str(), e.what());
+      }
+    }
     return all;
   };
-  s.world = [](const std::string& name) -> std::optional<nlohmann::json> {
-    const auto world = BuiltinWorld(name);
+  s.world = [worlds_dir](const std::string& name) -> std::optional<nlohmann::json> {
+    const auto world = KnownWorld(worlds_dir, name);
     if (!world) return std::nullopt;
     nlohmann::json j = WorldSummaryJson(*world);
+    j["name"] = name;
     j["network"] = NetworkJson(*world);
     j["default_plan"] = PlanSummary(*world);
     j["mission"] = {{"d_max_m", world->mission.d_max_cap_m}, {"d_min_m", world->mission.d_min_m},
@@ -168,7 +264,8 @@ ServerServices MakeServerServices() {
     j["noise_presets"] = NoisePresets();
     return j;
   };
-  s.plan = PlanRequest;
+  s.plan = [worlds_dir](const nlohmann::json& request) { return PlanRequest(worlds_dir, request); };
+  s.import_world = [worlds_dir](const WorldUpload& upload) { return ImportUploadedWorld(worlds_dir, upload); };
   s.run = RunJobInBackground;
   auto cache = std::make_shared<SceneCache>();
   s.snapshot = [cache](const std::filesystem::path& run_dir, const std::string& view, double chainage, int w, int h) {
@@ -178,7 +275,7 @@ ServerServices MakeServerServices() {
 }
 
 int ServeCommand(const std::vector<std::string>& args) {
-  const CliArgs cli("serve", args, {"host", "port", "runs", "token", "workers", "web"}, {});
+  const CliArgs cli("serve", args, {"host", "port", "runs", "token", "workers", "web", "worlds"}, {});
   if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
   ServerConfig config;
   config.host = cli.Value("host", "127.0.0.1");
@@ -200,7 +297,8 @@ int ServeCommand(const std::vector<std::string>& args) {
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  WebServer server(config, MakeServerServices());
+  const std::filesystem::path worlds_dir = cli.Value("worlds", (config.runs_dir.parent_path() / "worlds").string());
+  WebServer server(config, MakeServerServices(worlds_dir));
   const int bound = server.Bind();
   std::thread stopper([&] {
     int sig = 0;

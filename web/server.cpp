@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <random>
 #include <regex>
@@ -18,7 +19,8 @@ const char* kJson = "application/json";
 
 void Reply(httplib::Response& res, int status, const nlohmann::json& body) {
   res.status = status;
-  res.set_content(body.dump(), kJson);
+  // Messages can quote a file's bytes: invalid UTF-8 is replaced, never thrown.
+  res.set_content(body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), kJson);
 }
 
 void Error(httplib::Response& res, int status, const std::string& message) {
@@ -97,6 +99,14 @@ std::string NewRunId(const std::string& world, std::uint64_t seed) {
 }
 
 // The body of POST /api/runs: known fields with the right types, or a 400 naming the field.
+// A JSON request's body, refused (413) above the JSON limit.
+const std::string& JsonBody(const httplib::Request& req, std::size_t max_bytes) {
+  if (req.body.size() > max_bytes) {
+    throw HttpError(413, "body too large (JSON requests: at most " + std::to_string(max_bytes) + " bytes)");
+  }
+  return req.body;
+}
+
 nlohmann::json ValidateRunRequest(const std::string& body) {
   nlohmann::json j;
   try {
@@ -154,7 +164,9 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
   httplib::Server& http = impl_->http;
   const int threads = config_.http_threads;
   http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
-  http.set_payload_max_length(config_.max_body_bytes);
+  // httplib has one body limit for all routes: the upload's. JSON bodies are refused above
+  // max_body_bytes by their handlers (JsonBody); httplib reads and drops a body over the limit.
+  http.set_payload_max_length(std::max(config_.max_body_bytes, config_.max_upload_bytes));
   http.set_keep_alive_max_count(1000);
   // Headers and body go out in two writes: without TCP_NODELAY, Nagle and delayed ACKs add
   // 40 ms to every keep-alive reply (measured with wrk: 178 requests/s at 44 ms).
@@ -179,6 +191,8 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
       std::rethrow_exception(ep);
     } catch (const std::invalid_argument& e) {
       Error(res, 400, e.what());
+    } catch (const HttpError& e) {
+      Error(res, e.status, e.what());
     } catch (const std::exception& e) {
       Error(res, 500, e.what());
     }
@@ -197,9 +211,41 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     if (!world) return Error(res, 404, "no world '" + std::string(req.matches[1]) + "'");
     Reply(res, 200, *world);
   });
+  // A CAD model as a new world: the body is the file itself; name, filename, unit and up in
+  // the query.
+  const std::size_t max_upload = config_.max_upload_bytes;
+  http.Post("/api/worlds", [&svc, max_upload](const httplib::Request& req, httplib::Response& res) {
+    if (!svc.import_world) return Error(res, 404, "this server imports no worlds");
+    if (req.body.empty()) return Error(res, 400, "body: empty (send the CAD file itself as the body)");
+    if (req.body.size() > max_upload) return Error(res, 413, "model too large (at most " + std::to_string(max_upload) + " bytes)");
+    for (const auto& [key, value] : req.params) {
+      if (key != "name" && key != "filename" && key != "unit" && key != "up" && key != "token") {
+        throw std::invalid_argument(key + ": not a known parameter (name, filename, unit, up)");
+      }
+    }
+    WorldUpload upload;
+    upload.name = req.get_param_value("name");
+    upload.filename = req.get_param_value("filename");
+    upload.unit = req.get_param_value("unit");
+    upload.up = req.get_param_value("up");
+    upload.bytes = &req.body;
+    static const std::regex name_pattern("[a-z0-9][a-z0-9_-]{0,39}");
+    if (!std::regex_match(upload.name, name_pattern)) {
+      throw std::invalid_argument("name: '" + upload.name + "' must be 1 to 40 of a-z, 0-9, '_' and '-', starting with a letter or digit");
+    }
+    if (upload.filename.empty() || upload.filename.size() > 200) throw std::invalid_argument("filename: required (at most 200 characters)");
+    if (!upload.unit.empty() && upload.unit != "m" && upload.unit != "mm" && upload.unit != "cm" && upload.unit != "inch" && upload.unit != "ft") {
+      throw std::invalid_argument("unit: '" + upload.unit + "' is not m, mm, cm, inch or ft");
+    }
+    if (!upload.up.empty() && upload.up != "z" && upload.up != "y") throw std::invalid_argument("up: '" + upload.up + "' is not z or y");
+    const nlohmann::json summary = svc.import_world(upload);
+    res.set_header("Location", "/api/worlds/" + upload.name);
+    Reply(res, 201, summary);
+  });
   // Route length and expected duration of a plan, without starting anything.
-  http.Post("/api/plan", [&svc](const httplib::Request& req, httplib::Response& res) {
-    const nlohmann::json request = ValidateRunRequest(req.body);
+  const std::size_t max_body = config_.max_body_bytes;
+  http.Post("/api/plan", [&svc, max_body](const httplib::Request& req, httplib::Response& res) {
+    const nlohmann::json request = ValidateRunRequest(JsonBody(req, max_body));
     Reply(res, 200, svc.plan(request)["summary"]);
   });
   http.Get("/api/runs", [&store](const httplib::Request&, httplib::Response& res) {
@@ -207,8 +253,8 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     for (const RunRecord& r : store.List()) runs.push_back(r.Json());
     Reply(res, 200, runs);
   });
-  http.Post("/api/runs", [&svc, &store, &manager, runs_dir](const httplib::Request& req, httplib::Response& res) {
-    const nlohmann::json request = ValidateRunRequest(req.body);
+  http.Post("/api/runs", [&svc, &store, &manager, runs_dir, max_body](const httplib::Request& req, httplib::Response& res) {
+    const nlohmann::json request = ValidateRunRequest(JsonBody(req, max_body));
     const nlohmann::json planned = svc.plan(request);
     RunRecord r;
     r.world = planned.at("world").get<std::string>();
@@ -345,12 +391,12 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     for (const Annotation& a : store.Annotations(r->id)) list.push_back(a.Json());
     Reply(res, 200, list);
   });
-  http.Post(R"(/api/runs/([^/]+)/annotations)", [find_run, &store](const httplib::Request& req, httplib::Response& res) {
+  http.Post(R"(/api/runs/([^/]+)/annotations)", [find_run, &store, max_body](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
     nlohmann::json j;
     try {
-      j = nlohmann::json::parse(req.body);
+      j = nlohmann::json::parse(JsonBody(req, max_body));
     } catch (const nlohmann::json::exception&) {
       return Error(res, 400, "body: not JSON");
     }

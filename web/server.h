@@ -10,6 +10,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include "run_manager.h"
@@ -25,7 +26,23 @@ struct ServerConfig {
   int http_threads = 16;                 // each event-stream client holds one while it listens
   int run_workers = 1;                   // missions computed at once
   std::size_t max_queued_runs = 8;
-  std::size_t max_body_bytes = 1 << 20;
+  std::size_t max_body_bytes = 1 << 20;         // JSON requests
+  std::size_t max_upload_bytes = 256u << 20;    // a CAD model uploaded as a new world
+};
+
+// What a service throws for a reply other than 400 (std::invalid_argument) or 500.
+struct HttpError : std::runtime_error {
+  HttpError(int status_code, const std::string& message) : std::runtime_error(message), status(status_code) {}
+  int status;
+};
+
+// A CAD upload: the model's bytes, its file name (for the format), and the import options.
+struct WorldUpload {
+  std::string name;      // the new world's name: [a-z0-9][a-z0-9_-]{0,39}
+  std::string filename;  // as the operator's disk named it
+  std::string unit;      // "" (the file's), m, mm, cm, inch, ft
+  std::string up;        // "" (the format's), z, y
+  const std::string* bytes = nullptr;
 };
 
 struct ServerServices {
@@ -40,6 +57,9 @@ struct ServerServices {
   std::function<std::string(const std::filesystem::path&, const std::string& view, double chainage_m,
                             int width, int height)>
       snapshot;
+  // Imports an uploaded model as a new world and returns the import summary with "world": name.
+  // Throws std::invalid_argument (400), HttpError (409 name taken, 422 model refused).
+  std::function<nlohmann::json(const WorldUpload&)> import_world;
 };
 
 class WebServer {

@@ -5,7 +5,7 @@
 // reloads and finds it kept. Screenshots go to the artefacts folder.
 //   node ui_test.mjs PIPESLAM_BINARY ARTIFACTS_DIR
 import {spawn} from 'node:child_process';
-import {mkdirSync, mkdtempSync, rmSync} from 'node:fs';
+import {mkdirSync, mkdtempSync, rmSync, writeFileSync} from 'node:fs';
 import {tmpdir} from 'node:os';
 import {join, dirname} from 'node:path';
 import {fileURLToPath} from 'node:url';
@@ -23,13 +23,37 @@ try {
 }
 mkdirSync(artifacts, {recursive: true});
 const runs = mkdtempSync(join(tmpdir(), 'pipeslam-ui-test-'));
+const worlds = mkdtempSync(join(tmpdir(), 'pipeslam-ui-worlds-'));
+
+// A binary STL of a straight pipe's inner wall, open at both ends: 0.5 m bore, 6 m along x,
+// normals facing the bore.
+function straightPipeStl(path) {
+  const around = 32, rings = 13, r = 0.25, length = 6;
+  const at = (i, k) => [length * i / (rings - 1), r * Math.cos(2 * Math.PI * k / around), r * Math.sin(2 * Math.PI * k / around)];
+  const triangles = [];
+  for (let i = 0; i + 1 < rings; ++i) {
+    for (let k = 0; k < around; ++k) {
+      const a = at(i, k), b = at(i, k + 1), c = at(i + 1, k), d = at(i + 1, k + 1);
+      triangles.push([a, c, b], [b, c, d]);
+    }
+  }
+  const buf = Buffer.alloc(84 + 50 * triangles.length);
+  buf.writeUInt32LE(triangles.length, 80);
+  triangles.forEach((t, n) => t.forEach((v, j) => v.forEach((x, q) => buf.writeFloatLE(x, 84 + 50 * n + 12 + 12 * j + 4 * q))));
+  writeFileSync(path, buf);
+}
+const stl = join(worlds, 'upload-straight.stl');
+straightPipeStl(stl);
+const junk = join(worlds, 'junk.stl');
+writeFileSync(junk, Buffer.from('this is not a mesh, only words, but long enough to pass for a header of some kind......'));
 
 function check(condition, what) {
   if (!condition) throw new Error('check failed: ' + what);
   console.log('ok:', what);
 }
 
-const server = spawn(binary, ['serve', '--port', '0', '--runs', runs], {stdio: ['ignore', 'pipe', 'inherit']});
+const server = spawn(binary, ['serve', '--port', '0', '--runs', runs, '--worlds', join(worlds, 'imported')],
+                     {stdio: ['ignore', 'pipe', 'inherit']});
 const url = await new Promise((resolve, reject) => {
   let out = '';
   const timer = setTimeout(() => reject(new Error('server did not start: ' + out)), 20000);
@@ -61,6 +85,26 @@ try {
   await page.waitForFunction(() => /route planned: [0-9.]+ m/.test(document.querySelector('#plan-summary').textContent));
   check(true, 'simple-pipe: a route between two openings is planned and its length shown');
   await page.screenshot({path: join(artifacts, '1-plan.png')});
+
+  // Import a CAD model as a world: a broken one is refused with the reason, a good one is
+  // listed, selected and planned.
+  await page.setInputFiles('#import-file', junk);
+  await page.fill('#import-name', 'junk');
+  await page.click('#import-start');
+  await page.waitForFunction(() => document.querySelector('#import-error').textContent.length > 0);
+  const refusal = await page.textContent('#import-error');
+  check(/junk\.stl: .*(truncated|not an STL)/.test(refusal), `a broken model is refused with the reason (${refusal})`);
+  await page.setInputFiles('#import-file', stl);
+  await page.fill('#import-name', 'straight-cad');
+  await page.click('#import-start');
+  await page.waitForFunction(() => /straight-cad: .* 2 openings/.test(document.querySelector('#import-summary').textContent),
+                             null, {timeout: 60000});
+  const imported = await page.textContent('#import-summary');
+  check(/centreline 6\.0\d m/.test(imported) && /round 500 mm/.test(imported), `the import summary (${imported})`);
+  await page.waitForFunction(() => document.querySelector('#plan-world').value === 'straight-cad');
+  await page.waitForFunction(() => /route planned: 6\.[0-9]+ m/.test(document.querySelector('#plan-summary').textContent));
+  check(true, 'the imported world is listed, selected and a route through it planned');
+  await page.screenshot({path: join(artifacts, '1b-import.png')});
   await page.selectOption('#plan-world', 'room');
   await page.waitForFunction(() => document.querySelector('#plan-entry').disabled);
   await page.fill('#plan-form input[name=seed]', '3');
@@ -112,5 +156,6 @@ try {
   server.kill('SIGTERM');
   await new Promise((r) => server.on('exit', r));
   rmSync(runs, {recursive: true, force: true});
+  rmSync(worlds, {recursive: true, force: true});
 }
 process.exit(failed ? 1 : 0);

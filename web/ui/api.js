@@ -21,6 +21,19 @@ export async function api(path, options = {}) {
   return data;
 }
 
+// A CAD model sent as the body itself (not a form: the server reads the bytes as they are).
+export async function uploadWorld(file, name, unit, up) {
+  const params = new URLSearchParams({name, filename: file.name});
+  if (unit) params.set('unit', unit);
+  if (up) params.set('up', up);
+  const headers = {'Content-Type': 'application/octet-stream'};
+  if (token) headers.Authorization = 'Bearer ' + token;
+  const response = await fetch('/api/worlds?' + params, {method: 'POST', headers, body: file});
+  const data = await response.json();
+  if (!response.ok) throw new Error(data.error || `${response.status} ${response.statusText}`);
+  return data;
+}
+
 export function fileUrl(runId, path) {
   return withToken(`/api/runs/${encodeURIComponent(runId)}/files/${path}`);
 }

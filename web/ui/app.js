@@ -1,5 +1,5 @@
 // pipeslam's operator UI: plan an inspection, watch it run, review and compare results.
-import {api, events, fileUrl, parseTum, withToken} from './api.js';
+import {api, events, fileUrl, parseTum, withToken, uploadWorld} from './api.js';
 import {NetworkCanvas} from './network_canvas.js';
 
 const $ = (id) => document.getElementById(id);
@@ -45,12 +45,41 @@ async function refreshRuns() {
 
 const planCanvas = new NetworkCanvas($('plan-canvas'));
 
-async function loadWorlds() {
+async function loadWorlds(pick) {
   const worlds = await api('/api/worlds');
   const select = $('plan-world');
-  select.innerHTML = worlds.map(w => `<option value="${w.name}">${w.name}</option>`).join('');
-  select.value = worlds.some(w => w.name === 'room') ? 'room' : worlds[0].name;
+  select.innerHTML = worlds.map(w => `<option value="${w.name}">${w.name}${w.imported ? ' (imported)' : ''}</option>`).join('');
+  select.value = pick && worlds.some(w => w.name === pick) ? pick : worlds.some(w => w.name === 'room') ? 'room' : worlds[0].name;
   await selectWorld(select.value);
+}
+
+function importSummary(s) {
+  const profiles = [...new Set(s.pipes.map(p => p.profile === 'round'
+    ? `round ${(p.inner_diameter_m * 1000).toFixed(0)} mm`
+    : `${p.width_m.toFixed(2)} x ${p.height_m.toFixed(2)} m (not round)`))].join(', ');
+  return `${s.world}: ${s.triangles} triangles; ${s.openings} openings, ${s.junctions.tee} tees, ` +
+    `${s.junctions['four-way']} four-ways, ${s.bends} bends; centreline ${s.centreline_length_m.toFixed(2)} m; ` +
+    `profile ${profiles}; narrowest ${s.min_clear_m.toFixed(3)} m. Imported in ${(s.read_s + s.extract_s).toFixed(1)} s.`;
+}
+
+async function importWorld(event) {
+  event.preventDefault();
+  const form = $('import-form');
+  const file = form.file.files[0];
+  $('import-error').textContent = '';
+  $('import-summary').textContent = file ? `importing ${file.name} (${(file.size / 1e6).toFixed(1)} MB)...` : '';
+  if (!file) return;
+  $('import-start').disabled = true;
+  try {
+    const summary = await uploadWorld(file, form.name.value, form.unit.value, form.up.value);
+    $('import-summary').textContent = importSummary(summary);
+    await loadWorlds(summary.world);
+  } catch (e) {
+    $('import-summary').textContent = '';
+    $('import-error').textContent = e.message;
+  } finally {
+    $('import-start').disabled = false;
+  }
 }
 
 async function selectWorld(name) {
@@ -321,6 +350,11 @@ for (const b of document.querySelectorAll('nav button')) b.onclick = () => show(
 $('plan-world').onchange = (e) => selectWorld(e.target.value);
 $('plan-form').onchange = (e) => { if (e.target.name !== 'world') updatePlan(); };
 $('plan-form').onsubmit = startRun;
+$('import-form').onsubmit = importWorld;
+$('import-file').onchange = (e) => {
+  const f = e.target.files[0];
+  if (f && !$('import-name').value) $('import-name').value = f.name.replace(/\.[^.]*$/, '').toLowerCase().replace(/[^a-z0-9_-]/g, '-').slice(0, 40);
+};
 $('live-cancel').onclick = async () => {
   if (!state.selected) return;
   try { await api(`/api/runs/${encodeURIComponent(state.selected)}/cancel`, {method: 'POST'}); } catch (e) { alert(e.message); }

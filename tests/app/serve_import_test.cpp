@@ -1,0 +1,146 @@
+// CAD upload through the real server services, in process, with cpp-httplib's client: a model
+// becomes a listed, plannable world kept across a restart; refused models, taken names and bad
+// parameters get their status and reason and leave nothing behind.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "cad/cad_mesh.h"
+#include "geometry/world_geometry.h"
+#include "serve_services.h"
+#include "world/world_loader.h"
+
+// Last: <httplib.h> brings <resolv.h>, whose _res macro breaks Eigen's templates parsed after it.
+#include <httplib.h>
+
+namespace pipeslam {
+namespace {
+
+std::string ModelBytes(double scale) {
+  const World world = LoadWorldText(
+      "format: pipeslam-world/1\nname: b\nkind: pipes\ninner_diameter_m: 0.6\nbend_radius_m: 1.2\nnodes:\n"
+      "  - {id: A, type: opening, at: [0, 0, 0]}\n  - {id: K, type: bend, at: [8, 0, 0]}\n"
+      "  - {id: B, type: opening, at: [8, 6, 0]}\npipes:\n  - [A, K]\n  - [K, B]\n"
+      "routes:\n  - {name: main, via: [A, K, B]}\n", "bend");
+  TriangleMesh mesh = WorldGeometry::Build(world).mesh;
+  for (auto& v : mesh.vertices) v *= scale;
+  const auto file = std::filesystem::temp_directory_path() / ("pipeslam_serve_import_" + std::to_string(::getpid()) + ".stl");
+  WriteBinaryStl(mesh, file);
+  std::ifstream in(file, std::ios::binary);
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  std::filesystem::remove(file);
+  return bytes.str();
+}
+
+class ServeImport : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("pipeslam_serve_import_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    Start();
+  }
+  void TearDown() override {
+    Stop();
+    std::filesystem::remove_all(dir_);
+  }
+  void Start() {
+    ServerConfig config;
+    config.port = 0;
+    config.runs_dir = dir_ / "runs";
+    config.web_dir = dir_ / "ui";
+    std::filesystem::create_directories(config.web_dir);
+    std::ofstream(config.web_dir / "index.html") << "<!doctype html><title>ui</title>";
+    server_ = std::make_unique<WebServer>(config, MakeServerServices(dir_ / "worlds"));
+    const int port = server_->Bind();
+    thread_ = std::thread([this] { server_->Serve(); });
+    client_ = std::make_unique<httplib::Client>("127.0.0.1", port);
+    client_->set_read_timeout(60, 0);
+  }
+  void Stop() {
+    server_->Stop();
+    thread_.join();
+    server_.reset();
+  }
+  httplib::Result Upload(const std::string& query, const std::string& bytes) {
+    return client_->Post(("/api/worlds?" + query).c_str(), bytes, "application/octet-stream");
+  }
+  std::vector<std::string> Leftovers() {
+    std::vector<std::string> hidden;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(dir_ / "worlds", ec)) {
+      if (e.path().filename().string().front() == '.') hidden.push_back(e.path().filename().string());
+    }
+    return hidden;
+  }
+
+  std::filesystem::path dir_;
+  std::unique_ptr<WebServer> server_;
+  std::thread thread_;
+  std::unique_ptr<httplib::Client> client_;
+};
+
+TEST_F(ServeImport, UploadedModelBecomesAPlannableWorldKeptAcrossARestart) {
+  const auto r = Upload("name=bend-cad&filename=Bend.STL", ModelBytes(1.0));
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const auto summary = nlohmann::json::parse(r->body);
+  EXPECT_EQ(summary["world"], "bend-cad");
+  EXPECT_EQ(summary["file"], "Bend.STL");
+  EXPECT_EQ(summary["openings"], 2);
+  EXPECT_EQ(summary["bends"], 1);
+  EXPECT_NEAR(summary["centreline_length_m"].get<double>(), 14.0, 0.14);
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "worlds" / "bend-cad" / "bend-cad.stl"));
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "worlds" / "bend-cad" / "world.yaml"));
+
+  auto list = nlohmann::json::parse(client_->Get("/api/worlds")->body);
+  bool listed = false;
+  for (const auto& w : list) listed = listed || (w["name"] == "bend-cad" && w["imported"] == true);
+  EXPECT_TRUE(listed);
+  const auto world = client_->Get("/api/worlds/bend-cad");
+  ASSERT_EQ(world->status, 200) << world->body;
+  const auto plan = client_->Post("/api/plan", R"({"world": "bend-cad", "seed": 2})", "application/json");
+  ASSERT_EQ(plan->status, 200) << plan->body;
+  EXPECT_NEAR(nlohmann::json::parse(plan->body)["length_m"].get<double>(), 14.0, 1.0);
+
+  // The name is taken now, by an upload and by a built-in world.
+  EXPECT_EQ(Upload("name=bend-cad&filename=b.stl", ModelBytes(1.0))->status, 409);
+  EXPECT_EQ(Upload("name=kunming&filename=b.stl", ModelBytes(1.0))->status, 409);
+
+  Stop();
+  Start();
+  EXPECT_EQ(client_->Get("/api/worlds/bend-cad")->status, 200);
+  EXPECT_TRUE(Leftovers().empty());
+}
+
+TEST_F(ServeImport, RefusalsNameTheProblemAndLeaveNothing) {
+  // Narrower than the robots.
+  auto r = Upload("name=small&filename=small.stl", ModelBytes(0.35));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_NE(r->body.find("small.stl: the pipe is"), std::string::npos) << r->body;
+  EXPECT_NE(r->body.find("the robots need 0.25 m"), std::string::npos) << r->body;
+  // Not a mesh at all.
+  r = Upload("name=junk&filename=junk.obj", std::string("\x01\x02 binary junk \xff\xfe\x80", 17));
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_NE(r->body.find("junk.obj: "), std::string::npos) << r->body;
+  // Bad parameters.
+  EXPECT_EQ(Upload("name=../up&filename=a.stl", "x")->status, 400);
+  EXPECT_EQ(Upload("name=ok&filename=a.exe", "x")->status, 400);
+  EXPECT_EQ(Upload("name=ok&filename=a.stl&unit=furlong", "x")->status, 400);
+  EXPECT_EQ(Upload("name=ok&filename=a.stl&colour=red", "x")->status, 400);
+  EXPECT_EQ(Upload("name=ok", "x")->status, 400);
+  EXPECT_EQ(Upload("name=ok&filename=a.stl", "")->status, 400);
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "worlds" / "small"));
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "worlds" / "junk"));
+  EXPECT_TRUE(Leftovers().empty());
+  // The JSON routes keep their 1 MB limit.
+  EXPECT_EQ(client_->Post("/api/plan", std::string(2 << 20, ' '), "application/json")->status, 413);
+}
+
+}  // namespace
+}  // namespace pipeslam
