@@ -28,8 +28,12 @@ UltrasonicResult UltrasonicSensor::Measure(double stamp_s, const Pose3& world_T_
       centre + along * axis + robot_.body_radius_m * across.normalized();
   const Eigen::Vector3d to_echo = echo_point - source;
   r.true_range_m = to_echo.norm();
+  // The body answers when any of it is inside the cone: the angle to its axis less the angle
+  // its radius subtends (close up a small aiming error still finds it).
+  const Eigen::Vector3d to_axis = centre + along * axis - source;
+  const double subtended = std::asin(std::min(1.0, robot_.body_radius_m / std::max(to_axis.norm(), 1e-6)));
   r.follower_in_cone =
-      std::acos(std::clamp(to_echo.normalized().dot(beam), -1.0, 1.0)) <=
+      std::acos(std::clamp(to_axis.normalized().dot(beam), -1.0, 1.0)) - subtended <=
       settings_.cone_half_angle_deg * M_PI / 180.0;
   r.line_of_sight = !caster.Blocked(source, echo_point);
 

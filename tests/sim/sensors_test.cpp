@@ -157,6 +157,22 @@ TEST(UltrasonicSensor, OutsideTheConeTheWallAnswers) {
   EXPECT_LT(r.reading->range_m, 1.2);
 }
 
+TEST(UltrasonicSensor, CloseUpTheBodyAnswersAnAimOffByMoreThanTheCone) {
+  const WorldGeometry g = WorldGeometry::Build(Straight());
+  UltrasonicSettings s;
+  s.dropout_probability = s.outlier_probability = 0.0;
+  UltrasonicSensor sensor(s, RobotCalibration{}, RandomStream(7, "us"));
+  // Aimed 20 deg off (twice the 10 deg half-angle): at 0.3 m the 0.075 m body subtends 14 deg
+  // and part of it is inside the cone; at 2 m it subtends 2 deg and the beam misses it.
+  const double pan = 20.0 * M_PI / 180.0;
+  const UltrasonicResult near = sensor.Measure(0.0, OnFloor(g, 12.0), pan, OnFloor(g, 11.7), *g.caster);
+  EXPECT_TRUE(near.follower_in_cone);
+  EXPECT_EQ(near.source, EchoSource::kFollower);
+  const UltrasonicResult far = sensor.Measure(0.0, OnFloor(g, 12.0), pan, OnFloor(g, 10.0), *g.caster);
+  EXPECT_FALSE(far.follower_in_cone);
+  EXPECT_NE(far.source, EchoSource::kFollower);
+}
+
 TEST(GpsReceiver, FixesOnlyNearOpeningsWithTheirSigma) {
   const WorldGeometry g = WorldGeometry::Build(Straight());
   GpsSettings s;

@@ -76,6 +76,26 @@ TEST(Simulator, SimplePipeCreepKeepsDistanceAndLineOfSight) {
   }
 }
 
+// pipes22.stl's network (../shared/cad): a U of 2, 4 and 5 m straights of 0.4 m pipe joined by
+// two 1 m bends, where D_max falls to D_min. The Leader used to aim the pan head at where its
+// tracked distance put the Follower; a wall echo then confirmed the wrong distance and the
+// Follower crept into the Leader (seeds 1, 3, 4). The body now answers when part of it is
+// inside the cone, so close up the beam finds it again.
+TEST(Simulator, NarrowPipeTightBendsEverySeedCompletes) {
+  const auto file = std::filesystem::temp_directory_path() / "pipeslam_narrow_u.yaml";
+  std::ofstream(file) << "format: pipeslam-world/1\nname: narrow-u\nkind: pipes\ninner_diameter_m: 0.4\n"
+                         "bend_radius_m: 1.0\nnodes:\n  - {id: A, type: opening, at: [0, 0, 0]}\n"
+                         "  - {id: K1, type: bend, at: [5, 0, 0]}\n  - {id: K2, type: bend, at: [5, -4, 0]}\n"
+                         "  - {id: B, type: opening, at: [3, -4, 0]}\npipes:\n  - [A, K1]\n  - [K1, K2]\n"
+                         "  - [K2, B]\nroutes:\n  - {name: main, via: [A, K1, K2, B]}\n";
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    const Mission m = RunWorld(file.string(), MissionKind::kCooperative, false, seed);
+    EXPECT_EQ(m.run.stats.status, "completed") << "seed " << seed;
+    EXPECT_GT(m.run.stats.min_separation_m, m.world.mission.d_min_m - 0.1) << "seed " << seed;
+  }
+  std::filesystem::remove(file);
+}
+
 TEST(Simulator, KunmingWholeRouteInsideThePipe) {
   const Mission m = RunWorld("kunming", MissionKind::kCooperative, false);
   const SimulationStats& s = m.run.stats;
