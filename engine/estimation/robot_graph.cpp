@@ -193,7 +193,7 @@ void RobotGraph::UpdateMarginal(int k) {
   marginal_.sqrt_information = llt.matrixL().transpose();
 }
 
-SolveReport RobotGraph::SolveAll() { return Solve(0, settings_.max_iterations_full); }
+SolveReport RobotGraph::SolveAll() { return Solve(0, settings_.max_iterations_full, true); }
 
 int RobotGraph::KeyframeAtOrBefore(double stamp_s) const {
   const auto it = std::upper_bound(keyframes_.begin(), keyframes_.end(), stamp_s,
@@ -256,17 +256,24 @@ namespace {
 
 // Solves, checks the summary, and puts back the previous estimate if the solve failed.
 // graphs: the keyframe lists and the first index the problem may change.
+struct SolveLimits {
+  int max_iterations = 4;
+  double function_tolerance = 1e-6;  // Ceres' default
+  int threads = 1;
+};
+
 SolveReport SolveChecked(ceres::Problem& problem,
                          const std::vector<std::pair<std::vector<Keyframe>*, int>>& graphs,
-                         int max_iterations, std::chrono::steady_clock::time_point start) {
+                         const SolveLimits& limits, std::chrono::steady_clock::time_point start) {
   SolveReport report;
   std::vector<std::vector<Keyframe>> before;
   for (const auto& [g, first] : graphs) before.emplace_back(g->begin() + first, g->end());
   ceres::Solver::Options options;
-  options.max_num_iterations = max_iterations;
+  options.max_num_iterations = limits.max_iterations;
+  options.function_tolerance = limits.function_tolerance;
   options.linear_solver_type = problem.NumParameterBlocks() > 100 ? ceres::SPARSE_NORMAL_CHOLESKY
                                                                   : ceres::DENSE_NORMAL_CHOLESKY;
-  options.num_threads = 1;
+  options.num_threads = limits.threads;
   options.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
@@ -299,7 +306,7 @@ SolveReport SolveChecked(ceres::Problem& problem,
 
 }  // namespace
 
-SolveReport RobotGraph::Solve(int first, int max_iterations) {
+SolveReport RobotGraph::Solve(int first, int max_iterations, bool full) {
   const auto start = std::chrono::steady_clock::now();
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -307,7 +314,13 @@ SolveReport RobotGraph::Solve(int first, int max_iterations) {
   std::unique_ptr<ceres::Manifold> manifold(NewPoseManifold());
   SolveReport report;
   if (!AddToProblem(problem, first, manifold.get(), true, &report)) return report;
-  report = SolveChecked(problem, {{&keyframes_, first}}, max_iterations, start);
+  SolveLimits limits;
+  limits.max_iterations = max_iterations;
+  if (full) {
+    limits.function_tolerance = settings_.full_function_tolerance;
+    limits.threads = settings_.full_threads;
+  }
+  report = SolveChecked(problem, {{&keyframes_, first}}, limits, start);
   if (first == 0 && report.usable) ReanchorMarginal();
   return report;
 }
@@ -344,8 +357,11 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
                                r.obs.this_is_leader ? other : self);
     }
   }
-  report = SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}},
-                        leader.settings_.max_iterations_full, start);
+  SolveLimits limits;
+  limits.max_iterations = leader.settings_.max_iterations_full;
+  limits.function_tolerance = leader.settings_.full_function_tolerance;
+  limits.threads = leader.settings_.full_threads;
+  report = SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}}, limits, start);
   if (report.usable) {
     leader.ReanchorMarginal();
     follower.ReanchorMarginal();

@@ -43,6 +43,11 @@ struct GraphSettings {
   int window_keyframes = 10;
   int max_iterations_window = 4;
   int max_iterations_full = 50;
+  // Full smoothing stops when an iteration lowers the cost by less than this share: on kunming
+  // the cost falls 1700x in the first iteration and 2 % over iterations 12-50, which move the
+  // Leader's APE by 0.1 % (36.90 m after 15, 36.87 m after 50) for 70 s more.
+  double full_function_tolerance = 1e-3;
+  int full_threads = 2;  // Jacobians in parallel (the linear solve is CHOLMOD's, one thread)
 };
 
 struct Keyframe {
@@ -115,7 +120,7 @@ class RobotGraph {
     GpsFix fix;
     Eigen::Vector3d lever;
   };
-  SolveReport Solve(int first, int max_iterations);
+  SolveReport Solve(int first, int max_iterations, bool full = false);
   // The prior that marginalising keyframes < k leaves on keyframe k (see marginal_prior_factor.h),
   // from the prior on k - 1 and the factors at k - 1.
   void UpdateMarginal(int k);
