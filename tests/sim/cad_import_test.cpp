@@ -9,6 +9,7 @@
 #include <optional>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "cad/cad_mesh.h"
 #include "cad/network_extraction.h"
@@ -99,7 +100,8 @@ TEST_P(CadImport, ExtractsTheNetworkItWasMadeFrom) {
 INSTANTIATE_TEST_SUITE_P(Networks, CadImport, ::testing::Combine(::testing::Range(0, 4), ::testing::Range(0, 3)));
 
 // The same network from every format the importer promises (assimp reads all but binary
-// STL), each in its own convention: STL and PLY z-up, OBJ and glTF y-up.
+// STL), each in its own convention: STL and PLY z-up, OBJ and glTF y-up; the glTF in two
+// meshes under two translated nodes.
 std::string Base64(const std::string& bytes) {
   static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;
@@ -148,29 +150,47 @@ void WriteFormat(const TriangleMesh& mesh, const std::filesystem::path& path) {
     }
     for (const auto& t : mesh.triangles) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
   } else if (ext == ".gltf") {
-    std::string positions, indices;
-    Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
-    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
-      const Eigen::Vector3f p = at(static_cast<int>(i)).cast<float>();
-      lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-      positions.append(reinterpret_cast<const char*>(p.data()), 12);
-    }
-    for (const auto& t : mesh.triangles) {
-      for (int k = 0; k < 3; ++k) {
-        const std::uint32_t v = static_cast<std::uint32_t>(t[k]);
-        indices.append(reinterpret_cast<const char*>(&v), 4);
+    // Two meshes in two nodes, each node translated: the triangles split in halves, each half's
+    // vertices stored relative to its node, so only a reader that applies the node transforms
+    // puts the pipe back where it was.
+    const Eigen::Vector3f offsets[2] = {{1.5f, 0.25f, 2.0f}, {-3.0f, 1.0f, 0.5f}};  // glTF axes
+    std::string bytes, views, accessors, meshes, nodes;
+    const std::size_t half = mesh.triangles.size() / 2;
+    for (int part = 0; part < 2; ++part) {
+      const std::size_t pos_offset = bytes.size();
+      Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
+      for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+        const Eigen::Vector3f p = at(static_cast<int>(i)).cast<float>() - offsets[part];
+        lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+        bytes.append(reinterpret_cast<const char*>(p.data()), 12);
       }
-    }
-    out << R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],)"
-        << R"("meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],)"
-        << R"("buffers":[{"byteLength":)" << positions.size() + indices.size()
-        << R"(,"uri":"data:application/octet-stream;base64,)" << Base64(positions + indices) << R"("}],)"
-        << R"("bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":)" << positions.size()
-        << R"(},{"buffer":0,"byteOffset":)" << positions.size() << R"(,"byteLength":)" << indices.size() << "}],"
-        << R"("accessors":[{"bufferView":0,"componentType":5126,"count":)" << mesh.vertices.size()
+      const std::size_t idx_offset = bytes.size();
+      const std::size_t t0 = part == 0 ? 0 : half, t1 = part == 0 ? half : mesh.triangles.size();
+      for (std::size_t t = t0; t < t1; ++t) {
+        for (int k = 0; k < 3; ++k) {
+          const std::uint32_t v = static_cast<std::uint32_t>(mesh.triangles[t][k]);
+          bytes.append(reinterpret_cast<const char*>(&v), 4);
+        }
+      }
+      std::ostringstream v, a, m, n;
+      v << (part ? "," : "") << R"({"buffer":0,"byteOffset":)" << pos_offset << R"(,"byteLength":)" << idx_offset - pos_offset
+        << R"(},{"buffer":0,"byteOffset":)" << idx_offset << R"(,"byteLength":)" << bytes.size() - idx_offset << "}";
+      a.precision(9);
+      a << (part ? "," : "") << R"({"bufferView":)" << 2 * part << R"(,"componentType":5126,"count":)" << mesh.vertices.size()
         << R"(,"type":"VEC3","min":[)" << lo.x() << "," << lo.y() << "," << lo.z() << "],\"max\":[" << hi.x() << ","
-        << hi.y() << "," << hi.z() << "]},"
-        << R"({"bufferView":1,"componentType":5125,"count":)" << 3 * mesh.triangles.size() << R"(,"type":"SCALAR"}]})";
+        << hi.y() << "," << hi.z() << "]}," << R"({"bufferView":)" << 2 * part + 1 << R"(,"componentType":5125,"count":)"
+        << 3 * (t1 - t0) << R"(,"type":"SCALAR"})";
+      m << (part ? "," : "") << R"({"primitives":[{"attributes":{"POSITION":)" << 2 * part << R"(},"indices":)" << 2 * part + 1 << "}]}";
+      n.precision(9);
+      n << (part ? "," : "") << R"({"mesh":)" << part << R"(,"translation":[)" << offsets[part].x() << "," << offsets[part].y()
+        << "," << offsets[part].z() << "]}";
+      views += v.str(), accessors += a.str(), meshes += m.str(), nodes += n.str();
+    }
+    out << R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0,1]}],"nodes":[)" << nodes << "],"
+        << R"("meshes":[)" << meshes << "],"
+        << R"("buffers":[{"byteLength":)" << bytes.size() << R"(,"uri":"data:application/octet-stream;base64,)"
+        << Base64(bytes) << R"("}],)"
+        << R"("bufferViews":[)" << views << "]," << R"("accessors":[)" << accessors << "]}";
   }
 }
 
