@@ -49,61 +49,69 @@ struct Grid {
   std::size_t Index(int x, int y, int z) const { return (static_cast<std::size_t>(z) * ny + y) * nx + x; }
   bool Inside(int x, int y, int z) const { return x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz; }
   Eigen::Vector3d Centre(int x, int y, int z) const { return origin + h * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5); }
+  std::array<int, 3> Cell(std::size_t i) const {
+    return {static_cast<int>(i % static_cast<std::size_t>(nx)), static_cast<int>((i / static_cast<std::size_t>(nx)) % static_cast<std::size_t>(ny)),
+            static_cast<int>(i / (static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny)))};
+  }
+  Eigen::Vector3d Centre(std::size_t i) const {
+    const auto [x, y, z] = Cell(i);
+    return Centre(x, y, z);
+  }
 };
+
+// Labels with `id` the cells of a 3x3x3 neighbourhood reachable from `start` by `steps`
+// through cells `open` accepts (never the centre, cell 13).
+template <typename Open>
+void FillNeighbourhood(int start, const std::vector<std::array<int, 3>>& steps, Open open, std::array<int, 27>& label,
+                       int id) {
+  std::vector<int> stack = {start};
+  label[static_cast<std::size_t>(start)] = id;
+  while (!stack.empty()) {
+    const int c = stack.back();
+    stack.pop_back();
+    const int cx = c % 3 - 1, cy = (c / 3) % 3 - 1, cz = c / 9 - 1;
+    for (const auto& st : steps) {
+      const int x = cx + st[0], y = cy + st[1], z = cz + st[2];
+      if (std::abs(x) > 1 || std::abs(y) > 1 || std::abs(z) > 1) continue;
+      const int j = (z + 1) * 9 + (y + 1) * 3 + (x + 1);
+      if (j == 13 || label[static_cast<std::size_t>(j)] || !open(x, y, z, j)) continue;
+      label[static_cast<std::size_t>(j)] = id;
+      stack.push_back(j);
+    }
+  }
+}
 
 // Simple-point test on the 3x3x3 neighbourhood (foreground 26-connected, background
 // 6-connected): removing the centre changes no topology.
 bool IsSimple(const std::array<bool, 27>& n) {
-  auto at = [](int x, int y, int z) { return (z + 1) * 9 + (y + 1) * 3 + (x + 1); };
+  static const std::vector<std::array<int, 3>> all26 = [] {
+    std::vector<std::array<int, 3>> v;
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (dx || dy || dz) v.push_back({dx, dy, dz});
+    return v;
+  }();
+  static const std::vector<std::array<int, 3>> six = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
   // Foreground components in N26 without the centre.
   std::array<int, 27> label{};
   int components = 0;
   for (int i = 0; i < 27; ++i) {
-    if (i == 13 || !n[i] || label[i]) continue;
+    if (i == 13 || !n[static_cast<std::size_t>(i)] || label[static_cast<std::size_t>(i)]) continue;
     if (++components > 1) return false;
-    std::vector<int> stack = {i};
-    label[i] = components;
-    while (!stack.empty()) {
-      const int c = stack.back();
-      stack.pop_back();
-      const int cx = c % 3 - 1, cy = (c / 3) % 3 - 1, cz = c / 9 - 1;
-      for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int x = cx + dx, y = cy + dy, z = cz + dz;
-            if (std::abs(x) > 1 || std::abs(y) > 1 || std::abs(z) > 1) continue;
-            const int j = at(x, y, z);
-            if (j == 13 || !n[j] || label[j]) continue;
-            label[j] = components;
-            stack.push_back(j);
-          }
-    }
+    FillNeighbourhood(i, all26, [&](int, int, int, int j) { return n[static_cast<std::size_t>(j)]; }, label, components);
   }
   if (components != 1) return false;
   // Background components in N18, 6-connected, that touch the centre's 6-neighbours.
-  auto in18 = [](int x, int y, int z) { return std::abs(x) + std::abs(y) + std::abs(z) <= 2; };
   std::array<int, 27> bl{};
   int background = 0;
-  const int six[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  for (const auto& s : six) {
-    const int i = at(s[0], s[1], s[2]);
-    if (n[i] || bl[i]) continue;
+  for (const auto& st : six) {
+    const int i = (st[2] + 1) * 9 + (st[1] + 1) * 3 + (st[0] + 1);
+    if (n[static_cast<std::size_t>(i)] || bl[static_cast<std::size_t>(i)]) continue;
     if (++background > 1) return false;
-    std::vector<int> stack = {i};
-    bl[i] = background;
-    while (!stack.empty()) {
-      const int c = stack.back();
-      stack.pop_back();
-      const int cx = c % 3 - 1, cy = (c / 3) % 3 - 1, cz = c / 9 - 1;
-      for (const auto& t : six) {
-        const int x = cx + t[0], y = cy + t[1], z = cz + t[2];
-        if (std::abs(x) > 1 || std::abs(y) > 1 || std::abs(z) > 1 || !in18(x, y, z)) continue;
-        const int j = at(x, y, z);
-        if (j == 13 || n[j] || bl[j]) continue;
-        bl[j] = background;
-        stack.push_back(j);
-      }
-    }
+    FillNeighbourhood(i, six, [&](int x, int y, int z, int j) {
+      return std::abs(x) + std::abs(y) + std::abs(z) <= 2 && !n[static_cast<std::size_t>(j)];
+    }, bl, background);
   }
   return background == 1;
 }
@@ -347,35 +355,31 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
   for (const auto& v : mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
   const double extent = (hi - lo).norm();
 
-  // 1. Bore size: across the bore along the normals (or against them if the mesh is wound
-  // the other way).
-  std::vector<double> area(mesh.triangles.size());
-  std::vector<Eigen::Vector3d> normal(mesh.triangles.size());
-  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
-    const auto& t = mesh.triangles[i];
-    const Eigen::Vector3d n = (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
-    area[i] = 0.5 * n.norm();
-    normal[i] = n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
-  }
   // Two-sided surfaces (SketchUp and other exporters write every face twice, once per side):
   // either copy may be the one a ray meets, so such a face tells no inside from outside.
-  const std::vector<bool> two_sided = TwoSidedTriangles(mesh, 1e-6 * std::max(1.0, extent));
+  const double weld_m = 1e-6 * std::max(1.0, extent);  // corners closer than this are one
+  const std::vector<bool> two_sided = TwoSidedTriangles(mesh, weld_m);
   out.two_sided_triangles = static_cast<std::size_t>(std::count(two_sided.begin(), two_sided.end(), true));
   // One ray caster over the mesh with its open ends capped (caps face both ways): the bore
   // test sees the caps, everything else sees the wall only.
   TriangleMesh capped = mesh;
   std::vector<bool> capped_two_sided = two_sided;
-  const Caps open_ends = CapOpenEnds(mesh, two_sided, 1e-6 * std::max(1.0, extent));
+  const Caps open_ends = CapOpenEnds(mesh, two_sided, weld_m);
   out.capped_ends_triangles = open_ends.mesh.triangles.size();
   capped.Append(open_ends.mesh);
   capped_two_sided.resize(capped.triangles.size(), true);
-  for (const auto& t : open_ends.mesh.triangles) {
-    const auto& v = open_ends.mesh.vertices;
-    const Eigen::Vector3d n = (v[static_cast<std::size_t>(t[1])] - v[static_cast<std::size_t>(t[0])]).cross(v[static_cast<std::size_t>(t[2])] - v[static_cast<std::size_t>(t[0])]);
-    normal.push_back(n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero());
+  std::vector<double> area(mesh.triangles.size());  // the wall's only: samples come from it
+  std::vector<Eigen::Vector3d> normal(capped.triangles.size());
+  for (std::size_t i = 0; i < capped.triangles.size(); ++i) {
+    const auto& t = capped.triangles[i];
+    const Eigen::Vector3d n = (capped.vertices[t[1]] - capped.vertices[t[0]]).cross(capped.vertices[t[2]] - capped.vertices[t[0]]);
+    if (i < area.size()) area[i] = 0.5 * n.norm();
+    normal[i] = n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
   }
   const RayCaster bore_caster(capped);
   const WallRays caster{bore_caster, mesh.triangles.size()};
+  // 1. Bore size: across the bore along the normals (or against them if the mesh is wound
+  // the other way).
   std::mt19937 rng(1);
   std::discrete_distribution<std::size_t> pick(area.begin(), area.end());
   std::vector<double> along, against;
@@ -545,7 +549,7 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
         }
     std::sort(border.begin(), border.end());
     for (const auto& [d, i] : border) {
-      const int x = static_cast<int>(i % g.nx), y = static_cast<int>((i / g.nx) % g.ny), z = static_cast<int>(i / (static_cast<std::size_t>(g.nx) * g.ny));
+      const auto [x, y, z] = g.Cell(i);
       const auto n = neighbourhood(x, y, z);
       const int count = static_cast<int>(std::count(n.begin(), n.end(), true)) - 1;
       if (count <= 1) continue;  // an end of the skeleton
@@ -559,7 +563,7 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
   std::map<std::size_t, std::vector<std::size_t>> adjacent;
   for (std::size_t i = 0; i < fg.size(); ++i) {
     if (!fg[i]) continue;
-    const int x = static_cast<int>(i % g.nx), y = static_cast<int>((i / g.nx) % g.ny), z = static_cast<int>(i / (static_cast<std::size_t>(g.nx) * g.ny));
+    const auto [x, y, z] = g.Cell(i);
     auto& list = adjacent[i];
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
@@ -571,9 +575,7 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
   }
   out.skeleton_cells = adjacent.size();
 
-  auto centre_of = [&](std::size_t i) {
-    return g.Centre(static_cast<int>(i % g.nx), static_cast<int>((i / g.nx) % g.ny), static_cast<int>(i / (static_cast<std::size_t>(g.nx) * g.ny)));
-  };
+  auto centre_of = [&](std::size_t i) { return g.Centre(i); };
   // Junction voxels (degree >= 3) in clusters; every other non-2 voxel is an end.
   std::map<std::size_t, int> node_of;
   std::vector<std::vector<std::size_t>> clusters;
@@ -781,7 +783,7 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       r.p = std::move(p);
       r.s = std::move(sections);
     }
-    if (r.p.size() < 2 || r.s.size() != r.p.size()) continue;
+    if (r.p.size() < 2) continue;
     refined.push_back(std::move(r));
   }
   if (refined.empty()) throw std::runtime_error("no centreline: no cross-section of the bore closes");
