@@ -96,13 +96,19 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
   out.unit_source = "format default (metres)";
   if (binary_stl) {
     // Our own reader for binary STL, the big models' format: assimp's takes 5 s and a
-    // gigabyte for 2 M triangles. Corners are welded where their coordinates are identical.
+    // gigabyte for 2 M triangles. Corners with identical coordinates (the same float bits) are
+    // one vertex.
     std::ifstream in(file, std::ios::binary);
     in.seekg(84);
     const std::size_t count = (bytes - 84) / 50;
-    std::unordered_map<std::uint64_t, std::vector<int>> buckets;
+    struct Bits {
+      std::size_t operator()(const std::array<std::uint32_t, 3>& b) const {
+        return (static_cast<std::size_t>(b[0]) * 0x9E3779B97F4A7C15ull) ^ (static_cast<std::size_t>(b[1]) * 0xC2B2AE3D27D4EB4Full) ^ b[2];
+      }
+    };
+    std::unordered_map<std::array<std::uint32_t, 3>, int, Bits> index_of;
     std::vector<std::array<float, 3>> corners;
-    buckets.reserve(count);
+    index_of.reserve(count);
     std::vector<char> block(50 * 4096);
     for (std::size_t done = 0; done < count;) {
       const std::size_t n = std::min<std::size_t>(4096, count - done);
@@ -111,23 +117,15 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
       for (std::size_t k = 0; k < n; ++k) {
         int index[3];
         for (int v = 0; v < 3; ++v) {
-          std::array<float, 3> c;
-          std::memcpy(c.data(), block.data() + 50 * k + 12 + 12 * v, 12);
-          std::uint32_t bits[3];
-          std::memcpy(bits, c.data(), 12);
-          const std::uint64_t h = (static_cast<std::uint64_t>(bits[0]) * 0x9E3779B97F4A7C15ull) ^
-                                  (static_cast<std::uint64_t>(bits[1]) * 0xC2B2AE3D27D4EB4Full) ^ bits[2];
-          auto& bucket = buckets[h];
-          int found = -1;
-          for (int id : bucket) {
-            if (corners[static_cast<std::size_t>(id)] == c) found = id;
-          }
-          if (found < 0) {
-            found = static_cast<int>(corners.size());
+          std::array<std::uint32_t, 3> bits;
+          std::memcpy(bits.data(), block.data() + 50 * k + 12 + 12 * v, 12);
+          const auto [it, fresh] = index_of.try_emplace(bits, static_cast<int>(corners.size()));
+          if (fresh) {
+            std::array<float, 3> c;
+            std::memcpy(c.data(), bits.data(), 12);
             corners.push_back(c);
-            bucket.push_back(found);
           }
-          index[v] = found;
+          index[v] = it->second;
         }
         if (index[0] != index[1] && index[1] != index[2] && index[0] != index[2]) faces.emplace_back(index[0], index[1], index[2]);
       }
