@@ -10,7 +10,7 @@
 #include <sys/resource.h>
 
 #include "cad/cad_mesh.h"
-#include "cad/network_extraction.h"
+#include "cad_world.h"
 #include "cli_args.h"
 #include "geometry/pipe_mesh.h"
 #include "commands.h"
@@ -205,7 +205,6 @@ int BenchRender(const CliArgs& cli) {
 // pass --triangles (default 1 000 000) is written as binary STL and imported, and the
 // extracted network is compared with the world's.
 int BenchImport(const CliArgs& cli) {
-  auto seconds = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
   std::filesystem::path file;
   std::optional<World> truth;
   std::filesystem::path generated;
@@ -235,34 +234,27 @@ int BenchImport(const CliArgs& cli) {
     WriteBinaryStl(mesh, generated);
     file = generated;
   }
-  auto t = std::chrono::steady_clock::now();
-  CadMesh cad;
-  ExtractedNetwork net;
-  try {
-    cad = LoadCadMesh(file, {});
-  } catch (...) {
-    if (!generated.empty()) std::filesystem::remove(generated);
-    throw;
-  }
-  const double read_s = seconds(t);
+  // The generated model is removed however the import ends.
+  struct RemoveOnExit {
+    std::filesystem::path path;
+    ~RemoveOnExit() {
+      std::error_code ec;
+      if (!path.empty()) std::filesystem::remove(path, ec);
+    }
+  } cleanup{generated};
+  // What `pipeslam import` does, timed by the import itself (reading, extraction).
+  const nlohmann::json summary = ImportCadWorld(file, {}, std::nullopt).summary;
+  const double read_s = summary["read_s"].get<double>(), extract_s = summary["extract_s"].get<double>();
   const auto bytes = std::filesystem::file_size(file);
-  if (!generated.empty()) std::filesystem::remove(generated);
-  t = std::chrono::steady_clock::now();
-  try {
-    net = ExtractPipeNetwork(cad.mesh);
-  } catch (const std::runtime_error& e) {
-    throw std::runtime_error(file.string() + ": " + e.what());
-  }
-  const double extract_s = seconds(t);
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   std::map<std::string, int> found, expected;
-  for (const auto& n : net.nodes) ++found[n.type];
+  for (const auto& n : summary["nodes"]) ++found[n["type"].get<std::string>()];
   nlohmann::json report = {{"file", generated.empty() ? file.string() : "generated simple-pipe mesh"},
-                           {"triangles", cad.mesh.triangles.size()}, {"file_mb", bytes / 1e6},
+                           {"triangles", summary["triangles"]}, {"file_mb", bytes / 1e6},
                            {"read_s", read_s}, {"extract_s", extract_s}, {"total_s", read_s + extract_s},
-                           {"peak_rss_mb", usage.ru_maxrss / 1024.0}, {"bore_cells", net.bore_cells},
-                           {"centreline_length_m", net.centreline_length_m}, {"found", found}};
+                           {"peak_rss_mb", usage.ru_maxrss / 1024.0}, {"bore_cells", summary["bore_cells"]},
+                           {"centreline_length_m", summary["centreline_length_m"]}, {"found", found}};
   if (truth) {
     for (const auto& n : truth->network.nodes) ++expected[NodeTypeName(n.type)];
     double length = 0.0;
@@ -275,7 +267,7 @@ int BenchImport(const CliArgs& cli) {
   if (cli.Flag("json")) {
     std::cout << report.dump(2) << "\n";
   } else {
-    std::printf("%s: %zu triangles (%.1f MB)\n", report["file"].get<std::string>().c_str(), cad.mesh.triangles.size(), bytes / 1e6);
+    std::printf("%s: %zu triangles (%.1f MB)\n", report["file"].get<std::string>().c_str(), summary["triangles"].get<std::size_t>(), bytes / 1e6);
     std::printf("read %.2f s + extraction %.2f s = %.2f s (target 30 s for 1 M triangles); peak RSS %.0f MB\n", read_s,
                 extract_s, read_s + extract_s, usage.ru_maxrss / 1024.0);
     auto counts = [](const std::map<std::string, int>& m) {
@@ -283,7 +275,7 @@ int BenchImport(const CliArgs& cli) {
       for (const auto& [k, v] : m) s += (s.empty() ? "" : ", ") + std::to_string(v) + " " + k;
       return s;
     };
-    std::printf("found: %s; centreline %.2f m\n", counts(found).c_str(), net.centreline_length_m);
+    std::printf("found: %s; centreline %.2f m\n", counts(found).c_str(), summary["centreline_length_m"].get<double>());
     if (truth) std::printf("world: %s; centreline %.2f m\n", counts(expected).c_str(), report["expected_length_m"].get<double>());
   }
   return 0;

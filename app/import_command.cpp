@@ -196,9 +196,8 @@ int ImportCommand(const std::vector<std::string>& args) {
     if (!options.metres_per_unit) cli.Fail("--unit '" + *unit + "': expected m, mm, cm, inch or ft");
   }
   if (const auto up = cli.Value("up")) {
-    if (*up == "z") options.up = UpAxis::kZ;
-    else if (*up == "y") options.up = UpAxis::kY;
-    else cli.Fail("--up '" + *up + "': expected z or y");
+    options.up = ParseUpAxis(*up);
+    if (!options.up) cli.Fail("--up '" + *up + "': expected z or y");
   }
   const std::string file = cli.Positional()[0];
   std::optional<WorldTarget> target;

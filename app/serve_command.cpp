@@ -7,7 +7,6 @@
 
 #include <atomic>
 #include <fstream>
-#include <regex>
 #include <set>
 #include <unistd.h>
 
@@ -35,15 +34,11 @@ nlohmann::json Position(const StampedPose& p) {
 
 // Worlds by name only, built in or imported into the worlds folder: a request never names a
 // file on the server.
-bool ImportedName(const std::string& name) {
-  static const std::regex pattern("[a-z0-9][a-z0-9_-]{0,39}");
-  return std::regex_match(name, pattern);
-}
 
 std::optional<World> KnownWorld(const std::filesystem::path& worlds_dir, const std::string& name) {
   const auto names = BuiltinWorldNames();
   if (std::find(names.begin(), names.end(), name) != names.end()) return LoadWorld(name);
-  if (!ImportedName(name)) return std::nullopt;
+  if (!IsWorldName(name)) return std::nullopt;
   const auto file = worlds_dir / name / "world.yaml";
   if (!std::filesystem::is_regular_file(file)) return std::nullopt;
   return LoadWorld(file.string());
@@ -54,7 +49,7 @@ std::vector<std::string> ImportedWorldNames(const std::filesystem::path& worlds_
   std::error_code ec;
   for (const auto& entry : std::filesystem::directory_iterator(worlds_dir, ec)) {
     const std::string name = entry.path().filename().string();
-    if (ImportedName(name) && std::filesystem::is_regular_file(entry.path() / "world.yaml")) names.push_back(name);
+    if (IsWorldName(name) && std::filesystem::is_regular_file(entry.path() / "world.yaml")) names.push_back(name);
   }
   std::sort(names.begin(), names.end());
   return names;
@@ -76,9 +71,14 @@ nlohmann::json ImportUploadedWorld(const std::filesystem::path& worlds_dir, cons
     throw std::invalid_argument("filename: '" + upload.filename + "' is not a model pipeslam reads (.stl, .obj, .dae, .gltf, .glb, .ply, .fbx)");
   }
   CadImportOptions options;
-  if (!upload.unit.empty()) options.metres_per_unit = ParseUnit(upload.unit);
-  if (upload.up == "z") options.up = UpAxis::kZ;
-  if (upload.up == "y") options.up = UpAxis::kY;
+  if (!upload.unit.empty()) {
+    options.metres_per_unit = ParseUnit(upload.unit);
+    if (!options.metres_per_unit) throw std::invalid_argument("unit: '" + upload.unit + "' is not m, mm, cm, inch or ft");
+  }
+  if (!upload.up.empty()) {
+    options.up = ParseUpAxis(upload.up);
+    if (!options.up) throw std::invalid_argument("up: '" + upload.up + "' is not z or y");
+  }
   std::filesystem::create_directories(worlds_dir);
   static std::atomic<unsigned> counter{0};
   const auto staging = worlds_dir / (".upload-" + upload.name + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));

@@ -137,6 +137,11 @@ nlohmann::json ValidateRunRequest(const std::string& body) {
 
 }  // namespace
 
+bool IsWorldName(const std::string& name) {
+  static const std::regex pattern("[a-z0-9][a-z0-9_-]{0,39}");
+  return std::regex_match(name, pattern);
+}
+
 bool IsLoopback(const std::string& host) {
   return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
 }
@@ -229,15 +234,10 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     upload.unit = req.get_param_value("unit");
     upload.up = req.get_param_value("up");
     upload.bytes = &req.body;
-    static const std::regex name_pattern("[a-z0-9][a-z0-9_-]{0,39}");
-    if (!std::regex_match(upload.name, name_pattern)) {
+    if (!IsWorldName(upload.name)) {
       throw std::invalid_argument("name: '" + upload.name + "' must be 1 to 40 of a-z, 0-9, '_' and '-', starting with a letter or digit");
     }
     if (upload.filename.empty() || upload.filename.size() > 200) throw std::invalid_argument("filename: required (at most 200 characters)");
-    if (!upload.unit.empty() && upload.unit != "m" && upload.unit != "mm" && upload.unit != "cm" && upload.unit != "inch" && upload.unit != "ft") {
-      throw std::invalid_argument("unit: '" + upload.unit + "' is not m, mm, cm, inch or ft");
-    }
-    if (!upload.up.empty() && upload.up != "z" && upload.up != "y") throw std::invalid_argument("up: '" + upload.up + "' is not z or y");
     const nlohmann::json summary = svc.import_world(upload);
     res.set_header("Location", "/api/worlds/" + upload.name);
     Reply(res, 201, summary);

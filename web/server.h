@@ -40,8 +40,8 @@ struct HttpError : std::runtime_error {
 struct WorldUpload {
   std::string name;      // the new world's name: [a-z0-9][a-z0-9_-]{0,39}
   std::string filename;  // as the operator's disk named it
-  std::string unit;      // "" (the file's), m, mm, cm, inch, ft
-  std::string up;        // "" (the format's), z, y
+  std::string unit;      // "" (the file's), or a unit the importer knows (the service checks)
+  std::string up;        // "" (the format's), z or y (the service checks)
   const std::string* bytes = nullptr;
 };
 
@@ -86,5 +86,8 @@ class WebServer {
 };
 
 bool IsLoopback(const std::string& host);
+// A world name an upload may take and a request may name: 1 to 40 of a-z, 0-9, '_' and '-',
+// starting with a letter or digit (so it is also a safe folder name).
+bool IsWorldName(const std::string& name);
 
 }  // namespace pipeslam

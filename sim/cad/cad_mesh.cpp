@@ -27,6 +27,12 @@ std::optional<double> ParseUnit(const std::string& name) {
   return std::nullopt;
 }
 
+std::optional<UpAxis> ParseUpAxis(const std::string& name) {
+  if (name == "z") return UpAxis::kZ;
+  if (name == "y") return UpAxis::kY;
+  return std::nullopt;
+}
+
 CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& options) {
   const std::string where = file.string() + ": ";
   std::error_code ec;

@@ -36,5 +36,6 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
 void WriteBinaryStl(const TriangleMesh& mesh, const std::filesystem::path& file);
 
 std::optional<double> ParseUnit(const std::string& name);  // m, mm, cm, inch, in, ft
+std::optional<UpAxis> ParseUpAxis(const std::string& name);  // z, y
 
 }  // namespace pipeslam
