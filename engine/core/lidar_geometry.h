@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <vector>
 
 namespace pipeslam {
 
@@ -19,5 +20,18 @@ struct LidarIntrinsics {
 // Unit direction of (channel, column) in the sensor frame (axes as the body's: x forward,
 // z up; column 0 looks along x, columns turn counter-clockwise seen from above).
 Eigen::Vector3d LidarBeamDirection(const LidarIntrinsics& lidar, int channel, int column);
+
+// Every beam's direction at once, for projecting whole sweeps: LidarBeamDirection(lidar, ch, c)
+// is At(ch, c) (the trigonometry done per channel and per column, not per beam).
+class LidarBeamTable {
+ public:
+  explicit LidarBeamTable(const LidarIntrinsics& lidar);
+  Eigen::Vector3d At(int channel, int column) const {
+    return {cos_el_[channel] * cos_az_[column], cos_el_[channel] * sin_az_[column], sin_el_[channel]};
+  }
+
+ private:
+  std::vector<double> cos_el_, sin_el_, cos_az_, sin_az_;
+};
 
 }  // namespace pipeslam

@@ -4,30 +4,74 @@
 #include <stdexcept>
 
 namespace pipeslam {
+namespace {
+
+constexpr int kAxisBits = 21;  // +-2^20 voxels per axis (+-52 km at 5 cm)
+constexpr std::int64_t kAxisOffset = std::int64_t{1} << (kAxisBits - 1);
+constexpr std::uint64_t kAxisMask = (std::uint64_t{1} << kAxisBits) - 1;
+
+// A 64-bit finaliser (MurmurHash3's fmix64): neighbouring voxels land far apart.
+std::uint64_t Mix(std::uint64_t k) {
+  k ^= k >> 33;
+  k *= 0xff51afd7ed558ccdULL;
+  k ^= k >> 33;
+  k *= 0xc4ceb9fe1a85ec53ULL;
+  k ^= k >> 33;
+  return k;
+}
+
+}  // namespace
 
 VoxelMap::VoxelMap(double voxel_m) : voxel_m_(voxel_m) {
   if (!(voxel_m > 0.0)) throw std::invalid_argument("voxel size must be positive");
-}
-
-std::uint64_t VoxelMap::Key(const Eigen::Vector3f& p) const {
-  // 21 bits per axis, offset to be non-negative: +-2^20 voxels (+-52 km at 5 cm).
-  const auto axis = [&](float v) {
-    const auto i = static_cast<std::int64_t>(std::floor(v / voxel_m_)) + (1 << 20);
-    return static_cast<std::uint64_t>(i) & ((1u << 21) - 1);
-  };
-  return axis(p.x()) | (axis(p.y()) << 21) | (axis(p.z()) << 42);
+  slots_.resize(1024);
 }
 
 bool VoxelMap::Insert(const Eigen::Vector3f& p) {
-  Cell& c = cells_[Key(p)];
-  c.sum += p.cast<double>();
-  return ++c.count == 1;
+  std::int64_t cell[3];
+  std::uint64_t key = 0;
+  for (int a = 0; a < 3; ++a) {
+    cell[a] = static_cast<std::int64_t>(std::floor(p[a] / voxel_m_));
+    key |= (static_cast<std::uint64_t>(cell[a] + kAxisOffset) & kAxisMask) << (kAxisBits * a);
+  }
+  const std::size_t mask = slots_.size() - 1;
+  std::size_t i = Mix(key) & mask;
+  while (slots_[i].key != key && slots_[i].key != kEmpty) i = (i + 1) & mask;
+  Slot& s = slots_[i];
+  const bool opened = s.key == kEmpty;
+  if (opened) s.key = key;
+  for (int a = 0; a < 3; ++a) {
+    s.sum[a] += static_cast<float>(static_cast<double>(p[a]) - static_cast<double>(cell[a]) * voxel_m_);
+  }
+  ++s.count;
+  if (opened && ++size_ * 2 > slots_.size()) Grow();
+  return opened;
+}
+
+void VoxelMap::Grow() {
+  std::vector<Slot> old(slots_.size() * 2);
+  old.swap(slots_);
+  const std::size_t mask = slots_.size() - 1;
+  for (const Slot& s : old) {
+    if (s.key == kEmpty) continue;
+    std::size_t i = Mix(s.key) & mask;
+    while (slots_[i].key != kEmpty) i = (i + 1) & mask;
+    slots_[i] = s;
+  }
 }
 
 std::vector<Eigen::Vector3f> VoxelMap::Points() const {
   std::vector<Eigen::Vector3f> out;
-  out.reserve(cells_.size());
-  for (const auto& [key, c] : cells_) out.push_back((c.sum / c.count).cast<float>());
+  out.reserve(size_);
+  for (const Slot& s : slots_) {
+    if (s.key == kEmpty) continue;
+    Eigen::Vector3f centroid;
+    for (int a = 0; a < 3; ++a) {
+      const std::int64_t cell = static_cast<std::int64_t>((s.key >> (kAxisBits * a)) & kAxisMask) - kAxisOffset;
+      centroid[a] = static_cast<float>(static_cast<double>(cell) * voxel_m_ + s.sum[a] / s.count);
+    }
+    out.push_back(centroid);
+  }
   return out;
 }
 

@@ -1,10 +1,16 @@
 // A voxel-filtered point map: every point falls into a cubic voxel and each occupied voxel
 // keeps the centroid of its points. Insertion is O(1), so the map grows scan by scan.
+//
+// An open-addressing hash table (linear probing, power-of-two size, at most half full): a
+// kunming map holds ~9 million voxels and a sweep adds ~30 000 points, so the table's
+// footprint and its cache misses are what the map costs. Each slot keeps the voxel's key,
+// its point count and the sum of the points' offsets from the voxel's corner (in float: the
+// offsets are below one voxel, so the sum stays exact enough where world coordinates in
+// float would not be, kilometres from the origin).
 #pragma once
 
 #include <Eigen/Core>
 #include <cstdint>
-#include <unordered_map>
 #include <vector>
 
 namespace pipeslam {
@@ -15,17 +21,20 @@ class VoxelMap {
   // Adds a point; true if it opened a new voxel.
   bool Insert(const Eigen::Vector3f& p);
   std::vector<Eigen::Vector3f> Points() const;  // one centroid per voxel
-  std::size_t Size() const { return cells_.size(); }
+  std::size_t Size() const { return size_; }
   double VoxelSize() const { return voxel_m_; }
 
  private:
-  struct Cell {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  struct Slot {
+    std::uint64_t key = kEmpty;
+    float sum[3] = {0.0f, 0.0f, 0.0f};  // of the offsets from the voxel's corner
     std::uint32_t count = 0;
   };
-  std::uint64_t Key(const Eigen::Vector3f& p) const;
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // keys use 63 bits
+  void Grow();
   double voxel_m_;
-  std::unordered_map<std::uint64_t, Cell> cells_;
+  std::vector<Slot> slots_;
+  std::size_t size_ = 0;
 };
 
 }  // namespace pipeslam

@@ -2,9 +2,12 @@
 // quality metrics, the builder's increments and files (an empty map included).
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <random>
 
 #include "eval/map_quality.h"
 #include "mapping/map_builder.h"
@@ -32,6 +35,42 @@ TEST(VoxelMap, KeepsOneCentroidPerVoxel) {
   }
   EXPECT_TRUE(found);
   EXPECT_THROW(VoxelMap(0.0), std::invalid_argument);
+}
+
+// Through many table growths and kilometres from the origin, against a reference computed
+// in double with std::map: the same voxels and centroids (within float's own resolution there).
+TEST(VoxelMap, MatchesAReferenceFarFromTheOriginThroughGrowth) {
+  const double voxel = 0.05;
+  VoxelMap map(voxel);
+  std::map<std::array<long, 3>, std::pair<Eigen::Vector3d, int>> reference;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  long opened = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const Eigen::Vector3f p(2500.0f + u(rng), -3100.0f + u(rng), 12.0f + 0.2f * u(rng));
+    const std::array<long, 3> cell{static_cast<long>(std::floor(p.x() / voxel)),
+                                   static_cast<long>(std::floor(p.y() / voxel)),
+                                   static_cast<long>(std::floor(p.z() / voxel))};
+    auto& r = reference[cell];  // Eigen leaves a new vector uninitialised
+    if (r.second == 0) r.first.setZero();
+    const bool expect_new = r.second == 0;
+    r.first += p.cast<double>();
+    ++r.second;
+    EXPECT_EQ(map.Insert(p), expect_new);
+    opened += expect_new;
+  }
+  ASSERT_EQ(map.Size(), reference.size());
+  ASSERT_EQ(static_cast<long>(map.Size()), opened);
+  double worst = 0.0;
+  for (const auto& p : map.Points()) {
+    const std::array<long, 3> cell{static_cast<long>(std::floor(p.x() / voxel)),
+                                   static_cast<long>(std::floor(p.y() / voxel)),
+                                   static_cast<long>(std::floor(p.z() / voxel))};
+    const auto it = reference.find(cell);
+    ASSERT_NE(it, reference.end());
+    worst = std::max(worst, (p.cast<double>() - it->second.first / it->second.second).norm());
+  }
+  EXPECT_LT(worst, 1e-3);  // float spacing at 3 km is 0.24 mm
 }
 
 TEST(PoseInterpolation, LinearInPositionSlerpInRotationClampedOutside) {
