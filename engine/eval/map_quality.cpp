@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <thread>
 
 namespace pipeslam {
 namespace {
@@ -57,12 +58,12 @@ struct SurfaceDistance::Impl {
     const Eigen::Vector3i& t = q->self->triangles[args->primID];
     const auto& v = q->self->vertices;
     const double d2 = (ClosestOnTriangle(q->p, v[t[0]], v[t[1]], v[t[2]]) - q->p).squaredNorm();
-    if (d2 < q->best2) {
-      q->best2 = d2;
-      args->query->radius = static_cast<float>(std::sqrt(d2));
-      return true;  // the search radius shrank
-    }
-    return false;
+    if (d2 >= q->best2) return false;
+    q->best2 = d2;
+    const float d = static_cast<float>(std::sqrt(d2));
+    if (d >= args->query->radius) return false;  // beyond the sphere: only an upper bound
+    args->query->radius = d;
+    return true;  // the search radius shrank
   }
 };
 
@@ -104,15 +105,27 @@ SurfaceDistance::~SurfaceDistance() {
 
 double SurfaceDistance::Distance(const Eigen::Vector3d& p) const {
   Impl::Query q{impl_.get(), p - impl_->offset};
-  RTCPointQuery query;
-  query.x = static_cast<float>(q.p.x());
-  query.y = static_cast<float>(q.p.y());
-  query.z = static_cast<float>(q.p.z());
-  query.time = 0.0f;
-  query.radius = std::numeric_limits<float>::infinity();
-  RTCPointQueryContext context;
-  rtcInitPointQueryContext(&context);
-  rtcPointQuery(impl_->scene, &query, &context, &Impl::Callback, &q);
+  // Embree visits every BVH node that overlaps the search sphere, in no particular order, so an
+  // unbounded query from a point far off the surface tests many triangles before the radius
+  // shrinks. Start small and widen: a distance found within the radius is the nearest.
+  float radius = 0.25f;
+  for (;;) {
+    RTCPointQuery query;
+    query.x = static_cast<float>(q.p.x());
+    query.y = static_cast<float>(q.p.y());
+    query.z = static_cast<float>(q.p.z());
+    query.time = 0.0f;
+    query.radius = radius;
+    RTCPointQueryContext context;
+    rtcInitPointQueryContext(&context);
+    rtcPointQuery(impl_->scene, &query, &context, &Impl::Callback, &q);
+    const double r = radius;
+    if (q.best2 <= r * r || !std::isfinite(radius)) break;
+    // A triangle met beyond the radius still bounds the answer from above.
+    radius = q.best2 < std::numeric_limits<double>::max() ? static_cast<float>(std::sqrt(q.best2)) * 1.0001f
+                                                           : radius * 4.0f;
+    if (radius > 1e6f) radius = std::numeric_limits<float>::infinity();
+  }
   return std::sqrt(q.best2);
 }
 
@@ -124,13 +137,19 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
   q.wall_samples = wall_samples.size();
   q.ghost_threshold_m = 3.0 * settings.lidar_sigma_m + settings.ghost_margin_m;
   if (map_points.empty()) return q;
-  std::vector<double> d;
-  d.reserve(map_points.size());
+  // Point queries on a committed Embree scene may run concurrently: split the points.
+  std::vector<double> d(map_points.size());
+  const unsigned threads = std::max(1u, std::min(settings.threads, static_cast<unsigned>(d.size() / 10000 + 1)));
+  std::vector<std::thread> workers;
+  for (unsigned t = 0; t < threads; ++t) {
+    workers.emplace_back([&, t] {
+      for (std::size_t i = t; i < d.size(); i += threads) d[i] = truth.Distance(map_points[i].cast<double>());
+    });
+  }
+  for (auto& w : workers) w.join();
   double sum = 0.0, sum2 = 0.0;
   std::size_t ghosts = 0;
-  for (const auto& p : map_points) {
-    const double e = truth.Distance(p.cast<double>());
-    d.push_back(e);
+  for (const double e : d) {
     sum += e;
     sum2 += e * e;
     ghosts += e > q.ghost_threshold_m;
@@ -153,16 +172,15 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
     }
     pcl::KdTreeFLANN<pcl::PointXYZ> tree;
     tree.setInputCloud(cloud);
-    std::vector<int> index(1);
-    std::vector<float> dist2(1);
-    const float r2 = static_cast<float>(settings.coverage_radius_m * settings.coverage_radius_m);
+    // A search bounded by the radius: an unbounded nearest-neighbour search from a wall sample
+    // far from every map point (a map kilometres off) visits most of the tree.
+    std::vector<int> index;
+    std::vector<float> dist2;
+    const double radius = settings.coverage_radius_m;
     std::size_t covered = 0;
     for (const auto& w : wall_samples) {
       const Eigen::Vector3f s = (w - shift).cast<float>();
-      if (tree.nearestKSearch(pcl::PointXYZ(s.x(), s.y(), s.z()), 1, index, dist2) > 0 &&
-          dist2[0] <= r2) {
-        ++covered;
-      }
+      covered += tree.radiusSearch(pcl::PointXYZ(s.x(), s.y(), s.z()), radius, index, dist2, 1) > 0;
     }
     q.coverage = static_cast<double>(covered) / wall_samples.size();
   }

@@ -35,6 +35,7 @@ struct MapQualitySettings {
   double lidar_sigma_m = 0.03;
   double ghost_margin_m = 0.02;
   double coverage_radius_m = 0.05;
+  unsigned threads = 2;  // for the point-to-surface distances
 };
 
 struct MapQuality {
