@@ -11,6 +11,7 @@
 #include <cstring>
 #include <map>
 #include <stdexcept>
+#include <thread>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -41,12 +42,12 @@ struct EdgeHash {
 constexpr int kTets[6][4] = {{0, 1, 3, 7}, {0, 3, 2, 7}, {0, 2, 6, 7},
                              {0, 6, 4, 7}, {0, 4, 5, 7}, {0, 5, 1, 7}};
 
+// One per thread: the k-d tree is shared (its searches only read), the cache is not.
 class Field {
  public:
-  Field(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, const SurfaceMeshSettings& s)
-      : cloud_(cloud), settings_(s) {
-    tree_.setInputCloud(cloud_);
-  }
+  Field(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
+        const pcl::KdTreeFLANN<pcl::PointNormal>& tree, const SurfaceMeshSettings& s)
+      : cloud_(cloud), settings_(s), tree_(tree) {}
   // Signed distance at grid vertex v (local frame); NaN where the data is too far.
   float At(Key v) {
     const auto found = cache_.find(v);
@@ -79,11 +80,20 @@ class Field {
  private:
   pcl::PointCloud<pcl::PointNormal>::Ptr cloud_;
   SurfaceMeshSettings settings_;
-  pcl::KdTreeFLANN<pcl::PointNormal> tree_;
-  std::vector<int> index_;
-  std::vector<float> dist2_;
+  const pcl::KdTreeFLANN<pcl::PointNormal>& tree_;
+  std::vector<int> index_ = std::vector<int>(1);
+  std::vector<float> dist2_ = std::vector<float>(1);
   std::unordered_map<Key, float> cache_;
 };
+
+// Runs body(0) ... body(threads - 1) on as many threads and waits for them.
+template <typename Body>
+void ParallelFor(unsigned threads, const Body& body) {
+  std::vector<std::thread> workers;
+  for (unsigned t = 1; t < threads; ++t) workers.emplace_back(body, t);
+  body(0u);
+  for (auto& w : workers) w.join();
+}
 
 void Decimate(SurfaceTile& tile, double cell_m) {
   std::unordered_map<Key, std::uint32_t> cluster_of;
@@ -139,12 +149,24 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
     const Eigen::Vector3f l = (p.cast<double>() - snap).cast<float>();
     xyz->push_back(pcl::PointXYZ(l.x(), l.y(), l.z()));
   }
-  pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-  ne.setInputCloud(xyz);
-  ne.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
-  ne.setKSearch(settings.normal_neighbours);
+  const unsigned threads = std::max(1u, settings.threads);
+  // Normals: one search tree, the points split between the threads (searches only read it).
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr search(new pcl::search::KdTree<pcl::PointXYZ>);
+  search->setInputCloud(xyz);
   pcl::PointCloud<pcl::Normal> normals;
-  ne.compute(normals);
+  normals.resize(xyz->size());
+  ParallelFor(threads, [&](unsigned t) {
+    pcl::IndicesPtr part(new pcl::Indices);
+    for (std::size_t i = t; i < xyz->size(); i += threads) part->push_back(static_cast<int>(i));
+    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+    ne.setInputCloud(xyz);
+    ne.setIndices(part);
+    ne.setSearchMethod(search);
+    ne.setKSearch(settings.normal_neighbours);
+    pcl::PointCloud<pcl::Normal> out;
+    ne.compute(out);
+    for (std::size_t k = 0; k < part->size(); ++k) normals[static_cast<std::size_t>((*part)[k])] = out[k];
+  });
   // Orient each normal towards the nearest sensor position.
   pcl::PointCloud<pcl::PointXYZ>::Ptr views(new pcl::PointCloud<pcl::PointXYZ>);
   for (const auto& v : viewpoints) {
@@ -153,22 +175,31 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
   }
   pcl::KdTreeFLANN<pcl::PointXYZ> view_tree;
   view_tree.setInputCloud(views);
+  ParallelFor(threads, [&](unsigned t) {
+    std::vector<int> idx(1);
+    std::vector<float> d2(1);
+    for (std::size_t i = t; i < xyz->size(); i += threads) {
+      Eigen::Vector3f n(normals[i].normal_x, normals[i].normal_y, normals[i].normal_z);
+      if (!n.allFinite()) continue;
+      view_tree.nearestKSearch((*xyz)[i], 1, idx, d2);
+      const Eigen::Vector3f to_view = (*views)[idx[0]].getVector3fMap() - (*xyz)[i].getVector3fMap();
+      if (n.dot(to_view) < 0.0f) n = -n;
+      normals[i].normal_x = n.x();
+      normals[i].normal_y = n.y();
+      normals[i].normal_z = n.z();
+    }
+  });
   pcl::PointCloud<pcl::PointNormal>::Ptr cloud(new pcl::PointCloud<pcl::PointNormal>);
-  std::vector<int> idx(1);
-  std::vector<float> d2(1);
   for (std::size_t i = 0; i < xyz->size(); ++i) {
-    Eigen::Vector3f n(normals[i].normal_x, normals[i].normal_y, normals[i].normal_z);
-    if (!n.allFinite()) continue;
-    view_tree.nearestKSearch((*xyz)[i], 1, idx, d2);
-    const Eigen::Vector3f to_view = (*views)[idx[0]].getVector3fMap() - (*xyz)[i].getVector3fMap();
-    if (n.dot(to_view) < 0.0f) n = -n;
+    const auto& n = normals[i];
+    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z)) continue;
     pcl::PointNormal pn;
     pn.x = (*xyz)[i].x;
     pn.y = (*xyz)[i].y;
     pn.z = (*xyz)[i].z;
-    pn.normal_x = n.x();
-    pn.normal_y = n.y();
-    pn.normal_z = n.z();
+    pn.normal_x = n.normal_x;
+    pn.normal_y = n.normal_y;
+    pn.normal_z = n.normal_z;
     cloud->push_back(pn);
   }
   if (cloud->size() < 10) return tiles;
@@ -187,9 +218,11 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
       cells_by_tile[{floor_div(x), floor_div(y), floor_div(z)}].insert(Pack(x, y, z));
     }
   }
-  Field field(cloud, settings);
+  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  tree.setInputCloud(cloud);
   const Eigen::Vector3i tile_offset = (snap / settings.tile_m).array().round().cast<int>();
-  for (const auto& [tile_index, cells] : cells_by_tile) {
+  const auto build_tile = [&](const std::array<std::int64_t, 3>& tile_index,
+                              const std::unordered_set<Key>& cells, Field& field) {
     SurfaceTile tile;
     tile.index = {static_cast<int>(tile_index[0]) + tile_offset.x(),
                   static_cast<int>(tile_index[1]) + tile_offset.y(),
@@ -264,7 +297,6 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
       }
     }
     if (settings.decimate_cell_m > 0.0) Decimate(tile, settings.decimate_cell_m);
-    if (tile.triangles.empty()) continue;
     // Back to world coordinates.
     const Eigen::Vector3f shift = snap.cast<float>();
     tile.min = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
@@ -274,7 +306,18 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
       tile.min = tile.min.cwiseMin(v);
       tile.max = tile.max.cwiseMax(v);
     }
-    tiles.push_back(std::move(tile));
+    return tile;
+  };
+  // Tiles are independent: dealt out to the threads, kept in the map's order.
+  std::vector<const std::pair<const std::array<std::int64_t, 3>, std::unordered_set<Key>>*> work;
+  for (const auto& entry : cells_by_tile) work.push_back(&entry);
+  std::vector<SurfaceTile> built(work.size());
+  ParallelFor(threads, [&](unsigned t) {
+    Field field(cloud, tree, settings);
+    for (std::size_t w = t; w < work.size(); w += threads) built[w] = build_tile(work[w]->first, work[w]->second, field);
+  });
+  for (SurfaceTile& tile : built) {
+    if (!tile.triangles.empty()) tiles.push_back(std::move(tile));
   }
   return tiles;
 }

@@ -23,6 +23,7 @@ struct SurfaceMeshSettings {
   int normal_neighbours = 12;
   double max_gap_m = 0.2;       // no surface where the nearest point is farther than this
   double decimate_cell_m = 0.0; // vertex clustering cell; 0 keeps the full mesh
+  unsigned threads = 2;         // normals and tiles are shared out (the result does not depend on it)
 };
 
 struct SurfaceTile {
