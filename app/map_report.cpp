@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <tuple>
 
 #include "eval/map_quality.h"
 #include "eval/trajectory_metrics.h"
@@ -14,6 +15,17 @@
 #include "mapping/voxel_map.h"
 
 namespace pipeslam {
+
+std::vector<SurfaceTile> MapSurface(const MapBuilder& map, const std::vector<StampedPose>& trajectory) {
+  std::vector<Eigen::Vector3f> viewpoints;
+  viewpoints.reserve(trajectory.size());
+  for (const StampedPose& p : trajectory) {
+    viewpoints.push_back(p.pose.ToWorld(RobotCalibration{}.body_p_lidar).cast<float>());
+  }
+  VoxelMap thinned(0.1);
+  for (const auto& p : map.Points()) thinned.Insert(p);
+  return ReconstructSurface(thinned.Points(), viewpoints, SurfaceMeshSettings{});
+}
 
 struct MapEvaluation::Impl {
   const WorldGeometry* geometry = nullptr;
@@ -30,12 +42,15 @@ MapEvaluation::MapEvaluation(const WorldGeometry& geometry) : impl_(std::make_un
 
 MapEvaluation::~MapEvaluation() = default;
 
+MapQuality MapEvaluation::Quality(const std::vector<Eigen::Vector3f>& points) const {
+  return EvaluateMap(points, *impl_->truth, impl_->wall, MapQualitySettings{});
+}
+
 nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) const {
   if (!run.map) return {{"error", "no map (LiDAR off)"}};
   const auto t0 = std::chrono::steady_clock::now();
   const MapStats stats = run.map->Stats();
-  const MapQuality q =
-      EvaluateMap(run.map->Points(), *impl_->truth, impl_->wall, MapQualitySettings{});
+  const MapQuality q = Quality(run.map->Points());
   nlohmann::json j = {{"scans", stats.scans},
                       {"points", stats.points},
                       {"octomap_occupied_leaves", stats.octomap_occupied_leaves},
@@ -53,14 +68,7 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
   if (files) {
     // The surface mesh, tile by tile, with an index of the tiles' bounds.
     const auto mesh_t0 = std::chrono::steady_clock::now();
-    std::vector<Eigen::Vector3f> viewpoints;
-    for (const StampedPose& p : run.smoothed.at(run.mapped_robot)) {
-      viewpoints.push_back(p.pose.ToWorld(RobotCalibration{}.body_p_lidar).cast<float>());
-    }
-    // From the map thinned to 10 cm: the mesh's 12.5 cm grid needs no more.
-    VoxelMap thinned(0.1);
-    for (const auto& p : run.map->Points()) thinned.Insert(p);
-    const auto tiles = ReconstructSurface(thinned.Points(), viewpoints, SurfaceMeshSettings{});
+    const auto tiles = MapSurface(*run.map, run.smoothed.at(run.mapped_robot));
     nlohmann::json index = nlohmann::json::array();
     double area = 0.0, sum2 = 0.0;
     std::size_t triangles = 0, vertices = 0;
@@ -99,14 +107,25 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
   return j;
 }
 
-nlohmann::json MapEvaluation::IcpPeer(const MissionRun& run, RunFolder& folder) const {
-  if (!run.map || run.map->Scans().empty()) return {{"error", "no LiDAR sweeps"}};
+MapEvaluation::IcpPeerInput MapEvaluation::TakeIcpInput(MissionRun& run) {
+  IcpPeerInput input;
+  if (!run.map) return input;
+  std::tie(input.scans, input.gyro) = run.map->TakeScans();
+  input.truth = run.truth.at(run.mapped_robot);
+  input.initial = run.initial.at(run.mapped_robot).pose;
+  return input;
+}
+
+nlohmann::json MapEvaluation::IcpPeer(const IcpPeerInput& input, RunFolder& folder,
+                                      const std::atomic<bool>* cancel) const {
+  if (input.scans.empty() || input.truth.empty()) return {{"error", "no LiDAR sweeps"}};
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<StampedPose>& truth = run.truth.at(run.mapped_robot);
-  IcpOdometry icp(RobotCalibration{}, IcpSettings{}, {0.0, run.initial.at(run.mapped_robot).pose});
-  const auto& scans = run.map->Scans();
-  const auto& gyro = run.map->ScanGyroAttitudes();
+  const std::vector<StampedPose>& truth = input.truth;
+  IcpOdometry icp(RobotCalibration{}, IcpSettings{}, {0.0, input.initial});
+  const auto& scans = input.scans;
+  const auto& gyro = input.gyro;
   for (std::size_t i = 0; i < scans.size(); ++i) {
+    if (cancel && cancel->load()) return {{"error", "cancelled"}};
     const Eigen::Quaterniond turn = i == 0 ? Eigen::Quaterniond::Identity() : gyro[i - 1].inverse() * gyro[i];
     icp.AddScan(scans[i], &turn);
   }

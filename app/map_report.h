@@ -2,14 +2,21 @@
 // true surface, and runs the LiDAR-only ICP peer on the Leader's sweeps (report.json "map").
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "eval/map_quality.h"
 #include "geometry/world_geometry.h"
+#include "mapping/surface_mesh.h"
 #include "mission_runner.h"
 #include "run_folder.h"
 
 namespace pipeslam {
+
+// The pipe-surface mesh of a map, with normals turned towards the sensor positions of the
+// trajectory the map was built with (from the map thinned to 10 cm: the mesh's grid needs no more).
+std::vector<SurfaceTile> MapSurface(const MapBuilder& map, const std::vector<StampedPose>& trajectory);
 
 class MapEvaluation {
  public:
@@ -18,9 +25,22 @@ class MapEvaluation {
   // Quality of run.map against the truth (and, with files, writes map/cloud.pcd, cloud.ply,
   // octomap.bt into the folder).
   nlohmann::json Evaluate(const MissionRun& run, RunFolder* files) const;
+  // The quality figures alone, of any set of map points.
+  MapQuality Quality(const std::vector<Eigen::Vector3f>& points) const;
   // The LiDAR-only peer on run.map's sweeps: trajectory (written as icp/leader.tum), APE,
-  // degeneracy figures.
-  nlohmann::json IcpPeer(const MissionRun& run, RunFolder& folder) const;
+  // degeneracy figures. It needs only what IcpPeerInput holds, so it can run on its own thread
+  // once the mission's map is written (it reads nothing else that changes); `cancel`, when set,
+  // stops it between sweeps and it returns an error entry.
+  struct IcpPeerInput {
+    std::vector<LidarScan> scans;
+    std::vector<Eigen::Quaterniond> gyro;  // each sweep's gyro attitude
+    std::vector<StampedPose> truth;        // the mapped robot's
+    Pose3 initial;
+  };
+  // Moves the sweeps out of run.map.
+  static IcpPeerInput TakeIcpInput(MissionRun& run);
+  nlohmann::json IcpPeer(const IcpPeerInput& input, RunFolder& folder,
+                         const std::atomic<bool>* cancel = nullptr) const;
 
  private:
   struct Impl;

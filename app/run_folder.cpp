@@ -34,6 +34,7 @@ void RunFolder::Register(const std::string& relative, const std::string& kind) {
   if (!std::filesystem::exists(Path(relative))) {
     throw std::logic_error("run folder: registered file missing: " + relative);
   }
+  const std::lock_guard<std::mutex> lock(mutex_);
   for (auto& e : entries_) {
     if (e.path == relative) {
       e.kind = kind;
@@ -48,6 +49,7 @@ void RunFolder::WriteManifest(const nlohmann::json& run_info) {
   m["format"] = "pipeslam-run/1";
   m["pipeslam_version"] = kPipeslamVersion;
   nlohmann::json files = nlohmann::json::array();
+  const std::lock_guard<std::mutex> lock(mutex_);
   for (const auto& e : entries_) {
     files.push_back({{"path", e.path},
                      {"kind", e.kind},

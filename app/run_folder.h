@@ -1,8 +1,10 @@
 // A run folder (the public contract of ../DESIGN.md): files are written atomically and listed
 // in manifest.json with their kind and size, plus world, seed, parameters and versions.
+// Files may be written and registered from several threads.
 #pragma once
 
 #include <filesystem>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -29,6 +31,7 @@ class RunFolder {
     std::string path, kind;
   };
   std::filesystem::path root_;
+  std::mutex mutex_;  // guards entries_
   std::vector<Entry> entries_;
 };
 

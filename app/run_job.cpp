@@ -1,5 +1,9 @@
 #include "run_job.h"
 
+#include <atomic>
+#include <exception>
+#include <thread>
+
 #include "estimator_report.h"
 #include "eval/trajectory_metrics.h"
 #include "eval/tum_io.h"
@@ -45,6 +49,22 @@ RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
   nlohmann::json map = nlohmann::json::object();
   std::unique_ptr<MapEvaluation> map_evaluation;
   if (setup->lidar) map_evaluation = std::make_unique<MapEvaluation>(*setup->geometry);
+  // The LiDAR-only peer needs only the cooperative mission's sweeps and truth: it runs on its
+  // own thread beside the baseline mission (2 cores; the simulator uses one) and is joined
+  // before the report is written, or stopped if the run is cancelled or fails.
+  std::thread icp_thread;
+  std::atomic<bool> icp_cancel{false};
+  nlohmann::json icp_result;
+  std::exception_ptr icp_error;
+  struct JoinPeer {
+    std::thread& thread;
+    std::atomic<bool>& cancel;
+    ~JoinPeer() {
+      if (!thread.joinable()) return;
+      cancel = true;
+      thread.join();
+    }
+  } join_peer{icp_thread, icp_cancel};
   auto mission = [&](MissionKind kind, const std::string& label) {
     if (hooks.phase) hooks.phase(label);
     MissionRequest request = setup->Request(kind, label);
@@ -104,13 +124,28 @@ RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
       // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
       const bool cooperative = kind == MissionKind::kCooperative;
       map[label] = map_evaluation->Evaluate(run, cooperative ? &folder : nullptr);
-      if (cooperative) map["icp_lidar_only"] = map_evaluation->IcpPeer(run, folder);
+      if (cooperative) {
+        icp_thread = std::thread([&, input = MapEvaluation::TakeIcpInput(run)] {
+          try {
+            icp_result = map_evaluation->IcpPeer(input, folder, &icp_cancel);
+          } catch (...) {
+            icp_error = std::current_exception();
+          }
+        });
+      }
       timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
     }
     return run.stats.status == "completed";
   };
   bool ok = mission(MissionKind::kCooperative, "cooperative");
   if (!outcome.cancelled) ok = mission(MissionKind::kBaseline, "baseline") && ok;
+  if (icp_thread.joinable()) {
+    if (outcome.cancelled) icp_cancel = true;
+    else if (hooks.phase) hooks.phase("LiDAR-only peer");
+    icp_thread.join();
+    if (icp_error) std::rethrow_exception(icp_error);
+    map["icp_lidar_only"] = icp_result;
+  }
   // The paper's Leader row is the cooperative method.
   if (methods.contains("cooperative_leader")) methods["cooperative"] = methods["cooperative_leader"];
   nlohmann::json report = {{"world", world.name}, {"seed", spec.seed}, {"methods", methods},

@@ -28,16 +28,32 @@ struct MapBuilder::Impl {
   std::unique_ptr<VoxelMap> cloud;
   std::unique_ptr<octomap::OcTree> octree;
   double seconds = 0.0;
+  double projection_s = 0.0, voxel_s = 0.0, octomap_s = 0.0;
+  static constexpr int kSettleEvery = 100;
+  int unsettled_inserts = 0;
+
+  // Inner occupancy up to date and the tree pruned (free space along a pipe collapses).
+  void Settle() {
+    octree->updateInnerOccupancy();
+    octree->prune();
+    unsettled_inserts = 0;
+  }
 
   void Reset() {
     cloud = std::make_unique<VoxelMap>(settings.voxel_m);
     octree = std::make_unique<octomap::OcTree>(settings.octomap_resolution_m);
     scans_mapped = 0;
+    unsettled_inserts = 0;
   }
 
   // Maps one scan; returns the increment (new voxels).
   MapIncrement Map(const LidarScan& scan, const std::function<Pose3(double)>& pose_at) {
+    using Clock = std::chrono::steady_clock;
+    const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+    auto t = Clock::now();
     const ProjectedScan projected = ProjectScan(scan, calibration, pose_at, settings.max_range_m);
+    projection_s += since(t);
+    t = Clock::now();
     MapIncrement inc;
     inc.stamp_s = scan.stamp_s;
     inc.scan_index = scans_mapped;
@@ -53,6 +69,8 @@ struct MapBuilder::Impl {
       inc.region_min = lo;
       inc.region_max = hi;
     }
+    voxel_s += since(t);
+    t = Clock::now();
     if (settings.octomap_every_n_scans > 0 && scans_mapped % settings.octomap_every_n_scans == 0) {
       // One endpoint per OctoMap voxel (discretize): the free-space ray casting dominates.
       octomap::Pointcloud endpoints;
@@ -61,8 +79,12 @@ struct MapBuilder::Impl {
       const octomap::point3d origin(static_cast<float>(projected.origin.x()),
                                     static_cast<float>(projected.origin.y()),
                                     static_cast<float>(projected.origin.z()));
-      octree->insertPointCloud(endpoints, origin, settings.octomap_max_range_m, false, true);
+      // Lazily: the inner nodes are brought up to date (and the tree pruned) every so often
+      // and before the tree is read, not on every one of the scan's ~10^5 cell updates.
+      octree->insertPointCloud(endpoints, origin, settings.octomap_max_range_m, true, true);
+      if (++unsettled_inserts >= kSettleEvery) Settle();
     }
+    octomap_s += since(t);
     ++scans_mapped;
     inc.total_points = cloud->Size();
     return inc;
@@ -130,6 +152,7 @@ void MapBuilder::Rebuild(const std::function<Pose3(double)>& pose_at) {
   const auto t0 = std::chrono::steady_clock::now();
   impl_->Reset();
   for (const LidarScan& scan : impl_->scans) impl_->Map(scan, pose_at);
+  impl_->Settle();
   impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
@@ -141,13 +164,24 @@ const std::vector<Eigen::Quaterniond>& MapBuilder::ScanGyroAttitudes() const {
   return impl_->attitudes;
 }
 
+std::pair<std::vector<LidarScan>, std::vector<Eigen::Quaterniond>> MapBuilder::TakeScans() {
+  auto out = std::make_pair(std::move(impl_->scans), std::move(impl_->attitudes));
+  impl_->scans.clear();
+  impl_->attitudes.clear();
+  return out;
+}
+
 double MapBuilder::Seconds() const { return impl_->seconds; }
 
 MapStats MapBuilder::Stats() const {
+  if (impl_->unsettled_inserts > 0) impl_->Settle();
   MapStats s;
   s.scans = impl_->scans_mapped;
   s.points = impl_->cloud->Size();
   s.seconds = impl_->seconds;
+  s.projection_s = impl_->projection_s;
+  s.voxel_s = impl_->voxel_s;
+  s.octomap_s = impl_->octomap_s;
   for (auto it = impl_->octree->begin_leafs(); it != impl_->octree->end_leafs(); ++it) {
     if (impl_->octree->isNodeOccupied(*it)) {
       ++s.octomap_occupied_leaves;
@@ -175,6 +209,7 @@ MapStats MapBuilder::ReadOctomapStats(const std::filesystem::path& path) {
 }
 
 int MapBuilder::Occupancy(const Eigen::Vector3d& p) const {
+  if (impl_->unsettled_inserts > 0) impl_->Settle();
   const octomap::OcTreeNode* node = impl_->octree->search(p.x(), p.y(), p.z());
   if (node == nullptr) return -1;
   return impl_->octree->isNodeOccupied(node) ? 1 : 0;
@@ -202,7 +237,7 @@ void MapBuilder::WritePly(const std::filesystem::path& path) const {
 }
 
 void MapBuilder::WriteOctomap(const std::filesystem::path& path) const {
-  impl_->octree->updateInnerOccupancy();
+  impl_->Settle();
   // The .bt layout octovis and OcTree::readBinary expect: the header lines, then the tree's
   // binary data. Written here rather than by writeBinary(), which prints progress to stderr.
   std::ostringstream out;

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "core/robot_calibration.h"
@@ -32,6 +33,10 @@ struct MapStats {
   std::size_t octomap_occupied_leaves = 0;
   std::size_t octomap_free_leaves = 0;
   double seconds = 0.0;  // wall time spent projecting and inserting
+  // The same split by stage (they sum to about `seconds`).
+  double projection_s = 0.0;
+  double voxel_s = 0.0;
+  double octomap_s = 0.0;
 };
 
 class MapBuilder {
@@ -55,6 +60,8 @@ class MapBuilder {
   const std::vector<LidarScan>& Scans() const;
   // One per kept scan; identity where none was given.
   const std::vector<Eigen::Quaterniond>& ScanGyroAttitudes() const;
+  // Moves the kept scans and their gyro attitudes out (Rebuild() has nothing to map after).
+  std::pair<std::vector<LidarScan>, std::vector<Eigen::Quaterniond>> TakeScans();
 
   // Written atomically (temporary file, then renamed). Throws std::runtime_error naming the file.
   void WritePcd(const std::filesystem::path& path) const;

@@ -138,15 +138,18 @@ void RoutePath::Finish() {
 
 std::size_t RoutePath::Interval(double s_m) const {
   const std::size_t last = samples_.size() - 2;
-  std::size_t i = std::min(hint_, last);
+  std::size_t i = std::min(hint_.load(std::memory_order_relaxed), last);
   if (samples_[i].s_m <= s_m && s_m <= samples_[i + 1].s_m) return i;
   if (i + 1 <= last && samples_[i + 1].s_m <= s_m && s_m <= samples_[i + 2].s_m) {
-    return hint_ = i + 1;
+    hint_.store(i + 1, std::memory_order_relaxed);
+    return i + 1;
   }
   const auto it = std::upper_bound(samples_.begin(), samples_.end(), s_m,
                                    [](double v, const PathPoint& p) { return v < p.s_m; });
   i = it == samples_.begin() ? 0 : static_cast<std::size_t>(it - samples_.begin()) - 1;
-  return hint_ = std::min(i, last);
+  i = std::min(i, last);
+  hint_.store(i, std::memory_order_relaxed);
+  return i;
 }
 
 PathPoint RoutePath::At(double s_m) const {

@@ -12,6 +12,8 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <atomic>
+#include <utility>
 #include <vector>
 
 #include "core/types.h"
@@ -47,6 +49,19 @@ Pose3 PoseOnFloor(const FloorContact& f, double axle_height_m);
 class RoutePath {
  public:
   static RoutePath FromWorld(const World& world);
+  RoutePath() = default;
+  RoutePath(const RoutePath& other) : samples_(other.samples_) {}
+  RoutePath(RoutePath&& other) noexcept : samples_(std::move(other.samples_)) {}
+  RoutePath& operator=(const RoutePath& other) {
+    samples_ = other.samples_;
+    hint_.store(0, std::memory_order_relaxed);
+    return *this;
+  }
+  RoutePath& operator=(RoutePath&& other) noexcept {
+    samples_ = std::move(other.samples_);
+    hint_.store(0, std::memory_order_relaxed);
+    return *this;
+  }
 
   double Length() const { return samples_.back().s_m; }
   bool Flat() const { return samples_.front().radius_m == 0.0; }
@@ -61,7 +76,9 @@ class RoutePath {
   void Finish();
 
   std::vector<PathPoint> samples_;
-  mutable std::size_t hint_ = 0;
+  // Where the last lookup landed (lookups come in runs along the path). Atomic: the path is
+  // shared by threads (the simulator and a run's evaluation); a stale hint only costs a search.
+  mutable std::atomic<std::size_t> hint_{0};
 };
 
 }  // namespace pipeslam
