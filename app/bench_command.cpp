@@ -2,6 +2,7 @@
 #include <cmath>
 #include <unistd.h>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -17,6 +18,11 @@
 #include "estimator_report.h"
 #include "eval/trajectory_metrics.h"
 #include "geometry/world_geometry.h"
+#include "io/recording.h"
+#include "map_report.h"
+#include "mapping/map_builder.h"
+#include "mapping/online_map_feed.h"
+#include "mapping/pose_interpolation.h"
 #include "mission_runner.h"
 #include "mesh_tiles.h"
 #include "replay.h"
@@ -25,6 +31,7 @@
 #include "sensors/lidar_sensor.h"
 #include "world/world_loader.h"
 #include "world_info.h"
+#include "eval/tum_io.h"
 
 namespace pipeslam {
 namespace {
@@ -281,24 +288,132 @@ int BenchImport(const CliArgs& cli) {
   return 0;
 }
 
+
+// The Leader's map of a finished run, timed stage by stage with nothing else running: the
+// recording's sweeps are fed as during the mission (OnlineMapFeed, placed with the online
+// estimate the run wrote), then the map is rebuilt with the smoothed trajectory and the
+// surface mesh reconstructed; mission_s is the run's own cooperative wall time, from its report.
+int BenchMap(const CliArgs& cli) {
+  if (cli.Positional().size() != 2) cli.Fail("map needs a run folder (from run, with LiDAR)");
+  const std::filesystem::path root = cli.Positional()[1];
+  const auto recording = root / "recording" / "cooperative.psrec";
+  for (const auto& f : {recording, root / "cooperative" / "leader_online.tum", root / "cooperative" / "leader.tum"}) {
+    if (!std::filesystem::exists(f)) throw std::runtime_error(f.string() + ": missing (bench map needs a folder from run)");
+  }
+  const std::vector<StampedPose> online = ReadTum(root / "cooperative" / "leader_online.tum");
+  const std::vector<StampedPose> smoothed = ReadTum(root / "cooperative" / "leader.tum");
+  if (online.empty() || smoothed.empty()) throw std::runtime_error(root.string() + ": the Leader's trajectory is empty");
+  // The online estimate at the time of the last measurement delivered, as the estimator gave it.
+  struct OnlineReplay final : PoseProvider, MeasurementSink {
+    const std::vector<StampedPose>& online;
+    double now = 0.0;
+    std::unique_ptr<OnlineMapFeed> feed;
+    explicit OnlineReplay(const std::vector<StampedPose>& o) : online(o) {}
+    std::optional<StampedPose> Estimate(RobotId) const override { return StampedPose{now, InterpolatePose(online, now)}; }
+    void OnImu(RobotId r, const ImuSample& m) override { now = std::max(now, m.stamp_s); feed->OnImu(r, m); }
+    void OnWheelTicks(RobotId r, const WheelTicks& m) override { now = std::max(now, m.stamp_s); feed->OnWheelTicks(r, m); }
+    void OnLidar(const LidarScan& scan) override { feed->OnLidar(scan); }  // the Leader carries the LiDAR
+    void OnRange(const RangeReading&) override {}
+    void OnGps(RobotId, const GpsFix&) override {}
+    void OnBroadcast(RobotId, const BroadcastMessage&) override {}
+    void OnStage(const StageEvent&) override {}
+  } replay(online);
+  MapBuilder map(RobotCalibration{}, MapSettings{});
+  replay.feed = std::make_unique<OnlineMapFeed>(RobotId::kLeader, replay, map);
+  auto seconds = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
+  auto t = std::chrono::steady_clock::now();
+  ReplayRecording(recording, replay);
+  const double replay_s = seconds(t);
+  const MapStats live = map.Stats();
+  t = std::chrono::steady_clock::now();
+  map.Rebuild([&](double stamp) { return InterpolatePose(smoothed, stamp); });
+  const double rebuild_s = seconds(t);
+  const MapStats rebuilt = map.Stats();
+  t = std::chrono::steady_clock::now();
+  const std::vector<SurfaceTile> tiles = MapSurface(map, smoothed);
+  const double mesh_s = seconds(t);
+  std::size_t triangles = 0;
+  for (const auto& tile : tiles) triangles += tile.triangles.size();
+  // The evaluation against the true surface (not mapping, but part of every run's wall time).
+  t = std::chrono::steady_clock::now();
+  const World world = LoadWorldFile(root / "world.yaml");
+  const WorldGeometry geometry = WorldGeometry::Build(world);
+  const MapEvaluation evaluation(geometry);
+  const double truth_s = seconds(t);
+  t = std::chrono::steady_clock::now();
+  const MapQuality quality = evaluation.Quality(map.Points());
+  const double quality_s = seconds(t);
+  double mission_s = 0.0;
+  if (std::filesystem::exists(root / "report.json")) {
+    std::ifstream in(root / "report.json");
+    const auto report = nlohmann::json::parse(in, nullptr, false);
+    if (!report.is_discarded()) mission_s = report.value("/timing/cooperative/wall_time_s"_json_pointer, 0.0);
+  }
+  const double online_s = live.seconds;
+  const double mapping_s = online_s + rebuild_s + mesh_s;
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const auto stages = [](const MapStats& m) {
+    return nlohmann::json{{"projection_s", m.projection_s}, {"voxel_s", m.voxel_s}, {"octomap_s", m.octomap_s}};
+  };
+  MapStats rebuild_only = rebuilt;
+  rebuild_only.projection_s -= live.projection_s;
+  rebuild_only.voxel_s -= live.voxel_s;
+  rebuild_only.octomap_s -= live.octomap_s;
+  const nlohmann::json report = {
+      {"run", root.string()}, {"scans", live.scans}, {"replay_s", replay_s},
+      {"online_s", online_s}, {"online", stages(live)}, {"online_points", live.points},
+      {"rebuild_s", rebuild_s}, {"rebuild", stages(rebuild_only)}, {"points", rebuilt.points},
+      {"octomap_occupied_leaves", rebuilt.octomap_occupied_leaves}, {"octomap_free_leaves", rebuilt.octomap_free_leaves},
+      {"mesh_s", mesh_s}, {"mesh_tiles", tiles.size()}, {"mesh_triangles", triangles},
+      {"mapping_s", mapping_s}, {"mission_wall_time_s", mission_s},
+      {"evaluation", {{"truth_setup_s", truth_s}, {"quality_s", quality_s}, {"surface_rmse_m", quality.rmse_m},
+                      {"ghosting", quality.ghosting}, {"coverage", quality.coverage}}},
+      {"peak_rss_mb", usage.ru_maxrss / 1024.0}};
+  if (cli.Flag("json")) {
+    std::cout << report.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%ld sweeps (recording read and fed in %.1f s)\n", live.scans, replay_s);
+  std::printf("online map: %.1f s = %.2f ms per sweep (projection %.1f s, voxel map %.1f s, OctoMap %.1f s), %zu points\n",
+              online_s, 1e3 * online_s / std::max(1L, live.scans), live.projection_s, live.voxel_s, live.octomap_s, live.points);
+  std::printf("rebuild with the smoothed poses: %.1f s (projection %.1f s, voxel map %.1f s, OctoMap %.1f s), %zu points, "
+              "OctoMap %zu occupied + %zu free leaves\n",
+              rebuild_s, rebuild_only.projection_s, rebuild_only.voxel_s, rebuild_only.octomap_s, rebuilt.points,
+              rebuilt.octomap_occupied_leaves, rebuilt.octomap_free_leaves);
+  std::printf("surface mesh: %.1f s, %zu tiles, %zu triangles\n", mesh_s, tiles.size(), triangles);
+  if (mission_s > 0.0) {
+    std::printf("mapping %.1f s against the run's cooperative mission wall time %.1f s: %.1f %% (target 20 %%)\n",
+                mapping_s, mission_s, 100.0 * mapping_s / mission_s);
+  } else {
+    std::printf("mapping %.1f s (the run folder has no report.json timing to compare with)\n", mapping_s);
+  }
+  std::printf("map quality against the true surface: %.1f s (truth set up in %.1f s): surface rmse %.3f m, ghosting %.1f %%, "
+              "coverage %.1f %%\n",
+              quality_s, truth_s, quality.rmse_m, 100.0 * quality.ghosting, 100.0 * quality.coverage);
+  std::printf("peak RSS %.0f MB\n", usage.ru_maxrss / 1024.0);
+  return 0;
+}
+
 }  // namespace
 
 int BenchCommand(const std::vector<std::string>& args) {
   const CliArgs cli("bench", args, {"world", "seed", "sweeps", "triangles"}, {"no-lidar", "json"});
-  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast, estimator, render or import");
+  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast, estimator, render, import or map");
   const std::string target = cli.Positional()[0];
-  if (target != "estimator" && target != "render" && target != "import" && cli.Positional().size() != 1) {
+  if (target != "estimator" && target != "render" && target != "import" && target != "map" && cli.Positional().size() != 1) {
     cli.Fail("'" + target + "' takes no folder argument");
   }
   if (target == "sim") return BenchSim(cli);
   if (target == "raycast") return BenchRaycast(cli);
   if (target == "estimator") return BenchEstimator(cli);
   if (target == "render") return BenchRender(cli);
+  if (target == "map") return BenchMap(cli);
   if (target == "import") {
     if (cli.Positional().size() > 2) cli.Fail("import takes at most one CAD file");
     return BenchImport(cli);
   }
-  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator, render, import)");
+  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator, render, import, map)");
 }
 
 }  // namespace pipeslam
