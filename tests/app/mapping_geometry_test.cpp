@@ -9,6 +9,7 @@
 #include "eval/map_quality.h"
 #include "geometry/route_wall.h"
 #include "geometry/world_geometry.h"
+#include "core/lidar_geometry.h"
 #include "mapping/icp_odometry.h"
 #include "mapping/map_builder.h"
 #include "mapping/scan_projection.h"
@@ -32,6 +33,16 @@ Pose3 OnFloor(const WorldGeometry& g, double s) {
 }
 
 SurfaceMesh Truth(const WorldGeometry& g) { return {g.mesh.vertices, g.mesh.triangles}; }
+
+TEST(Mapping, BeamTableIsTheBeamDirection) {
+  const LidarIntrinsics lidar;
+  const LidarBeamTable table(lidar);
+  for (int ch = 0; ch < lidar.channels; ++ch) {
+    for (int c = 0; c < lidar.columns; c += 7) {
+      ASSERT_LT((table.At(ch, c) - LidarBeamDirection(lidar, ch, c)).norm(), 1e-15) << ch << " " << c;
+    }
+  }
+}
 
 TEST(Mapping, ProjectionWithTruePosesLiesOnTheTrueWallWithinTheNoise) {
   const WorldGeometry g = WorldGeometry::Build(Straight());

@@ -106,6 +106,26 @@ TEST(SurfaceDistance, ExactToFacesEdgesAndVertices) {
   EXPECT_THROW(SurfaceDistance(SurfaceMesh{}), std::invalid_argument);
 }
 
+// The queries start with a small sphere and widen it: against the analytic distance to a cube's
+// surface (12 triangles) from points outside it, from a millimetre to a kilometre away.
+TEST(SurfaceDistance, WideningSearchMatchesTheAnalyticDistanceNearAndFar) {
+  SurfaceMesh cube;
+  for (int i = 0; i < 8; ++i) cube.vertices.push_back({i & 1 ? 1.0 : -1.0, i & 2 ? 1.0 : -1.0, i & 4 ? 1.0 : -1.0});
+  cube.triangles = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                    {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  const SurfaceDistance d(cube);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> direction(0.0, 1.0);
+  std::uniform_real_distribution<double> log_distance(-3.0, 3.0);
+  for (int i = 0; i < 2000; ++i) {
+    Eigen::Vector3d p(direction(rng), direction(rng), direction(rng));
+    p = p.normalized() * (1.0 + std::pow(10.0, log_distance(rng)));  // outside the unit cube...
+    const double expected = (p.cwiseAbs() - Eigen::Vector3d::Ones()).cwiseMax(0.0).norm();
+    if (expected == 0.0) continue;  // ...unless it fell inside a face's slab
+    ASSERT_NEAR(d.Distance(p), expected, 1e-6 + 1e-6 * expected) << p.transpose();
+  }
+}
+
 TEST(MapQuality, HandComputedStatistics) {
   const SurfaceDistance truth(Floor());
   // 20 points: 18 at 1 cm, one at 5 cm, one at 30 cm above the floor.
@@ -293,6 +313,24 @@ TEST(SurfaceMesh, ReconstructsTheAnalyticPipeClosedInsideTheData) {
   // Vertex clustering is crude: cut corners lose area (measured: 9 % at 15 cm on this tube).
   EXPECT_NEAR(decimated_area, area, 0.10 * area);
   EXPECT_TRUE(ReconstructSurface({}, axis, settings).empty());
+}
+
+// Tiles are shared out to threads: the result must not depend on how many.
+TEST(SurfaceMesh, TheSameMeshOnOneThreadAndOnThree) {
+  std::vector<Eigen::Vector3f> axis;
+  for (double x = 0.0; x <= 20.0; x += 0.5) axis.push_back(Eigen::Vector3f(x, 0, 0));
+  SurfaceMeshSettings one, three;
+  one.threads = 1;
+  three.threads = 3;
+  const auto a = ReconstructSurface(CylinderPoints(), axis, one);
+  const auto b = ReconstructSurface(CylinderPoints(), axis, three);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].index, b[i].index);
+    EXPECT_EQ(a[i].triangles, b[i].triangles);
+    ASSERT_EQ(a[i].vertices.size(), b[i].vertices.size());
+    for (std::size_t k = 0; k < a[i].vertices.size(); ++k) ASSERT_EQ(a[i].vertices[k], b[i].vertices[k]);
+  }
 }
 
 }  // namespace
