@@ -38,6 +38,8 @@ const char* kUsage =
     "  bench estimator DIR [--json]    replay DIR's cooperative recording into the factor graph:\n"
     "                                  online window per keyframe (median, p99), full smoothing\n"
     "  bench render DIR [--json]       overview at 1920x1080 and the GLB tiles of a run folder\n"
+    "  bench map DIR [--json]          the Leader's map of a run (from run, with LiDAR) replayed\n"
+    "                                  from its recording: online map, rebuild, mesh, quality\n"
     "  bench import [FILE] [--triangles N] [--json]\n"
     "                                  CAD import time and memory; without FILE, a generated\n"
     "                                  simple-pipe mesh of N (1 000 000) triangles\n"

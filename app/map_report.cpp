@@ -139,12 +139,13 @@ nlohmann::json MapEvaluation::IcpPeer(const IcpPeerInput& input, RunFolder& fold
   // Degeneracy on straights (where the true robot is not on a bend) against everywhere.
   const RoutePath& path = impl_->geometry->path;
   std::vector<double> straight_eig, straight_axis, all_eig;
-  long degenerate = 0;
+  long degenerate = 0, iterations = 0;
   double s_hint = 0.0;
   for (std::size_t i = 1; i < icp.Frames().size(); ++i) {
     const IcpFrame& f = icp.Frames()[i];
     all_eig.push_back(f.translation_eigen_min);
     degenerate += f.degenerate;
+    iterations += f.iterations;
     s_hint = path.Project(truth_at[i].pose.world_p_body, s_hint, 50.0);
     if (!path.At(s_hint).in_turn) {
       straight_eig.push_back(f.translation_eigen_min);
@@ -163,6 +164,7 @@ nlohmann::json MapEvaluation::IcpPeer(const IcpPeerInput& input, RunFolder& fold
   return {{"frames", icp.Frames().size()},
           {"ape", stats},
           {"degenerate_frames", degenerate},
+          {"iterations_mean", icp.Frames().size() > 1 ? static_cast<double>(iterations) / (icp.Frames().size() - 1) : 0.0},
           {"degenerate_threshold", IcpOdometry::kDegenerateBelow},
           {"translation_eigen_min_median", median(all_eig)},
           {"straight_frames", straight_eig.size()},

@@ -99,6 +99,16 @@ int RunCommand(const std::vector<std::string>& args) {
                   icp["straight_information_along_axis_median"].get<double>());
     }
   }
+  if (report["timing"].contains("run")) {
+    const auto& t = report["timing"]["run"];
+    std::printf("run %.1f s wall; mapping %.1f s of it (%.1f %%: maps while running, rebuilt, meshed)",
+                t["wall_time_s"].get<double>(), t["mapping_s"].get<double>(),
+                100.0 * t["mapping_share"].get<double>());
+    if (t.contains("icp_peer_s")) {
+      std::printf("; the ICP peer %.1f s beside the baseline mission", t["icp_peer_s"].get<double>());
+    }
+    std::printf("\n");
+  }
   std::printf("run folder: %s\n", out->c_str());
   return ok ? 0 : 3;
 }

@@ -1,6 +1,7 @@
 #include "run_job.h"
 
 #include <atomic>
+#include <chrono>
 #include <exception>
 #include <thread>
 
@@ -37,6 +38,7 @@ nlohmann::json MethodJson(const std::vector<StampedPose>& truth,
 }  // namespace
 
 RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
+  const auto run_start = std::chrono::steady_clock::now();
   const auto setup = MissionSetup::Create(spec.world_yaml, spec.world_source, spec.out, spec.seed,
                                           spec.lidar, spec.overwrite);
   const World& world = setup->world;
@@ -134,6 +136,9 @@ RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
         });
       }
       timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
+      timing[label]["mapping_online_s"] = run.map_online_s;
+      timing[label]["mapping_rebuild_s"] = run.map_rebuild_s;
+      if (map[label].contains("mesh")) timing[label]["mapping_mesh_s"] = map[label]["mesh"]["seconds"];
     }
     return run.stats.status == "completed";
   };
@@ -148,6 +153,20 @@ RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
   }
   // The paper's Leader row is the cooperative method.
   if (methods.contains("cooperative_leader")) methods["cooperative"] = methods["cooperative_leader"];
+  // The mapping's share of the run: building the maps while the missions ran, rebuilding them
+  // with the smoothed poses, and the surface mesh, against the whole run up to the report (the
+  // pictures come after). The quality evaluation and the ICP peer are not mapping.
+  double mapping_s = 0.0;
+  for (const char* label : {"cooperative", "baseline"}) {
+    if (!timing.contains(label)) continue;
+    mapping_s += timing[label].value("mapping_s", 0.0) + timing[label].value("mapping_mesh_s", 0.0);
+  }
+  const double run_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+  timing["run"] = {{"wall_time_s", run_wall_s}, {"mapping_s", mapping_s},
+                   {"mapping_share", run_wall_s > 0.0 ? mapping_s / run_wall_s : 0.0}};
+  if (map.contains("icp_lidar_only") && map["icp_lidar_only"].contains("wall_time_s")) {
+    timing["run"]["icp_peer_s"] = map["icp_lidar_only"]["wall_time_s"];
+  }
   nlohmann::json report = {{"world", world.name}, {"seed", spec.seed}, {"methods", methods},
                            {"missions", missions}, {"map", map}, {"timing", timing}};
   if (outcome.cancelled) report["status"] = "cancelled";

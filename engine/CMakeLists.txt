@@ -23,6 +23,7 @@ target_link_libraries(pipeslam_engine PUBLIC Eigen3::Eigen Ceres::ceres PRIVATE 
 find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search features filters)
 find_package(octomap REQUIRED)
 add_library(pipeslam_mapping
+  mapping/kd_tree.cpp
   mapping/voxel_map.cpp
   mapping/scan_projection.cpp
   mapping/pose_interpolation.cpp

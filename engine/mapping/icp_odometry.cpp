@@ -1,8 +1,6 @@
 #include "mapping/icp_odometry.h"
 
-#include <pcl/features/normal_3d.h>
 #include <pcl/filters/voxel_grid.h>
-#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
@@ -10,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <deque>
 
+#include "mapping/kd_tree.h"
 #include "mapping/scan_projection.h"
 
 namespace pipeslam {
@@ -19,50 +18,45 @@ struct IcpOdometry::Impl {
   IcpSettings settings;
   Pose3 pose;
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // local frame for float precision
-  std::deque<pcl::PointCloud<pcl::PointNormal>> map_scans;
+  struct MapScan {
+    std::vector<Eigen::Vector3f> points, normals;
+  };
+  std::deque<MapScan> map_scans;
   std::vector<IcpFrame> frames;
 
-  pcl::PointCloud<pcl::PointXYZ>::Ptr Downsample(const std::vector<Eigen::Vector3f>& body_points) {
+  std::vector<Eigen::Vector3f> Downsample(const std::vector<Eigen::Vector3f>& body_points) {
     pcl::PointCloud<pcl::PointXYZ>::Ptr raw(new pcl::PointCloud<pcl::PointXYZ>);
     raw->reserve(body_points.size());
     for (const auto& p : body_points) raw->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
-    pcl::PointCloud<pcl::PointXYZ>::Ptr out(new pcl::PointCloud<pcl::PointXYZ>);
+    pcl::PointCloud<pcl::PointXYZ> out;
     pcl::VoxelGrid<pcl::PointXYZ> grid;
     const float v = static_cast<float>(settings.scan_voxel_m);
     grid.setLeafSize(v, v, v);
     grid.setInputCloud(raw);
-    grid.filter(*out);
-    return out;
+    grid.filter(out);
+    std::vector<Eigen::Vector3f> points;
+    points.reserve(out.size());
+    for (const auto& p : out) points.push_back(p.getVector3fMap());
+    return points;
   }
 
   // The registered sweep with normals (in the local frame), oriented towards the sensor.
-  void AddToMap(const pcl::PointCloud<pcl::PointXYZ>& body_cloud, const Pose3& local_pose) {
-    pcl::PointCloud<pcl::PointXYZ>::Ptr world(new pcl::PointCloud<pcl::PointXYZ>);
+  void AddToMap(const std::vector<Eigen::Vector3f>& body_cloud, const Pose3& local_pose) {
+    MapScan scan;
     const Eigen::Matrix3f R = local_pose.world_q_body.toRotationMatrix().cast<float>();
     const Eigen::Vector3f t = local_pose.world_p_body.cast<float>();
-    for (const auto& p : body_cloud) {
-      const Eigen::Vector3f w = R * p.getVector3fMap() + t;
-      world->push_back(pcl::PointXYZ(w.x(), w.y(), w.z()));
-    }
-    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-    ne.setInputCloud(world);
-    ne.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
-    ne.setKSearch(settings.normal_neighbours);
+    std::vector<Eigen::Vector3f> world;
+    world.reserve(body_cloud.size());
+    for (const auto& p : body_cloud) world.push_back(R * p + t);
+    const KdTree3f tree(world);
+    const std::vector<Eigen::Vector3f> normals = EstimateNormals(world, tree, settings.normal_neighbours);
     const Eigen::Vector3f sensor = t + R * calibration.body_p_lidar.cast<float>();
-    ne.setViewPoint(sensor.x(), sensor.y(), sensor.z());
-    pcl::PointCloud<pcl::Normal> normals;
-    ne.compute(normals);
-    pcl::PointCloud<pcl::PointNormal> scan;
-    for (std::size_t i = 0; i < world->size(); ++i) {
-      if (!std::isfinite(normals[i].normal_x)) continue;
-      pcl::PointNormal pn;
-      pn.x = (*world)[i].x;
-      pn.y = (*world)[i].y;
-      pn.z = (*world)[i].z;
-      pn.normal_x = normals[i].normal_x;
-      pn.normal_y = normals[i].normal_y;
-      pn.normal_z = normals[i].normal_z;
-      scan.push_back(pn);
+    for (std::size_t i = 0; i < world.size(); ++i) {
+      Eigen::Vector3f n = normals[i];
+      if (!n.allFinite()) continue;
+      if (n.dot(sensor - world[i]) < 0.0f) n = -n;
+      scan.points.push_back(world[i]);
+      scan.normals.push_back(n);
     }
     map_scans.push_back(std::move(scan));
     while (static_cast<int>(map_scans.size()) > settings.map_scans) map_scans.pop_front();
@@ -91,33 +85,29 @@ const IcpFrame& IcpOdometry::AddScan(const LidarScan& scan,
   for (const auto& p : ScanInSensorFrame(scan, m.calibration, m.settings.max_range_m)) {
     body.push_back(p + m.calibration.body_p_lidar.cast<float>());
   }
-  const auto cloud = m.Downsample(body);
+  const std::vector<Eigen::Vector3f> cloud = m.Downsample(body);
   IcpFrame frame;
   frame.stamp_s = scan.stamp_s;
-  if (!m.map_scans.empty() && !cloud->empty()) {
-    pcl::PointCloud<pcl::PointNormal>::Ptr map(new pcl::PointCloud<pcl::PointNormal>);
-    for (const auto& s : m.map_scans) *map += s;
-    pcl::KdTreeFLANN<pcl::PointNormal> tree;
-    tree.setInputCloud(map);
-    std::vector<int> index(1);
-    std::vector<float> dist2(1);
-    const float max2 = static_cast<float>(m.settings.max_correspondence_m * m.settings.max_correspondence_m);
+  if (!m.map_scans.empty() && !cloud.empty()) {
+    std::vector<Eigen::Vector3f> map_points, map_normals;
+    for (const auto& s : m.map_scans) {
+      map_points.insert(map_points.end(), s.points.begin(), s.points.end());
+      map_normals.insert(map_normals.end(), s.normals.begin(), s.normals.end());
+    }
+    const KdTree3f tree(map_points);
+    const auto max_distance = static_cast<float>(m.settings.max_correspondence_m);
     Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
     for (int it = 0; it < m.settings.max_iterations; ++it) {
       const Eigen::Matrix3d R = m.pose.world_q_body.toRotationMatrix();
       H.setZero();
       Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
       int n = 0;
-      for (const auto& p : *cloud) {
-        const Eigen::Vector3d w = R * p.getVector3fMap().cast<double>() + m.pose.world_p_body;
-        pcl::PointNormal query;
-        query.x = static_cast<float>(w.x());
-        query.y = static_cast<float>(w.y());
-        query.z = static_cast<float>(w.z());
-        if (tree.nearestKSearch(query, 1, index, dist2) < 1 || dist2[0] > max2) continue;
-        const auto& q = (*map)[index[0]];
-        const Eigen::Vector3d qn(q.normal_x, q.normal_y, q.normal_z);
-        const double r = qn.dot(w - Eigen::Vector3d(q.x, q.y, q.z));
+      for (const auto& p : cloud) {
+        const Eigen::Vector3d w = R * p.cast<double>() + m.pose.world_p_body;
+        const int j = tree.Nearest(w.cast<float>(), max_distance);
+        if (j < 0) continue;
+        const Eigen::Vector3d qn = map_normals[static_cast<std::size_t>(j)].cast<double>();
+        const double r = qn.dot(w - map_points[static_cast<std::size_t>(j)].cast<double>());
         // r(delta) = n . (exp(dtheta) w + dt - q): J = [ (w x n)^T, n^T ]
         Eigen::Matrix<double, 6, 1> J;
         J << w.cross(qn), qn;
@@ -151,7 +141,7 @@ const IcpFrame& IcpOdometry::AddScan(const LidarScan& scan,
       frame.degenerate = frame.translation_eigen_min < kDegenerateBelow;
     }
   }
-  m.AddToMap(*cloud, m.pose);
+  m.AddToMap(cloud, m.pose);
   frame.pose = m.pose;
   frame.pose.world_p_body += m.origin;
   m.frames.push_back(frame);

@@ -157,6 +157,15 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   EXPECT_GE(live["frames"].get<int>(), 1);
   EXPECT_GE(live["frames"].get<int>() + live["skipped"].get<int>(), 5);
   EXPECT_GT(report["timing"]["render"]["tiles"]["tiles"].get<int>(), 3);
+  // The run's mapping share: the parts add up and stay within the run.
+  const auto& run_timing = report["timing"]["run"];
+  const double mapping = run_timing["mapping_s"].get<double>();
+  EXPECT_NEAR(mapping, report["timing"]["cooperative"]["mapping_s"].get<double>() +
+                           report["timing"]["cooperative"]["mapping_mesh_s"].get<double>() +
+                           report["timing"]["baseline"]["mapping_s"].get<double>(), 1e-9);
+  EXPECT_GT(mapping, 0.0);
+  EXPECT_LT(mapping, run_timing["wall_time_s"].get<double>());
+  EXPECT_NEAR(run_timing["mapping_share"].get<double>(), mapping / run_timing["wall_time_s"].get<double>(), 1e-12);
 
   // Snapshots of the finished run, with DISPLAY unset.
   const auto png = out / "snap.png";

@@ -2,6 +2,7 @@
 // quality metrics, the builder's increments and files (an empty map included).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include <random>
 
 #include "eval/map_quality.h"
+#include "mapping/kd_tree.h"
 #include "mapping/map_builder.h"
 #include "mapping/pose_interpolation.h"
 #include "mapping/surface_mesh.h"
@@ -71,6 +73,59 @@ TEST(VoxelMap, MatchesAReferenceFarFromTheOriginThroughGrowth) {
     worst = std::max(worst, (p.cast<double>() - it->second.first / it->second.second).norm());
   }
   EXPECT_LT(worst, 1e-3);  // float spacing at 3 km is 0.24 mm
+}
+
+// Against brute force on clustered points with duplicates (a pipe wall has many near-equal
+// points): the nearest within a radius, the k nearest in order, and "any within".
+TEST(KdTree, MatchesBruteForce) {
+  std::mt19937 rng(11);
+  std::normal_distribution<float> around(0.0f, 0.3f);
+  std::uniform_real_distribution<float> along(-20.0f, 20.0f);
+  std::vector<Eigen::Vector3f> points;
+  for (int i = 0; i < 5000; ++i) {
+    const float x = along(rng);
+    points.push_back({x, std::cos(x) + around(rng), around(rng)});
+    if (i % 10 == 0) points.push_back(points.back());  // exact duplicates
+  }
+  const KdTree3f tree(points);
+  ASSERT_EQ(tree.Size(), points.size());
+  std::vector<int> knn;
+  std::vector<float> knn_d2;
+  for (int trial = 0; trial < 500; ++trial) {
+    const Eigen::Vector3f q(along(rng) * 1.2f, 3.0f * around(rng), 3.0f * around(rng));
+    std::vector<std::pair<float, int>> all;
+    for (std::size_t i = 0; i < points.size(); ++i) all.emplace_back((points[i] - q).squaredNorm(), static_cast<int>(i));
+    std::sort(all.begin(), all.end());
+    for (const float radius : {0.01f, 0.1f, 0.5f, 100.0f}) {
+      float d2 = -1.0f;
+      const int found = tree.Nearest(q, radius, &d2);
+      if (all.front().first <= radius * radius) {
+        ASSERT_GE(found, 0);
+        EXPECT_FLOAT_EQ(d2, all.front().first);
+        EXPECT_FLOAT_EQ((points[static_cast<std::size_t>(found)] - q).squaredNorm(), all.front().first);
+      } else {
+        EXPECT_EQ(found, -1);
+      }
+      EXPECT_EQ(tree.AnyWithin(q, radius), all.front().first <= radius * radius);
+    }
+    for (const int k : {1, 12, 40}) {
+      tree.KNearest(q, k, knn, &knn_d2);
+      ASSERT_EQ(knn.size(), static_cast<std::size_t>(k));
+      for (int j = 0; j < k; ++j) {
+        EXPECT_FLOAT_EQ(knn_d2[static_cast<std::size_t>(j)], all[static_cast<std::size_t>(j)].first);
+        EXPECT_FLOAT_EQ((points[static_cast<std::size_t>(knn[static_cast<std::size_t>(j)])] - q).squaredNorm(),
+                        all[static_cast<std::size_t>(j)].first);
+      }
+    }
+  }
+  // Fewer points than asked for, and an empty tree.
+  const KdTree3f few({{0, 0, 0}, {1, 0, 0}, {3, 0, 0}});
+  few.KNearest({2.2f, 0, 0}, 5, knn, &knn_d2);
+  EXPECT_EQ(knn, (std::vector<int>{2, 1, 0}));
+  const KdTree3f empty(std::vector<Eigen::Vector3f>{});
+  EXPECT_EQ(empty.Nearest({0, 0, 0}, 1e9f), -1);
+  empty.KNearest({0, 0, 0}, 3, knn);
+  EXPECT_TRUE(knn.empty());
 }
 
 TEST(PoseInterpolation, LinearInPositionSlerpInRotationClampedOutside) {

@@ -1,0 +1,178 @@
+#include "mapping/kd_tree.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <thread>
+#include <utility>
+
+namespace pipeslam {
+namespace {
+
+constexpr std::uint32_t kLeafSize = 8;
+
+struct Item {
+  Eigen::Vector3f p;
+  int index;
+};
+
+}  // namespace
+
+KdTree3f::KdTree3f(const std::vector<Eigen::Vector3f>& points) {
+  if (points.empty()) return;
+  std::vector<Item> items(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) items[i] = {points[i], static_cast<int>(i)};
+  nodes_.reserve(points.size() / 4 + 1);
+  // Build over the items, then keep them in the order the leaves hold them.
+  struct Builder {
+    std::vector<Item>& items;
+    std::vector<Node>& nodes;
+    std::uint32_t Build(std::uint32_t begin, std::uint32_t end) {
+      const auto id = static_cast<std::uint32_t>(nodes.size());
+      nodes.emplace_back();
+      if (end - begin <= kLeafSize) {
+        nodes[id].begin = begin;
+        nodes[id].end = end;
+        return id;
+      }
+      Eigen::Vector3f lo = items[begin].p, hi = lo;
+      for (std::uint32_t i = begin + 1; i < end; ++i) {
+        lo = lo.cwiseMin(items[i].p);
+        hi = hi.cwiseMax(items[i].p);
+      }
+      int axis = 0;
+      (hi - lo).maxCoeff(&axis);
+      const std::uint32_t mid = begin + (end - begin) / 2;
+      std::nth_element(items.begin() + begin, items.begin() + mid, items.begin() + end,
+                       [axis](const Item& a, const Item& b) { return a.p[axis] < b.p[axis]; });
+      const float split = items[mid].p[axis];
+      const std::uint32_t left = Build(begin, mid);
+      const std::uint32_t right = Build(mid, end);
+      nodes[id].axis = axis;
+      nodes[id].split = split;
+      nodes[id].begin = left;
+      nodes[id].end = right;
+      return id;
+    }
+  } builder{items, nodes_};
+  builder.Build(0, static_cast<std::uint32_t>(items.size()));
+  points_.reserve(items.size());
+  index_.reserve(items.size());
+  for (const Item& it : items) {
+    points_.push_back(it.p);
+    index_.push_back(it.index);
+  }
+}
+
+int KdTree3f::Nearest(const Eigen::Vector3f& q, float max_distance, float* distance2) const {
+  if (nodes_.empty()) return -1;
+  float best2 = max_distance * max_distance;
+  int best = -1;
+  // Depth-first, nearer child first; a child is skipped when its side of the split plane is
+  // farther than the best so far.
+  std::uint32_t stack[64];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& n = nodes_[stack[--top]];
+    if (n.axis < 0) {
+      for (std::uint32_t i = n.begin; i < n.end; ++i) {
+        const float d2 = (points_[i] - q).squaredNorm();
+        if (d2 <= best2) {
+          best2 = d2;
+          best = static_cast<int>(i);
+        }
+      }
+      continue;
+    }
+    const float diff = q[n.axis] - n.split;
+    const std::uint32_t near = diff < 0.0f ? n.begin : n.end;
+    const std::uint32_t far = diff < 0.0f ? n.end : n.begin;
+    if (diff * diff <= best2) stack[top++] = far;  // pushed first: searched after the near side
+    stack[top++] = near;
+  }
+  if (best < 0) return -1;
+  if (distance2) *distance2 = best2;
+  return index_[static_cast<std::size_t>(best)];
+}
+
+void KdTree3f::KNearest(const Eigen::Vector3f& q, int k, std::vector<int>& indices,
+                        std::vector<float>* distances2) const {
+  indices.clear();
+  if (distances2) distances2->clear();
+  if (nodes_.empty() || k <= 0) return;
+  const auto wanted = static_cast<std::size_t>(std::min<std::size_t>(static_cast<std::size_t>(k), points_.size()));
+  // The best so far, sorted by distance.
+  std::vector<std::pair<float, std::uint32_t>> best;
+  best.reserve(wanted + 1);
+  const auto bound = [&] {
+    return best.size() < wanted ? std::numeric_limits<float>::infinity() : best.back().first;
+  };
+  // The stack keeps each pending node's distance from q to its side of the split, so nodes that
+  // became too far while they waited are skipped.
+  std::pair<std::uint32_t, float> stack[64];
+  int top = 0;
+  stack[top++] = {0, 0.0f};
+  while (top > 0) {
+    const auto [id, side2] = stack[--top];
+    if (side2 > bound()) continue;
+    const Node& n = nodes_[id];
+    if (n.axis < 0) {
+      for (std::uint32_t i = n.begin; i < n.end; ++i) {
+        const float d2 = (points_[i] - q).squaredNorm();
+        if (d2 >= bound()) continue;
+        const auto at = std::upper_bound(best.begin(), best.end(), std::make_pair(d2, i));
+        best.insert(at, {d2, i});
+        if (best.size() > wanted) best.pop_back();
+      }
+      continue;
+    }
+    const float diff = q[n.axis] - n.split;
+    const std::uint32_t near = diff < 0.0f ? n.begin : n.end;
+    const std::uint32_t far = diff < 0.0f ? n.end : n.begin;
+    stack[top++] = {far, diff * diff};
+    stack[top++] = {near, 0.0f};
+  }
+  for (const auto& [d2, i] : best) {
+    indices.push_back(index_[i]);
+    if (distances2) distances2->push_back(d2);
+  }
+}
+
+bool KdTree3f::AnyWithin(const Eigen::Vector3f& q, float radius) const {
+  return Nearest(q, radius) >= 0;
+}
+
+std::vector<Eigen::Vector3f> EstimateNormals(const std::vector<Eigen::Vector3f>& points,
+                                             const KdTree3f& tree, int k, unsigned threads) {
+  std::vector<Eigen::Vector3f> normals(points.size(), Eigen::Vector3f::Constant(std::nanf("")));
+  const auto part = [&](unsigned t, unsigned of) {
+    std::vector<int> near;
+    for (std::size_t i = t; i < points.size(); i += of) {
+      tree.KNearest(points[i], k, near);
+      if (near.size() < 3) continue;
+      // Covariance about the neighbours' mean, in double (the points are local, but the
+      // spread of a 10 cm neighbourhood is small against their coordinates).
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (int j : near) mean += points[static_cast<std::size_t>(j)].cast<double>();
+      mean /= static_cast<double>(near.size());
+      Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+      for (int j : near) {
+        const Eigen::Vector3d d = points[static_cast<std::size_t>(j)].cast<double>() - mean;
+        c += d * d.transpose();
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+      eig.computeDirect(c);
+      normals[i] = eig.eigenvectors().col(0).normalized().cast<float>();
+    }
+  };
+  const unsigned n = std::max(1u, threads);
+  std::vector<std::thread> workers;
+  for (unsigned t = 1; t < n; ++t) workers.emplace_back(part, t, n);
+  part(0, n);
+  for (auto& w : workers) w.join();
+  return normals;
+}
+
+}  // namespace pipeslam
