@@ -71,7 +71,11 @@ RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
     if (hooks.phase) hooks.phase(label);
     MissionRequest request = setup->Request(kind, label);
     request.estimator = EstimatorKind::kFactorGraph;
-    if (setup->lidar) request.map = MapSettings{};
+    if (setup->lidar) {
+      request.map = MapSettings{};
+      // The baseline's map is only evaluated, with its final poses: mapped once, at the end.
+      request.map->map_while_running = kind == MissionKind::kCooperative;
+    }
     // Live frames of the cooperative map for the web stream.
     std::unique_ptr<LiveFrameWriter> live;
     if (setup->lidar && kind == MissionKind::kCooperative && spec.images) {

@@ -1,15 +1,14 @@
 #include "eval/map_quality.h"
 
 #include <embree3/rtcore.h>
-#include <pcl/kdtree/kdtree_flann.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <thread>
+
+#include "mapping/kd_tree.h"
 
 namespace pipeslam {
 namespace {
@@ -164,24 +163,14 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
   q.max_m = *std::max_element(d.begin(), d.end());
   if (!wall_samples.empty()) {
     // Map points are near the origin's kilometres: search in a frame shifted to their centre.
-    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
     const Eigen::Vector3d shift = map_points.front().cast<double>();
-    for (const auto& p : map_points) {
-      const Eigen::Vector3f s = (p.cast<double>() - shift).cast<float>();
-      cloud->push_back(pcl::PointXYZ(s.x(), s.y(), s.z()));
-    }
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-    tree.setInputCloud(cloud);
-    // A search bounded by the radius: an unbounded nearest-neighbour search from a wall sample
-    // far from every map point (a map kilometres off) visits most of the tree.
-    std::vector<int> index;
-    std::vector<float> dist2;
-    const double radius = settings.coverage_radius_m;
+    std::vector<Eigen::Vector3f> local;
+    local.reserve(map_points.size());
+    for (const auto& p : map_points) local.push_back((p.cast<double>() - shift).cast<float>());
+    const KdTree3f tree(local);
+    const auto radius = static_cast<float>(settings.coverage_radius_m);
     std::size_t covered = 0;
-    for (const auto& w : wall_samples) {
-      const Eigen::Vector3f s = (w - shift).cast<float>();
-      covered += tree.radiusSearch(pcl::PointXYZ(s.x(), s.y(), s.z()), radius, index, dist2, 1) > 0;
-    }
+    for (const auto& w : wall_samples) covered += tree.AnyWithin((w - shift).cast<float>(), radius);
     q.coverage = static_cast<double>(covered) / wall_samples.size();
   }
   return q;

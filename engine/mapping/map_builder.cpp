@@ -8,9 +8,13 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <condition_variable>
+#include <deque>
 #include <limits>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "core/atomic_file.h"
 #include "mapping/scan_projection.h"
@@ -26,11 +30,78 @@ struct MapBuilder::Impl {
   std::vector<Eigen::Quaterniond> attitudes;
   long scans_mapped = 0;
   std::unique_ptr<VoxelMap> cloud;
-  std::unique_ptr<octomap::OcTree> octree;
   double seconds = 0.0;
-  double projection_s = 0.0, voxel_s = 0.0, octomap_s = 0.0;
+  double projection_s = 0.0, voxel_s = 0.0;
+
+  // The OctoMap is updated on a thread of its own: its free-space ray casting is most of the
+  // map's cost and nothing waits for it while a mission runs. The caller's thread projects each
+  // sweep once and queues the points; everything that reads the tree drains the queue first.
+  struct OctomapJob {
+    std::vector<Eigen::Vector3f> points;
+    Eigen::Vector3d origin;
+  };
+  static constexpr std::size_t kMaxQueued = 8;  // sweeps (~0.35 MB each) waiting for the tree
   static constexpr int kSettleEvery = 100;
+  std::unique_ptr<octomap::OcTree> octree;      // touched by the worker only, unless drained
   int unsettled_inserts = 0;
+  double octomap_s = 0.0;                       // the worker's time, read when drained
+  std::mutex mutex;
+  std::condition_variable work_ready, work_done;
+  std::deque<OctomapJob> queue;
+  bool busy = false, stop = false;
+  std::thread worker;
+
+  Impl() : worker([this] { Work(); }) {}
+  ~Impl() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      stop = true;
+    }
+    work_ready.notify_all();
+    worker.join();
+  }
+
+  void Work() {
+    std::unique_lock<std::mutex> lock(mutex);
+    for (;;) {
+      work_ready.wait(lock, [&] { return stop || !queue.empty(); });
+      if (queue.empty()) return;  // stopping, nothing left
+      OctomapJob job = std::move(queue.front());
+      queue.pop_front();
+      busy = true;
+      lock.unlock();
+      const auto t = std::chrono::steady_clock::now();
+      // One endpoint per OctoMap voxel (discretize): the free-space ray casting dominates.
+      // Lazily: the inner nodes are brought up to date (and the tree pruned) every so often
+      // and before the tree is read, not on every one of the sweep's ~10^5 cell updates.
+      octomap::Pointcloud endpoints;
+      endpoints.reserve(job.points.size());
+      for (const Eigen::Vector3f& p : job.points) endpoints.push_back(p.x(), p.y(), p.z());
+      const octomap::point3d origin(static_cast<float>(job.origin.x()), static_cast<float>(job.origin.y()),
+                                    static_cast<float>(job.origin.z()));
+      octree->insertPointCloud(endpoints, origin, settings.octomap_max_range_m, true, true);
+      if (++unsettled_inserts >= kSettleEvery) Settle();
+      const double spent = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+      lock.lock();
+      octomap_s += spent;
+      busy = false;
+      work_done.notify_all();
+    }
+  }
+
+  void Enqueue(OctomapJob job) {
+    std::unique_lock<std::mutex> lock(mutex);
+    work_done.wait(lock, [&] { return queue.size() < kMaxQueued; });
+    queue.push_back(std::move(job));
+    lock.unlock();
+    work_ready.notify_one();
+  }
+
+  // Waits until the worker has inserted everything queued; the tree is the caller's after.
+  void Drain() {
+    std::unique_lock<std::mutex> lock(mutex);
+    work_done.wait(lock, [&] { return queue.empty() && !busy; });
+  }
 
   // Inner occupancy up to date and the tree pruned (free space along a pipe collapses).
   void Settle() {
@@ -40,6 +111,7 @@ struct MapBuilder::Impl {
   }
 
   void Reset() {
+    Drain();
     cloud = std::make_unique<VoxelMap>(settings.voxel_m);
     octree = std::make_unique<octomap::OcTree>(settings.octomap_resolution_m);
     scans_mapped = 0;
@@ -51,7 +123,7 @@ struct MapBuilder::Impl {
     using Clock = std::chrono::steady_clock;
     const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     auto t = Clock::now();
-    const ProjectedScan projected = ProjectScan(scan, calibration, pose_at, settings.max_range_m);
+    ProjectedScan projected = ProjectScan(scan, calibration, pose_at, settings.max_range_m);
     projection_s += since(t);
     t = Clock::now();
     MapIncrement inc;
@@ -70,21 +142,9 @@ struct MapBuilder::Impl {
       inc.region_max = hi;
     }
     voxel_s += since(t);
-    t = Clock::now();
     if (settings.octomap_every_n_scans > 0 && scans_mapped % settings.octomap_every_n_scans == 0) {
-      // One endpoint per OctoMap voxel (discretize): the free-space ray casting dominates.
-      octomap::Pointcloud endpoints;
-      endpoints.reserve(projected.points.size());
-      for (const Eigen::Vector3f& p : projected.points) endpoints.push_back(p.x(), p.y(), p.z());
-      const octomap::point3d origin(static_cast<float>(projected.origin.x()),
-                                    static_cast<float>(projected.origin.y()),
-                                    static_cast<float>(projected.origin.z()));
-      // Lazily: the inner nodes are brought up to date (and the tree pruned) every so often
-      // and before the tree is read, not on every one of the scan's ~10^5 cell updates.
-      octree->insertPointCloud(endpoints, origin, settings.octomap_max_range_m, true, true);
-      if (++unsettled_inserts >= kSettleEvery) Settle();
+      Enqueue({std::move(projected.points), projected.origin});
     }
-    octomap_s += since(t);
     ++scans_mapped;
     inc.total_points = cloud->Size();
     return inc;
@@ -126,6 +186,9 @@ void Commit(const std::filesystem::path& temp, const std::filesystem::path& path
 
 MapBuilder::MapBuilder(const RobotCalibration& calibration, const MapSettings& settings)
     : impl_(std::make_unique<Impl>()) {
+  if (!settings.map_while_running && !settings.keep_scans) {
+    throw std::invalid_argument("map settings: a map built only at the end needs keep_scans");
+  }
   impl_->calibration = calibration;
   impl_->settings = settings;
   impl_->Reset();
@@ -142,6 +205,10 @@ void MapBuilder::AddScan(const LidarScan& scan, const std::function<Pose3(double
     impl_->scans.push_back(scan);
     impl_->attitudes.push_back(gyro_attitude ? *gyro_attitude : Eigen::Quaterniond::Identity());
   }
+  if (!impl_->settings.map_while_running) {
+    impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return;
+  }
   const MapIncrement inc = impl_->Map(scan, pose_at);
   impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (MapListener* l : impl_->listeners) l->OnMapIncrement(inc);
@@ -152,6 +219,7 @@ void MapBuilder::Rebuild(const std::function<Pose3(double)>& pose_at) {
   const auto t0 = std::chrono::steady_clock::now();
   impl_->Reset();
   for (const LidarScan& scan : impl_->scans) impl_->Map(scan, pose_at);
+  impl_->Drain();
   impl_->Settle();
   impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -174,6 +242,7 @@ std::pair<std::vector<LidarScan>, std::vector<Eigen::Quaterniond>> MapBuilder::T
 double MapBuilder::Seconds() const { return impl_->seconds; }
 
 MapStats MapBuilder::Stats() const {
+  impl_->Drain();
   if (impl_->unsettled_inserts > 0) impl_->Settle();
   MapStats s;
   s.scans = impl_->scans_mapped;
@@ -209,6 +278,7 @@ MapStats MapBuilder::ReadOctomapStats(const std::filesystem::path& path) {
 }
 
 int MapBuilder::Occupancy(const Eigen::Vector3d& p) const {
+  impl_->Drain();
   if (impl_->unsettled_inserts > 0) impl_->Settle();
   const octomap::OcTreeNode* node = impl_->octree->search(p.x(), p.y(), p.z());
   if (node == nullptr) return -1;
@@ -237,6 +307,7 @@ void MapBuilder::WritePly(const std::filesystem::path& path) const {
 }
 
 void MapBuilder::WriteOctomap(const std::filesystem::path& path) const {
+  impl_->Drain();
   impl_->Settle();
   // The .bt layout octovis and OcTree::readBinary expect: the header lines, then the tree's
   // binary data. Written here rather than by writeBinary(), which prints progress to stderr.

@@ -2,7 +2,8 @@
 // pose into a voxel-filtered point map and an OctoMap (occupied and free space, by casting every
 // beam from the sensor). While the mission runs the online pose is used and every scan's new
 // points are published to the listeners; at the end Rebuild() maps the same scans again with
-// the smoothed trajectory. PCL and OctoMap stay behind this interface.
+// the smoothed trajectory. PCL and OctoMap stay behind this interface. The OctoMap is updated
+// on a thread the builder owns; the other members are called from one thread.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -25,6 +26,9 @@ struct MapSettings {
   double octomap_max_range_m = 6.0;  // beams longer than this update free space up to it only
   int octomap_every_n_scans = 2;     // sweeps come every 0.5 m and see ~6 m of pipe each way
   bool keep_scans = true;            // needed by Rebuild()
+  // false: AddScan() only keeps the sweep (nothing is published); the map exists once
+  // Rebuild() has run. For a map that is only wanted with the final poses (the baseline's).
+  bool map_while_running = true;
 };
 
 struct MapStats {
@@ -32,8 +36,9 @@ struct MapStats {
   std::size_t points = 0;
   std::size_t octomap_occupied_leaves = 0;
   std::size_t octomap_free_leaves = 0;
-  double seconds = 0.0;  // wall time spent projecting and inserting
-  // The same split by stage (they sum to about `seconds`).
+  double seconds = 0.0;  // wall time the callers spent in AddScan() and Rebuild()
+  // By stage: projection and the voxel map in the caller's thread; the OctoMap on its own
+  // thread (its time overlaps the callers' and is in `seconds` only where Rebuild() waited).
   double projection_s = 0.0;
   double voxel_s = 0.0;
   double octomap_s = 0.0;

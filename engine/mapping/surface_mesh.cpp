@@ -1,11 +1,5 @@
 #include "mapping/surface_mesh.h"
 
-#include <pcl/features/normal_3d.h>
-#include <pcl/kdtree/kdtree_flann.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/search/kdtree.h>
-
 #include <Eigen/LU>
 #include <cmath>
 #include <cstring>
@@ -16,6 +10,7 @@
 #include <unordered_set>
 
 #include "core/atomic_file.h"
+#include "mapping/kd_tree.h"
 
 namespace pipeslam {
 namespace {
@@ -45,28 +40,19 @@ constexpr int kTets[6][4] = {{0, 1, 3, 7}, {0, 3, 2, 7}, {0, 2, 6, 7},
 // One per thread: the k-d tree is shared (its searches only read), the cache is not.
 class Field {
  public:
-  Field(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
-        const pcl::KdTreeFLANN<pcl::PointNormal>& tree, const SurfaceMeshSettings& s)
-      : cloud_(cloud), settings_(s), tree_(tree) {}
+  Field(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals,
+        const KdTree3f& tree, const SurfaceMeshSettings& s)
+      : points_(points), normals_(normals), settings_(s), tree_(tree) {}
   // Signed distance at grid vertex v (local frame); NaN where the data is too far.
   float At(Key v) {
     const auto found = cache_.find(v);
     if (found != cache_.end()) return found->second;
-    const auto i = Unpack(v);
-    const Eigen::Vector3f p = Position(i);
-    pcl::PointNormal q;
-    q.x = p.x();
-    q.y = p.y();
-    q.z = p.z();
+    const Eigen::Vector3f p = Position(Unpack(v));
     float value = std::numeric_limits<float>::quiet_NaN();
-    if (tree_.nearestKSearch(q, 1, index_, dist2_) > 0 &&
-        dist2_[0] <= settings_.max_gap_m * settings_.max_gap_m) {
-      float sum = 0.0f;
-      for (int j : index_) {
-        const auto& n = (*cloud_)[j];
-        sum += n.normal_x * (p.x() - n.x) + n.normal_y * (p.y() - n.y) + n.normal_z * (p.z() - n.z);
-      }
-      value = sum / static_cast<float>(index_.size());
+    const int j = tree_.Nearest(p, static_cast<float>(settings_.max_gap_m));
+    if (j >= 0) {
+      const auto k = static_cast<std::size_t>(j);
+      value = normals_[k].dot(p - points_[k]);
       if (value == 0.0f) value = 1e-7f;  // on the surface: counted on the free side
     }
     cache_[v] = value;
@@ -78,11 +64,10 @@ class Field {
   }
 
  private:
-  pcl::PointCloud<pcl::PointNormal>::Ptr cloud_;
+  const std::vector<Eigen::Vector3f>& points_;
+  const std::vector<Eigen::Vector3f>& normals_;
   SurfaceMeshSettings settings_;
-  const pcl::KdTreeFLANN<pcl::PointNormal>& tree_;
-  std::vector<int> index_ = std::vector<int>(1);
-  std::vector<float> dist2_ = std::vector<float>(1);
+  const KdTree3f& tree_;
   std::unordered_map<Key, float> cache_;
 };
 
@@ -144,72 +129,42 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
   const Eigen::Vector3d origin = points.front().cast<double>();
   const double h = settings.cell_m;
   const Eigen::Vector3d snap = (origin / settings.tile_m).array().floor().matrix() * settings.tile_m;
-  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-  for (const auto& p : points) {
-    const Eigen::Vector3f l = (p.cast<double>() - snap).cast<float>();
-    xyz->push_back(pcl::PointXYZ(l.x(), l.y(), l.z()));
-  }
+  std::vector<Eigen::Vector3f> local;
+  local.reserve(points.size());
+  for (const auto& p : points) local.push_back((p.cast<double>() - snap).cast<float>());
   const unsigned threads = std::max(1u, settings.threads);
-  // Normals: one search tree, the points split between the threads (searches only read it).
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr search(new pcl::search::KdTree<pcl::PointXYZ>);
-  search->setInputCloud(xyz);
-  pcl::PointCloud<pcl::Normal> normals;
-  normals.resize(xyz->size());
-  ParallelFor(threads, [&](unsigned t) {
-    pcl::IndicesPtr part(new pcl::Indices);
-    for (std::size_t i = t; i < xyz->size(); i += threads) part->push_back(static_cast<int>(i));
-    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-    ne.setInputCloud(xyz);
-    ne.setIndices(part);
-    ne.setSearchMethod(search);
-    ne.setKSearch(settings.normal_neighbours);
-    pcl::PointCloud<pcl::Normal> out;
-    ne.compute(out);
-    for (std::size_t k = 0; k < part->size(); ++k) normals[static_cast<std::size_t>((*part)[k])] = out[k];
-  });
-  // Orient each normal towards the nearest sensor position.
-  pcl::PointCloud<pcl::PointXYZ>::Ptr views(new pcl::PointCloud<pcl::PointXYZ>);
-  for (const auto& v : viewpoints) {
-    const Eigen::Vector3f l = (v.cast<double>() - snap).cast<float>();
-    views->push_back(pcl::PointXYZ(l.x(), l.y(), l.z()));
+  std::vector<Eigen::Vector3f> normals;
+  {
+    const KdTree3f near(local);
+    normals = EstimateNormals(local, near, settings.normal_neighbours, threads);
   }
-  pcl::KdTreeFLANN<pcl::PointXYZ> view_tree;
-  view_tree.setInputCloud(views);
+  // Orient each normal towards the nearest sensor position.
+  std::vector<Eigen::Vector3f> views;
+  views.reserve(viewpoints.size());
+  for (const auto& v : viewpoints) views.push_back((v.cast<double>() - snap).cast<float>());
+  const KdTree3f view_tree(views);
   ParallelFor(threads, [&](unsigned t) {
-    std::vector<int> idx(1);
-    std::vector<float> d2(1);
-    for (std::size_t i = t; i < xyz->size(); i += threads) {
-      Eigen::Vector3f n(normals[i].normal_x, normals[i].normal_y, normals[i].normal_z);
+    for (std::size_t i = t; i < local.size(); i += threads) {
+      Eigen::Vector3f& n = normals[i];
       if (!n.allFinite()) continue;
-      view_tree.nearestKSearch((*xyz)[i], 1, idx, d2);
-      const Eigen::Vector3f to_view = (*views)[idx[0]].getVector3fMap() - (*xyz)[i].getVector3fMap();
-      if (n.dot(to_view) < 0.0f) n = -n;
-      normals[i].normal_x = n.x();
-      normals[i].normal_y = n.y();
-      normals[i].normal_z = n.z();
+      const int v = view_tree.Nearest(local[i], std::numeric_limits<float>::infinity());
+      if (n.dot(views[static_cast<std::size_t>(v)] - local[i]) < 0.0f) n = -n;
     }
   });
-  pcl::PointCloud<pcl::PointNormal>::Ptr cloud(new pcl::PointCloud<pcl::PointNormal>);
-  for (std::size_t i = 0; i < xyz->size(); ++i) {
-    const auto& n = normals[i];
-    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z)) continue;
-    pcl::PointNormal pn;
-    pn.x = (*xyz)[i].x;
-    pn.y = (*xyz)[i].y;
-    pn.z = (*xyz)[i].z;
-    pn.normal_x = n.normal_x;
-    pn.normal_y = n.normal_y;
-    pn.normal_z = n.normal_z;
-    cloud->push_back(pn);
+  std::vector<Eigen::Vector3f> cloud, cloud_normals;
+  for (std::size_t i = 0; i < local.size(); ++i) {
+    if (!normals[i].allFinite()) continue;
+    cloud.push_back(local[i]);
+    cloud_normals.push_back(normals[i]);
   }
-  if (cloud->size() < 10) return tiles;
+  if (cloud.size() < 10) return tiles;
   // Active cells: those holding a point and all their neighbours, grouped by tile.
   const int per_tile = static_cast<int>(std::lround(settings.tile_m / h));
   std::map<std::array<std::int64_t, 3>, std::unordered_set<Key>> cells_by_tile;
-  for (const auto& p : *cloud) {
-    const std::int64_t cx = static_cast<std::int64_t>(std::floor(p.x / h));
-    const std::int64_t cy = static_cast<std::int64_t>(std::floor(p.y / h));
-    const std::int64_t cz = static_cast<std::int64_t>(std::floor(p.z / h));
+  for (const auto& p : cloud) {
+    const std::int64_t cx = static_cast<std::int64_t>(std::floor(p.x() / h));
+    const std::int64_t cy = static_cast<std::int64_t>(std::floor(p.y() / h));
+    const std::int64_t cz = static_cast<std::int64_t>(std::floor(p.z() / h));
     const auto floor_div = [&](std::int64_t v) {
       return v >= 0 ? v / per_tile : -((-v + per_tile - 1) / per_tile);
     };
@@ -218,8 +173,7 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
       cells_by_tile[{floor_div(x), floor_div(y), floor_div(z)}].insert(Pack(x, y, z));
     }
   }
-  pcl::KdTreeFLANN<pcl::PointNormal> tree;
-  tree.setInputCloud(cloud);
+  const KdTree3f tree(cloud);
   const Eigen::Vector3i tile_offset = (snap / settings.tile_m).array().round().cast<int>();
   const auto build_tile = [&](const std::array<std::int64_t, 3>& tile_index,
                               const std::unordered_set<Key>& cells, Field& field) {
@@ -313,7 +267,7 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
   for (const auto& entry : cells_by_tile) work.push_back(&entry);
   std::vector<SurfaceTile> built(work.size());
   ParallelFor(threads, [&](unsigned t) {
-    Field field(cloud, tree, settings);
+    Field field(cloud, cloud_normals, tree, settings);
     for (std::size_t w = t; w < work.size(); w += threads) built[w] = build_tile(work[w]->first, work[w]->second, field);
   });
   for (SurfaceTile& tile : built) {

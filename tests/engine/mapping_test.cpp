@@ -257,6 +257,34 @@ TEST(MapBuilder, PublishesNewPointsAndRebuildsWithNewPoses) {
   EXPECT_EQ(map.Occupancy({10.0, 0.0, 1.0}), -1);
 }
 
+// A map wanted only with the final poses (the baseline's): the sweeps are kept, nothing is
+// mapped or published until Rebuild(), which maps them as a live map would have been rebuilt.
+TEST(MapBuilder, MapOnlyAtTheEndKeepsTheSweepsAndPublishesNothing) {
+  MapSettings at_end;
+  at_end.map_while_running = false;
+  MapBuilder later(RobotCalibration{}, at_end), live(RobotCalibration{}, MapSettings{});
+  Collect listener;
+  later.AddListener(&listener);
+  const auto still = [](double) { return Pose3{}; };
+  for (double t : {0.0, 1.0, 2.0}) {
+    later.AddScan(FlatSweep(t), still);
+    live.AddScan(FlatSweep(t), still);
+  }
+  EXPECT_TRUE(listener.increments.empty());
+  EXPECT_EQ(later.Stats().points, 0u);
+  EXPECT_EQ(later.Scans().size(), 3u);
+  later.Rebuild(still);
+  live.Rebuild(still);
+  const MapStats a = later.Stats(), b = live.Stats();
+  EXPECT_EQ(a.scans, 3);
+  EXPECT_EQ(a.points, b.points);
+  EXPECT_EQ(a.octomap_occupied_leaves, b.octomap_occupied_leaves);
+  EXPECT_EQ(a.octomap_free_leaves, b.octomap_free_leaves);
+  EXPECT_GT(a.octomap_free_leaves, 100u);
+  at_end.keep_scans = false;
+  EXPECT_THROW(MapBuilder(RobotCalibration{}, at_end), std::invalid_argument);
+}
+
 TEST(MapBuilder, WritesReadableFilesAtomicallyEvenWhenEmpty) {
   const auto dir = std::filesystem::temp_directory_path() / "pipeslam_map_test";
   std::filesystem::remove_all(dir);
