@@ -292,7 +292,7 @@ int BenchImport(const CliArgs& cli) {
 // The Leader's map of a finished run, timed stage by stage with nothing else running: the
 // recording's sweeps are fed as during the mission (OnlineMapFeed, placed with the online
 // estimate the run wrote), then the map is rebuilt with the smoothed trajectory and the
-// surface mesh reconstructed; mission_s is the run's own cooperative wall time, from its report.
+// surface mesh reconstructed; the run's own mapping share is shown from its report.
 int BenchMap(const CliArgs& cli) {
   if (cli.Positional().size() != 2) cli.Fail("map needs a run folder (from run, with LiDAR)");
   const std::filesystem::path root = cli.Positional()[1];
@@ -343,11 +343,14 @@ int BenchMap(const CliArgs& cli) {
   t = std::chrono::steady_clock::now();
   const MapQuality quality = evaluation.Quality(map.Points());
   const double quality_s = seconds(t);
-  double mission_s = 0.0;
+  // What the run itself recorded (all of its mapping, both missions, against its wall time).
+  nlohmann::json recorded = nlohmann::json::object();
   if (std::filesystem::exists(root / "report.json")) {
     std::ifstream in(root / "report.json");
-    const auto report = nlohmann::json::parse(in, nullptr, false);
-    if (!report.is_discarded()) mission_s = report.value("/timing/cooperative/wall_time_s"_json_pointer, 0.0);
+    const auto run_report = nlohmann::json::parse(in, nullptr, false);
+    if (!run_report.is_discarded() && run_report.contains("timing") && run_report["timing"].contains("run")) {
+      recorded = run_report["timing"]["run"];
+    }
   }
   const double online_s = live.seconds;
   const double mapping_s = online_s + rebuild_s + mesh_s;
@@ -366,7 +369,7 @@ int BenchMap(const CliArgs& cli) {
       {"rebuild_s", rebuild_s}, {"rebuild", stages(rebuild_only)}, {"points", rebuilt.points},
       {"octomap_occupied_leaves", rebuilt.octomap_occupied_leaves}, {"octomap_free_leaves", rebuilt.octomap_free_leaves},
       {"mesh_s", mesh_s}, {"mesh_tiles", tiles.size()}, {"mesh_triangles", triangles},
-      {"mapping_s", mapping_s}, {"mission_wall_time_s", mission_s},
+      {"mapping_s", mapping_s}, {"run_recorded", recorded},
       {"evaluation", {{"truth_setup_s", truth_s}, {"quality_s", quality_s}, {"surface_rmse_m", quality.rmse_m},
                       {"ghosting", quality.ghosting}, {"coverage", quality.coverage}}},
       {"peak_rss_mb", usage.ru_maxrss / 1024.0}};
@@ -375,18 +378,19 @@ int BenchMap(const CliArgs& cli) {
     return 0;
   }
   std::printf("%ld sweeps (recording read and fed in %.1f s)\n", live.scans, replay_s);
-  std::printf("online map: %.1f s = %.2f ms per sweep (projection %.1f s, voxel map %.1f s, OctoMap %.1f s), %zu points\n",
+  std::printf("online map: %.1f s = %.2f ms per sweep in the caller's thread (projection %.1f s, voxel map %.1f s); "
+              "OctoMap %.1f s on its own thread; %zu points\n",
               online_s, 1e3 * online_s / std::max(1L, live.scans), live.projection_s, live.voxel_s, live.octomap_s, live.points);
-  std::printf("rebuild with the smoothed poses: %.1f s (projection %.1f s, voxel map %.1f s, OctoMap %.1f s), %zu points, "
-              "OctoMap %zu occupied + %zu free leaves\n",
+  std::printf("rebuild with the smoothed poses: %.1f s (projection %.1f s, voxel map %.1f s; OctoMap %.1f s beside them), "
+              "%zu points, OctoMap %zu occupied + %zu free leaves\n",
               rebuild_s, rebuild_only.projection_s, rebuild_only.voxel_s, rebuild_only.octomap_s, rebuilt.points,
               rebuilt.octomap_occupied_leaves, rebuilt.octomap_free_leaves);
   std::printf("surface mesh: %.1f s, %zu tiles, %zu triangles\n", mesh_s, tiles.size(), triangles);
-  if (mission_s > 0.0) {
-    std::printf("mapping %.1f s against the run's cooperative mission wall time %.1f s: %.1f %% (target 20 %%)\n",
-                mapping_s, mission_s, 100.0 * mapping_s / mission_s);
-  } else {
-    std::printf("mapping %.1f s (the run folder has no report.json timing to compare with)\n", mapping_s);
+  std::printf("the cooperative map: %.1f s in all (online + rebuild + mesh)\n", mapping_s);
+  if (recorded.contains("mapping_share")) {
+    std::printf("the run recorded: %.1f s wall, mapping %.1f s of it (both missions) = %.1f %% (target 20 %%)\n",
+                recorded["wall_time_s"].get<double>(), recorded["mapping_s"].get<double>(),
+                100.0 * recorded["mapping_share"].get<double>());
   }
   std::printf("map quality against the true surface: %.1f s (truth set up in %.1f s): surface rmse %.3f m, ghosting %.1f %%, "
               "coverage %.1f %%\n",

@@ -53,6 +53,7 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
   const MapQuality q = Quality(run.map->Points());
   nlohmann::json j = {{"scans", stats.scans},
                       {"points", stats.points},
+                      {"octomap", stats.octomap_occupied_leaves + stats.octomap_free_leaves > 0},
                       {"octomap_occupied_leaves", stats.octomap_occupied_leaves},
                       {"octomap_free_leaves", stats.octomap_free_leaves},
                       {"surface_rmse_m", q.rmse_m},

@@ -73,8 +73,12 @@ RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
     request.estimator = EstimatorKind::kFactorGraph;
     if (setup->lidar) {
       request.map = MapSettings{};
-      // The baseline's map is only evaluated, with its final poses: mapped once, at the end.
-      request.map->map_while_running = kind == MissionKind::kCooperative;
+      // The baseline's map is only evaluated (its points against the true surface), with its
+      // final poses: mapped once, at the end, and without an OctoMap (nothing reads one).
+      if (kind == MissionKind::kBaseline) {
+        request.map->map_while_running = false;
+        request.map->octomap_every_n_scans = 0;
+      }
     }
     // Live frames of the cooperative map for the web stream.
     std::unique_ptr<LiveFrameWriter> live;

@@ -24,7 +24,9 @@ struct MapSettings {
   double max_range_m = 20.0;         // farther returns are sparse and magnify heading error
   double octomap_resolution_m = 0.1;
   double octomap_max_range_m = 6.0;  // beams longer than this update free space up to it only
-  int octomap_every_n_scans = 2;     // sweeps come every 0.5 m and see ~6 m of pipe each way
+  // Sweeps come every 0.5 m and see ~6 m of pipe each way: every third still observes each
+  // cell from about 8 places. 0: no OctoMap.
+  int octomap_every_n_scans = 3;
   bool keep_scans = true;            // needed by Rebuild()
   // false: AddScan() only keeps the sweep (nothing is published); the map exists once
   // Rebuild() has run. For a map that is only wanted with the final poses (the baseline's).

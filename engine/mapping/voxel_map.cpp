@@ -27,6 +27,20 @@ VoxelMap::VoxelMap(double voxel_m) : voxel_m_(voxel_m) {
   slots_.resize(1024);
 }
 
+// Where a key's probe starts: voxels of one 4x4x4 block share a run of 64 slots (a sweep's
+// consecutive points fall in neighbouring voxels, so they touch few cache lines), and blocks
+// are spread over the table by the hash.
+std::size_t VoxelMap::Home(std::uint64_t key) const {
+  std::uint64_t block = 0, within = 0;
+  for (int a = 0; a < 3; ++a) {
+    const std::uint64_t c = (key >> (kAxisBits * a)) & kAxisMask;
+    block |= (c >> 2) << (kAxisBits * a);
+    within |= (c & 3) << (2 * a);
+  }
+  const std::size_t mask = slots_.size() - 1;
+  return ((Mix(block) << 6) | within) & mask;
+}
+
 bool VoxelMap::Insert(const Eigen::Vector3f& p) {
   std::int64_t cell[3];
   std::uint64_t key = 0;
@@ -35,7 +49,7 @@ bool VoxelMap::Insert(const Eigen::Vector3f& p) {
     key |= (static_cast<std::uint64_t>(cell[a] + kAxisOffset) & kAxisMask) << (kAxisBits * a);
   }
   const std::size_t mask = slots_.size() - 1;
-  std::size_t i = Mix(key) & mask;
+  std::size_t i = Home(key);
   while (slots_[i].key != key && slots_[i].key != kEmpty) i = (i + 1) & mask;
   Slot& s = slots_[i];
   const bool opened = s.key == kEmpty;
@@ -54,7 +68,7 @@ void VoxelMap::Grow() {
   const std::size_t mask = slots_.size() - 1;
   for (const Slot& s : old) {
     if (s.key == kEmpty) continue;
-    std::size_t i = Mix(s.key) & mask;
+    std::size_t i = Home(s.key);
     while (slots_[i].key != kEmpty) i = (i + 1) & mask;
     slots_[i] = s;
   }

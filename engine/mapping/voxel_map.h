@@ -32,6 +32,7 @@ class VoxelMap {
   };
   static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // keys use 63 bits
   void Grow();
+  std::size_t Home(std::uint64_t key) const;
   double voxel_m_;
   std::vector<Slot> slots_;
   std::size_t size_ = 0;

@@ -131,8 +131,13 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   const auto& map = report["map"];
   for (const char* m : {"cooperative", "baseline"}) {
     EXPECT_GT(map[m]["points"].get<long>(), 10000) << m;
-    EXPECT_GT(map[m]["octomap_occupied_leaves"].get<long>(), 1000) << m;
-    EXPECT_GT(map[m]["octomap_free_leaves"].get<long>(), 1000) << m;
+    if (std::string(m) == "cooperative") {
+      EXPECT_TRUE(map[m]["octomap"].get<bool>());
+      EXPECT_GT(map[m]["octomap_occupied_leaves"].get<long>(), 1000) << m;
+      EXPECT_GT(map[m]["octomap_free_leaves"].get<long>(), 1000) << m;
+    } else {
+      EXPECT_FALSE(map[m]["octomap"].get<bool>());  // the baseline's map is points only
+    }
     EXPECT_LT(map[m]["surface_rmse_m"].get<double>(), 0.2) << m;
     EXPECT_GT(map[m]["coverage"].get<double>(), 0.3) << m;
   }
