@@ -130,6 +130,11 @@ try {
   await page.click('#live-review');
   await page.waitForFunction(() => document.querySelector('#review-ape').textContent.includes('cooperative Leader'));
   check(true, 'the APE table lists the cooperative Leader beside the paper');
+  const mapText = await page.evaluate(() => document.querySelector('#review-map').textContent);
+  const mapShown = /information along the axis on straights \d/.test(mapText) &&
+                   /mapping time\s*[\d.]+ s of the run's [\d.]+ s/.test(mapText);
+  check(mapShown, 'the map table shows the ICP peer\'s degeneracy along the axis and the mapping share' +
+                  (mapShown ? '' : ': ' + mapText));
   await page.waitForFunction(() => window.pipeslam.map3d && window.pipeslam.map3d.loadedTiles > 0, null, {timeout: 120000});
   check(true, 'mesh tiles load in the 3D view (GLTFLoader, WebGL)');
   await page.waitForFunction(() => document.querySelector('#review-interior').naturalWidth > 0, null, {timeout: 60000});

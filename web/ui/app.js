@@ -223,7 +223,14 @@ function mapTable(report) {
   }
   const icp = map.icp_lidar_only;
   if (icp && icp.ape) {
-    html += `<tr><td>LiDAR-only ICP</td><td colspan="5">APE rmse ${fmt(icp.ape.rmse, 3)} m; ${icp.degenerate_frames} of ${icp.frames} sweeps degenerate</td></tr>`;
+    const axis = icp.straight_information_along_axis_median;
+    html += `<tr><td>LiDAR-only ICP</td><td colspan="5">APE rmse ${fmt(icp.ape.rmse, 3)} m; ${icp.degenerate_frames} of ${icp.frames} sweeps degenerate` +
+            (axis !== undefined ? `; information along the axis on straights ${fmt(axis, 4)} (median)` : '') + '</td></tr>';
+  }
+  const timing = (report.timing || {}).run;
+  if (timing && timing.wall_time_s > 0) {
+    html += `<tr><td>mapping time</td><td colspan="5">${fmt(timing.mapping_s, 1)} s of the run's ${fmt(timing.wall_time_s, 1)} s ` +
+            `(${(100 * timing.mapping_share).toFixed(1)} %)</td></tr>`;
   }
   return html;
 }
