@@ -330,7 +330,8 @@ int BenchMap(const CliArgs& cli) {
   const double rebuild_s = seconds(t);
   const MapStats rebuilt = map.Stats();
   t = std::chrono::steady_clock::now();
-  const std::vector<SurfaceTile> tiles = MapSurface(map, smoothed);
+  const std::vector<Eigen::Vector3f> points = map.Points();
+  const std::vector<SurfaceTile> tiles = MapSurface(points, smoothed);
   const double mesh_s = seconds(t);
   std::size_t triangles = 0;
   for (const auto& tile : tiles) triangles += tile.triangles.size();
@@ -341,7 +342,7 @@ int BenchMap(const CliArgs& cli) {
   const MapEvaluation evaluation(geometry);
   const double truth_s = seconds(t);
   t = std::chrono::steady_clock::now();
-  const MapQuality quality = evaluation.Quality(map.Points());
+  const MapQuality quality = evaluation.Quality(points);
   const double quality_s = seconds(t);
   // What the run itself recorded (all of its mapping, both missions, against its wall time).
   nlohmann::json recorded = nlohmann::json::object();

@@ -16,14 +16,15 @@
 
 namespace pipeslam {
 
-std::vector<SurfaceTile> MapSurface(const MapBuilder& map, const std::vector<StampedPose>& trajectory) {
+std::vector<SurfaceTile> MapSurface(const std::vector<Eigen::Vector3f>& map_points,
+                                    const std::vector<StampedPose>& trajectory) {
   std::vector<Eigen::Vector3f> viewpoints;
   viewpoints.reserve(trajectory.size());
   for (const StampedPose& p : trajectory) {
     viewpoints.push_back(p.pose.ToWorld(RobotCalibration{}.body_p_lidar).cast<float>());
   }
   VoxelMap thinned(0.1);
-  for (const auto& p : map.Points()) thinned.Insert(p);
+  for (const auto& p : map_points) thinned.Insert(p);
   return ReconstructSurface(thinned.Points(), viewpoints, SurfaceMeshSettings{});
 }
 
@@ -50,7 +51,8 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
   if (!run.map) return {{"error", "no map (LiDAR off)"}};
   const auto t0 = std::chrono::steady_clock::now();
   const MapStats stats = run.map->Stats();
-  const MapQuality q = Quality(run.map->Points());
+  const std::vector<Eigen::Vector3f> points = run.map->Points();
+  const MapQuality q = Quality(points);
   nlohmann::json j = {{"scans", stats.scans},
                       {"points", stats.points},
                       {"octomap", stats.octomap_occupied_leaves + stats.octomap_free_leaves > 0},
@@ -69,7 +71,7 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
   if (files) {
     // The surface mesh, tile by tile, with an index of the tiles' bounds.
     const auto mesh_t0 = std::chrono::steady_clock::now();
-    const auto tiles = MapSurface(*run.map, run.smoothed.at(run.mapped_robot));
+    const auto tiles = MapSurface(points, run.smoothed.at(run.mapped_robot));
     nlohmann::json index = nlohmann::json::array();
     double area = 0.0, sum2 = 0.0;
     std::size_t triangles = 0, vertices = 0;

@@ -14,9 +14,10 @@
 
 namespace pipeslam {
 
-// The pipe-surface mesh of a map, with normals turned towards the sensor positions of the
+// The pipe-surface mesh of a map's points, with normals turned towards the sensor positions of the
 // trajectory the map was built with (from the map thinned to 10 cm: the mesh's grid needs no more).
-std::vector<SurfaceTile> MapSurface(const MapBuilder& map, const std::vector<StampedPose>& trajectory);
+std::vector<SurfaceTile> MapSurface(const std::vector<Eigen::Vector3f>& map_points,
+                                    const std::vector<StampedPose>& trajectory);
 
 class MapEvaluation {
  public:

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-#include <thread>
 
+#include "core/parallel_for.h"
 #include "mapping/kd_tree.h"
 
 namespace pipeslam {
@@ -139,13 +139,9 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
   // Point queries on a committed Embree scene may run concurrently: split the points.
   std::vector<double> d(map_points.size());
   const unsigned threads = std::max(1u, std::min(settings.threads, static_cast<unsigned>(d.size() / 10000 + 1)));
-  std::vector<std::thread> workers;
-  for (unsigned t = 0; t < threads; ++t) {
-    workers.emplace_back([&, t] {
-      for (std::size_t i = t; i < d.size(); i += threads) d[i] = truth.Distance(map_points[i].cast<double>());
-    });
-  }
-  for (auto& w : workers) w.join();
+  ParallelFor(threads, [&](unsigned t) {
+    for (std::size_t i = t; i < d.size(); i += threads) d[i] = truth.Distance(map_points[i].cast<double>());
+  });
   double sum = 0.0, sum2 = 0.0;
   std::size_t ghosts = 0;
   for (const double e : d) {

@@ -4,8 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <thread>
 #include <utility>
+
+#include "core/parallel_for.h"
 
 namespace pipeslam {
 namespace {
@@ -147,7 +148,8 @@ bool KdTree3f::AnyWithin(const Eigen::Vector3f& q, float radius) const {
 std::vector<Eigen::Vector3f> EstimateNormals(const std::vector<Eigen::Vector3f>& points,
                                              const KdTree3f& tree, int k, unsigned threads) {
   std::vector<Eigen::Vector3f> normals(points.size(), Eigen::Vector3f::Constant(std::nanf("")));
-  const auto part = [&](unsigned t, unsigned of) {
+  const unsigned of = std::max(1u, threads);
+  ParallelFor(of, [&](unsigned t) {
     std::vector<int> near;
     for (std::size_t i = t; i < points.size(); i += of) {
       tree.KNearest(points[i], k, near);
@@ -166,12 +168,7 @@ std::vector<Eigen::Vector3f> EstimateNormals(const std::vector<Eigen::Vector3f>&
       eig.computeDirect(c);
       normals[i] = eig.eigenvectors().col(0).normalized().cast<float>();
     }
-  };
-  const unsigned n = std::max(1u, threads);
-  std::vector<std::thread> workers;
-  for (unsigned t = 1; t < n; ++t) workers.emplace_back(part, t, n);
-  part(0, n);
-  for (auto& w : workers) w.join();
+  });
   return normals;
 }
 

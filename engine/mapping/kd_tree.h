@@ -3,9 +3,9 @@
 //
 // Why not PCL's KdTreeFLANN: Debian's FLANN opens an OpenMP parallel region for every single
 // query (`#pragma omp parallel num_threads(params.cores)` in its knnSearch), and on a kunming
-// run that bookkeeping took more than half of the ICP peer's time. This tree does one query in
-// a few hundred nanoseconds and may be searched from several threads at once (searches only
-// read it).
+// run that bookkeeping took more than half of the ICP peer's time (perf: kernel and libgomp
+// against 10 % in the search itself). This tree has no such overhead and may be searched from
+// several threads at once (searches only read it).
 //
 // Built once by splitting the widest side of each node's box at the median, leaves of at most
 // 8 points; the points are stored in leaf order, so a search touches few cache lines.

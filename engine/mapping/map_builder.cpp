@@ -110,6 +110,12 @@ struct MapBuilder::Impl {
     unsettled_inserts = 0;
   }
 
+  // The tree ready to read: everything queued inserted, inner nodes up to date.
+  void Finish() {
+    Drain();
+    if (unsettled_inserts > 0) Settle();
+  }
+
   void Reset() {
     Drain();
     cloud = std::make_unique<VoxelMap>(settings.voxel_m);
@@ -219,18 +225,13 @@ void MapBuilder::Rebuild(const std::function<Pose3(double)>& pose_at) {
   const auto t0 = std::chrono::steady_clock::now();
   impl_->Reset();
   for (const LidarScan& scan : impl_->scans) impl_->Map(scan, pose_at);
-  impl_->Drain();
-  impl_->Settle();
+  impl_->Finish();
   impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 std::vector<Eigen::Vector3f> MapBuilder::Points() const { return impl_->cloud->Points(); }
 
 const std::vector<LidarScan>& MapBuilder::Scans() const { return impl_->scans; }
-
-const std::vector<Eigen::Quaterniond>& MapBuilder::ScanGyroAttitudes() const {
-  return impl_->attitudes;
-}
 
 std::pair<std::vector<LidarScan>, std::vector<Eigen::Quaterniond>> MapBuilder::TakeScans() {
   auto out = std::make_pair(std::move(impl_->scans), std::move(impl_->attitudes));
@@ -242,8 +243,7 @@ std::pair<std::vector<LidarScan>, std::vector<Eigen::Quaterniond>> MapBuilder::T
 double MapBuilder::Seconds() const { return impl_->seconds; }
 
 MapStats MapBuilder::Stats() const {
-  impl_->Drain();
-  if (impl_->unsettled_inserts > 0) impl_->Settle();
+  impl_->Finish();
   MapStats s;
   s.scans = impl_->scans_mapped;
   s.points = impl_->cloud->Size();
@@ -278,8 +278,7 @@ MapStats MapBuilder::ReadOctomapStats(const std::filesystem::path& path) {
 }
 
 int MapBuilder::Occupancy(const Eigen::Vector3d& p) const {
-  impl_->Drain();
-  if (impl_->unsettled_inserts > 0) impl_->Settle();
+  impl_->Finish();
   const octomap::OcTreeNode* node = impl_->octree->search(p.x(), p.y(), p.z());
   if (node == nullptr) return -1;
   return impl_->octree->isNodeOccupied(node) ? 1 : 0;
@@ -307,8 +306,7 @@ void MapBuilder::WritePly(const std::filesystem::path& path) const {
 }
 
 void MapBuilder::WriteOctomap(const std::filesystem::path& path) const {
-  impl_->Drain();
-  impl_->Settle();
+  impl_->Finish();
   // The .bt layout octovis and OcTree::readBinary expect: the header lines, then the tree's
   // binary data. Written here rather than by writeBinary(), which prints progress to stderr.
   std::ostringstream out;

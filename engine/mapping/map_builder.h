@@ -65,9 +65,8 @@ class MapBuilder {
   MapStats Stats() const;  // walks the OctoMap's leaves
   double Seconds() const;   // wall time spent projecting and inserting so far
   const std::vector<LidarScan>& Scans() const;
-  // One per kept scan; identity where none was given.
-  const std::vector<Eigen::Quaterniond>& ScanGyroAttitudes() const;
-  // Moves the kept scans and their gyro attitudes out (Rebuild() has nothing to map after).
+  // Moves the kept scans and their gyro attitudes (one per scan; identity where none was given)
+  // out; Rebuild() has nothing to map after.
   std::pair<std::vector<LidarScan>, std::vector<Eigen::Quaterniond>> TakeScans();
 
   // Written atomically (temporary file, then renamed). Throws std::runtime_error naming the file.

@@ -5,11 +5,11 @@
 #include <cstring>
 #include <map>
 #include <stdexcept>
-#include <thread>
 #include <unordered_map>
 #include <unordered_set>
 
 #include "core/atomic_file.h"
+#include "core/parallel_for.h"
 #include "mapping/kd_tree.h"
 
 namespace pipeslam {
@@ -70,15 +70,6 @@ class Field {
   const KdTree3f& tree_;
   std::unordered_map<Key, float> cache_;
 };
-
-// Runs body(0) ... body(threads - 1) on as many threads and waits for them.
-template <typename Body>
-void ParallelFor(unsigned threads, const Body& body) {
-  std::vector<std::thread> workers;
-  for (unsigned t = 1; t < threads; ++t) workers.emplace_back(body, t);
-  body(0u);
-  for (auto& w : workers) w.join();
-}
 
 void Decimate(SurfaceTile& tile, double cell_m) {
   std::unordered_map<Key, std::uint32_t> cluster_of;

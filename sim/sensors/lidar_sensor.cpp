@@ -6,24 +6,25 @@
 
 namespace pipeslam {
 
-LidarSensor::LidarSensor(const LidarSettings& settings, const RobotCalibration& robot,
-                         RandomStream rng)
-    : settings_(settings), robot_(robot), rng_(std::move(rng)) {
+namespace {
+
+LidarIntrinsics IntrinsicsOf(const LidarSettings& settings) {
   LidarIntrinsics intrinsics;
   intrinsics.channels = settings.channels;
   intrinsics.columns = settings.columns;
   intrinsics.fov_low_deg = settings.fov_low_deg;
   intrinsics.fov_high_deg = settings.fov_high_deg;
-  directions_.resize(static_cast<std::size_t>(settings.channels) * settings.columns);
-  for (int ch = 0; ch < settings.channels; ++ch) {
-    for (int c = 0; c < settings.columns; ++c) {
-      directions_[ch * settings.columns + c] = LidarBeamDirection(intrinsics, ch, c);
-    }
-  }
+  return intrinsics;
 }
 
+}  // namespace
+
+LidarSensor::LidarSensor(const LidarSettings& settings, const RobotCalibration& robot,
+                         RandomStream rng)
+    : settings_(settings), robot_(robot), rng_(std::move(rng)), beams_(IntrinsicsOf(settings)) {}
+
 Eigen::Vector3d LidarSensor::Direction(int channel, int column) const {
-  return directions_[channel * settings_.columns + column];
+  return beams_.At(channel, column);
 }
 
 LidarScan LidarSensor::Sweep(double start_s, const std::function<Pose3(double)>& pose_at,
@@ -33,10 +34,11 @@ LidarScan LidarSensor::Sweep(double start_s, const std::function<Pose3(double)>&
   scan.channels = settings_.channels;
   scan.columns = settings_.columns;
   scan.column_period_s = settings_.sweep_period_s / settings_.columns;
+  const std::size_t beams = static_cast<std::size_t>(settings_.channels) * settings_.columns;
   std::vector<Ray> rays;
-  rays.reserve(directions_.size());
+  rays.reserve(beams);
   std::vector<std::size_t> slot;
-  slot.reserve(directions_.size());
+  slot.reserve(beams);
   for (int c = 0; c < settings_.columns; ++c) {
     const Pose3 pose = pose_at(start_s + c * scan.column_period_s);
     const Eigen::Vector3d origin = pose.ToWorld(robot_.body_p_lidar);
@@ -48,7 +50,7 @@ LidarScan LidarSensor::Sweep(double start_s, const std::function<Pose3(double)>&
   std::vector<double> ranges;
   caster.CastMany(rays, ranges);
   rays_cast_ += static_cast<long>(rays.size());
-  scan.range_2mm.assign(directions_.size(), 0);
+  scan.range_2mm.assign(beams, 0);
   for (std::size_t i = 0; i < ranges.size(); ++i) {
     if (ranges[i] < 0.0) continue;
     const double noisy = ranges[i] + rng_.Normal(settings_.sigma_m);

@@ -6,6 +6,7 @@
 
 #include <functional>
 
+#include "core/lidar_geometry.h"
 #include "core/robot_calibration.h"
 #include "core/types.h"
 #include "geometry/ray_caster.h"
@@ -28,7 +29,7 @@ class LidarSensor {
   LidarSettings settings_;
   RobotCalibration robot_;
   RandomStream rng_;
-  std::vector<Eigen::Vector3d> directions_;  // channel-major table
+  LidarBeamTable beams_;
   long rays_cast_ = 0;
 };
 
