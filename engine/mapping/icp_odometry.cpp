@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <deque>
+#include <optional>
 
 #include "mapping/kd_tree.h"
 #include "mapping/scan_projection.h"
@@ -15,6 +16,7 @@ namespace pipeslam {
 
 struct IcpOdometry::Impl {
   RobotCalibration calibration;
+  std::optional<LidarBeamTable> beams;  // of calibration.lidar
   IcpSettings settings;
   Pose3 pose;
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // local frame for float precision
@@ -67,6 +69,7 @@ IcpOdometry::IcpOdometry(const RobotCalibration& calibration, const IcpSettings&
                          const StampedPose& initial)
     : impl_(std::make_unique<Impl>()) {
   impl_->calibration = calibration;
+  impl_->beams.emplace(calibration.lidar);
   impl_->settings = settings;
   impl_->origin = initial.pose.world_p_body;
   impl_->pose = initial.pose;
@@ -82,7 +85,7 @@ const IcpFrame& IcpOdometry::AddScan(const LidarScan& scan,
     m.pose.world_q_body = (m.pose.world_q_body * *rotation_since_last).normalized();
   }
   std::vector<Eigen::Vector3f> body;
-  for (const auto& p : ScanInSensorFrame(scan, m.calibration, m.settings.max_range_m)) {
+  for (const auto& p : ScanInSensorFrame(scan, m.calibration, m.settings.max_range_m, &*m.beams)) {
     body.push_back(p + m.calibration.body_p_lidar.cast<float>());
   }
   const std::vector<Eigen::Vector3f> cloud = m.Downsample(body);

@@ -12,6 +12,7 @@
 #include <deque>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -24,6 +25,7 @@ namespace pipeslam {
 
 struct MapBuilder::Impl {
   RobotCalibration calibration;
+  std::optional<LidarBeamTable> beams;  // of calibration.lidar
   MapSettings settings;
   std::vector<MapListener*> listeners;
   std::vector<LidarScan> scans;
@@ -129,7 +131,7 @@ struct MapBuilder::Impl {
     using Clock = std::chrono::steady_clock;
     const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     auto t = Clock::now();
-    ProjectedScan projected = ProjectScan(scan, calibration, pose_at, settings.max_range_m);
+    ProjectedScan projected = ProjectScan(scan, calibration, pose_at, settings.max_range_m, &*beams);
     projection_s += since(t);
     t = Clock::now();
     MapIncrement inc;
@@ -196,6 +198,7 @@ MapBuilder::MapBuilder(const RobotCalibration& calibration, const MapSettings& s
     throw std::invalid_argument("map settings: a map built only at the end needs keep_scans");
   }
   impl_->calibration = calibration;
+  impl_->beams.emplace(calibration.lidar);
   impl_->settings = settings;
   impl_->Reset();
 }

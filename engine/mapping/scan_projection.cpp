@@ -1,5 +1,6 @@
 #include "mapping/scan_projection.h"
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -19,11 +20,13 @@ void CheckLayout(const LidarScan& scan, const LidarIntrinsics& lidar) {
 }  // namespace
 
 ProjectedScan ProjectScan(const LidarScan& scan, const RobotCalibration& calibration,
-                          const std::function<Pose3(double)>& body_pose_at, double max_range_m) {
+                          const std::function<Pose3(double)>& body_pose_at, double max_range_m,
+                          const LidarBeamTable* beams) {
   CheckLayout(scan, calibration.lidar);
   ProjectedScan out;
   out.points.reserve(scan.range_2mm.size());
-  const LidarBeamTable beams(calibration.lidar);
+  std::optional<LidarBeamTable> own;
+  if (!beams) beams = &own.emplace(calibration.lidar);
   const Pose3 mid = body_pose_at(scan.stamp_s + 0.5 * scan.columns * scan.column_period_s);
   out.origin = mid.ToWorld(calibration.body_p_lidar);
   for (int c = 0; c < scan.columns; ++c) {
@@ -35,7 +38,7 @@ ProjectedScan ProjectScan(const LidarScan& scan, const RobotCalibration& calibra
       if (raw == 0) continue;
       const double r = raw * 0.002;
       if (max_range_m > 0.0 && r > max_range_m) continue;
-      out.points.push_back((o + R * (r * beams.At(ch, c))).cast<float>());
+      out.points.push_back((o + R * (r * beams->At(ch, c))).cast<float>());
     }
   }
   return out;
@@ -43,9 +46,11 @@ ProjectedScan ProjectScan(const LidarScan& scan, const RobotCalibration& calibra
 
 std::vector<Eigen::Vector3f> ScanInSensorFrame(const LidarScan& scan,
                                                const RobotCalibration& calibration,
-                                               double max_range_m) {
+                                               double max_range_m,
+                                               const LidarBeamTable* beams) {
   CheckLayout(scan, calibration.lidar);
-  const LidarBeamTable beams(calibration.lidar);
+  std::optional<LidarBeamTable> own;
+  if (!beams) beams = &own.emplace(calibration.lidar);
   std::vector<Eigen::Vector3f> out;
   out.reserve(scan.range_2mm.size());
   for (int c = 0; c < scan.columns; ++c) {
@@ -54,7 +59,7 @@ std::vector<Eigen::Vector3f> ScanInSensorFrame(const LidarScan& scan,
       if (raw == 0) continue;
       const double r = raw * 0.002;
       if (max_range_m > 0.0 && r > max_range_m) continue;
-      out.push_back((r * beams.At(ch, c)).cast<float>());
+      out.push_back((r * beams->At(ch, c)).cast<float>());
     }
   }
   return out;

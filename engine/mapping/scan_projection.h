@@ -6,6 +6,7 @@
 #include <functional>
 #include <vector>
 
+#include "core/lidar_geometry.h"
 #include "core/robot_calibration.h"
 #include "core/types.h"
 
@@ -16,13 +17,16 @@ struct ProjectedScan {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // sensor at mid-sweep, world frame
 };
 
-// Returns with max_range_m > 0 kept only within that range.
+// Returns with max_range_m > 0 kept only within that range. beams: the calibration's beam
+// table, if the caller keeps one (projecting many sweeps); built here otherwise.
 ProjectedScan ProjectScan(const LidarScan& scan, const RobotCalibration& calibration,
-                          const std::function<Pose3(double)>& body_pose_at, double max_range_m);
+                          const std::function<Pose3(double)>& body_pose_at, double max_range_m,
+                          const LidarBeamTable* beams = nullptr);
 
 // The sweep's points in the sensor frame at its start, no motion correction (for scan matching).
 std::vector<Eigen::Vector3f> ScanInSensorFrame(const LidarScan& scan,
                                                const RobotCalibration& calibration,
-                                               double max_range_m);
+                                               double max_range_m,
+                                               const LidarBeamTable* beams = nullptr);
 
 }  // namespace pipeslam
