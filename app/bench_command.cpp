@@ -344,6 +344,9 @@ int BenchMap(const CliArgs& cli) {
   t = std::chrono::steady_clock::now();
   const MapQuality quality = evaluation.Quality(points);
   const double quality_s = seconds(t);
+  t = std::chrono::steady_clock::now();
+  const nlohmann::json local = evaluation.LocalJson(points);
+  const double local_s = seconds(t);
   // What the run itself recorded (all of its mapping, both missions, against its wall time).
   nlohmann::json recorded = nlohmann::json::object();
   if (std::filesystem::exists(root / "report.json")) {
@@ -372,7 +375,8 @@ int BenchMap(const CliArgs& cli) {
       {"mesh_s", mesh_s}, {"mesh_tiles", tiles.size()}, {"mesh_triangles", triangles},
       {"mapping_s", mapping_s}, {"run_recorded", recorded},
       {"evaluation", {{"truth_setup_s", truth_s}, {"quality_s", quality_s}, {"surface_rmse_m", quality.rmse_m},
-                      {"ghosting", quality.ghosting}, {"coverage", quality.coverage}}},
+                      {"ghosting", quality.ghosting}, {"coverage", quality.coverage},
+                      {"local_s", local_s}, {"local", local}}},
       {"peak_rss_mb", usage.ru_maxrss / 1024.0}};
   if (cli.Flag("json")) {
     std::cout << report.dump(2) << "\n";
@@ -396,6 +400,12 @@ int BenchMap(const CliArgs& cli) {
   std::printf("map quality against the true surface: %.1f s (truth set up in %.1f s): surface rmse %.3f m, ghosting %.1f %%, "
               "coverage %.1f %%\n",
               quality_s, truth_s, quality.rmse_m, 100.0 * quality.ghosting, 100.0 * quality.coverage);
+  std::printf("locally (each %.0f m tile aligned to the truth, %zu tiles): %.1f s: surface rmse %.3f m, ghosting %.1f %%, "
+              "coverage %.1f %%; tile corrections median %.3f m, max %.3f m\n",
+              local["tile_m"].get<double>(), local["tiles"].get<std::size_t>(), local_s,
+              local["surface_rmse_m"].get<double>(), 100.0 * local["ghosting"].get<double>(),
+              100.0 * local["coverage"].get<double>(), local["tile_correction_median_m"].get<double>(),
+              local["tile_correction_max_m"].get<double>());
   std::printf("peak RSS %.0f MB\n", usage.ru_maxrss / 1024.0);
   return 0;
 }

@@ -47,6 +47,21 @@ MapQuality MapEvaluation::Quality(const std::vector<Eigen::Vector3f>& points) co
   return EvaluateMap(points, *impl_->truth, impl_->wall, MapQualitySettings{});
 }
 
+nlohmann::json MapEvaluation::LocalJson(const std::vector<Eigen::Vector3f>& points) const {
+  const LocalMapSettings settings;
+  const LocalMapQuality q = EvaluateMapLocal(points, *impl_->truth, impl_->wall, MapQualitySettings{}, settings);
+  return {{"tile_m", settings.tile_m},
+          {"tiles", q.tiles},
+          {"aligned_tiles", q.aligned_tiles},
+          {"measured_points", q.measured_points},
+          {"surface_rmse_m", q.rmse_m},
+          {"surface_p95_m", q.p95_m},
+          {"ghosting", q.ghosting},
+          {"coverage", q.coverage},
+          {"tile_correction_median_m", q.correction_median_m},
+          {"tile_correction_max_m", q.correction_max_m}};
+}
+
 nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) const {
   if (!run.map) return {{"error", "no map (LiDAR off)"}};
   const auto t0 = std::chrono::steady_clock::now();
@@ -66,6 +81,7 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
                       {"ghosting", q.ghosting},
                       {"wall_samples", q.wall_samples},
                       {"coverage", q.coverage},
+                      {"local", LocalJson(points)},
                       {"mapping_online_s", run.map_online_s},
                       {"mapping_rebuild_s", run.map_rebuild_s}};
   if (files) {

@@ -28,6 +28,9 @@ class MapEvaluation {
   nlohmann::json Evaluate(const MissionRun& run, RunFolder* files) const;
   // The quality figures alone, of any set of map points.
   MapQuality Quality(const std::vector<Eigen::Vector3f>& points) const;
+  // The same figures after each 10 m tile is rigidly aligned to the truth (report.json
+  // "map.*.local").
+  nlohmann::json LocalJson(const std::vector<Eigen::Vector3f>& points) const;
   // The LiDAR-only peer on run.map's sweeps: trajectory (written as icp/leader.tum), APE,
   // degeneracy figures. It needs only what IcpPeerInput holds, so it can run on its own thread
   // once the mission's map is written (it reads nothing else that changes); `cancel`, when set,

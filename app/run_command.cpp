@@ -112,6 +112,15 @@ int RunCommand(const std::vector<std::string>& args) {
                   q["surface_rmse_m"].get<double>(), q["surface_mean_m"].get<double>(),
                   q["surface_p95_m"].get<double>(), 100.0 * q["ghosting"].get<double>(),
                   100.0 * q["coverage"].get<double>());
+      if (q.contains("local")) {
+        const auto& l = q["local"];
+        const std::string label =
+            "  local (" + std::to_string(l["tiles"].get<std::size_t>()) + " tiles aligned)";
+        std::printf("%-30s %9zu %8.4f %8s %8.4f %8.2f%% %8.2f%%\n", label.c_str(),
+                    l["measured_points"].get<std::size_t>(), l["surface_rmse_m"].get<double>(), "",
+                    l["surface_p95_m"].get<double>(), 100.0 * l["ghosting"].get<double>(),
+                    100.0 * l["coverage"].get<double>());
+      }
     }
     if (map.contains("icp_lidar_only") && map["icp_lidar_only"].contains("ape")) {
       const auto& icp = map["icp_lidar_only"];

@@ -2,10 +2,15 @@
 
 #include <embree3/rtcore.h>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <stdexcept>
+#include <tuple>
+#include <unordered_map>
 
 #include "core/parallel_for.h"
 #include "mapping/kd_tree.h"
@@ -50,15 +55,20 @@ struct SurfaceDistance::Impl {
     const Impl* self;
     Eigen::Vector3d p;
     double best2 = std::numeric_limits<double>::max();
+    Eigen::Vector3d best = Eigen::Vector3d::Zero();  // shifted
+    unsigned triangle = 0;
   };
 
   static bool Callback(RTCPointQueryFunctionArguments* args) {
     auto* q = static_cast<Query*>(args->userPtr);
     const Eigen::Vector3i& t = q->self->triangles[args->primID];
     const auto& v = q->self->vertices;
-    const double d2 = (ClosestOnTriangle(q->p, v[t[0]], v[t[1]], v[t[2]]) - q->p).squaredNorm();
+    const Eigen::Vector3d c = ClosestOnTriangle(q->p, v[t[0]], v[t[1]], v[t[2]]);
+    const double d2 = (c - q->p).squaredNorm();
     if (d2 >= q->best2) return false;
     q->best2 = d2;
+    q->best = c;
+    q->triangle = args->primID;
     const float d = static_cast<float>(std::sqrt(d2));
     if (d >= args->query->radius) return false;  // beyond the sphere: only an upper bound
     args->query->radius = d;
@@ -103,6 +113,10 @@ SurfaceDistance::~SurfaceDistance() {
 }
 
 double SurfaceDistance::Distance(const Eigen::Vector3d& p) const {
+  return (Closest(p) - p).norm();
+}
+
+Eigen::Vector3d SurfaceDistance::Closest(const Eigen::Vector3d& p, Eigen::Vector3d* normal) const {
   Impl::Query q{impl_.get(), p - impl_->offset};
   // Embree visits every BVH node that overlaps the search sphere, in no particular order, so an
   // unbounded query from a point far off the surface tests many triangles before the radius
@@ -125,7 +139,13 @@ double SurfaceDistance::Distance(const Eigen::Vector3d& p) const {
                                                            : radius * 4.0f;
     if (radius > 1e6f) radius = std::numeric_limits<float>::infinity();
   }
-  return std::sqrt(q.best2);
+  if (normal) {
+    const Eigen::Vector3i& t = impl_->triangles[q.triangle];
+    const auto& v = impl_->vertices;
+    const Eigen::Vector3d n = (v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]);
+    *normal = n.norm() > 0.0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
+  }
+  return q.best + impl_->offset;
 }
 
 MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const SurfaceDistance& truth,
@@ -168,6 +188,207 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
     std::size_t covered = 0;
     for (const auto& w : wall_samples) covered += tree.AnyWithin((w - shift).cast<float>(), radius);
     q.coverage = static_cast<double>(covered) / wall_samples.size();
+  }
+  return q;
+}
+
+namespace {
+
+struct CellKey {
+  int x, y, z;
+  bool operator==(const CellKey& o) const { return x == o.x && y == o.y && z == o.z; }
+};
+struct CellHash {
+  std::size_t operator()(const CellKey& k) const {
+    return (static_cast<std::size_t>(k.x) * 73856093u) ^ (static_cast<std::size_t>(k.y) * 19349663u) ^
+           (static_cast<std::size_t>(k.z) * 83492791u);
+  }
+};
+
+CellKey CellOf(const Eigen::Vector3d& p, double tile) {
+  return {static_cast<int>(std::floor(p.x() / tile)), static_cast<int>(std::floor(p.y() / tile)),
+          static_cast<int>(std::floor(p.z() / tile))};
+}
+
+// At most `cap` distinct indices of [0, size), drawn with a fixed seed (a stride would pick the
+// same beam or the same angle of a structured cloud every time), in increasing order.
+std::vector<std::size_t> Subset(std::size_t size, std::size_t cap) {
+  std::vector<std::size_t> all(size);
+  for (std::size_t i = 0; i < size; ++i) all[i] = i;
+  if (size <= cap) return all;
+  std::mt19937_64 rng(size);
+  for (std::size_t i = 0; i < cap; ++i) {
+    std::uniform_int_distribution<std::size_t> pick(i, size - 1);
+    std::swap(all[i], all[pick(rng)]);
+  }
+  all.resize(cap);
+  std::sort(all.begin(), all.end());
+  return all;
+}
+
+struct TileResult {
+  std::vector<double> distances;  // of the measured points, after alignment
+  std::size_t wall = 0, covered = 0;
+  double correction_m = 0.0;
+  bool aligned = false;
+};
+
+// Rigid alignment of one tile's points to the truth, then its distances and coverage.
+TileResult EvaluateTile(const std::vector<Eigen::Vector3d>& points,      // the tile's, shifted
+                        const std::vector<Eigen::Vector3d>& neighbourhood,  // tile +- margin, shifted
+                        const std::vector<Eigen::Vector3d>& wall,           // the tile's, shifted
+                        const Eigen::Vector3d& shift, const SurfaceDistance& truth,
+                        const MapQualitySettings& settings, const LocalMapSettings& local) {
+  TileResult r;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  if (points.size() >= local.min_points) {
+    const std::vector<std::size_t> pick = Subset(points.size(), local.align_points);
+    // Point-to-plane Gauss-Newton on the rotation vector and translation. The normal equations
+    // are damped by a millionth of their scale, so that the unobservable directions of a
+    // straight tile (axial shift, roll) stay where they are instead of making the solve singular.
+    // A tile that holds a thin slice of wall can diverge: the pose with the least distance is kept
+    // (the identity included), so an alignment never makes a tile read worse.
+    Eigen::Isometry3d best = T;
+    double best_sum2 = std::numeric_limits<double>::infinity();
+    bool last = false;
+    for (int it = 0; it <= local.max_iterations; ++it) {
+      Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+      Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+      double sum2 = 0.0;
+      for (const std::size_t i : pick) {
+        const Eigen::Vector3d p = T * points[i];
+        Eigen::Vector3d n;
+        const Eigen::Vector3d c = truth.Closest(p + shift, &n) - shift;
+        if (n.squaredNorm() == 0.0) continue;
+        Eigen::Matrix<double, 6, 1> J;
+        J << p.cross(n), n;
+        const double residual = n.dot(p - c);
+        sum2 += (p - c).squaredNorm();
+        H += J * J.transpose();
+        g += J * residual;
+      }
+      if (sum2 < best_sum2) {
+        best_sum2 = sum2;
+        best = T;
+      }
+      if (last || it == local.max_iterations) break;
+      H.diagonal().array() += 1e-6 * H.trace() / 6.0 + 1e-12;
+      const Eigen::Matrix<double, 6, 1> x = -H.ldlt().solve(g);
+      if (!x.allFinite()) break;
+      Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+      const double angle = x.head<3>().norm();
+      if (angle > 0.0) step.linear() = Eigen::AngleAxisd(angle, x.head<3>() / angle).toRotationMatrix();
+      step.translation() = x.tail<3>();
+      T = step * T;
+      // A bound on the motion of any point of the tile in this step; once small, the distances are
+      // measured once more at the new pose and the loop ends.
+      last = x.tail<3>().norm() + angle * local.tile_m < local.converged_m;
+    }
+    T = best;
+    r.aligned = true;
+    double sum2 = 0.0;
+    for (const auto& p : points) sum2 += (T * p - p).squaredNorm();
+    r.correction_m = std::sqrt(sum2 / static_cast<double>(points.size()));
+  }
+  for (const std::size_t i : Subset(points.size(), local.measure_points)) {
+    r.distances.push_back(truth.Distance(T * points[i] + shift));
+  }
+  if (!wall.empty()) {
+    std::vector<Eigen::Vector3f> aligned;
+    aligned.reserve(neighbourhood.size());
+    for (const auto& p : neighbourhood) aligned.push_back((T * p).cast<float>());
+    const KdTree3f tree(aligned);
+    const auto radius = static_cast<float>(settings.coverage_radius_m);
+    r.wall = wall.size();
+    for (const auto& w : wall) r.covered += tree.Size() > 0 && tree.AnyWithin(w.cast<float>(), radius);
+  }
+  return r;
+}
+
+}  // namespace
+
+LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
+                                 const SurfaceDistance& truth,
+                                 const std::vector<Eigen::Vector3d>& wall_samples,
+                                 const MapQualitySettings& settings, const LocalMapSettings& local) {
+  LocalMapQuality q;
+  if (map_points.empty() || !(local.tile_m > 0.0)) return q;
+  const double tile = local.tile_m;
+  std::unordered_map<CellKey, std::vector<std::size_t>, CellHash> point_cells, wall_cells;
+  for (std::size_t i = 0; i < map_points.size(); ++i) {
+    const Eigen::Vector3d p = map_points[i].cast<double>();
+    if (p.allFinite()) point_cells[CellOf(p, tile)].push_back(i);
+  }
+  for (std::size_t i = 0; i < wall_samples.size(); ++i) wall_cells[CellOf(wall_samples[i], tile)].push_back(i);
+  // Tiles in a fixed order, so that the figures do not depend on hashing.
+  std::vector<CellKey> keys;
+  for (const auto& [k, v] : point_cells) keys.push_back(k);
+  for (const auto& [k, v] : wall_cells) {
+    if (!point_cells.count(k)) keys.push_back(k);
+  }
+  std::sort(keys.begin(), keys.end(), [](const CellKey& a, const CellKey& b) {
+    return std::tie(a.x, a.y, a.z) < std::tie(b.x, b.y, b.z);
+  });
+  // A wall sample near a tile's face may be mapped by points that fell into the next tile.
+  const double margin = 1.0;
+  std::vector<TileResult> results(keys.size());
+  const unsigned threads = std::max(1u, std::min(settings.threads, static_cast<unsigned>(keys.size())));
+  ParallelFor(threads, [&](unsigned t) {
+    for (std::size_t c = t; c < keys.size(); c += threads) {
+      const CellKey& k = keys[c];
+      const Eigen::Vector3d lo = Eigen::Vector3d(k.x, k.y, k.z) * tile;
+      const Eigen::Vector3d shift = lo + Eigen::Vector3d::Constant(0.5 * tile);
+      std::vector<Eigen::Vector3d> points, neighbourhood, wall;
+      if (const auto it = point_cells.find(k); it != point_cells.end()) {
+        for (const std::size_t i : it->second) points.push_back(map_points[i].cast<double>() - shift);
+      }
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) {
+            const auto it = point_cells.find({k.x + dx, k.y + dy, k.z + dz});
+            if (it == point_cells.end()) continue;
+            for (const std::size_t i : it->second) {
+              const Eigen::Vector3d p = map_points[i].cast<double>();
+              if (((p - lo).array() >= -margin).all() && ((p - lo).array() <= tile + margin).all()) {
+                neighbourhood.push_back(p - shift);
+              }
+            }
+          }
+        }
+      }
+      if (const auto it = wall_cells.find(k); it != wall_cells.end()) {
+        for (const std::size_t i : it->second) wall.push_back(wall_samples[i] - shift);
+      }
+      results[c] = EvaluateTile(points, neighbourhood, wall, shift, truth, settings, local);
+    }
+  });
+  std::vector<double> all, corrections;
+  std::size_t wall = 0, covered = 0, ghosts = 0;
+  const double threshold = 3.0 * settings.lidar_sigma_m + settings.ghost_margin_m;
+  for (const TileResult& r : results) {
+    q.tiles += !r.distances.empty();
+    q.aligned_tiles += r.aligned;
+    if (r.aligned) corrections.push_back(r.correction_m);
+    for (const double d : r.distances) ghosts += d > threshold;
+    all.insert(all.end(), r.distances.begin(), r.distances.end());
+    wall += r.wall;
+    covered += r.covered;
+  }
+  q.measured_points = all.size();
+  if (!all.empty()) {
+    double sum2 = 0.0;
+    for (const double d : all) sum2 += d * d;
+    q.rmse_m = std::sqrt(sum2 / static_cast<double>(all.size()));
+    q.ghosting = static_cast<double>(ghosts) / static_cast<double>(all.size());
+    const std::size_t k95 = std::min(all.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * all.size())) - 1);
+    std::nth_element(all.begin(), all.begin() + static_cast<long>(k95), all.end());
+    q.p95_m = all[k95];
+  }
+  if (wall > 0) q.coverage = static_cast<double>(covered) / static_cast<double>(wall);
+  if (!corrections.empty()) {
+    std::sort(corrections.begin(), corrections.end());
+    q.correction_median_m = corrections[corrections.size() / 2];
+    q.correction_max_m = corrections.back();
   }
   return q;
 }

@@ -3,6 +3,9 @@
 //   ghosting: share of map points farther than 3 sigma_lidar + margin from the true surface
 //             (walls seen twice, smeared by pose error);
 //   coverage: share of the true wall samples along the route with a map point within radius.
+// Locally (EvaluateMapLocal) the same figures after each tile of the map (a cube of tile_m) is
+// rigidly aligned to the true surface on its own: a map that is sharp but offset as a whole
+// reads well locally and badly globally; a smeared map reads badly in both.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,6 +28,8 @@ class SurfaceDistance {
   SurfaceDistance(const SurfaceDistance&) = delete;
   SurfaceDistance& operator=(const SurfaceDistance&) = delete;
   double Distance(const Eigen::Vector3d& p) const;
+  // The nearest point of the surface to p and, if asked, the unit normal of its triangle.
+  Eigen::Vector3d Closest(const Eigen::Vector3d& p, Eigen::Vector3d* normal = nullptr) const;
 
  private:
   struct Impl;
@@ -47,8 +52,36 @@ struct MapQuality {
   double coverage = 0.0;  // share, 0..1
 };
 
+struct LocalMapSettings {
+  double tile_m = 10.0;
+  std::size_t min_points = 200;        // a tile with fewer points is left unaligned
+  std::size_t align_points = 500;      // per tile, drawn at random (fixed seed), for the alignment
+  std::size_t measure_points = 5000;   // per tile, drawn at random (fixed seed), for the distances
+  int max_iterations = 30;
+  double converged_m = 1e-4;           // stop when a step moves a point by less
+};
+
+struct LocalMapQuality {
+  std::size_t tiles = 0, aligned_tiles = 0;
+  std::size_t measured_points = 0;
+  double rmse_m = 0.0, p95_m = 0.0;
+  double ghosting = 0.0;
+  double coverage = 0.0;
+  // The tiles' rigid corrections: how far each tile's points moved (rms over its points).
+  double correction_median_m = 0.0, correction_max_m = 0.0;
+};
+
 MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const SurfaceDistance& truth,
                        const std::vector<Eigen::Vector3d>& wall_samples,
                        const MapQualitySettings& settings);
+
+// Each tile's rigid alignment is point-to-plane ICP against the true surface's closest points
+// (Gauss-Newton on a random subset). In a straight tile the axial shift and the roll about the axis
+// are unobservable; ICP leaves them where they are, which changes no distance.
+LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
+                                 const SurfaceDistance& truth,
+                                 const std::vector<Eigen::Vector3d>& wall_samples,
+                                 const MapQualitySettings& settings,
+                                 const LocalMapSettings& local = LocalMapSettings{});
 
 }  // namespace pipeslam

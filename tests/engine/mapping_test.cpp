@@ -2,6 +2,8 @@
 // quality metrics, the builder's increments and files (an empty map included).
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -208,6 +210,76 @@ TEST(MapQuality, EmptyMapHasNoCoverage) {
   const MapQuality q = EvaluateMap({}, truth, {{0.0, 0.0, 0.0}}, MapQualitySettings{});
   EXPECT_EQ(q.points, 0u);
   EXPECT_EQ(q.coverage, 0.0);
+}
+
+// A straight pipe along x, 40 m long, radius 0.5 m, its axis at y = z = 5 (inside one row of
+// 10 m tiles), as a triangle mesh (64 facets round: sag 0.6 mm) and as points on its wall.
+SurfaceMesh StraightPipe() {
+  SurfaceMesh m;
+  const int around = 64, rings = 81;
+  for (int r = 0; r < rings; ++r) {
+    for (int a = 0; a < around; ++a) {
+      const double phi = 2.0 * M_PI * a / around;
+      m.vertices.push_back({0.5 * r, 5.0 + 0.5 * std::cos(phi), 5.0 + 0.5 * std::sin(phi)});
+    }
+  }
+  for (int r = 0; r + 1 < rings; ++r) {
+    for (int a = 0; a < around; ++a) {
+      const int i = r * around + a, j = r * around + (a + 1) % around;
+      m.triangles.push_back({i, j, j + around});
+      m.triangles.push_back({i, j + around, i + around});
+    }
+  }
+  return m;
+}
+
+std::vector<Eigen::Vector3d> PipeWall(double x0, double x1, double step) {
+  std::vector<Eigen::Vector3d> w;
+  for (double x = x0; x < x1; x += step) {
+    for (int a = 0; a < 32; ++a) {
+      const double phi = 2.0 * M_PI * (a + 0.5) / 32;
+      w.push_back({x, 5.0 + 0.5 * std::cos(phi), 5.0 + 0.5 * std::sin(phi)});
+    }
+  }
+  return w;
+}
+
+// Each 10 m piece of the map is the true wall moved rigidly by its own 20-30 cm: globally the map
+// is off the wall, locally it is exact.
+TEST(MapQuality, LocalAlignmentSeparatesAnOffsetMapFromASmearedOne) {
+  const SurfaceDistance truth(StraightPipe());
+  const std::vector<Eigen::Vector3d> wall = PipeWall(0.05, 40.0, 0.1);
+  std::vector<Eigen::Vector3f> offset_map;
+  for (int piece = 0; piece < 4; ++piece) {
+    // Kept inside the piece's own tile (an axial shift would change nothing but the tiling).
+    const Eigen::Vector3d shift(0.0, 0.2 + 0.03 * piece, -0.15);
+    const Eigen::AngleAxisd turn(0.01 * (piece + 1), Eigen::Vector3d::UnitZ());
+    const Eigen::Vector3d centre(10.0 * piece + 5.0, 5.0, 5.0);
+    for (const auto& p : PipeWall(10.0 * piece + 0.1, 10.0 * piece + 9.9, 0.02)) {
+      offset_map.push_back((turn * (p - centre) + centre + shift).cast<float>());
+    }
+  }
+  const MapQuality global = EvaluateMap(offset_map, truth, wall, MapQualitySettings{});
+  const LocalMapQuality local = EvaluateMapLocal(offset_map, truth, wall, MapQualitySettings{});
+  EXPECT_GT(global.rmse_m, 0.15);
+  EXPECT_GT(global.ghosting, 0.3);
+  EXPECT_LT(global.coverage, 0.3);
+  EXPECT_EQ(local.tiles, 4u);
+  EXPECT_EQ(local.aligned_tiles, 4u);
+  EXPECT_LT(local.rmse_m, 0.005);
+  EXPECT_EQ(local.ghosting, 0.0);
+  EXPECT_GT(local.coverage, 0.97);
+  EXPECT_GT(local.correction_median_m, 0.15);
+
+  // The same wall seen twice, 40 cm apart: no rigid motion of a tile makes it sharp.
+  std::vector<Eigen::Vector3f> smeared;
+  for (const auto& p : PipeWall(0.02, 40.0, 0.04)) {
+    smeared.push_back(p.cast<float>());
+    smeared.push_back((p + Eigen::Vector3d(0.0, 0.4, 0.0)).cast<float>());
+  }
+  const LocalMapQuality two = EvaluateMapLocal(smeared, truth, wall, MapQualitySettings{});
+  EXPECT_GT(two.ghosting, 0.3);
+  EXPECT_GT(two.rmse_m, 0.1);
 }
 
 // One synthetic sweep: every beam returns 2 m.
