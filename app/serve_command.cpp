@@ -1,4 +1,6 @@
+#include <cctype>
 #include <csignal>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -275,7 +277,7 @@ ServerServices MakeServerServices(const std::filesystem::path& worlds_dir) {
 }
 
 int ServeCommand(const std::vector<std::string>& args) {
-  const CliArgs cli("serve", args, {"host", "port", "runs", "token", "workers", "web", "worlds"}, {});
+  const CliArgs cli("serve", args, {"host", "port", "runs", "token", "token-file", "workers", "web", "worlds"}, {});
   if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
   ServerConfig config;
   config.host = cli.Value("host", "127.0.0.1");
@@ -283,7 +285,23 @@ int ServeCommand(const std::vector<std::string>& args) {
   if (port > 65535) cli.Fail("--port must be 0 to 65535");
   config.port = static_cast<int>(port);
   config.runs_dir = cli.Value("runs", "runs");
-  config.token = cli.Value("token", "");
+  // The token: from a file or the environment (a command line is readable by every user of the
+  // machine in /proc/PID/cmdline); --token still works, with a warning.
+  if (cli.Value("token") && cli.Value("token-file")) cli.Fail("--token and --token-file: give one");
+  if (cli.Value("token-file")) {
+    const std::string path = cli.Value("token-file", "");
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error(path + ": cannot read the token file");
+    std::getline(in, config.token);
+    while (!config.token.empty() && std::isspace(static_cast<unsigned char>(config.token.back()))) config.token.pop_back();
+    if (config.token.empty()) throw std::runtime_error(path + ": the token file's first line is empty");
+  } else if (cli.Value("token")) {
+    config.token = cli.Value("token", "");
+    std::fprintf(stderr, "warning: --token is visible to every user in the process list; prefer --token-file F or PIPESLAM_TOKEN\n");
+  } else if (const char* env = std::getenv("PIPESLAM_TOKEN"); env && *env) {
+    config.token = env;
+  }
+  if (!config.token.empty() && config.token.size() < 8) cli.Fail("the token must have at least 8 characters");
   const std::uint64_t workers = cli.UnsignedValue("workers", 1);
   if (workers < 1 || workers > 16) cli.Fail("--workers must be 1 to 16");
   config.run_workers = static_cast<int>(workers);
@@ -307,7 +325,7 @@ int ServeCommand(const std::vector<std::string>& args) {
     server.Stop();
   });
   std::printf("pipeslam UI: http://%s:%d/%s   (runs in %s; Ctrl-C stops)\n", config.host.c_str(), bound,
-              config.token.empty() ? "" : ("?token=" + config.token).c_str(), config.runs_dir.c_str());
+              config.token.empty() ? "" : ("?token=" + MaskedToken(config.token)).c_str(), config.runs_dir.c_str());
   std::fflush(stdout);
   server.Serve();
   pthread_kill(stopper.native_handle(), SIGTERM);

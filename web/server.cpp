@@ -135,7 +135,60 @@ nlohmann::json ValidateRunRequest(const std::string& body) {
   return j;
 }
 
+// Equal strings in a time that depends on their lengths only (the token is a secret).
+bool SameSecret(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  const std::size_t n = std::max(a.size(), b.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const unsigned char x = i < a.size() ? static_cast<unsigned char>(a[i]) : 0;
+    const unsigned char y = i < b.size() ? static_cast<unsigned char>(b[i]) : 0;
+    diff |= static_cast<unsigned char>(x ^ y);
+  }
+  return diff == 0;
+}
+
+std::string CookieValue(const httplib::Request& req, const std::string& name) {
+  const std::string cookies = req.get_header_value("Cookie");
+  std::size_t at = 0;
+  while (at < cookies.size()) {
+    std::size_t end = cookies.find(';', at);
+    if (end == std::string::npos) end = cookies.size();
+    std::string pair = cookies.substr(at, end - at);
+    const std::size_t first = pair.find_first_not_of(' ');
+    pair = first == std::string::npos ? "" : pair.substr(first);
+    if (pair.rfind(name + "=", 0) == 0) return pair.substr(name.size() + 1);
+    at = end + 1;
+  }
+  return "";
+}
+
+std::string RandomHex(std::size_t bytes) {
+  std::random_device device;
+  std::string out;
+  static const char* digits = "0123456789abcdef";
+  for (std::size_t i = 0; i < bytes; ++i) {
+    const unsigned v = device() & 0xff;
+    out += digits[v >> 4];
+    out += digits[v & 15];
+  }
+  return out;
+}
+
+// The host name of a Host header ("127.0.0.1:8080", "[::1]:8080", "localhost").
+std::string HostName(const std::string& host) {
+  if (!host.empty() && host.front() == '[') {
+    const std::size_t close = host.find(']');
+    return close == std::string::npos ? host : host.substr(1, close - 1);
+  }
+  return host.substr(0, host.find(':'));
+}
+
 }  // namespace
+
+std::string MaskedToken(const std::string& token) {
+  if (token.size() <= 4) return std::string(token.size(), '*');
+  return token.substr(0, 2) + std::string(token.size() - 4, '*') + token.substr(token.size() - 2);
+}
 
 bool IsWorldName(const std::string& name) {
   static const std::regex pattern("[a-z0-9][a-z0-9_-]{0,39}");
@@ -176,14 +229,69 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
   // Headers and body go out in two writes: without TCP_NODELAY, Nagle and delayed ACKs add
   // 40 ms to every keep-alive reply (measured with wrk: 178 requests/s at 44 ms).
   http.set_tcp_nodelay(true);
+  // httplib's default also sets SO_REUSEPORT, which lets a second server listen on the same
+  // port and split the requests with the first: keep SO_REUSEADDR alone (a restart may bind
+  // while old connections sit in TIME_WAIT), so that a port in use is refused.
+  http.set_socket_options([](socket_t sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<char*>(&yes), sizeof(yes));
+  });
+  // Every request passes, in order: the Host check (a page on another name that resolves to
+  // this machine, DNS rebinding, is refused), the token (header, ?token= or the cookie the
+  // first ?token= visit sets), and for a request that changes state the Origin, the session's
+  // CSRF header and the body's content type. A page of another origin can neither read the
+  // CSRF token (no CORS headers are ever sent) nor send a custom header without a preflight
+  // this server does not answer.
   const std::string token = config_.token;
-  http.set_pre_routing_handler([token](const httplib::Request& req, httplib::Response& res) {
-    if (token.empty()) return httplib::Server::HandlerResponse::Unhandled;
-    const bool ok = req.get_header_value("Authorization") == "Bearer " + token ||
-                    (req.has_param("token") && req.get_param_value("token") == token);
-    if (ok) return httplib::Server::HandlerResponse::Unhandled;
-    Error(res, 401, "missing or wrong token (Authorization: Bearer TOKEN, or ?token=TOKEN)");
-    return httplib::Server::HandlerResponse::Handled;
+  const std::string csrf = csrf_ = RandomHex(16);
+  const bool loopback = IsLoopback(config_.host);
+  http.set_pre_routing_handler([token, csrf, loopback](const httplib::Request& req, httplib::Response& res) {
+    using Handler = httplib::Server::HandlerResponse;
+    const std::string host = req.get_header_value("Host");
+    if (loopback && !host.empty() && !IsLoopback(HostName(host))) {
+      Error(res, 403, "Host '" + host.substr(0, 100) + "': this server answers to 127.0.0.1 and localhost only");
+      return Handler::Handled;
+    }
+    if (!token.empty()) {
+      const std::string bearer = req.get_header_value("Authorization");
+      const bool by_param = req.has_param("token") && SameSecret(req.get_param_value("token"), token);
+      const bool ok = SameSecret(bearer, "Bearer " + token) || by_param ||
+                      SameSecret(CookieValue(req, "pipeslam_token"), token);
+      if (!ok) {
+        Error(res, 401, "missing or wrong token (Authorization: Bearer TOKEN, or ?token=TOKEN once)");
+        return Handler::Handled;
+      }
+      // The page's own scripts and images are fetched without the parameter: a cookie carries it.
+      if (by_param) res.set_header("Set-Cookie", "pipeslam_token=" + token + "; Path=/; HttpOnly; SameSite=Strict");
+    }
+    const std::string& method = req.method;
+    if (method == "PUT" || method == "PATCH") {
+      res.set_header("Allow", "GET, POST, DELETE");
+      Error(res, 405, method + " " + req.path + ": not allowed (GET, POST and DELETE are)");
+      return Handler::Handled;
+    }
+    if (method == "GET" || method == "HEAD" || method == "OPTIONS") return Handler::Unhandled;
+    const std::string origin = req.get_header_value("Origin");
+    if (!origin.empty() && origin != "http://" + host) {
+      Error(res, 403, "Origin '" + origin.substr(0, 100) + "' is not this server's: cross-origin requests are refused");
+      return Handler::Handled;
+    }
+    if (!SameSecret(req.get_header_value("X-CSRF-Token"), csrf)) {
+      Error(res, 403, "missing or wrong X-CSRF-Token header (GET /api/session gives this server's)");
+      return Handler::Handled;
+    }
+    const std::string type = req.get_header_value("Content-Type");
+    const std::string length = req.get_header_value("Content-Length");
+    const bool has_body = (!length.empty() && length != "0") || req.has_header("Transfer-Encoding");
+    if (has_body) {
+      const bool upload = method == "POST" && req.path == "/api/worlds";
+      const std::string wanted = upload ? "application/octet-stream" : "application/json";
+      if (type.rfind(wanted, 0) != 0) {
+        Error(res, 415, "Content-Type '" + type.substr(0, 100) + "': this request's body must be " + wanted);
+        return Handler::Handled;
+      }
+    }
+    return Handler::Unhandled;
   });
   http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
     if (!res.body.empty()) return;
@@ -208,6 +316,11 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
   const ServerServices& svc = services_;
   const std::filesystem::path runs_dir = config_.runs_dir;
 
+  // The session's CSRF token, for the header every state-changing request carries.
+  http.Get("/api/session", [csrf](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-store");
+    Reply(res, 200, {{"csrf_header", "X-CSRF-Token"}, {"csrf", csrf}});
+  });
   http.Get("/api/worlds", [&svc](const httplib::Request&, httplib::Response& res) {
     Reply(res, 200, svc.list_worlds());
   });

@@ -75,10 +75,14 @@ class WebServer {
   void Serve();  // blocks until Stop()
   void Stop();
   RunStore& Store() { return *store_; }
+  // The session's CSRF token: state-changing requests carry it as X-CSRF-Token (GET
+  // /api/session gives it to the page).
+  const std::string& CsrfToken() const { return csrf_; }
 
  private:
   struct Impl;
   ServerConfig config_;
+  std::string csrf_;
   ServerServices services_;
   std::unique_ptr<RunStore> store_;
   std::unique_ptr<RunManager> manager_;
@@ -86,6 +90,8 @@ class WebServer {
 };
 
 bool IsLoopback(const std::string& host);
+// A token as it may be printed: its first and last two characters, stars between.
+std::string MaskedToken(const std::string& token);
 // A world name an upload may take and a request may name: 1 to 40 of a-z, 0-9, '_' and '-',
 // starting with a letter or digit (so it is also a safe folder name).
 bool IsWorldName(const std::string& name);

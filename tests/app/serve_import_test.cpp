@@ -60,6 +60,7 @@ class ServeImport : public ::testing::Test {
     thread_ = std::thread([this] { server_->Serve(); });
     client_ = std::make_unique<httplib::Client>("127.0.0.1", port);
     client_->set_read_timeout(60, 0);
+    client_->set_default_headers({{"X-CSRF-Token", server_->CsrfToken()}});
   }
   void Stop() {
     server_->Stop();

@@ -73,6 +73,13 @@ class Server : public ::testing::Test {
     thread_ = std::thread([this] { server_->Serve(); });
     client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
     client_->set_read_timeout(10, 0);
+    client_->set_default_headers({{"X-CSRF-Token", server_->CsrfToken()}});
+  }
+  // A client that sends no CSRF header, as a page of another origin would.
+  std::unique_ptr<httplib::Client> Bare() {
+    auto c = std::make_unique<httplib::Client>("127.0.0.1", port_);
+    c->set_read_timeout(10, 0);
+    return c;
   }
   void Stop() {
     if (!server_) return;
@@ -246,18 +253,87 @@ TEST_F(Server, ARunLeftRunningByADeadServerIsMarkedInterrupted) {
 
 TEST_F(Server, TokenIsCheckedOnEveryRequest) {
   Stop();
-  Start("s3cret");
+  Start("s3cret-token");
   EXPECT_EQ(client_->Get("/api/runs")->status, 401);
   EXPECT_EQ(client_->Get("/")->status, 401);
   EXPECT_EQ(client_->Get("/api/runs?token=wrong")->status, 401);
-  EXPECT_EQ(client_->Get("/api/runs?token=s3cret")->status, 200);
-  httplib::Headers headers = {{"Authorization", "Bearer s3cret"}};
+  EXPECT_EQ(client_->Get("/api/runs?token=s3cret-tokeN")->status, 401);
+  EXPECT_EQ(client_->Get("/api/runs?token=s3cret-token-and-more")->status, 401);
+  const auto first = client_->Get("/api/runs?token=s3cret-token");
+  EXPECT_EQ(first->status, 200);
+  // The first visit with the token leaves a cookie, so that the page's scripts (fetched
+  // without the parameter) load.
+  const std::string cookie = first->get_header_value("Set-Cookie");
+  EXPECT_NE(cookie.find("pipeslam_token=s3cret-token"), std::string::npos) << cookie;
+  EXPECT_NE(cookie.find("HttpOnly"), std::string::npos);
+  EXPECT_NE(cookie.find("SameSite=Strict"), std::string::npos);
+  EXPECT_EQ(client_->Get("/index.html", {{"Cookie", "other=1; pipeslam_token=s3cret-token"}})->status, 200);
+  EXPECT_EQ(client_->Get("/index.html", {{"Cookie", "pipeslam_token=nope"}})->status, 401);
+  httplib::Headers headers = {{"Authorization", "Bearer s3cret-token"}};
   EXPECT_EQ(client_->Get("/api/worlds", headers)->status, 200);
+  EXPECT_EQ(MaskedToken("s3cret-token"), "s3********en");
   // Beyond loopback only with a token.
   ServerConfig open;
   open.host = "0.0.0.0";
   open.runs_dir = dir_;
   EXPECT_THROW(WebServer(open, FakeServices()), std::invalid_argument);
+}
+
+// A page of another origin, a rebound DNS name, a request without the session's CSRF header
+// or with a form's content type: all refused before anything runs.
+TEST_F(Server, CrossOriginAndForgedRequestsAreRefused) {
+  const std::string run = R"({"world": "room", "seed": 3})";
+  auto bare = Bare();
+  // no-cors fetch from another site: text/plain, no custom header, the other site's Origin.
+  auto r = bare->Post("/api/runs", {{"Origin", "http://evil.example"}}, run, "text/plain");
+  EXPECT_EQ(r->status, 403) << r->body;
+  r = bare->Post("/api/runs", run, "application/json");  // no CSRF header
+  EXPECT_EQ(r->status, 403) << r->body;
+  EXPECT_NE(r->body.find("X-CSRF-Token"), std::string::npos);
+  r = client_->Post("/api/runs", {{"Origin", "http://evil.example"}}, run, "application/json");
+  EXPECT_EQ(r->status, 403) << r->body;
+  r = client_->Post("/api/runs", run, "text/plain");  // right token, a form's type
+  EXPECT_EQ(r->status, 415) << r->body;
+  r = client_->Post("/api/worlds?name=x&filename=a.stl", "solid x\nendsolid x\n", "text/plain");
+  EXPECT_EQ(r->status, 415) << r->body;
+  // DNS rebinding: a name that resolves here but is not this server's.
+  r = client_->Get("/api/runs", {{"Host", "evil.example:8080"}});
+  EXPECT_EQ(r->status, 403) << r->body;
+  EXPECT_EQ(Json(client_->Get("/api/runs")).size(), 0u);  // none of the above started a run
+  // The same origin with the session's token is served.
+  const auto session = Json(bare->Get("/api/session"));
+  EXPECT_EQ(session["csrf"], server_->CsrfToken());
+  r = bare->Post("/api/runs",
+                 {{"Origin", "http://127.0.0.1:" + std::to_string(port_)}, {"X-CSRF-Token", session["csrf"].get<std::string>()}},
+                 run, "application/json");
+  EXPECT_EQ(r->status, 201) << r->body;
+  WaitForStatus(Json(r)["id"], "finished");
+  // DELETE needs the header too.
+  EXPECT_EQ(bare->Delete(("/api/runs/" + Json(r)["id"].get<std::string>()).c_str())->status, 403);
+}
+
+TEST_F(Server, PutAndPatchAreAnsweredAtOnceWith405) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = client_->Put("/api/runs", "", "application/json");
+  EXPECT_EQ(r->status, 405);
+  EXPECT_EQ(r->get_header_value("Allow"), "GET, POST, DELETE");
+  EXPECT_EQ(client_->Patch("/api/runs/x", "{}", "application/json")->status, 405);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 2.0);
+}
+
+// A second server on a port in use is refused (httplib's default SO_REUSEPORT let two listen
+// and split the requests).
+TEST_F(Server, ASecondServerOnAPortInUseCannotBind) {
+  ServerConfig config;
+  config.port = port_;
+  config.runs_dir = dir_ / "other";
+  WebServer second(config, FakeServices());
+  try {
+    second.Bind();
+    FAIL() << "bound a port that is in use";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot bind"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -153,6 +153,47 @@ try {
   check(true, 'the annotation is kept across a reload');
   await page.screenshot({path: join(artifacts, '4-annotation-kept.png'), fullPage: true});
   check(errors.length === 0, 'no script errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
+
+  // A second server with a token (from the environment): the UI loads from one ?token= visit
+  // (its scripts come with the cookie that visit left), and the address it prints masks the token.
+  const token = 'ui-test-token-' + process.pid;
+  const guarded = spawn(binary, ['serve', '--port', '0', '--runs', join(runs, 'guarded'), '--worlds', join(worlds, 'imported')],
+                        {stdio: ['ignore', 'pipe', 'inherit'], env: {...process.env, PIPESLAM_TOKEN: token}});
+  try {
+    const printed = await new Promise((resolve, reject) => {
+      let out = '';
+      const timer = setTimeout(() => reject(new Error('token server did not start: ' + out)), 20000);
+      guarded.stdout.on('data', (d) => {
+        out += d;
+        const m = out.match(/http:\/\/127\.0\.0\.1:(\d+)\/\S*/);
+        if (m) { clearTimeout(timer); resolve(m[0]); }
+      });
+    });
+    check(!printed.includes(token), `the token is printed masked (${printed})`);
+    const guardedUrl = printed.replace(/\?.*$/, '');
+    const tokenPage = await browser.newPage({viewport: {width: 1200, height: 800}});
+    const tokenErrors = [];
+    tokenPage.on('pageerror', (e) => tokenErrors.push(e.message));
+    await tokenPage.goto(`${guardedUrl}?token=${token}`);
+    await tokenPage.waitForFunction(() => document.querySelectorAll('#plan-world option').length >= 3, null, {timeout: 30000});
+    check(tokenErrors.length === 0, 'with --token the UI loads and lists the worlds' + (tokenErrors.length ? ': ' + tokenErrors.join('; ') : ''));
+
+    // A page of another origin (the token server's) tries to start a run on the first server
+    // the way a hostile site would: a no-cors POST with a text/plain body.
+    const before = (await (await fetch(url + 'api/runs')).json()).length;
+    await tokenPage.evaluate(async (target) => {
+      try {
+        await fetch(target + 'api/runs', {method: 'POST', mode: 'no-cors', body: JSON.stringify({world: 'room', seed: 9})});
+      } catch (e) { /* an opaque failure is fine */ }
+    }, url);
+    await new Promise((r) => setTimeout(r, 500));
+    const after = (await (await fetch(url + 'api/runs')).json()).length;
+    check(after === before, `a cross-origin no-cors POST starts no run (${before} runs before, ${after} after)`);
+    await tokenPage.close();
+  } finally {
+    guarded.kill('SIGTERM');
+    await new Promise((r) => guarded.on('exit', r));
+  }
 } catch (e) {
   failed = true;
   console.error(e);

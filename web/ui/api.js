@@ -8,9 +8,22 @@ export function withToken(url) {
   return url + (url.includes('?') ? '&' : '?') + 'token=' + encodeURIComponent(token);
 }
 
+// Requests that change state carry the session's CSRF token (the server refuses them without).
+let csrf = null;
+async function csrfToken() {
+  if (csrf) return csrf;
+  const headers = token ? {Authorization: 'Bearer ' + token} : {};
+  const response = await fetch('/api/session', {headers});
+  if (!response.ok) throw new Error(`session: ${response.status} ${response.statusText}`);
+  csrf = (await response.json()).csrf;
+  return csrf;
+}
+
 export async function api(path, options = {}) {
   const headers = {...(options.headers || {})};
   if (token) headers.Authorization = 'Bearer ' + token;
+  const method = (options.method || 'GET').toUpperCase();
+  if (method !== 'GET' && method !== 'HEAD') headers['X-CSRF-Token'] = await csrfToken();
   if (options.body !== undefined) headers['Content-Type'] = 'application/json';
   const response = await fetch(path, {...options, headers,
                                       body: options.body === undefined ? undefined : JSON.stringify(options.body)});
@@ -26,7 +39,7 @@ export async function uploadWorld(file, name, unit, up) {
   const params = new URLSearchParams({name, filename: file.name});
   if (unit) params.set('unit', unit);
   if (up) params.set('up', up);
-  const headers = {'Content-Type': 'application/octet-stream'};
+  const headers = {'Content-Type': 'application/octet-stream', 'X-CSRF-Token': await csrfToken()};
   if (token) headers.Authorization = 'Bearer ' + token;
   const response = await fetch('/api/worlds?' + params, {method: 'POST', headers, body: file});
   const data = await response.json();
