@@ -16,7 +16,9 @@ add_library(pipeslam_engine
 )
 target_include_directories(pipeslam_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # Ceres appears only in estimation/ headers; core types stay free of it.
-target_link_libraries(pipeslam_engine PUBLIC Eigen3::Eigen Ceres::ceres PRIVATE pipeslam_warnings)
+# zlib: the recording's block checksums (CRC-32).
+find_package(ZLIB REQUIRED)
+target_link_libraries(pipeslam_engine PUBLIC Eigen3::Eigen Ceres::ceres PRIVATE ZLIB::ZLIB pipeslam_warnings)
 
 # Mapping and map evaluation: the only engine code that needs PCL, OctoMap and Embree. PCL's
 # config drags all of VTK into the link line, so it stays private to this one target and out of

@@ -1,5 +1,7 @@
 #include "io/recording.h"
 
+#include <zlib.h>
+
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -26,8 +28,8 @@ void PutPose(std::string& out, const Pose3& p) {
 
 class Reader {
  public:
-  Reader(const char* data, std::size_t size, const std::string& name)
-      : data_(data), size_(size), name_(name) {}
+  Reader(const char* data, std::size_t size, const std::string& name, std::uint64_t offset = 0)
+      : data_(data), size_(size), name_(name), offset_(offset) {}
   template <typename T>
   T Get() {
     Need(sizeof(T));
@@ -47,7 +49,7 @@ class Reader {
     if (pos_ + n > size_) Fail("truncated record");
   }
   [[noreturn]] void Fail(const std::string& what) const {
-    throw std::runtime_error(name_ + ": " + what + " at byte " + std::to_string(pos_));
+    throw std::runtime_error(name_ + ": " + what + " at byte " + std::to_string(offset_ + pos_));
   }
   std::size_t Pos() const { return pos_; }
   void Seek(std::size_t p) { pos_ = p; }
@@ -59,46 +61,96 @@ class Reader {
   std::size_t size_;
   std::size_t pos_ = 0;
   std::string name_;
+  std::uint64_t offset_ = 0;
 };
 
-std::vector<char> Slurp(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw std::runtime_error(path.string() + ": cannot open recording");
-  const auto size = static_cast<std::size_t>(in.tellg());
-  std::vector<char> data(size);
-  in.seekg(0);
-  in.read(data.data(), static_cast<std::streamsize>(size));
-  if (!in) throw std::runtime_error(path.string() + ": read failed");
-  return data;
-}
-
-std::string Header(Reader& r, const std::string& name) {
-  r.Need(sizeof(kMagic));
-  if (std::memcmp(r.Here(), kMagic, sizeof(kMagic)) != 0) {
-    throw std::runtime_error(name + ": not a pipeslam recording (bad magic)");
+// An open recording, read in order; every size it declares is checked against what the file
+// really holds before anything is allocated for it.
+class RecordingFile {
+ public:
+  explicit RecordingFile(const std::filesystem::path& path) : name_(path.string()), in_(path, std::ios::binary) {
+    if (!in_) throw std::runtime_error(name_ + ": cannot open recording");
+    std::error_code ec;
+    size_ = std::filesystem::file_size(path, ec);
+    if (ec) throw std::runtime_error(name_ + ": cannot open recording (" + ec.message() + ")");
   }
-  r.Seek(sizeof(kMagic));
-  const auto version = r.Get<std::uint32_t>();
-  if (version != kRecordingVersion) {
-    throw std::runtime_error(name + ": recording version " + std::to_string(version) +
-                             " is not supported (this build reads version " +
+  std::uint64_t Left() const { return size_ - pos_; }
+  std::uint64_t Pos() const { return pos_; }
+  const std::string& Name() const { return name_; }
+  [[noreturn]] void Fail(const std::string& what, std::uint64_t at) const {
+    throw std::runtime_error(name_ + ": " + what + " at byte " + std::to_string(at));
+  }
+  void Read(char* out, std::uint64_t n, const char* what) {
+    if (n > Left()) Fail(std::string(what) + " runs past the end of the file (truncated)", pos_);
+    in_.read(out, static_cast<std::streamsize>(n));
+    if (!in_) Fail("read failed", pos_);
+    pos_ += n;
+  }
+  template <typename T>
+  T Get(const char* what) {
+    T v;
+    Read(reinterpret_cast<char*>(&v), sizeof(T), what);
+    return v;
+  }
+  std::string Bytes(std::uint64_t n, const char* what) {
+    if (n > Left()) Fail(std::string(what) + " of " + std::to_string(n) + " bytes runs past the end of the file", pos_);
+    std::string out(static_cast<std::size_t>(n), '\0');
+    Read(out.data(), n, what);
+    return out;
+  }
+
+ private:
+  std::string name_;
+  std::ifstream in_;
+  std::uint64_t size_ = 0, pos_ = 0;
+};
+
+// The header: magic, version, metadata (with its checksum from version 2 on).
+std::string Header(RecordingFile& f, std::uint32_t* version_out) {
+  if (f.Left() < sizeof(kMagic) + 8) throw std::runtime_error(f.Name() + ": too short for a recording");
+  char magic[sizeof(kMagic)];
+  f.Read(magic, sizeof(magic), "magic");
+  if (std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+    throw std::runtime_error(f.Name() + ": not a pipeslam recording (bad magic)");
+  }
+  const auto version = f.Get<std::uint32_t>("version");
+  if (version != 1 && version != kRecordingVersion) {
+    throw std::runtime_error(f.Name() + ": recording version " + std::to_string(version) +
+                             " is not supported (this build reads versions 1 and " +
                              std::to_string(kRecordingVersion) + ")");
   }
-  const auto n = r.Get<std::uint32_t>();
-  r.Need(n);
-  std::string json(r.Here(), n);
-  r.Seek(r.Pos() + n);
+  const std::uint64_t at = f.Pos();
+  const auto n = f.Get<std::uint32_t>("metadata length");
+  std::string json = f.Bytes(n, "metadata");
+  if (version >= 2) {
+    const auto crc = f.Get<std::uint32_t>("metadata checksum");
+    if (crc != Crc32(json.data(), json.size())) f.Fail("metadata checksum mismatch (the file is damaged)", at);
+  }
+  *version_out = version;
   return json;
 }
 
 }  // namespace
 
+std::uint32_t Crc32(const char* data, std::size_t size) {
+  uLong crc = crc32(0L, Z_NULL, 0);
+  while (size > 0) {
+    const uInt n = static_cast<uInt>(std::min<std::size_t>(size, 1u << 30));
+    crc = crc32(crc, reinterpret_cast<const Bytef*>(data), n);
+    data += n;
+    size -= n;
+  }
+  return static_cast<std::uint32_t>(crc);
+}
+
 RecordingWriter::RecordingWriter(const std::filesystem::path& path, const std::string& metadata)
     : file_(path) {
-  buffer_.append(kMagic, sizeof(kMagic));
-  Put(buffer_, kRecordingVersion);
-  Put(buffer_, static_cast<std::uint32_t>(metadata.size()));
-  buffer_ += metadata;
+  std::string head(kMagic, sizeof(kMagic));
+  Put(head, kRecordingVersion);
+  Put(head, static_cast<std::uint32_t>(metadata.size()));
+  head += metadata;
+  Put(head, Crc32(metadata.data(), metadata.size()));
+  file_.Write(head.data(), head.size());
 }
 
 void RecordingWriter::Begin(RecordType type, RobotId robot, std::uint32_t payload, double stamp) {
@@ -109,11 +161,18 @@ void RecordingWriter::Begin(RecordType type, RobotId robot, std::uint32_t payloa
   ++records_;
 }
 
+void RecordingWriter::WriteBlock() {
+  if (buffer_.empty()) return;
+  std::string frame;
+  Put(frame, static_cast<std::uint32_t>(buffer_.size()));
+  Put(frame, Crc32(buffer_.data(), buffer_.size()));
+  file_.Write(frame.data(), frame.size());
+  file_.Write(buffer_.data(), buffer_.size());
+  buffer_.clear();
+}
+
 void RecordingWriter::Flush() {
-  if (buffer_.size() >= kFlushBytes) {
-    file_.Write(buffer_.data(), buffer_.size());
-    buffer_.clear();
-  }
+  if (buffer_.size() >= kFlushBytes) WriteBlock();
 }
 
 void RecordingWriter::OnTruth(RobotId robot, const StampedPose& pose) {
@@ -187,32 +246,24 @@ void RecordingWriter::OnStage(const StageEvent& e) {
 }
 
 void RecordingWriter::Close() {
-  file_.Write(buffer_.data(), buffer_.size());
-  buffer_.clear();
+  WriteBlock();
   file_.Commit();
 }
 
 std::string ReadRecordingMetadata(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path.string() + ": cannot open recording");
-  char head[16];
-  in.read(head, sizeof(head));
-  if (in.gcount() < 16) throw std::runtime_error(path.string() + ": too short for a recording");
-  std::uint32_t n;
-  std::memcpy(&n, head + 12, 4);
-  std::vector<char> data(16 + n);
-  std::memcpy(data.data(), head, 16);
-  in.read(data.data() + 16, n);
-  Reader r(data.data(), 16 + static_cast<std::size_t>(in.gcount()), path.string());
-  return Header(r, path.string());
+  RecordingFile f(path);
+  std::uint32_t version = 0;
+  return Header(f, &version);
 }
 
-ReplaySummary ReplayRecording(const std::filesystem::path& path, MeasurementSink& sink,
-                              const std::function<void(RobotId, const StampedPose&)>& truth) {
-  const std::vector<char> data = Slurp(path);
-  Reader r(data.data(), data.size(), path.string());
-  ReplaySummary summary;
-  summary.metadata_json = Header(r, path.string());
+namespace {
+
+// The records of one block (or of a whole version-1 file), `offset` being the block's place in
+// the file for messages.
+void ParseRecords(const char* data, std::size_t size, std::uint64_t offset, const std::string& name,
+                  MeasurementSink& sink, const std::function<void(RobotId, const StampedPose&)>& truth,
+                  ReplaySummary& summary) {
+  Reader r(data, size, name, offset);
   while (!r.AtEnd()) {
     const auto type = static_cast<RecordType>(r.Get<std::uint8_t>());
     const auto robot_byte = r.Get<std::uint8_t>();
@@ -306,6 +357,35 @@ ReplaySummary ReplayRecording(const std::filesystem::path& path, MeasurementSink
     }
     if (r.Pos() != end) r.Fail("record payload size mismatch");
     ++summary.records;
+  }
+}
+
+}  // namespace
+
+ReplaySummary ReplayRecording(const std::filesystem::path& path, MeasurementSink& sink,
+                              const std::function<void(RobotId, const StampedPose&)>& truth) {
+  RecordingFile f(path);
+  ReplaySummary summary;
+  std::uint32_t version = 0;
+  summary.metadata_json = Header(f, &version);
+  if (version == 1) {
+    // No blocks, no checksums: the records follow the header to the end.
+    const std::uint64_t at = f.Pos();
+    const std::string rest = f.Bytes(f.Left(), "records");
+    ParseRecords(rest.data(), rest.size(), at, f.Name(), sink, truth, summary);
+    return summary;
+  }
+  // Version 2: blocks of whole records, each with its length and CRC-32, read one at a time.
+  std::string block;
+  while (f.Left() > 0) {
+    const std::uint64_t at = f.Pos();
+    const auto bytes = f.Get<std::uint32_t>("block length");
+    const auto crc = f.Get<std::uint32_t>("block checksum");
+    if (bytes > f.Left()) f.Fail("block of " + std::to_string(bytes) + " bytes runs past the end of the file (truncated)", at);
+    block.resize(bytes);
+    f.Read(block.data(), bytes, "block");
+    if (Crc32(block.data(), block.size()) != crc) f.Fail("block checksum mismatch (the file is damaged)", at);
+    ParseRecords(block.data(), block.size(), at + 8, f.Name(), sink, truth, summary);
   }
   return summary;
 }

@@ -1,8 +1,11 @@
 // The recording format: every measurement the engine saw, and the ground truth, in delivery
 // order, so a mission can be replayed into the engine without the simulator. Documented in
-// docs/recording-format.md. Little-endian binary:
-//   header  "PSLMREC\n" (8 bytes), u32 version (= 1), u32 n, n bytes of JSON metadata
+// engine/io/RECORDING.md. Little-endian binary:
+//   header  "PSLMREC\n" (8 bytes), u32 version (= 2), u32 n, n bytes of JSON metadata,
+//           u32 CRC-32 of the metadata
+//   block   u32 bytes, u32 CRC-32 of the bytes, then that many bytes of whole records
 //   record  u8 type, u8 robot, u32 payload bytes, f64 stamp_s, payload
+// Version 1 (no checksums, the records straight after the metadata) is still read.
 #pragma once
 
 #include <cstdint>
@@ -16,7 +19,10 @@
 
 namespace pipeslam {
 
-constexpr std::uint32_t kRecordingVersion = 1;
+constexpr std::uint32_t kRecordingVersion = 2;
+
+// CRC-32 (IEEE 802.3, zlib's) of a byte range.
+std::uint32_t Crc32(const char* data, std::size_t size);
 
 enum class RecordType : std::uint8_t {
   kTruth = 1, kImu = 2, kWheelTicks = 3, kRange = 4, kGps = 5, kLidar = 6, kBroadcast = 7,
@@ -43,6 +49,7 @@ class RecordingWriter final : public MeasurementSink {
  private:
   void Begin(RecordType type, RobotId robot, std::uint32_t payload, double stamp);
   void Flush();
+  void WriteBlock();
   AtomicFileWriter file_;
   std::string buffer_;
   long records_ = 0;

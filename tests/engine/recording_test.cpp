@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <iterator>
 
 namespace pipeslam {
 namespace {
@@ -93,7 +94,7 @@ TEST(Recording, DamagedFilesAreRefusedWithPosition) {
     ReplayRecording(path, c);
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("truncated record at byte"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("truncated) at byte"), std::string::npos) << e.what();
   }
   {
     std::ofstream out(path, std::ios::binary);
@@ -102,6 +103,61 @@ TEST(Recording, DamagedFilesAreRefusedWithPosition) {
   EXPECT_THROW(ReplayRecording(path, c), std::runtime_error);
   std::filesystem::remove(path);
   EXPECT_THROW(ReplayRecording(Temp("none.psrec"), c), std::runtime_error);
+}
+
+// A metadata length near 2^32 (16 + n wrapped around in 32 bits and allocated a few bytes, then
+// read past them) is refused by the file's real size before anything is allocated.
+TEST(Recording, AHugeDeclaredMetadataLengthIsRefused) {
+  const auto path = Temp("huge.psrec");
+  WriteSample(path);
+  {
+    std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
+    f.seekp(12);
+    const std::uint32_t n = 0xFFFFFFF1u;
+    f.write(reinterpret_cast<const char*>(&n), 4);
+  }
+  for (int which = 0; which < 2; ++which) {
+    try {
+      Collect c;
+      if (which == 0) ReadRecordingMetadata(path);
+      else ReplayRecording(path, c);
+      FAIL() << "accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("metadata of 4294967281 bytes runs past the end"), std::string::npos) << e.what();
+    }
+  }
+  std::filesystem::remove(path);
+}
+
+// Every single-byte change after the magic and version is reported: by the metadata's or a
+// block's checksum, or by a length check. None replays as if nothing were wrong.
+TEST(Recording, EveryFlippedByteIsReported) {
+  const auto path = Temp("flip.psrec");
+  WriteSample(path);
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  int refused = 0;
+  for (std::size_t i = 12; i < bytes.size(); ++i) {
+    std::string damaged = bytes;
+    damaged[i] = static_cast<char>(damaged[i] ^ 0x5a);
+    {
+      std::ofstream out(path, std::ios::binary | std::ios::trunc);
+      out.write(damaged.data(), static_cast<std::streamsize>(damaged.size()));
+    }
+    Collect c;
+    try {
+      ReplayRecording(path, c);
+      ADD_FAILURE() << "byte " << i << " flipped and the recording replayed";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos);
+      ++refused;
+    }
+  }
+  EXPECT_EQ(refused, static_cast<int>(bytes.size() - 12));
+  std::filesystem::remove(path);
 }
 
 TEST(Recording, UnclosedWriterLeavesNoFile) {
