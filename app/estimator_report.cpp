@@ -36,7 +36,9 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
           {"full_smoothings", stats.full_smoothings},
           {"full_smoothing_s", stats.full_smoothing_s},
           {"final_smoothing_s", stats.final_smoothing_s},
-          {"problems", stats.problems}};
+          {"problems", stats.problems},
+          {"measurements_refused", stats.refused.count},
+          {"refusals", stats.refused.first}};
 }
 
 }  // namespace pipeslam

@@ -1,6 +1,7 @@
 # engine: estimation, evaluation and their core types. Depends on nothing of ours.
 add_library(pipeslam_engine
   core/types.cpp
+  core/measurement_checks.cpp
   core/atomic_file.cpp
   core/lidar_geometry.cpp
   odometry/dead_reckoning.cpp

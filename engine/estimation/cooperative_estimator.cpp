@@ -83,6 +83,7 @@ void CooperativeEstimator::AddRobot(RobotId robot, const StampedPose& initial) {
 }
 
 void CooperativeEstimator::OnImu(RobotId robot, const ImuSample& sample) {
+  if (stats_.refused.Refuse(InvalidImu(sample), "IMU sample", sample.stamp_s)) return;
   const auto it = robots_.find(robot);
   if (it == robots_.end()) return;
   Robot& r = *it->second;
@@ -113,6 +114,7 @@ void CooperativeEstimator::AttachLine(Robot& f) {
 }
 
 void CooperativeEstimator::OnLidar(const LidarScan& scan) {
+  if (stats_.refused.Refuse(InvalidLidar(scan), "LiDAR sweep", scan.stamp_s)) return;
   if (!settings_.wall_factor || !settings_.cooperative) return;
   const auto it = robots_.find(RobotId::kLeader);
   if (it == robots_.end()) return;
@@ -169,6 +171,7 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
 }
 
 void CooperativeEstimator::OnWheelTicks(RobotId robot, const WheelTicks& ticks) {
+  if (stats_.refused.Refuse(InvalidTicks(ticks), "wheel ticks", ticks.stamp_s)) return;
   const auto it = robots_.find(robot);
   if (it == robots_.end()) return;
   Robot& r = *it->second;
@@ -343,15 +346,20 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
   r.NewInterval(settings_.imu);
 }
 
-void CooperativeEstimator::OnRange(const RangeReading& reading) { last_range_ = reading; }
+void CooperativeEstimator::OnRange(const RangeReading& reading) {
+  if (stats_.refused.Refuse(InvalidRange(reading), "range", reading.stamp_s)) return;
+  last_range_ = reading;
+}
 
 void CooperativeEstimator::OnGps(RobotId robot, const GpsFix& fix) {
+  if (stats_.refused.Refuse(InvalidGps(fix), "GPS fix", fix.stamp_s)) return;
   const auto it = robots_.find(robot);
   if (it == robots_.end() || it->second->total_travel_m > settings_.gps_max_travel_m) return;
   it->second->pending_gps.push_back({fix, it->second->total_travel_m});
 }
 
 void CooperativeEstimator::OnBroadcast(RobotId to, const BroadcastMessage& m) {
+  if (stats_.refused.Refuse(InvalidBroadcast(m), "broadcast", m.received_s)) return;
   const auto kind = static_cast<BroadcastKind>(m.kind);
   if (kind == BroadcastKind::kPose) {
     auto& heard = heard_[static_cast<int>(to)];

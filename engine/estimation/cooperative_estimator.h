@@ -18,6 +18,7 @@
 #include <optional>
 #include <vector>
 
+#include "core/measurement_checks.h"
 #include "core/measurement_sink.h"
 #include "core/pose_provider.h"
 #include "core/robot_calibration.h"
@@ -94,6 +95,7 @@ struct EstimatorStats {
   double full_smoothing_s = 0.0;   // all of them, the mission-end one included
   double final_smoothing_s = 0.0;  // the mission-end one
   std::vector<std::string> problems;  // first few failure messages
+  RefusedMeasurements refused;        // at the door: NaN, infinity, impossible magnitudes
 };
 
 class CooperativeEstimator final : public MeasurementSink, public PoseProvider {

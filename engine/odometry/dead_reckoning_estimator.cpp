@@ -11,11 +11,13 @@ void DeadReckoningEstimator::AddRobot(RobotId robot, const StampedPose& initial)
 }
 
 void DeadReckoningEstimator::OnImu(RobotId robot, const ImuSample& sample) {
+  if (refused_.Refuse(InvalidImu(sample), "IMU sample", sample.stamp_s)) return;
   const auto it = robots_.find(robot);
   if (it != robots_.end()) it->second.AddImu(sample);
 }
 
 void DeadReckoningEstimator::OnWheelTicks(RobotId robot, const WheelTicks& ticks) {
+  if (refused_.Refuse(InvalidTicks(ticks), "wheel ticks", ticks.stamp_s)) return;
   const auto it = robots_.find(robot);
   if (it == robots_.end()) return;
   it->second.AddWheelTicks(ticks);

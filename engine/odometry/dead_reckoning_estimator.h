@@ -7,6 +7,7 @@
 #include <map>
 #include <vector>
 
+#include "core/measurement_checks.h"
 #include "core/measurement_sink.h"
 #include "core/pose_provider.h"
 #include "core/robot_calibration.h"
@@ -30,8 +31,10 @@ class DeadReckoningEstimator final : public MeasurementSink, public PoseProvider
 
   std::optional<StampedPose> Estimate(RobotId robot) const override;
   const std::vector<StampedPose>& Trajectory(RobotId robot) const;
+  const RefusedMeasurements& Refused() const { return refused_; }
 
  private:
+  RefusedMeasurements refused_;
   RobotCalibration calibration_;
   std::map<RobotId, DeadReckoning> robots_;
   std::map<RobotId, std::vector<StampedPose>> trajectories_;

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -17,6 +18,29 @@
 
 namespace pipeslam {
 namespace {
+
+// Bounds that keep a world file to something a mission can run on (a 10 000 km pipe grew to
+// 10.9 GB before it failed): coordinates, bores, bends and the network's length.
+constexpr double kMaxCoordinate = 1e6;        // m
+constexpr double kMinBore = 0.2, kMaxBore = 10.0;  // m; the robots are 0.15 m wide
+constexpr double kMaxBendRadius = 1000.0;     // m
+constexpr double kMaxNetworkLength = 100e3;   // m
+constexpr double kMaxRoomSide = 1000.0;       // m
+
+bool ValidUtf8(const std::string& s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    const int extra = c < 0x80 ? 0 : (c >> 5) == 0x6 ? 1 : (c >> 4) == 0xe ? 2 : (c >> 3) == 0x1e ? 3 : -1;
+    if (extra < 0 || i + static_cast<std::size_t>(extra) >= s.size() + (extra == 0 ? 1 : 0)) return false;
+    if (c == 0xc0 || c == 0xc1 || c > 0xf4) return false;  // overlong or beyond U+10FFFF
+    for (int k = 1; k <= extra; ++k) {
+      if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return false;
+    }
+    i += static_cast<std::size_t>(extra) + 1;
+  }
+  return true;
+}
 
 class Parser {
  public:
@@ -69,6 +93,8 @@ class Parser {
 
   std::string String(const YAML::Node& n, const std::string& what) const {
     if (!n.IsScalar()) Fail(n, what + " must be a string");
+    if (!ValidUtf8(n.Scalar())) Fail(n, what + " is not valid UTF-8");
+    if (n.Scalar().size() > 100000) Fail(n, what + " is longer than 100 000 bytes");
     return n.Scalar();
   }
 
@@ -86,7 +112,10 @@ class Parser {
       Fail(n, what + (allow_2d ? " must be [x, y] or [x, y, z]" : " must be [x, y, z]"));
     }
     Eigen::Vector3d v = Eigen::Vector3d::Zero();
-    for (std::size_t i = 0; i < n.size(); ++i) v[i] = Number(n[i], what);
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      v[i] = Number(n[i], what);
+      if (std::abs(v[i]) > kMaxCoordinate) Fail(n[i], what + " must be within 1000 km of the origin");
+    }
     return v;
   }
 
@@ -103,15 +132,18 @@ class Parser {
     bool* flag = nullptr;
     int* integer = nullptr;
     enum class Check { kAny, kPositive, kProbability, kNonNegative } check = Check::kAny;
+    double max = std::numeric_limits<double>::infinity();  // plausible bound (settings at load)
   };
+  // Keys in `skip` are allowed and left to the caller.
   void Overrides(const YAML::Node& n, const std::map<std::string, Field>& fields,
-                 const std::string& where) const {
+                 const std::string& where, const std::set<std::string>& skip = {}) const {
     ExpectMap(n, where);
-    std::set<std::string> allowed;
+    std::set<std::string> allowed = skip;
     for (const auto& f : fields) allowed.insert(f.first);
     CheckKeys(n, allowed, where);
     for (const auto& kv : n) {
       const auto key = kv.first.as<std::string>();
+      if (skip.count(key)) continue;
       const Field& f = fields.at(key);
       const std::string what = where + "." + key;
       if (f.flag) {
@@ -130,6 +162,11 @@ class Parser {
       } else {
         *f.value = Number(kv.second, what);
       }
+      if (f.value && std::abs(*f.value) > f.max) {
+        std::ostringstream bound;
+        bound << f.max;
+        Fail(kv.second, what + " must be at most " + bound.str() + " (no sensor or robot is that far off)");
+      }
     }
   }
 
@@ -138,10 +175,10 @@ class Parser {
 };
 
 using Check = Parser::Field::Check;
-Parser::Field Pos(double* v) { return {v, nullptr, nullptr, Check::kPositive}; }
-Parser::Field NonNeg(double* v) { return {v, nullptr, nullptr, Check::kNonNegative}; }
+Parser::Field Pos(double* v, double max) { return {v, nullptr, nullptr, Check::kPositive, max}; }
+Parser::Field NonNeg(double* v, double max) { return {v, nullptr, nullptr, Check::kNonNegative, max}; }
 Parser::Field Prob(double* v) { return {v, nullptr, nullptr, Check::kProbability}; }
-Parser::Field Any(double* v) { return {v, nullptr, nullptr, Check::kAny}; }
+Parser::Field Any(double* v, double max) { return {v, nullptr, nullptr, Check::kAny, max}; }
 Parser::Field Flag(bool* b) { return {nullptr, b, nullptr, Check::kAny}; }
 Parser::Field Int(int* i) { return {nullptr, nullptr, i, Check::kPositive}; }
 
@@ -150,52 +187,52 @@ void ParseSensors(const Parser& p, const YAML::Node& n, SensorSettings& s) {
   p.CheckKeys(n, {"imu", "encoder", "ultrasonic", "gps", "broadcast", "lidar"}, "sensors");
   if (n["imu"]) {
     auto& i = s.imu;
-    p.Overrides(n["imu"], {{"rate_hz", Pos(&i.rate_hz)},
-                           {"gyro_noise_density", NonNeg(&i.gyro_noise_density)},
-                           {"gyro_random_walk", NonNeg(&i.gyro_random_walk)},
-                           {"gyro_bias_instability", NonNeg(&i.gyro_bias_instability)},
-                           {"accel_bias_instability", NonNeg(&i.accel_bias_instability)},
-                           {"gyro_bias_correlation_time_s", Pos(&i.gyro_bias_correlation_time_s)},
-                           {"accel_bias_correlation_time_s", Pos(&i.accel_bias_correlation_time_s)},
-                           {"orientation_sigma_rad", NonNeg(&i.orientation_sigma_rad)},
-                           {"accel_noise_density", NonNeg(&i.accel_noise_density)},
-                           {"accel_random_walk", NonNeg(&i.accel_random_walk)},
-                           {"gyro_turn_on_bias_sigma", NonNeg(&i.gyro_turn_on_bias_sigma)},
-                           {"accel_turn_on_bias_sigma", NonNeg(&i.accel_turn_on_bias_sigma)}},
+    p.Overrides(n["imu"], {{"rate_hz", Pos(&i.rate_hz, 10000)},
+                           {"gyro_noise_density", NonNeg(&i.gyro_noise_density, 1)},
+                           {"gyro_random_walk", NonNeg(&i.gyro_random_walk, 1)},
+                           {"gyro_bias_instability", NonNeg(&i.gyro_bias_instability, 1)},
+                           {"accel_bias_instability", NonNeg(&i.accel_bias_instability, 10)},
+                           {"gyro_bias_correlation_time_s", Pos(&i.gyro_bias_correlation_time_s, 1e+07)},
+                           {"accel_bias_correlation_time_s", Pos(&i.accel_bias_correlation_time_s, 1e+07)},
+                           {"orientation_sigma_rad", NonNeg(&i.orientation_sigma_rad, 3.2)},
+                           {"accel_noise_density", NonNeg(&i.accel_noise_density, 10)},
+                           {"accel_random_walk", NonNeg(&i.accel_random_walk, 10)},
+                           {"gyro_turn_on_bias_sigma", NonNeg(&i.gyro_turn_on_bias_sigma, 1)},
+                           {"accel_turn_on_bias_sigma", NonNeg(&i.accel_turn_on_bias_sigma, 10)}},
                 "sensors.imu");
   }
   if (n["encoder"]) {
     auto& e = s.encoder;
-    p.Overrides(n["encoder"], {{"rate_hz", Pos(&e.rate_hz)},
-                               {"travel_noise_ratio", NonNeg(&e.travel_noise_ratio)},
-                               {"wheel_radius_tolerance", NonNeg(&e.wheel_radius_tolerance)}},
+    p.Overrides(n["encoder"], {{"rate_hz", Pos(&e.rate_hz, 10000)},
+                               {"travel_noise_ratio", NonNeg(&e.travel_noise_ratio, 1)},
+                               {"wheel_radius_tolerance", NonNeg(&e.wheel_radius_tolerance, 0.5)}},
                 "sensors.encoder");
   }
   if (n["ultrasonic"]) {
     auto& u = s.ultrasonic;
-    p.Overrides(n["ultrasonic"], {{"rate_hz", Pos(&u.rate_hz)},
-                                  {"min_range_m", NonNeg(&u.min_range_m)},
-                                  {"max_range_m", Pos(&u.max_range_m)},
-                                  {"sigma_m", NonNeg(&u.sigma_m)},
-                                  {"cone_half_angle_deg", Pos(&u.cone_half_angle_deg)},
+    p.Overrides(n["ultrasonic"], {{"rate_hz", Pos(&u.rate_hz, 1000)},
+                                  {"min_range_m", NonNeg(&u.min_range_m, 100)},
+                                  {"max_range_m", Pos(&u.max_range_m, 100)},
+                                  {"sigma_m", NonNeg(&u.sigma_m, 1)},
+                                  {"cone_half_angle_deg", Pos(&u.cone_half_angle_deg, 90)},
                                   {"outlier_probability", Prob(&u.outlier_probability)},
                                   {"dropout_probability", Prob(&u.dropout_probability)},
-                                  {"pan_rate_rad_s", Pos(&u.pan_rate_rad_s)}},
+                                  {"pan_rate_rad_s", Pos(&u.pan_rate_rad_s, 100)}},
                 "sensors.ultrasonic");
   }
   if (n["gps"]) {
     auto& g = s.gps;
-    p.Overrides(n["gps"], {{"rate_hz", Pos(&g.rate_hz)},
-                           {"sigma_horizontal_m", NonNeg(&g.sigma_horizontal_m)},
-                           {"sigma_vertical_m", NonNeg(&g.sigma_vertical_m)},
-                           {"reception_radius_m", NonNeg(&g.reception_radius_m)}},
+    p.Overrides(n["gps"], {{"rate_hz", Pos(&g.rate_hz, 100)},
+                           {"sigma_horizontal_m", NonNeg(&g.sigma_horizontal_m, 100)},
+                           {"sigma_vertical_m", NonNeg(&g.sigma_vertical_m, 100)},
+                           {"reception_radius_m", NonNeg(&g.reception_radius_m, 1000)}},
                 "sensors.gps");
   }
   if (n["broadcast"]) {
     auto& b = s.broadcast;
-    p.Overrides(n["broadcast"], {{"pose_rate_hz", Pos(&b.pose_rate_hz)},
-                                 {"latency_min_s", NonNeg(&b.latency_min_s)},
-                                 {"latency_mean_extra_s", NonNeg(&b.latency_mean_extra_s)},
+    p.Overrides(n["broadcast"], {{"pose_rate_hz", Pos(&b.pose_rate_hz, 1000)},
+                                 {"latency_min_s", NonNeg(&b.latency_min_s, 60)},
+                                 {"latency_mean_extra_s", NonNeg(&b.latency_mean_extra_s, 60)},
                                  {"loss_probability", Prob(&b.loss_probability)}},
                 "sensors.broadcast");
   }
@@ -203,14 +240,14 @@ void ParseSensors(const Parser& p, const YAML::Node& n, SensorSettings& s) {
     auto& l = s.lidar;
     p.Overrides(n["lidar"], {{"enabled", Flag(&l.enabled)},
                              {"channels", Int(&l.channels)},
-                             {"fov_low_deg", Any(&l.fov_low_deg)},
-                             {"fov_high_deg", Any(&l.fov_high_deg)},
+                             {"fov_low_deg", Any(&l.fov_low_deg, 90)},
+                             {"fov_high_deg", Any(&l.fov_high_deg, 90)},
                              {"columns", Int(&l.columns)},
-                             {"sweep_period_s", Pos(&l.sweep_period_s)},
-                             {"sigma_m", NonNeg(&l.sigma_m)},
-                             {"min_range_m", NonNeg(&l.min_range_m)},
-                             {"max_range_m", Pos(&l.max_range_m)},
-                             {"frame_spacing_m", Pos(&l.frame_spacing_m)}},
+                             {"sweep_period_s", Pos(&l.sweep_period_s, 10)},
+                             {"sigma_m", NonNeg(&l.sigma_m, 1)},
+                             {"min_range_m", NonNeg(&l.min_range_m, 1000)},
+                             {"max_range_m", Pos(&l.max_range_m, 1000)},
+                             {"frame_spacing_m", Pos(&l.frame_spacing_m, 1000)}},
                 "sensors.lidar");
     if (l.fov_high_deg <= l.fov_low_deg) {
       p.Fail(n["lidar"], "sensors.lidar: fov_high_deg must be above fov_low_deg");
@@ -222,11 +259,11 @@ void ParseSensors(const Parser& p, const YAML::Node& n, SensorSettings& s) {
 }
 
 void ParseSlip(const Parser& p, const YAML::Node& n, SlipSettings& s) {
-  p.Overrides(n, {{"bend_slip_mean", NonNeg(&s.bend_slip_mean)},
-                  {"bend_slip_sigma", NonNeg(&s.bend_slip_sigma)},
-                  {"straight_events_per_km", NonNeg(&s.straight_events_per_km)},
-                  {"straight_event_duration_s", NonNeg(&s.straight_event_duration_s)},
-                  {"straight_event_max_ratio", NonNeg(&s.straight_event_max_ratio)}},
+  p.Overrides(n, {{"bend_slip_mean", NonNeg(&s.bend_slip_mean, 1)},
+                  {"bend_slip_sigma", NonNeg(&s.bend_slip_sigma, 1)},
+                  {"straight_events_per_km", NonNeg(&s.straight_events_per_km, 1000)},
+                  {"straight_event_duration_s", NonNeg(&s.straight_event_duration_s, 3600)},
+                  {"straight_event_max_ratio", NonNeg(&s.straight_event_max_ratio, 1)}},
               "slip");
   if (s.bend_slip_mean >= 0.5 || s.straight_event_max_ratio >= 0.9) {
     p.Fail(n, "slip: ratios must stay below 0.5 (bends) and 0.9 (events)");
@@ -235,24 +272,21 @@ void ParseSlip(const Parser& p, const YAML::Node& n, SlipSettings& s) {
 
 void ParseMission(const Parser& p, const YAML::Node& n, MissionSettings& m) {
   p.ExpectMap(n, "mission");
-  YAML::Node copy = YAML::Clone(n);
-  if (n["route"]) {
-    m.route = p.String(n["route"], "mission.route");
-    copy.remove("route");
-  }
-  p.Overrides(copy, {{"d_min_m", Pos(&m.d_min_m)},
-                     {"d_max_cap_m", Pos(&m.d_max_cap_m)},
-                     {"los_clearance_m", NonNeg(&m.los_clearance_m)},
-                     {"mover_speed_m_s", Pos(&m.mover_speed_m_s)},
-                     {"max_accel_m_s2", Pos(&m.max_accel_m_s2)},
-                     {"max_yaw_accel_rad_s2", Pos(&m.max_yaw_accel_rad_s2)},
-                     {"k_p", Pos(&m.k_p)},
-                     {"k_omega", Pos(&m.k_omega)},
-                     {"k_roll", NonNeg(&m.k_roll)},
-                     {"startup_still_s", Pos(&m.startup_still_s)},
-                     {"control_rate_hz", Pos(&m.control_rate_hz)},
-                     {"time_limit_factor", Pos(&m.time_limit_factor)}},
-              "mission");
+  if (n["route"]) m.route = p.String(n["route"], "mission.route");
+  // (The node itself, not a copy: a copy has no line numbers for the messages.)
+  p.Overrides(n, {{"d_min_m", Pos(&m.d_min_m, 100)},
+                     {"d_max_cap_m", Pos(&m.d_max_cap_m, 100)},
+                     {"los_clearance_m", NonNeg(&m.los_clearance_m, 10)},
+                     {"mover_speed_m_s", Pos(&m.mover_speed_m_s, 5)},
+                     {"max_accel_m_s2", Pos(&m.max_accel_m_s2, 100)},
+                     {"max_yaw_accel_rad_s2", Pos(&m.max_yaw_accel_rad_s2, 100)},
+                     {"k_p", Pos(&m.k_p, 1000)},
+                     {"k_omega", Pos(&m.k_omega, 1000)},
+                     {"k_roll", NonNeg(&m.k_roll, 1000)},
+                     {"startup_still_s", Pos(&m.startup_still_s, 3600)},
+                     {"control_rate_hz", Pos(&m.control_rate_hz, 10000)},
+                     {"time_limit_factor", Pos(&m.time_limit_factor, 100)}},
+              "mission", {"route"});
   if (m.d_max_cap_m <= m.d_min_m + 0.2) {
     p.Fail(n, "mission: d_max_cap_m must exceed d_min_m by at least 0.2 m");
   }
@@ -268,11 +302,18 @@ NodeType ParseNodeType(const Parser& p, const YAML::Node& n) {
 }
 
 void ParseNetwork(const Parser& p, const YAML::Node& root, World& w) {
-  const double default_id = root["inner_diameter_m"]
-                                ? p.Positive(root["inner_diameter_m"], "inner_diameter_m")
-                                : 0.0;
-  const double default_radius =
-      root["bend_radius_m"] ? p.Positive(root["bend_radius_m"], "bend_radius_m") : 0.0;
+  const auto bore = [&p](const YAML::Node& n) {
+    const double d = p.Positive(n, "inner_diameter_m");
+    if (d < kMinBore || d > kMaxBore) p.Fail(n, "inner_diameter_m must be within [0.2, 10] m (the robots need room, a sewer is no tunnel)");
+    return d;
+  };
+  const auto bend = [&p](const YAML::Node& n) {
+    const double r = p.Positive(n, "radius_m");
+    if (r > kMaxBendRadius) p.Fail(n, "bend radius_m must be at most 1000 m");
+    return r;
+  };
+  const double default_id = root["inner_diameter_m"] ? bore(root["inner_diameter_m"]) : 0.0;
+  const double default_radius = root["bend_radius_m"] ? bend(root["bend_radius_m"]) : 0.0;
   const YAML::Node nodes = p.Required(root, "nodes", "a pipe world");
   if (!nodes.IsSequence() || nodes.size() < 2) p.Fail(nodes, "nodes must list at least two nodes");
   for (const auto& n : nodes) {
@@ -285,7 +326,7 @@ void ParseNetwork(const Parser& p, const YAML::Node& root, World& w) {
     node.source_line = p.Line(n);
     if (node.type == NodeType::kBend) {
       if (n["radius_m"]) {
-        node.bend_radius_m = p.Positive(n["radius_m"], "radius_m");
+        node.bend_radius_m = bend(n["radius_m"]);
       } else if (default_radius > 0.0) {
         node.bend_radius_m = default_radius;
       } else {
@@ -320,7 +361,7 @@ void ParseNetwork(const Parser& p, const YAML::Node& root, World& w) {
       pipe.from = lookup(p.Required(n, "from", "pipe"));
       pipe.to = lookup(p.Required(n, "to", "pipe"));
       if (n["inner_diameter_m"]) {
-        pipe.inner_diameter_m = p.Positive(n["inner_diameter_m"], "inner_diameter_m");
+        pipe.inner_diameter_m = bore(n["inner_diameter_m"]);
       }
     }
     if (pipe.inner_diameter_m <= 0.0) {
@@ -328,6 +369,14 @@ void ParseNetwork(const Parser& p, const YAML::Node& root, World& w) {
     }
     if (pipe.from == pipe.to) p.Fail(n, "pipe joins node to itself");
     w.network.pipes.push_back(pipe);
+  }
+  double length = 0.0;
+  for (const NetworkPipe& pipe : w.network.pipes) {
+    length += (w.network.nodes[pipe.to].world_p - w.network.nodes[pipe.from].world_p).norm();
+  }
+  if (length > kMaxNetworkLength) {
+    p.Fail(pipes, "the network's pipes add up to " + std::to_string(static_cast<long long>(length / 1000.0)) +
+                      " km: at most 100 km");
   }
   const YAML::Node routes = p.Required(root, "routes", "a pipe world");
   if (!routes.IsSequence() || routes.size() == 0) p.Fail(routes, "routes must be a non-empty list");
@@ -355,7 +404,9 @@ void ParseRoom(const Parser& p, const YAML::Node& root, World& w) {
   p.CheckKeys(room, {"size_m"}, "room");
   w.room.size_m = p.Vec(p.Required(room, "size_m", "room"), "room.size_m", false);
   for (int i = 0; i < 3; ++i) {
-    if (w.room.size_m[i] <= 0.5) p.Fail(room["size_m"], "room.size_m must be > 0.5 m each way");
+    if (w.room.size_m[i] <= 0.5 || w.room.size_m[i] > kMaxRoomSide) {
+      p.Fail(room["size_m"], "room.size_m must be more than 0.5 m and at most 1000 m each way");
+    }
   }
   if (const YAML::Node objects = root["objects"]) {
     if (!objects.IsSequence()) p.Fail(objects, "objects must be a list");

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 
 namespace pipeslam {
 namespace {
@@ -94,6 +95,50 @@ TEST(CooperativeEstimator, StandstillHoldsNoneOfTheMotionAtARestart) {
   const double yaw_error =
       Eigen::AngleAxisd(last.world_q_body.conjugate() * robot.Pose().world_q_body).angle();
   EXPECT_LT(yaw_error, 1e-3);
+}
+
+// One NaN gyro sample (and other garbage) at the door: refused and counted, never a Ceres
+// CHECK; the estimate goes on from the good samples around it.
+TEST(CooperativeEstimator, NonFiniteMeasurementsAreRefusedAtTheDoor) {
+  const RobotCalibration cal;
+  EstimatorSettings s;
+  s.cooperative = false;
+  CooperativeEstimator est(cal, s);
+  Motion m{StopAndGoSpeed, [](double t) { return StopAndGoSpeed(t) > 0.0 ? 0.2 : 0.0; }};
+  SyntheticRobot robot(RobotId::kBaseline, m);
+  est.AddRobot(RobotId::kBaseline, robot.Initial());
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int k = 0; k < static_cast<int>(14.0 / kImuDt); ++k) {
+    robot.Step(k, est, cal);
+    if (k == 700) {
+      ImuSample bad;
+      bad.stamp_s = k * kImuDt + 1e-4;
+      bad.gyro_rad_s = Eigen::Vector3f(nan, 0.0f, 0.0f);
+      est.OnImu(RobotId::kBaseline, bad);
+      bad.gyro_rad_s.setZero();
+      bad.accel_m_s2 = Eigen::Vector3f(0.0f, 0.0f, std::numeric_limits<float>::infinity());
+      est.OnImu(RobotId::kBaseline, bad);
+      GpsFix fix;
+      fix.stamp_s = bad.stamp_s;
+      fix.world_p_antenna = Eigen::Vector3d(1e300, 0.0, 0.0);
+      fix.sigma_horizontal_m = fix.sigma_vertical_m = 0.01f;
+      est.OnGps(RobotId::kBaseline, fix);
+      RangeReading r;
+      r.stamp_s = bad.stamp_s;
+      r.range_m = -nan;
+      est.OnRange(r);
+    }
+  }
+  est.Finish();
+  const EstimatorStats& stats = est.Stats();
+  EXPECT_EQ(stats.refused.count, 4);
+  ASSERT_FALSE(stats.refused.first.empty());
+  EXPECT_NE(stats.refused.first[0].find("IMU sample at t = 3.500 s refused: gyro is not finite"), std::string::npos)
+      << stats.refused.first[0];
+  EXPECT_EQ(stats.failed_solves, 0);
+  const auto last = est.Smoothed(RobotId::kBaseline).back().pose;
+  EXPECT_TRUE(last.world_p_body.allFinite());
+  EXPECT_LT((last.world_p_body - robot.Pose().world_p_body).norm(), 0.05);
 }
 
 // The Leader extends 2 m from a Follower standing 0.6 m behind; the stage's first reading is
