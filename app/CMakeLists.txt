@@ -25,6 +25,7 @@ add_library(pipeslam_app
   render_command.cpp
   serve_command.cpp
   import_command.cpp
+  cad_worker.cpp
 )
 target_include_directories(pipeslam_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pipeslam_app

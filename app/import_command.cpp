@@ -147,7 +147,7 @@ CadWorldImport ImportCadWorld(const std::filesystem::path& path, const CadImport
                               const std::optional<WorldTarget>& target) {
   const std::string file = path.string();
   const auto t0 = std::chrono::steady_clock::now();
-  const CadMesh cad = LoadCadMesh(path, options);
+  const CadMesh cad = LoadUntrustedCadMesh(path, options);
   const auto t1 = std::chrono::steady_clock::now();
   ExtractedNetwork net;
   try {

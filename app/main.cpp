@@ -5,6 +5,9 @@
 #include <string>
 #include <vector>
 
+#include <filesystem>
+
+#include "cad_worker.h"
 #include "commands.h"
 #include "version.h"
 
@@ -85,6 +88,12 @@ int main(int argc, char** argv) {
     }
   }
   try {
+    // Models are read by this program again in a child process (a model that crashes assimp
+    // takes only the child); `__cad-worker` is that child's entry.
+    if (command == "__cad-worker") return pipeslam::CadWorkerCommand(args);
+    std::error_code ec;
+    const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+    pipeslam::UseCadWorker(ec ? std::filesystem::path(argv[0]) : self);
     if (command == "worlds") return pipeslam::WorldsCommand(args);
     if (command == "simulate") return pipeslam::SimulateCommand(args);
     if (command == "replay") return pipeslam::ReplayCommand(args);

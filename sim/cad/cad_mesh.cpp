@@ -1,5 +1,7 @@
 #include "cad/cad_mesh.h"
 
+#include <atomic>
+
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -236,6 +238,17 @@ void WriteBinaryStl(const TriangleMesh& mesh, const std::filesystem::path& file)
   }
   out.close();
   if (!out) throw std::runtime_error(file.string() + ": write failed");
+}
+
+namespace {
+std::atomic<CadMeshLoader> g_loader{nullptr};
+}  // namespace
+
+void SetCadMeshLoader(CadMeshLoader loader) { g_loader = loader; }
+
+CadMesh LoadUntrustedCadMesh(const std::filesystem::path& file, const CadImportOptions& options) {
+  const CadMeshLoader loader = g_loader.load();
+  return loader ? loader(file, options) : LoadCadMesh(file, options);
 }
 
 }  // namespace pipeslam

@@ -28,8 +28,16 @@ struct CadMesh {
   double area_m2 = 0.0;
 };
 
-// Throws std::runtime_error("<file>: <what is wrong>").
+// Throws std::runtime_error("<file>: <what is wrong>"). Runs assimp in this process.
 CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& options);
+
+// What every caller that reads a model it did not make goes through: assimp runs on untrusted
+// bytes and some files crash it (a PLY face index out of range segfaults in its
+// post-processing). The program registers a loader that runs LoadCadMesh in a child process
+// with memory and time limits (app/cad_worker.h); without one, this is LoadCadMesh.
+using CadMeshLoader = CadMesh (*)(const std::filesystem::path& file, const CadImportOptions& options);
+void SetCadMeshLoader(CadMeshLoader loader);
+CadMesh LoadUntrustedCadMesh(const std::filesystem::path& file, const CadImportOptions& options);
 
 // Binary STL in metres (the benchmark's generated models). Throws std::runtime_error naming
 // the file when it cannot be written.

@@ -13,7 +13,7 @@ WorldGeometry WorldGeometry::Build(const World& world) {
       CadImportOptions options;
       options.metres_per_unit = world.mesh->metres_per_unit;
       options.up = world.mesh->y_up ? UpAxis::kY : UpAxis::kZ;
-      g.mesh = LoadCadMesh(world.mesh->file, options).mesh;
+      g.mesh = LoadUntrustedCadMesh(world.mesh->file, options).mesh;
     } else {
       g.mesh = BuildPipeMesh(world.network);
     }

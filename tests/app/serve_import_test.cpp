@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "cad/cad_mesh.h"
+#include "cad_worker.h"
 #include "geometry/world_geometry.h"
 #include "serve_services.h"
 #include "world/world_loader.h"
@@ -141,6 +142,33 @@ TEST_F(ServeImport, RefusalsNameTheProblemAndLeaveNothing) {
   EXPECT_TRUE(Leftovers().empty());
   // The JSON routes keep their 1 MB limit.
   EXPECT_EQ(client_->Post("/api/plan", std::string(2 << 20, ' '), "application/json")->status, 413);
+}
+
+// Models that crash assimp (a face index out of range in an ASCII PLY, a list count of 255 in a
+// binary one) crash only the importer's child process: the upload gets 422 with the reason, the
+// server answers the next request, nothing is left in the worlds folder.
+TEST_F(ServeImport, AModelThatCrashesTheImporterLeavesTheServerRunning) {
+  UseCadWorker(PIPESLAM_BINARY);
+  const std::string ascii =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 99999\n";
+  auto r = Upload("name=crash&filename=crash.ply", ascii);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_NE(r->body.find("crash.ply: "), std::string::npos) << r->body;
+  EXPECT_EQ(r->body.find("/.upload-"), std::string::npos) << "a server path in the reply: " << r->body;
+  std::string binary =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  for (int i = 0; i < 9; ++i) binary += std::string("\0\0\x80\x3f", 4);
+  binary += std::string("\xff", 1) + std::string(12, '\0');
+  r = Upload("name=crash2&filename=crash2.ply", binary);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_EQ(client_->Get("/api/worlds")->status, 200);
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "worlds" / "crash"));
+  EXPECT_TRUE(Leftovers().empty());
+  SetCadMeshLoader(nullptr);
 }
 
 }  // namespace
