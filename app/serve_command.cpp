@@ -97,10 +97,16 @@ nlohmann::json ImportUploadedWorld(const std::filesystem::path& worlds_dir, cons
     try {
       result = ImportCadWorld(staging / model, options, WorldTarget{upload.name, final_dir / model});
     } catch (const std::runtime_error& e) {
-      // The importer names the staged file; the operator knows the one they sent.
+      // The importer names the staged file; the operator knows the one they sent. No server
+      // path goes out in a reply: the staged file and its folder are replaced wherever they appear.
       std::string what = e.what();
-      const std::string staged = (staging / model).string();
-      if (what.rfind(staged, 0) == 0) what = upload.filename + what.substr(staged.size());
+      for (const std::string& path : {(staging / model).string(), std::filesystem::absolute(staging / model).string()}) {
+        for (std::size_t at; (at = what.find(path)) != std::string::npos;) what.replace(at, path.size(), upload.filename);
+      }
+      for (const std::string& path : {std::filesystem::absolute(staging).string() + "/", staging.string() + "/",
+                                      std::filesystem::absolute(worlds_dir).string()}) {
+        for (std::size_t at; (at = what.find(path)) != std::string::npos;) what.replace(at, path.size(), "");
+      }
       throw HttpError(422, what);
     }
     result.summary["file"] = upload.filename;

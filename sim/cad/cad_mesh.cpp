@@ -2,6 +2,7 @@
 
 #include <atomic>
 
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -19,6 +20,39 @@
 #include <stdexcept>
 
 namespace pipeslam {
+namespace {
+
+// What assimp may open: the model and files in its own folder (or below). A glTF buffer, an OBJ
+// material library or a Collada image naming "../../../secret.bin" or "/etc/passwd" is not
+// there, whether or not such a file exists: the same answer for both, so a model cannot probe
+// the machine's files.
+class ConfinedIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  explicit ConfinedIOSystem(const std::filesystem::path& folder) {
+    std::error_code ec;
+    folder_ = std::filesystem::weakly_canonical(folder, ec);
+    if (ec) folder_ = folder;
+  }
+  bool Exists(const char* file) const override { return Allowed(file) && DefaultIOSystem::Exists(file); }
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    if (!Allowed(file) || std::string(mode).find_first_of("wa+") != std::string::npos) return nullptr;
+    return DefaultIOSystem::Open(file, mode);
+  }
+
+ private:
+  bool Allowed(const char* file) const {
+    if (!file || !*file) return false;
+    std::error_code ec;
+    const auto full = std::filesystem::weakly_canonical(std::filesystem::path(file), ec);
+    if (ec) return false;
+    const auto [a, b] = std::mismatch(folder_.begin(), folder_.end(), full.begin(), full.end());
+    return a == folder_.end();
+  }
+  std::filesystem::path folder_;
+};
+
+}  // namespace
+
 
 std::optional<double> ParseUnit(const std::string& name) {
   if (name == "m") return 1.0;
@@ -144,6 +178,10 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
     out.source_meshes = 1;
   } else {
     Assimp::Importer importer;
+    {
+      std::error_code ec;
+      importer.SetIOHandler(new ConfinedIOSystem(std::filesystem::absolute(file, ec).parent_path()));
+    }
     // Points and lines are not surfaces; degenerate triangles are dropped.
     importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
     const aiScene* scene = importer.ReadFile(
@@ -241,6 +279,7 @@ void WriteBinaryStl(const TriangleMesh& mesh, const std::filesystem::path& file)
 }
 
 namespace {
+
 std::atomic<CadMeshLoader> g_loader{nullptr};
 }  // namespace
 

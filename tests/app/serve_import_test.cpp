@@ -171,5 +171,29 @@ TEST_F(ServeImport, AModelThatCrashesTheImporterLeavesTheServerRunning) {
   SetCadMeshLoader(nullptr);
 }
 
+// A glTF whose buffer names a file outside the upload: refused the same way whether that file
+// exists or not (so uploads cannot probe the server's files), and no server path in the reply.
+TEST_F(ServeImport, AModelCannotReadOrProbeFilesOutsideItsUpload) {
+  std::ofstream(dir_ / "secret.bin", std::ios::binary) << std::string(36, '\x01');
+  const auto gltf = [](const std::string& uri) {
+    return R"({"asset":{"version":"2.0"},"buffers":[{"uri":")" + uri + R"(","byteLength":36}],)"
+           R"("bufferViews":[{"buffer":0,"byteLength":36}],"accessors":[{"bufferView":0,"componentType":5126,)"
+           R"("count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],"meshes":[{"primitives":[{"attributes":)"
+           R"({"POSITION":0}}]}],"nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0})";
+  };
+  const auto there = Upload("name=probe1&filename=p.gltf", gltf("../../secret.bin"));
+  const auto absent = Upload("name=probe2&filename=p.gltf", gltf("../../absent.bin"));
+  ASSERT_TRUE(there && absent);
+  EXPECT_EQ(there->status, 422) << there->body;
+  EXPECT_EQ(absent->status, 422) << absent->body;
+  std::string a = there->body, b = absent->body;
+  a.replace(a.find("secret"), 6, "X");
+  b.replace(b.find("absent"), 6, "X");
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(there->body.find(dir_.string()), std::string::npos) << there->body;
+  EXPECT_EQ(there->body.find(".upload-"), std::string::npos) << there->body;
+  EXPECT_TRUE(Leftovers().empty());
+}
+
 }  // namespace
 }  // namespace pipeslam
