@@ -89,9 +89,13 @@ nlohmann::json ImportUploadedWorld(const std::filesystem::path& worlds_dir, cons
   std::filesystem::create_directories(staging);
   try {
     {
-      std::ofstream out(staging / model, std::ios::binary);
-      out.write(upload.bytes->data(), static_cast<std::streamsize>(upload.bytes->size()));
-      if (!out) throw std::runtime_error("cannot write the upload");
+      // The server streamed the body into the worlds folder: a rename puts it in place.
+      std::error_code ec;
+      std::filesystem::rename(upload.body_file, staging / model, ec);
+      if (ec) {
+        std::filesystem::copy_file(upload.body_file, staging / model, ec);
+        if (ec) throw std::runtime_error("cannot stage the upload");
+      }
     }
     CadWorldImport result;
     try {
@@ -274,6 +278,7 @@ ServerServices MakeServerServices(const std::filesystem::path& worlds_dir) {
   };
   s.plan = [worlds_dir](const nlohmann::json& request) { return PlanRequest(worlds_dir, request); };
   s.import_world = [worlds_dir](const WorldUpload& upload) { return ImportUploadedWorld(worlds_dir, upload); };
+  s.upload_dir = worlds_dir;
   s.run = RunJobInBackground;
   auto cache = std::make_shared<SceneCache>();
   s.snapshot = [cache](const std::filesystem::path& run_dir, const std::string& view, double chainage, int w, int h) {

@@ -245,7 +245,8 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
   const std::string token = config_.token;
   const std::string csrf = csrf_ = RandomHex(16);
   const bool loopback = IsLoopback(config_.host);
-  http.set_pre_routing_handler([token, csrf, loopback](const httplib::Request& req, httplib::Response& res) {
+  const std::size_t max_body = config_.max_body_bytes, max_upload = config_.max_upload_bytes;
+  http.set_pre_routing_handler([token, csrf, loopback, max_body, max_upload](const httplib::Request& req, httplib::Response& res) {
     using Handler = httplib::Server::HandlerResponse;
     const std::string host = req.get_header_value("Host");
     if (loopback && !host.empty() && !IsLoopback(HostName(host))) {
@@ -283,8 +284,32 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     const std::string type = req.get_header_value("Content-Type");
     const std::string length = req.get_header_value("Content-Length");
     const bool has_body = (!length.empty() && length != "0") || req.has_header("Transfer-Encoding");
+    const bool upload = method == "POST" && req.path == "/api/worlds";
+    // Sizes before any byte of a body is read: a JSON request far over its limit, an upload over
+    // its own, a JSON body of unstated length (httplib would buffer it up to the upload limit).
+    if (!length.empty()) {
+      char* end = nullptr;
+      const unsigned long long declared = std::strtoull(length.c_str(), &end, 10);
+      if (*end != '\0' || length.size() > 19) {
+        Error(res, 400, "Content-Length '" + length.substr(0, 40) + "' is not a number of bytes");
+        return Handler::Handled;
+      }
+      // A JSON body a little over its limit is read (at most 4 MB, then refused by its handler
+      // with a reply the client sees); anything larger is refused unread.
+      const unsigned long long json_read_limit = std::max<unsigned long long>(max_body, 4ull << 20);
+      if (declared > (upload ? max_upload : json_read_limit)) {
+        // The body is never read: the connection closes after the reply.
+        res.set_header("Connection", "close");
+        Error(res, 413, upload ? "model too large (at most " + std::to_string(max_upload) + " bytes)"
+                               : "body too large (JSON requests: at most " + std::to_string(max_body) + " bytes)");
+        return Handler::Handled;
+      }
+    } else if (has_body && !upload) {
+      res.set_header("Connection", "close");
+      Error(res, 411, "a JSON request needs a Content-Length");
+      return Handler::Handled;
+    }
     if (has_body) {
-      const bool upload = method == "POST" && req.path == "/api/worlds";
       const std::string wanted = upload ? "application/octet-stream" : "application/json";
       if (type.rfind(wanted, 0) != 0) {
         Error(res, 415, "Content-Type '" + type.substr(0, 100) + "': this request's body must be " + wanted);
@@ -331,11 +356,10 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
   });
   // A CAD model as a new world: the body is the file itself; name, filename, unit and up in
   // the query.
-  const std::size_t max_upload = config_.max_upload_bytes;
-  http.Post("/api/worlds", [&svc, max_upload](const httplib::Request& req, httplib::Response& res) {
+  const std::filesystem::path upload_dir = svc.upload_dir.empty() ? config_.runs_dir : svc.upload_dir;
+  http.Post("/api/worlds", [&svc, max_upload, upload_dir](const httplib::Request& req, httplib::Response& res,
+                                                          const httplib::ContentReader& content) {
     if (!svc.import_world) return Error(res, 404, "this server imports no worlds");
-    if (req.body.empty()) return Error(res, 400, "body: empty (send the CAD file itself as the body)");
-    if (req.body.size() > max_upload) return Error(res, 413, "model too large (at most " + std::to_string(max_upload) + " bytes)");
     for (const auto& [key, value] : req.params) {
       if (key != "name" && key != "filename" && key != "unit" && key != "up" && key != "token") {
         throw std::invalid_argument(key + ": not a known parameter (name, filename, unit, up)");
@@ -346,17 +370,44 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     upload.filename = req.get_param_value("filename");
     upload.unit = req.get_param_value("unit");
     upload.up = req.get_param_value("up");
-    upload.bytes = &req.body;
     if (!IsWorldName(upload.name)) {
       throw std::invalid_argument("name: '" + upload.name + "' must be 1 to 40 of a-z, 0-9, '_' and '-', starting with a letter or digit");
     }
     if (upload.filename.empty() || upload.filename.size() > 200) throw std::invalid_argument("filename: required (at most 200 characters)");
+    // The body goes to disk as it arrives, a chunk at a time: uploads side by side cost no
+    // memory beyond their buffers. Past the limit the read stops and the file goes.
+    std::filesystem::create_directories(upload_dir);
+    static std::atomic<unsigned> counter{0};
+    upload.body_file = upload_dir / (".body-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+    struct Remove {
+      std::filesystem::path p;
+      ~Remove() {
+        std::error_code ec;
+        std::filesystem::remove(p, ec);
+      }
+    } remove{upload.body_file};
+    bool too_large = false;
+    {
+      std::ofstream out(upload.body_file, std::ios::binary | std::ios::trunc);
+      if (!out) throw std::runtime_error("cannot stage the upload");
+      content([&](const char* data, std::size_t length) {
+        if (upload.body_bytes + length > max_upload) {
+          too_large = true;
+          return false;
+        }
+        out.write(data, static_cast<std::streamsize>(length));
+        upload.body_bytes += length;
+        return static_cast<bool>(out);
+      });
+      if (!out) throw std::runtime_error("cannot stage the upload");
+    }
+    if (too_large) return Error(res, 413, "model too large (at most " + std::to_string(max_upload) + " bytes)");
+    if (upload.body_bytes == 0) return Error(res, 400, "body: empty (send the CAD file itself as the body)");
     const nlohmann::json summary = svc.import_world(upload);
     res.set_header("Location", "/api/worlds/" + upload.name);
     Reply(res, 201, summary);
   });
   // Route length and expected duration of a plan, without starting anything.
-  const std::size_t max_body = config_.max_body_bytes;
   http.Post("/api/plan", [&svc, max_body](const httplib::Request& req, httplib::Response& res) {
     const nlohmann::json request = ValidateRunRequest(JsonBody(req, max_body));
     Reply(res, 200, svc.plan(request)["summary"]);

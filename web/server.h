@@ -42,7 +42,10 @@ struct WorldUpload {
   std::string filename;  // as the operator's disk named it
   std::string unit;      // "" (the file's), or a unit the importer knows (the service checks)
   std::string up;        // "" (the format's), z or y (the service checks)
-  const std::string* bytes = nullptr;
+  // The body as the server received it, streamed to a file (never held in memory); the service
+  // may move it. The server removes it after the call if it is still there.
+  std::filesystem::path body_file;
+  std::uint64_t body_bytes = 0;
 };
 
 struct ServerServices {
@@ -60,6 +63,9 @@ struct ServerServices {
   // Imports an uploaded model as a new world and returns the import summary with "world": name.
   // Throws std::invalid_argument (400), HttpError (409 name taken, 422 model refused).
   std::function<nlohmann::json(const WorldUpload&)> import_world;
+  // Where the server streams upload bodies (the same file system as the worlds, so that a
+  // move is a rename); empty: the runs folder.
+  std::filesystem::path upload_dir;
 };
 
 class WebServer {

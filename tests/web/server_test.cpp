@@ -312,6 +312,72 @@ TEST_F(Server, CrossOriginAndForgedRequestsAreRefused) {
   EXPECT_EQ(bare->Delete(("/api/runs/" + Json(r)["id"].get<std::string>()).c_str())->status, 403);
 }
 
+// The process's peak resident memory so far, in MB.
+double PeakRssMb() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return 0.0;
+}
+
+// Uploads stream to disk: four 64 MB models sent side by side raise the server's peak memory by
+// far less than one of them (they used to be held whole, each in its request).
+TEST_F(Server, UploadsSideBySideAreStreamedNotHeldInMemory) {
+  Stop();
+  std::atomic<std::uint64_t> received{0};
+  ServerConfig config;
+  config.port = 0;
+  config.runs_dir = dir_;
+  ServerServices services = FakeServices();
+  services.import_world = [&received](const WorldUpload& u) {
+    received += std::filesystem::file_size(u.body_file);
+    return nlohmann::json{{"bytes", u.body_bytes}};
+  };
+  server_ = std::make_unique<WebServer>(config, services);
+  port_ = server_->Bind();
+  thread_ = std::thread([this] { server_->Serve(); });
+  const std::string csrf = server_->CsrfToken();
+  const std::size_t size = 64u << 20;
+  const double before = PeakRssMb();
+  std::vector<std::thread> clients;
+  std::atomic<int> created{0};
+  for (int i = 0; i < 4; ++i) {
+    clients.emplace_back([&, i] {
+      httplib::Client c("127.0.0.1", port_);
+      c.set_read_timeout(60, 0);
+      c.set_write_timeout(60, 0);
+      // The client's side streams too, a 1 MB block at a time, so the figure is the server's.
+      const std::string block(1 << 20, static_cast<char>('a' + i));
+      auto r = c.Post(("/api/worlds?name=m" + std::to_string(i) + "&filename=m.stl").c_str(),
+                      {{"X-CSRF-Token", csrf}}, size,
+                      [&block](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                        sink.write(block.data(), std::min(length, block.size() - offset % block.size()));
+                        return true;
+                      },
+                      "application/octet-stream");
+      if (r && r->status == 201) ++created;
+    });
+  }
+  for (auto& t : clients) t.join();
+  EXPECT_EQ(created.load(), 4);
+  EXPECT_EQ(received.load(), 4ull * size);
+  EXPECT_LT(PeakRssMb() - before, 60.0) << "peak before " << before << " MB";
+  // Over the limit by its Content-Length: refused before a byte is read.
+  httplib::Client c("127.0.0.1", port_);
+  auto r = c.Post("/api/worlds?name=big&filename=b.stl", {{"X-CSRF-Token", csrf}}, std::size_t{300u << 20},
+                  [](std::size_t, std::size_t, httplib::DataSink&) { return false; }, "application/octet-stream");
+  if (r) {
+    EXPECT_EQ(r->status, 413);
+  }
+  // A JSON body over its limit gets 413 (read up to 4 MB, so that the client sees the reply).
+  httplib::Client json("127.0.0.1", port_);
+  auto j = json.Post("/api/plan", {{"X-CSRF-Token", csrf}}, std::string(2 << 20, ' '), "application/json");
+  ASSERT_TRUE(j);
+  EXPECT_EQ(j->status, 413);
+}
+
 TEST_F(Server, PutAndPatchAreAnsweredAtOnceWith405) {
   const auto t0 = std::chrono::steady_clock::now();
   auto r = client_->Put("/api/runs", "", "application/json");
