@@ -28,6 +28,7 @@ std::unique_ptr<MissionSetup> MissionSetup::Create(const std::string& world_yaml
   setup->quiet = true;
   setup->lidar = lidar;
   setup->folder = std::make_unique<RunFolder>(out, overwrite);
+  setup->folder->StartNewRun();
   setup->world_yaml = world_yaml;
   setup->folder->WriteText("world.yaml", "world", setup->world_yaml);
   setup->geometry = std::make_unique<WorldGeometry>(WorldGeometry::Build(setup->world));

@@ -1,9 +1,13 @@
 #include "run_folder.h"
 
+#include <signal.h>
+
+#include <cerrno>
 #include <fstream>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "run_store.h"
 #include "version.h"
 
 namespace pipeslam {
@@ -14,7 +18,9 @@ RunFolder::RunFolder(std::filesystem::path root, bool overwrite) : root_(std::mo
     if (!std::filesystem::is_directory(root_, ec)) {
       throw std::runtime_error(root_.string() + ": exists and is not a folder");
     }
-    if (!std::filesystem::is_empty(root_, ec) && !overwrite) {
+    bool empty = true;  // status.json alone (a queued server run's) counts as empty
+    for (const auto& e : std::filesystem::directory_iterator(root_, ec)) empty = empty && e.path().filename() == "status.json";
+    if (!empty && !overwrite) {
       throw std::runtime_error(root_.string() +
                                ": folder is not empty; choose a new --out or pass --force to "
                                "overwrite the files a run writes");
@@ -22,6 +28,42 @@ RunFolder::RunFolder(std::filesystem::path root, bool overwrite) : root_(std::mo
   }
   std::filesystem::create_directories(root_, ec);
   if (ec) throw std::runtime_error(root_.string() + ": cannot create folder: " + ec.message());
+}
+
+namespace {
+
+// A process that exists and is not a zombie (a killed writer whose parent has not reaped it).
+bool ProcessAlive(pid_t pid) {
+  if (::kill(pid, 0) != 0) return errno != ESRCH;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(stat, line);
+  const std::size_t close = line.rfind(')');
+  return close == std::string::npos || close + 2 >= line.size() || line[close + 2] != 'Z';
+}
+
+}  // namespace
+
+void RunFolder::StartNewRun() {
+  std::error_code ec;
+  for (const char* stale : {"report.json", "manifest.json"}) std::filesystem::remove(Path(stale), ec);
+  // Temporary files of writers that died ("<file>.tmp.<pid>" with no such process) go too.
+  std::vector<std::filesystem::path> dead;
+  for (auto it = std::filesystem::recursive_directory_iterator(root_, ec);
+       !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const std::size_t at = name.rfind(".tmp.");
+    if (at == std::string::npos || !it->is_regular_file()) continue;
+    const std::string pid = name.substr(at + 5);
+    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos || pid.size() > 9) continue;
+    if (!ProcessAlive(static_cast<pid_t>(std::stol(pid)))) dead.push_back(it->path());
+  }
+  for (const auto& p : dead) std::filesystem::remove(p, ec);
+  WriteStatus("running");
+}
+
+void RunFolder::WriteStatus(const std::string& status, const std::string& message) {
+  WriteRunStatus(root_, status, message);
 }
 
 void RunFolder::WriteText(const std::string& relative, const std::string& kind,

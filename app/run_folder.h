@@ -22,6 +22,13 @@ class RunFolder {
   // Registers a file some other writer produced (it must exist).
   void Register(const std::string& relative, const std::string& kind);
   void WriteManifest(const nlohmann::json& run_info);
+  // A new run in this folder: an earlier run's report.json and manifest.json go first (a run
+  // killed early must not leave the folder looking finished with the old seed's report beside
+  // the new truth), then status.json says "running".
+  void StartNewRun();
+  // status.json: the folder's own record of how its run ended (running, finished, cancelled,
+  // failed, interrupted), so that an index rebuilt from the folders knows it.
+  void WriteStatus(const std::string& status, const std::string& message = "");
   // Registers the files an existing manifest.json lists (those still present) and returns the
   // manifest without its file list, so that a later command can add files and rewrite it.
   nlohmann::json ReadManifest();

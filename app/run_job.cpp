@@ -260,6 +260,7 @@ RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
   parameters["lidar"] = spec.lidar;
   folder.WriteManifest({{"command", "run"}, {"world", WorldSummaryJson(world)}, {"seed", spec.seed},
                         {"parameters", parameters}});
+  folder.WriteStatus(outcome.cancelled ? "cancelled" : "finished");
   outcome.report = report;
   outcome.completed = ok && !outcome.cancelled;
   return outcome;

@@ -116,6 +116,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
                         {"seed", seed},
                         {"parameters", {{"lidar", !cli.Flag("no-lidar")},
                                         {"baseline", !cli.Flag("no-baseline")}}}});
+  folder.WriteStatus("simulated");
   if (cli.Flag("json")) {
     std::cout << summary.dump(2) << "\n";
   } else {

@@ -1,6 +1,7 @@
 #include "run_manager.h"
 
 #include <algorithm>
+#include <cstdio>
 
 namespace pipeslam {
 
@@ -57,11 +58,22 @@ RunManager::~RunManager() {
     for (auto& [id, flag] : running_) flag->store(true);
     for (const RunJob& job : queue_) {
       store_.SetStatus(job.id, "interrupted", "the server stopped before this run started");
+      RecordInFolder(job.dir, "interrupted", "the server stopped before this run started");
     }
     queue_.clear();
   }
   work_.notify_all();
   for (std::thread& t : workers_) t.join();
+}
+
+void RunManager::RecordInFolder(const std::filesystem::path& dir, const std::string& status,
+                                const std::string& message) {
+  if (dir.empty()) return;
+  try {
+    WriteRunStatus(dir, status, message);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: cannot record the run's status: %s\n", dir.string().c_str(), e.what());
+  }
 }
 
 void RunManager::Submit(RunJob job) {
@@ -72,6 +84,7 @@ void RunManager::Submit(RunJob job) {
     }
     auto channel = std::make_shared<LiveChannel>();
     channel->Publish("status", {{"status", "queued"}});
+    RecordInFolder(job.dir, "queued", "");
     channels_[job.id] = channel;
     queue_.push_back(std::move(job));
   }
@@ -80,6 +93,7 @@ void RunManager::Submit(RunJob job) {
 
 bool RunManager::Cancel(const std::string& id) {
   std::shared_ptr<LiveChannel> channel;
+  std::filesystem::path dir;
   {
     std::lock_guard lock(mutex_);
     if (auto it = running_.find(id); it != running_.end()) {
@@ -88,10 +102,12 @@ bool RunManager::Cancel(const std::string& id) {
     }
     const auto it = std::find_if(queue_.begin(), queue_.end(), [&](const RunJob& j) { return j.id == id; });
     if (it == queue_.end()) return false;
+    dir = it->dir;
     queue_.erase(it);
     channel = channels_[id];
   }
   store_.SetStatus(id, "cancelled", "cancelled before it started");
+  RecordInFolder(dir, "cancelled", "cancelled before it started");
   if (channel) {
     channel->Publish("status", {{"status", "cancelled"}});
     channel->Close();
@@ -131,6 +147,7 @@ void RunManager::Work() {
       channel = channels_[job.id];
     }
     store_.SetStatus(job.id, "running");
+    RecordInFolder(job.dir, "running", "");
     channel->Publish("status", {{"status", "running"}});
     JobContext context(channel, cancel.get());
     JobResult result;
@@ -151,6 +168,7 @@ void RunManager::Work() {
       result.message = "the server stopped while this run was running";
     }
     store_.SetStatus(job.id, result.status, result.message, result.figures);
+    RecordInFolder(job.dir, result.status, result.message);
     channel->Publish("status", {{"status", result.status}, {"message", result.message}, {"figures", result.figures}});
     channel->Close();
   }

@@ -92,6 +92,8 @@ class RunManager {
 
  private:
   void Work();
+  // The folder's status.json (what an index rebuilt from the folders reads).
+  static void RecordInFolder(const std::filesystem::path& dir, const std::string& status, const std::string& message);
 
   RunStore& store_;
   RunFunction run_;

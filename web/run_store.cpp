@@ -1,5 +1,7 @@
 #include "run_store.h"
 
+#include "core/atomic_file.h"
+
 #include <sqlite3.h>
 
 #include <chrono>
@@ -144,22 +146,29 @@ int RunStore::ImportFolders() {
   for (const auto& entry : std::filesystem::directory_iterator(runs_dir_, ec)) {
     if (!entry.is_directory()) continue;
     const std::string id = entry.path().filename().string();
-    if (Get(id)) continue;
-    std::ifstream in(entry.path() / "manifest.json");
-    if (!in) continue;
-    nlohmann::json manifest;
-    try {
-      manifest = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::exception&) {
-      continue;  // not a finished run folder; left alone
+    if (Get(id) || id.empty() || id[0] == '.') continue;
+    // The folder's own status.json says how its run ended; a folder still "running" had its
+    // run cut off (no server computes it now). Without one, a manifest says it finished.
+    const auto own = ReadRunStatus(entry.path());
+    nlohmann::json manifest = nlohmann::json::object();
+    if (std::ifstream in(entry.path() / "manifest.json"); in) {
+      manifest = ParseOr(std::string(std::istreambuf_iterator<char>(in), {}), nlohmann::json::object());
+      if (!manifest.is_object()) manifest = nlohmann::json::object();
+    } else if (!own) {
+      continue;  // not a run folder; left alone
     }
     RunRecord r;
     r.id = id;
     r.world = manifest.value("world", nlohmann::json::object()).value("name", "?");
     r.seed = manifest.value("seed", 0ull);
     r.status = std::filesystem::exists(entry.path() / "report.json") ? "finished" : "simulated";
-    r.parameters = manifest.value("parameters", nlohmann::json::object());
     r.message = "found in the runs folder";
+    if (own) {
+      r.status = own->status == "running" || own->status == "queued" ? "interrupted" : own->status;
+      r.message = own->status == "running" || own->status == "queued" ? "its run was cut off (found in the runs folder)"
+                                                                       : own->message;
+    }
+    r.parameters = manifest.value("parameters", nlohmann::json::object());
     r.created_at = r.finished_at = UtcNow();
     if (std::ifstream report(entry.path() / "report.json"); report) {
       const auto j = ParseOr(std::string(std::istreambuf_iterator<char>(report), {}), nullptr);
@@ -250,6 +259,20 @@ bool RunStore::RemoveAnnotation(const std::string& run_id, long id) {
   Statement s(db_, "DELETE FROM annotations WHERE run_id = ? AND id = ?");
   s.Bind(1, run_id).Bind(2, static_cast<long long>(id)).Step();
   return sqlite3_changes(db_) > 0;
+}
+
+void WriteRunStatus(const std::filesystem::path& run_dir, const std::string& status, const std::string& message) {
+  std::filesystem::create_directories(run_dir);
+  const nlohmann::json j = {{"status", status}, {"message", message}, {"updated_at", UtcNow()}};
+  WriteFileAtomically(run_dir / "status.json", j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+}
+
+std::optional<FolderStatus> ReadRunStatus(const std::filesystem::path& run_dir) {
+  std::ifstream in(run_dir / "status.json");
+  if (!in) return std::nullopt;
+  const auto j = ParseOr(std::string(std::istreambuf_iterator<char>(in), {}), nullptr);
+  if (!j.is_object() || !j.contains("status") || !j["status"].is_string()) return std::nullopt;
+  return FolderStatus{j["status"].get<std::string>(), j.value("message", std::string())};
 }
 
 }  // namespace pipeslam

@@ -64,4 +64,12 @@ class RunStore {
 
 std::string UtcNow();
 
+// A run folder's own status file (status.json: status, message, updated_at), written
+// atomically; and read back (nullopt without one, or when it is not such a file).
+void WriteRunStatus(const std::filesystem::path& run_dir, const std::string& status, const std::string& message = "");
+struct FolderStatus {
+  std::string status, message;
+};
+std::optional<FolderStatus> ReadRunStatus(const std::filesystem::path& run_dir);
+
 }  // namespace pipeslam

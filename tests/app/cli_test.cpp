@@ -5,7 +5,9 @@
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "cad/cad_mesh.h"
@@ -247,6 +249,35 @@ TEST(Cli, BenchImportFindsTheGeneratedNetwork) {
   const Result missing = Pipeslam("bench import /nonexistent/model.stl");
   EXPECT_EQ(missing.code, 1);
   EXPECT_NE(missing.out.find("/nonexistent/model.stl: no such file"), std::string::npos) << missing.out;
+}
+
+// `run --force` over a finished folder, killed early: the old seed's report must not stay beside
+// the new truth and recording, and the folder says its run was cut off.
+TEST(Cli, ARunKilledEarlyOverAFinishedFolderLeavesNoStaleReport) {
+  const auto dir = Temp("force");
+  std::filesystem::remove_all(dir);
+  Result r = Pipeslam("run --world room --seed 1 --no-images --quiet --out " + dir.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_TRUE(std::filesystem::exists(dir / "report.json"));
+  std::ifstream status_file(dir / "status.json");
+  const std::string finished((std::istreambuf_iterator<char>(status_file)), {});
+  EXPECT_NE(finished.find("\"finished\""), std::string::npos) << finished;
+  // Killed (SIGKILL) 1.5 s into the new run: long before its report.
+  std::system(("timeout -s KILL 1.5 " + std::string(PIPESLAM_BINARY) + " run --world room --seed 2 --no-images --quiet --force --out " +
+               dir.string() + " > /dev/null 2>&1").c_str());
+  EXPECT_FALSE(std::filesystem::exists(dir / "report.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "manifest.json"));
+  std::ifstream again(dir / "status.json");
+  const std::string cut((std::istreambuf_iterator<char>(again)), {});
+  EXPECT_NE(cut.find("\"running\""), std::string::npos) << cut;
+  // The next run there removes what dead writers left (their "<file>.tmp.<pid>").
+  std::ofstream(dir / "recording" / "cooperative.psrec.tmp.999999999") << "half a recording";
+  r = Pipeslam("simulate --world room --seed 3 --no-lidar --quiet --force --out " + dir.string());
+  EXPECT_EQ(r.code, 0) << r.out;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Cli, BadInputsGetClearMessages) {

@@ -251,6 +251,31 @@ TEST_F(Server, ARunLeftRunningByADeadServerIsMarkedInterrupted) {
   EXPECT_EQ(run["seed"], 7);
 }
 
+// An index rebuilt from the folders (the database lost) keeps what each run's own status.json
+// says: a cancelled run stays cancelled (it turned "finished"), a run cut off while running is
+// interrupted and listed (it disappeared), and both can be deleted through the API.
+TEST_F(Server, AnIndexRebuiltFromTheFoldersKeepsEachRunsOwnStatus) {
+  const std::string finished = CreateRun(R"({"world": "room", "seed": 4})");
+  WaitForStatus(finished, "finished");
+  const std::string cancelled = CreateRun(R"({"world": "room", "seed": 5, "label": "slow"})");
+  WaitForStatus(cancelled, "running");
+  ASSERT_EQ(client_->Post(("/api/runs/" + cancelled + "/cancel").c_str(), "", "application/json")->status, 202);
+  WaitForStatus(cancelled, "cancelled");
+  Stop();
+  for (const char* db : {"pipeslam.sqlite", "pipeslam.sqlite-wal", "pipeslam.sqlite-shm", "pipeslam.sqlite-journal"}) {
+    std::filesystem::remove(dir_ / db);
+  }
+  // A folder whose run a killed CLI left: status.json says running, no report.
+  std::filesystem::create_directories(dir_ / "cut-off");
+  std::ofstream(dir_ / "cut-off" / "status.json") << R"({"status": "running", "message": ""})";
+  Start("");
+  EXPECT_EQ(Json(client_->Get(("/api/runs/" + finished).c_str()))["status"], "finished");
+  EXPECT_EQ(Json(client_->Get(("/api/runs/" + cancelled).c_str()))["status"], "cancelled");
+  EXPECT_EQ(Json(client_->Get("/api/runs/cut-off"))["status"], "interrupted");
+  EXPECT_EQ(client_->Delete("/api/runs/cut-off")->status, 204);
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "cut-off"));
+}
+
 TEST_F(Server, TokenIsCheckedOnEveryRequest) {
   Stop();
   Start("s3cret-token");
