@@ -106,8 +106,8 @@ bool RunManager::Cancel(const std::string& id) {
     queue_.erase(it);
     channel = channels_[id];
   }
-  store_.SetStatus(id, "cancelled", "cancelled before it started");
   RecordInFolder(dir, "cancelled", "cancelled before it started");
+  store_.SetStatus(id, "cancelled", "cancelled before it started");
   if (channel) {
     channel->Publish("status", {{"status", "cancelled"}});
     channel->Close();
@@ -146,8 +146,8 @@ void RunManager::Work() {
       running_[job.id] = cancel;
       channel = channels_[job.id];
     }
-    store_.SetStatus(job.id, "running");
     RecordInFolder(job.dir, "running", "");
+    store_.SetStatus(job.id, "running");
     channel->Publish("status", {{"status", "running"}});
     JobContext context(channel, cancel.get());
     JobResult result;
@@ -167,8 +167,9 @@ void RunManager::Work() {
       result.status = "interrupted";
       result.message = "the server stopped while this run was running";
     }
-    store_.SetStatus(job.id, result.status, result.message, result.figures);
+    // The folder first: once the index says the run ended, a client may delete the folder.
     RecordInFolder(job.dir, result.status, result.message);
+    store_.SetStatus(job.id, result.status, result.message, result.figures);
     channel->Publish("status", {{"status", result.status}, {"message", result.message}, {"figures", result.figures}});
     channel->Close();
   }
