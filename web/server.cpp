@@ -1,6 +1,9 @@
 #include "server.h"
 
 #include <httplib.h>
+#include <sys/socket.h>
+#include <netinet/in.h>
+#include <arpa/inet.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -201,6 +204,7 @@ bool IsLoopback(const std::string& host) {
 
 struct WebServer::Impl {
   httplib::Server http;
+  std::atomic<int> event_streams{0};
   std::atomic<bool> serving{false};
   std::atomic<bool> stop_requested{false};
 };
@@ -226,6 +230,9 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
   // max_body_bytes by their handlers (JsonBody); httplib reads and drops a body over the limit.
   http.set_payload_max_length(std::max(config_.max_body_bytes, config_.max_upload_bytes));
   http.set_keep_alive_max_count(1000);
+  http.set_keep_alive_timeout(config_.keep_alive_timeout_s);
+  http.set_read_timeout(config_.read_timeout_s, 0);
+  http.set_write_timeout(config_.read_timeout_s, 0);
   // Headers and body go out in two writes: without TCP_NODELAY, Nagle and delayed ACKs add
   // 40 ms to every keep-alive reply (measured with wrk: 178 requests/s at 44 ms).
   http.set_tcp_nodelay(true);
@@ -488,7 +495,9 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     manager.Forget(r->id);
     res.status = 204;
   });
-  http.Get(R"(/api/runs/([^/]+)/events)", [find_run, &manager](const httplib::Request& req, httplib::Response& res) {
+  std::atomic<int>* streams = &impl_->event_streams;
+  const int max_streams = config_.max_event_streams;
+  http.Get(R"(/api/runs/([^/]+)/events)", [find_run, &manager, streams, max_streams](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
     long after = 0;
@@ -504,6 +513,12 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
       res.set_content(event, "text/event-stream");
       return;
     }
+    if (streams->fetch_add(1) >= max_streams) {
+      streams->fetch_sub(1);
+      res.set_header("Retry-After", "5");
+      res.set_header("Connection", "close");  // frees its thread at once
+      return Error(res, 503, std::to_string(max_streams) + " event streams are open already; retry in a few seconds");
+    }
     res.set_chunked_content_provider("text/event-stream", [channel, after](std::size_t, httplib::DataSink& sink) mutable {
       bool closed = false;
       const auto events = channel->Wait(after, std::chrono::seconds(10), &closed);
@@ -516,7 +531,7 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
       if (!out.empty() && !sink.write(out.data(), out.size())) return false;
       if (closed) sink.done();
       return true;
-    });
+    }, [streams](bool) { streams->fetch_sub(1); });
   });
   http.Get(R"(/api/runs/([^/]+)/files/(.+))", [find_run, runs_dir](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
@@ -607,6 +622,29 @@ WebServer::~WebServer() {
   manager_.reset();  // cancels and joins the workers before the store goes
 }
 
+namespace {
+
+// httplib 0.11 listens with a backlog of 5: a burst of connections (a page's parallel requests,
+// two hundred event streams) overflows it, and the kernel drops the SYNs, so clients wait whole
+// seconds to connect (200 connections took 27.7 s). listen() again on the bound socket raises
+// the backlog; the socket is found among this process's descriptors by its port.
+void WidenBacklog(int port) {
+  for (int fd = 0; fd < 65536; ++fd) {
+    int listening = 0;
+    socklen_t len = sizeof(listening);
+    if (getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &len) != 0 || !listening) continue;
+    sockaddr_storage addr{};
+    socklen_t alen = sizeof(addr);
+    if (getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &alen) != 0) continue;
+    int bound = -1;
+    if (addr.ss_family == AF_INET) bound = ntohs(reinterpret_cast<sockaddr_in*>(&addr)->sin_port);
+    if (addr.ss_family == AF_INET6) bound = ntohs(reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port);
+    if (bound == port) ::listen(fd, SOMAXCONN);
+  }
+}
+
+}  // namespace
+
 int WebServer::Bind() {
   int port = config_.port;
   if (port == 0) {
@@ -615,6 +653,7 @@ int WebServer::Bind() {
   } else if (!impl_->http.bind_to_port(config_.host, port)) {
     throw std::runtime_error(config_.host + ":" + std::to_string(port) + ": cannot bind (in use, or not an address here)");
   }
+  WidenBacklog(port);
   return port;
 }
 

@@ -23,7 +23,15 @@ struct ServerConfig {
   std::filesystem::path runs_dir = "runs";
   std::filesystem::path web_dir;         // the UI (index.html, app.js, node_modules/three)
   std::string token;                     // required on every request when set
-  int http_threads = 16;                 // each event-stream client holds one while it listens
+  // httplib serves a connection on one pool thread for as long as it lasts: an event stream
+  // holds its thread while it listens, and so does an idle keep-alive connection until its
+  // timeout (httplib 0.11 does not close on a handler's "Connection: close"). Streams are
+  // capped well below the pool, so that requests always find threads; a stream beyond the cap
+  // gets 503 with Retry-After. Idle threads cost address space, not memory.
+  int http_threads = 256;
+  int max_event_streams = 24;
+  int read_timeout_s = 5;                // a client that sends nothing for this long is dropped
+  int keep_alive_timeout_s = 2;
   int run_workers = 1;                   // missions computed at once
   std::size_t max_queued_runs = 8;
   std::size_t max_body_bytes = 1 << 20;         // JSON requests

@@ -2,9 +2,15 @@
 // stand-in services: the routes, validation, security and the run life cycle are the server's,
 // whatever computes the runs.
 #include <gtest/gtest.h>
+#include <unistd.h>
+#include <sys/socket.h>
+#include <netinet/in.h>
+#include <arpa/inet.h>
 #include <httplib.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -401,6 +407,85 @@ TEST_F(Server, UploadsSideBySideAreStreamedNotHeldInMemory) {
   auto j = json.Post("/api/plan", {{"X-CSRF-Token", csrf}}, std::string(2 << 20, ' '), "application/json");
   ASSERT_TRUE(j);
   EXPECT_EQ(j->status, 413);
+}
+
+// A raw loopback connection that sends `text` and then only holds (or trickles more).
+int Connect(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// The load the availability issue measured: 200 event-stream clients on a running run and 20
+// clients trickling a header line a second, all on loopback; meanwhile the API answers. (Bounded:
+// about 6 s.)
+TEST_F(Server, EventStreamsAndSlowClientsDoNotHoldTheApi) {
+  const std::string id = CreateRun(R"({"world": "room", "label": "slow"})");
+  ASSERT_EQ(WaitForStatus(id, "running"), "running");
+  std::vector<int> sockets;
+  const std::string events = "GET /api/runs/" + id + "/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  for (int i = 0; i < 200; ++i) {
+    const int fd = Connect(port_);
+    ASSERT_GE(fd, 0);
+    ASSERT_EQ(::send(fd, events.data(), events.size(), MSG_NOSIGNAL), static_cast<ssize_t>(events.size()));
+    sockets.push_back(fd);
+  }
+  std::vector<int> slow;
+  for (int i = 0; i < 20; ++i) {
+    const int fd = Connect(port_);
+    ASSERT_GE(fd, 0);
+    const std::string start = "GET /api/runs HTTP/1.1\r\n";
+    ::send(fd, start.data(), start.size(), MSG_NOSIGNAL);
+    slow.push_back(fd);
+  }
+  std::atomic<bool> done{false};
+  std::thread trickle([&] {
+    for (int k = 0; !done; ++k) {
+      for (const int fd : slow) {
+        const std::string line = "X-Slow-" + std::to_string(k) + ": 1\r\n";
+        ::send(fd, line.data(), line.size(), MSG_NOSIGNAL);
+      }
+      for (int w = 0; w < 10 && !done; ++w) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // right after the burst
+  std::vector<double> ms;
+  httplib::Client api("127.0.0.1", port_);
+  api.set_read_timeout(30, 0);
+  for (int i = 0; i < 100; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto r = api.Get("/api/runs");
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  }
+  std::sort(ms.begin(), ms.end());
+  const double p99 = ms[98];
+  std::printf("GET /api/runs under load: median %.2f ms, p99 %.2f ms, max %.2f ms\n", ms[50], p99, ms.back());
+  EXPECT_LT(p99, 100.0) << "GET /api/runs p99 " << p99 << " ms, max " << ms.back() << " ms";
+  EXPECT_LT(ms.back(), 1000.0) << "the slowest GET /api/runs";
+  // The streams beyond the cap were told to come back (503), not left hanging.
+  int refused = 0;
+  for (const int fd : sockets) {
+    char buffer[256] = {};
+    const ssize_t n = ::recv(fd, buffer, sizeof(buffer) - 1, MSG_DONTWAIT);
+    if (n > 0 && std::string(buffer, static_cast<std::size_t>(n)).find(" 503 ") != std::string::npos) ++refused;
+  }
+  EXPECT_GE(refused, 200 - ServerConfig{}.max_event_streams);
+  done = true;
+  trickle.join();
+  for (const int fd : sockets) ::close(fd);
+  for (const int fd : slow) ::close(fd);
+  EXPECT_EQ(client_->Post(("/api/runs/" + id + "/cancel").c_str(), "", "application/json")->status, 202);
+  WaitForStatus(id, "cancelled");
 }
 
 TEST_F(Server, PutAndPatchAreAnsweredAtOnceWith405) {
