@@ -74,7 +74,7 @@ double CliArgs::DoubleValue(const std::string& name, double fallback) const {
 }
 
 void CliArgs::Fail(const std::string& what) const {
-  throw std::runtime_error("pipeslam " + command_ + ": " + what);
+  throw UsageError("pipeslam " + command_ + ": " + what);
 }
 
 }  // namespace pipeslam

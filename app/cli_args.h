@@ -1,15 +1,21 @@
 // A small command-line parser: "--name value", "--flag", positional arguments. Unknown or
-// malformed options raise std::runtime_error("<command>: <what is wrong>").
+// malformed options raise UsageError("<command>: <what is wrong>") (a std::runtime_error).
 #pragma once
 
 #include <cstdint>
 #include <map>
 #include <optional>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace pipeslam {
+
+// A command used wrongly (an unknown option, a bad value): `pipeslam` exits 2 for it.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 
 class CliArgs {
  public:

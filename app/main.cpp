@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "cad_worker.h"
+#include "cli_args.h"
 #include "commands.h"
 #include "version.h"
 
@@ -109,6 +110,9 @@ int main(int argc, char** argv) {
       return 0;
     }
     std::fprintf(stderr, "pipeslam: unknown command '%s'\n\n%s", command.c_str(), kUsage);
+    return 2;
+  } catch (const pipeslam::UsageError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

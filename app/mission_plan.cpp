@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <sstream>
 #include <limits>
 #include <queue>
 
@@ -99,17 +100,19 @@ std::string ApplyPlan(const std::string& world_yaml, const World& world, const M
     root["routes"] = kept;
     mission["route"] = "planned";
   }
-  auto set = [&](const char* key, const std::optional<double>& v, double lo, double hi) {
+  // Messages name the request's own fields (d_max_m, speed_m_s), not the world file's keys.
+  auto set = [&](const char* key, const char* field, const std::optional<double>& v, double lo, double hi) {
     if (!v) return;
     if (!std::isfinite(*v) || *v < lo || *v > hi) {
-      throw PlanError(std::string(key) + ": " + std::to_string(*v) + " is outside " + std::to_string(lo) +
-                      " to " + std::to_string(hi));
+      std::ostringstream m;
+      m << field << ": " << *v << " is outside " << lo << " to " << hi;
+      throw PlanError(m.str());
     }
     mission[key] = *v;
   };
-  set("d_max_cap_m", plan.d_max_cap_m, 0.8, 5.0);
-  set("d_min_m", plan.d_min_m, 0.3, 3.0);
-  set("mover_speed_m_s", plan.mover_speed_m_s, 0.05, 1.0);
+  set("d_max_cap_m", "d_max_m", plan.d_max_cap_m, 0.8, 5.0);
+  set("d_min_m", "d_min_m", plan.d_min_m, 0.3, 3.0);
+  set("mover_speed_m_s", "speed_m_s", plan.mover_speed_m_s, 0.05, 1.0);
   root["mission"] = mission;
   const auto& presets = NoisePresets();
   if (std::find(presets.begin(), presets.end(), plan.noise) == presets.end()) {

@@ -583,9 +583,10 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     for (auto& [key, value] : j.items()) {
       if (key != "chainage_m" && key != "note") return Error(res, 400, key + ": not a known field");
     }
+    // A route is at most 100 km (the world loader's bound on a network).
     if (!j.contains("chainage_m") || !j["chainage_m"].is_number() || !std::isfinite(j["chainage_m"].get<double>()) ||
-        j["chainage_m"].get<double>() < 0.0) {
-      return Error(res, 400, "chainage_m: required, a number of metres, 0 or more");
+        j["chainage_m"].get<double>() < 0.0 || j["chainage_m"].get<double>() > 1e5) {
+      return Error(res, 400, "chainage_m: required, a number of metres from 0 to 100 000");
     }
     if (!j.contains("note") || !j["note"].is_string() || j["note"].get<std::string>().empty() ||
         j["note"].get<std::string>().size() > 2000) {

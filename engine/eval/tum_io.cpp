@@ -66,6 +66,13 @@ std::vector<StampedPose> ReadTum(const std::filesystem::path& path) {
       throw std::runtime_error(path.string() + ":" + std::to_string(line_no) +
                                ": more than 8 columns");
     }
+    // Squared errors of positions beyond 1e7 m (10 000 km) overflow statistics to inf.
+    for (int i = 1; i <= 3; ++i) {
+      if (std::abs(v[i]) > 1e7) {
+        throw std::runtime_error(path.string() + ":" + std::to_string(line_no) +
+                                 ": position beyond 10 000 km of the origin");
+      }
+    }
     StampedPose pose;
     pose.stamp_s = v[0];
     pose.pose.world_p_body = {v[1], v[2], v[3]};

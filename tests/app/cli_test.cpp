@@ -292,10 +292,14 @@ TEST(Cli, BadInputsGetClearMessages) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("atlantis: no such world"), std::string::npos);
   r = Pipeslam("simulate --world room --seed -4 --out " + (dir / "o").string());
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);  // a usage error, as the README documents
   EXPECT_NE(r.out.find("--seed must be a non-negative whole number"), std::string::npos);
   r = Pipeslam("simulate --world room");
   EXPECT_NE(r.out.find("--out DIR is required"), std::string::npos);
+  EXPECT_EQ(r.code, 2);
+  r = Pipeslam("run --world room --frobnicate --out " + (dir / "o").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("unknown option --frobnicate"), std::string::npos) << r.out;
   std::ofstream(dir / "bad.tum") << "0 1 2 3 0 0 0 1\n1 1 2\n";
   r = Pipeslam("eval " + (dir / "bad.tum").string() + " " + (dir / "bad.tum").string());
   EXPECT_EQ(r.code, 1);

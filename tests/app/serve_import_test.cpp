@@ -140,6 +140,12 @@ TEST_F(ServeImport, RefusalsNameTheProblemAndLeaveNothing) {
   EXPECT_FALSE(std::filesystem::exists(dir_ / "worlds" / "small"));
   EXPECT_FALSE(std::filesystem::exists(dir_ / "worlds" / "junk"));
   EXPECT_TRUE(Leftovers().empty());
+  // A plan's refusal names the request's field, not the world file's key.
+  const auto plan = client_->Post("/api/plan", R"({"world": "room", "d_max_m": 99, "speed_m_s": 0.2})", "application/json");
+  ASSERT_TRUE(plan);
+  EXPECT_EQ(plan->status, 400) << plan->body;
+  EXPECT_NE(plan->body.find("d_max_m: 99 is outside 0.8 to 5"), std::string::npos) << plan->body;
+  EXPECT_EQ(plan->body.find("d_max_cap_m"), std::string::npos) << plan->body;
   // The JSON routes keep their 1 MB limit.
   EXPECT_EQ(client_->Post("/api/plan", std::string(2 << 20, ' '), "application/json")->status, 413);
 }

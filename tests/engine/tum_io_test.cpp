@@ -47,6 +47,17 @@ TEST(TumIo, MalformedInputNamesFileAndLine) {
     out << "0 1 2 3 0 0 0 2\n";
   }
   EXPECT_THROW(ReadTum(path), std::runtime_error);
+  // 1e308 is a finite number, but its square in an APE is not: `eval` printed inf and exited 0.
+  {
+    std::ofstream out(path);
+    out << "0 1 2 3 0 0 0 1\n1 1e308 2 3 0 0 0 1\n";
+  }
+  try {
+    ReadTum(path);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.tum:2: position beyond 10 000 km"), std::string::npos) << e.what();
+  }
   std::filesystem::remove(path);
   EXPECT_THROW(ReadTum(Temp("missing.tum")), std::runtime_error);
 }

@@ -217,7 +217,7 @@ TEST_F(Server, AnnotationsAreValidatedAndKeptAcrossARestart) {
   const std::string path = "/api/runs/" + id + "/annotations";
   auto r = client_->Post(path.c_str(), R"({"chainage_m": 12.5, "note": "joint offset"})", "application/json");
   ASSERT_EQ(r->status, 201) << r->body;
-  for (const std::string bad : {R"({"chainage_m": -1, "note": "x"})", R"({"chainage_m": 3})",
+  for (const std::string bad : {R"({"chainage_m": -1, "note": "x"})", R"({"chainage_m": 1e308, "note": "x"})", R"({"chainage_m": 3})",
                                 R"({"chainage_m": 3, "note": ""})", R"({"chainage_m": 3, "note": "x", "colour": 1})", "nope"}) {
     EXPECT_EQ(client_->Post(path.c_str(), bad, "application/json")->status, 400) << bad;
   }
