@@ -130,6 +130,52 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
       throw std::runtime_error(where + "PLY header declares no vertex element with x, y and z");
     }
   }
+  // Sizes a file declares are bounded by its real size before assimp allocates for them: a
+  // 22-byte GLB declaring a 4 GB chunk took 4.3 GB and 11-19 s before it was refused.
+  if (ext == ".glb") {
+    std::ifstream in(file, std::ios::binary);
+    std::uint32_t header[3] = {0, 0, 0};
+    in.read(reinterpret_cast<char*>(header), sizeof(header));
+    if (in.gcount() != sizeof(header) || header[0] != 0x46546C67u) throw std::runtime_error(where + "not a GLB file (no 'glTF' magic)");
+    if (header[2] != bytes) {
+      throw std::runtime_error(where + "GLB header says " + std::to_string(header[2]) + " bytes but the file has " +
+                               std::to_string(bytes));
+    }
+    std::uint64_t at = 12;
+    while (at + 8 <= bytes) {
+      std::uint32_t chunk[2] = {0, 0};
+      in.seekg(static_cast<std::streamoff>(at));
+      in.read(reinterpret_cast<char*>(chunk), sizeof(chunk));
+      if (in.gcount() != sizeof(chunk)) break;
+      if (chunk[0] > bytes - at - 8) {
+        throw std::runtime_error(where + "GLB chunk at byte " + std::to_string(at) + " declares " +
+                                 std::to_string(chunk[0]) + " bytes, more than the file holds");
+      }
+      at += 8ull + chunk[0];
+    }
+  }
+  // An OBJ face is a polygon: 10^6 corners in one took assimp 67 s. No pipe model has faces of
+  // more than a few hundred.
+  if (ext == ".obj") {
+    std::ifstream in(file, std::ios::binary);
+    std::string line;
+    long line_no = 0;
+    while (std::getline(in, line)) {
+      ++line_no;
+      if (line.size() < 2 || line[0] != 'f' || (line[1] != ' ' && line[1] != '\t')) continue;
+      long corners = 0;
+      bool in_word = false;
+      for (const char c : line) {
+        const bool space = c == ' ' || c == '\t' || c == '\r';
+        corners += !space && !in_word;
+        in_word = !space;
+      }
+      if (corners - 1 > 1000) {
+        throw std::runtime_error(where + "line " + std::to_string(line_no) + ": a face of " + std::to_string(corners - 1) +
+                                 " corners (at most 1000)");
+      }
+    }
+  }
   // The mesh in the file's units and axes.
   std::vector<Eigen::Vector3d> raw;
   std::vector<Eigen::Vector3i> faces;

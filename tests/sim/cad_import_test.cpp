@@ -370,6 +370,16 @@ TEST(CadImportRefusals, BrokenFilesGetTheReason) {
                 "ply\nformat ascii 1.0\nelement vertex 3\nproperty float  y\nproperty float z\nelement face 1\n"
                 "property list uchar int vertex_indices\nend_header\n1 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
                 "no vertex element with x, y and z");
+  // Declared sizes bounded by the file's: a 22-byte GLB declaring a 4 GB chunk, an OBJ face of
+  // 1.2 M corners (4.3 GB and 67 s in assimp before).
+  std::string glb("glTF", 4);
+  const std::uint32_t glb_head[4] = {2u, 22u, 0xFFFFFFF0u, 0x4E4F534Au};
+  glb.append(reinterpret_cast<const char*>(glb_head), sizeof(glb_head));
+  glb.append(2, '\0');
+  ExpectRefused("declares_4gb.glb", glb, "declares 4294967280 bytes, more than the file holds");
+  std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf";
+  for (int i = 0; i < 400000; ++i) obj += " 1 2 3";
+  ExpectRefused("huge_face.obj", obj + "\n", "line 4: a face of 1200000 corners");
 }
 
 }  // namespace
