@@ -185,13 +185,13 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   // Refusals name the problem and write nothing.
   const auto none = out / "none.png";
   snap = Pipeslam("snapshot " + out.string() + " --view sideways --out " + none.string(), true);
-  EXPECT_EQ(snap.code, 1);
+  EXPECT_EQ(snap.code, 2);  // usage errors exit 2
   EXPECT_NE(snap.out.find("--view 'sideways'"), std::string::npos) << snap.out;
   snap = Pipeslam("snapshot " + out.string() + " --view interior --chainage 9999 --out " + none.string(), true);
   EXPECT_EQ(snap.code, 1);
   EXPECT_NE(snap.out.find("off the route"), std::string::npos) << snap.out;
   snap = Pipeslam("snapshot " + out.string() + " --size 10x10000 --out " + none.string(), true);
-  EXPECT_EQ(snap.code, 1);
+  EXPECT_EQ(snap.code, 2);
   EXPECT_NE(snap.out.find("--size '10x10000'"), std::string::npos) << snap.out;
   snap = Pipeslam("snapshot /nonexistent/run --out " + none.string(), true);
   EXPECT_EQ(snap.code, 1);
