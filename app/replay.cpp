@@ -94,6 +94,7 @@ ReplayResult ReplayIntoDeadReckoning(const std::filesystem::path& recording) {
   ReplayResult result;
   result.records = Replay(recording, estimator, result);
   for (RobotId id : robots) result.estimates[id] = DropStationaryRepeats(estimator.Trajectory(id));
+  result.estimator.refused = estimator.Refused();
   return result;
 }
 

@@ -16,7 +16,7 @@ struct ReplayResult {
   std::map<RobotId, std::vector<StampedPose>> estimates;
   std::map<RobotId, std::vector<StampedPose>> truth;
   long records = 0;
-  EstimatorStats estimator;        // factor graph only
+  EstimatorStats estimator;        // factor graph; dead reckoning fills only `refused`
 };
 
 ReplayResult ReplayIntoDeadReckoning(const std::filesystem::path& recording);

@@ -40,6 +40,7 @@ int ReplayCommand(const std::vector<std::string>& args) {
                                          {"identical", match}};
     }
     report[label]["records"] = result.records;
+    report[label]["measurements_refused"] = result.estimator.refused.count;
   }
   if (replayed == 0) {
     throw std::runtime_error(root.string() + ": no recording/cooperative.psrec or "

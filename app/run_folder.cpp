@@ -1,8 +1,5 @@
 #include "run_folder.h"
 
-#include <signal.h>
-
-#include <cerrno>
 #include <fstream>
 #include <stdexcept>
 
@@ -30,35 +27,10 @@ RunFolder::RunFolder(std::filesystem::path root, bool overwrite) : root_(std::mo
   if (ec) throw std::runtime_error(root_.string() + ": cannot create folder: " + ec.message());
 }
 
-namespace {
-
-// A process that exists and is not a zombie (a killed writer whose parent has not reaped it).
-bool ProcessAlive(pid_t pid) {
-  if (::kill(pid, 0) != 0) return errno != ESRCH;
-  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
-  std::string line;
-  std::getline(stat, line);
-  const std::size_t close = line.rfind(')');
-  return close == std::string::npos || close + 2 >= line.size() || line[close + 2] != 'Z';
-}
-
-}  // namespace
-
 void RunFolder::StartNewRun() {
   std::error_code ec;
   for (const char* stale : {"report.json", "manifest.json"}) std::filesystem::remove(Path(stale), ec);
-  // Temporary files of writers that died ("<file>.tmp.<pid>" with no such process) go too.
-  std::vector<std::filesystem::path> dead;
-  for (auto it = std::filesystem::recursive_directory_iterator(root_, ec);
-       !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    const std::size_t at = name.rfind(".tmp.");
-    if (at == std::string::npos || !it->is_regular_file()) continue;
-    const std::string pid = name.substr(at + 5);
-    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos || pid.size() > 9) continue;
-    if (!ProcessAlive(static_cast<pid_t>(std::stol(pid)))) dead.push_back(it->path());
-  }
-  for (const auto& p : dead) std::filesystem::remove(p, ec);
+  RemoveDeadWritersFiles(root_);
   WriteStatus("running");
 }
 

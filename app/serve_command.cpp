@@ -104,13 +104,14 @@ nlohmann::json ImportUploadedWorld(const std::filesystem::path& worlds_dir, cons
       // The importer names the staged file; the operator knows the one they sent. No server
       // path goes out in a reply: the staged file and its folder are replaced wherever they appear.
       std::string what = e.what();
-      for (const std::string& path : {(staging / model).string(), std::filesystem::absolute(staging / model).string()}) {
-        for (std::size_t at; (at = what.find(path)) != std::string::npos;) what.replace(at, path.size(), upload.filename);
-      }
-      for (const std::string& path : {std::filesystem::absolute(staging).string() + "/", staging.string() + "/",
-                                      std::filesystem::absolute(worlds_dir).string()}) {
-        for (std::size_t at; (at = what.find(path)) != std::string::npos;) what.replace(at, path.size(), "");
-      }
+      const auto replace_all = [&what](const std::string& from, const std::string& to) {
+        for (std::size_t at; (at = what.find(from)) != std::string::npos;) what.replace(at, from.size(), to);
+      };
+      replace_all(std::filesystem::absolute(staging / model).string(), upload.filename);
+      replace_all((staging / model).string(), upload.filename);
+      replace_all(std::filesystem::absolute(staging).string() + "/", "");
+      replace_all(staging.string() + "/", "");
+      replace_all(std::filesystem::absolute(worlds_dir).string(), "");
       throw HttpError(422, what);
     }
     result.summary["file"] = upload.filename;

@@ -164,9 +164,9 @@ int RunStore::ImportFolders() {
     r.status = std::filesystem::exists(entry.path() / "report.json") ? "finished" : "simulated";
     r.message = "found in the runs folder";
     if (own) {
-      r.status = own->status == "running" || own->status == "queued" ? "interrupted" : own->status;
-      r.message = own->status == "running" || own->status == "queued" ? "its run was cut off (found in the runs folder)"
-                                                                       : own->message;
+      const bool cut_off = own->status == "running" || own->status == "queued";
+      r.status = cut_off ? "interrupted" : own->status;
+      r.message = cut_off ? "its run was cut off (found in the runs folder)" : own->message;
     }
     r.parameters = manifest.value("parameters", nlohmann::json::object());
     r.created_at = r.finished_at = UtcNow();

@@ -2,8 +2,6 @@
 
 #include <httplib.h>
 #include <sys/socket.h>
-#include <netinet/in.h>
-#include <arpa/inet.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -205,6 +203,7 @@ bool IsLoopback(const std::string& host) {
 struct WebServer::Impl {
   httplib::Server http;
   std::atomic<int> event_streams{0};
+  int listen_socket = -1;  // the server's own socket, as httplib made it
   std::atomic<bool> serving{false};
   std::atomic<bool> stop_requested{false};
 };
@@ -239,9 +238,11 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
   // httplib's default also sets SO_REUSEPORT, which lets a second server listen on the same
   // port and split the requests with the first: keep SO_REUSEADDR alone (a restart may bind
   // while old connections sit in TIME_WAIT), so that a port in use is refused.
-  http.set_socket_options([](socket_t sock) {
+  // httplib calls this for the server's socket only: it is kept for Bind() (the backlog).
+  http.set_socket_options([impl = impl_.get()](socket_t sock) {
     int yes = 1;
     setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<char*>(&yes), sizeof(yes));
+    impl->listen_socket = sock;
   });
   // Every request passes, in order: the Host check (a page on another name that resolves to
   // this machine, DNS rebinding, is refused), the token (header, ?token= or the cookie the
@@ -305,7 +306,7 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
       // with a reply the client sees); anything larger is refused unread.
       const unsigned long long json_read_limit = std::max<unsigned long long>(max_body, 4ull << 20);
       if (declared > (upload ? max_upload : json_read_limit)) {
-        // The body is never read: the connection closes after the reply.
+        // The body is never read: the client is told the connection closes after the reply.
         res.set_header("Connection", "close");
         Error(res, 413, upload ? "model too large (at most " + std::to_string(max_upload) + " bytes)"
                                : "body too large (JSON requests: at most " + std::to_string(max_body) + " bytes)");
@@ -516,7 +517,7 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     if (streams->fetch_add(1) >= max_streams) {
       streams->fetch_sub(1);
       res.set_header("Retry-After", "5");
-      res.set_header("Connection", "close");  // frees its thread at once
+      res.set_header("Connection", "close");  // the client is asked to go (httplib 0.11 may still keep the thread to its keep-alive timeout)
       return Error(res, 503, std::to_string(max_streams) + " event streams are open already; retry in a few seconds");
     }
     res.set_chunked_content_provider("text/event-stream", [channel, after](std::size_t, httplib::DataSink& sink) mutable {
@@ -623,29 +624,6 @@ WebServer::~WebServer() {
   manager_.reset();  // cancels and joins the workers before the store goes
 }
 
-namespace {
-
-// httplib 0.11 listens with a backlog of 5: a burst of connections (a page's parallel requests,
-// two hundred event streams) overflows it, and the kernel drops the SYNs, so clients wait whole
-// seconds to connect (200 connections took 27.7 s). listen() again on the bound socket raises
-// the backlog; the socket is found among this process's descriptors by its port.
-void WidenBacklog(int port) {
-  for (int fd = 0; fd < 65536; ++fd) {
-    int listening = 0;
-    socklen_t len = sizeof(listening);
-    if (getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &len) != 0 || !listening) continue;
-    sockaddr_storage addr{};
-    socklen_t alen = sizeof(addr);
-    if (getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &alen) != 0) continue;
-    int bound = -1;
-    if (addr.ss_family == AF_INET) bound = ntohs(reinterpret_cast<sockaddr_in*>(&addr)->sin_port);
-    if (addr.ss_family == AF_INET6) bound = ntohs(reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port);
-    if (bound == port) ::listen(fd, SOMAXCONN);
-  }
-}
-
-}  // namespace
-
 int WebServer::Bind() {
   int port = config_.port;
   if (port == 0) {
@@ -654,7 +632,10 @@ int WebServer::Bind() {
   } else if (!impl_->http.bind_to_port(config_.host, port)) {
     throw std::runtime_error(config_.host + ":" + std::to_string(port) + ": cannot bind (in use, or not an address here)");
   }
-  WidenBacklog(port);
+  // httplib 0.11 listens with a backlog of 5: a burst of connections (a page's parallel requests,
+  // two hundred event streams) overflows it and the kernel drops the SYNs, so clients waited
+  // whole seconds to connect (200 connections took 27.7 s). listen() again raises it.
+  if (impl_->listen_socket >= 0) ::listen(impl_->listen_socket, SOMAXCONN);
   return port;
 }
 

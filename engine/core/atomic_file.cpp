@@ -1,17 +1,32 @@
 #include "core/atomic_file.h"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
+#include <fstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace pipeslam {
 namespace {
 
+constexpr const char* kTempInfix = ".tmp.";
+
 std::filesystem::path TempPathFor(const std::filesystem::path& path) {
-  return path.string() + ".tmp." + std::to_string(::getpid());
+  return path.string() + kTempInfix + std::to_string(::getpid());
+}
+
+// A process that exists and is not a zombie (a killed writer whose parent has not reaped it).
+bool ProcessAlive(pid_t pid) {
+  if (::kill(pid, 0) != 0) return errno != ESRCH;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(stat, line);
+  const std::size_t close = line.rfind(')');
+  return close == std::string::npos || close + 2 >= line.size() || line[close + 2] != 'Z';
 }
 
 std::runtime_error IoError(const std::filesystem::path& path, const char* what) {
@@ -19,6 +34,23 @@ std::runtime_error IoError(const std::filesystem::path& path, const char* what) 
 }
 
 }  // namespace
+
+int RemoveDeadWritersFiles(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::vector<std::filesystem::path> dead;
+  for (auto it = std::filesystem::recursive_directory_iterator(dir, ec);
+       !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const std::size_t at = name.rfind(kTempInfix);
+    if (at == std::string::npos || !it->is_regular_file()) continue;
+    const std::string pid = name.substr(at + std::strlen(kTempInfix));
+    if (pid.empty() || pid.size() > 9 || pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    if (!ProcessAlive(static_cast<pid_t>(std::stol(pid)))) dead.push_back(it->path());
+  }
+  int removed = 0;
+  for (const auto& p : dead) removed += std::filesystem::remove(p, ec);
+  return removed;
+}
 
 void WriteFileAtomically(const std::filesystem::path& path, std::string_view contents) {
   AtomicFileWriter writer(path);

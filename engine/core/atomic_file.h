@@ -9,6 +9,10 @@
 
 namespace pipeslam {
 
+// Removes, below dir, the temporary files of writers that died ("<name>.tmp.<pid>" whose
+// process is gone or a zombie); a killed run leaves them. Returns how many went.
+int RemoveDeadWritersFiles(const std::filesystem::path& dir);
+
 // Throws std::runtime_error("<path>: <what failed>").
 void WriteFileAtomically(const std::filesystem::path& path, std::string_view contents);
 

@@ -26,6 +26,8 @@ Eigen::Vector3d LidarBeamDirection(const LidarIntrinsics& lidar, int channel, in
 class LidarBeamTable {
  public:
   explicit LidarBeamTable(const LidarIntrinsics& lidar);
+  int Channels() const { return static_cast<int>(cos_el_.size()); }
+  int Columns() const { return static_cast<int>(cos_az_.size()); }
   Eigen::Vector3d At(int channel, int column) const {
     return {cos_el_[channel] * cos_az_[column], cos_el_[channel] * sin_az_[column], sin_el_[channel]};
   }

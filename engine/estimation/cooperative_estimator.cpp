@@ -120,10 +120,10 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
   if (it == robots_.end()) return;
   Robot& r = *it->second;
   ++stats_.axis_sweeps;
-  if (!beams_ || beams_channels_ != scan.channels || beams_columns_ != scan.columns) {
+  if (!beams_ || beams_->Channels() != scan.channels || beams_->Columns() != scan.columns) {
     LidarIntrinsics layout = calibration_.lidar;
-    layout.channels = beams_channels_ = scan.channels;
-    layout.columns = beams_columns_ = scan.columns;
+    layout.channels = scan.channels;
+    layout.columns = scan.columns;
     beams_.emplace(layout);
   }
   const PipeAxisFitResult fit = FitPipeAxis(scan, *beams_, calibration_, settings_.axis_fit);

@@ -153,7 +153,6 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   std::optional<Straight> straight_;
   // The beam table of the sweeps' layout (a world may change the LiDAR's channels or columns).
   std::optional<LidarBeamTable> beams_;
-  int beams_channels_ = 0, beams_columns_ = 0;
   double last_axis_refusal_travel_m_ = 0.0;  // the Leader's travel at the last refused sweep
   void AttachLine(Robot& follower);
 };

@@ -98,8 +98,10 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
   }
   // Start: the axis along the body's x; its point and the radius from an algebraic circle fit
   // of the points seen along that axis (Kasa: x^2 + y^2 + D x + E y + F = 0).
-  Eigen::Vector3d a = Eigen::Vector3d::UnitX(), e1, e2;
-  Basis(a, &e1, &e2);
+  CylinderFit fit;
+  fit.a = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d e1, e2;
+  Basis(fit.a, &e1, &e2);
   Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
   Eigen::Vector3d b = Eigen::Vector3d::Zero();
   for (const Eigen::Vector3d& p : points) {
@@ -109,21 +111,15 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
     b -= row * (u * u + v * v);
   }
   const Eigen::Vector3d def = M.ldlt().solve(b);
-  Eigen::Vector3d c = -0.5 * (def[0] * e1 + def[1] * e2);
-  double radius = std::sqrt(std::max(1e-6, 0.25 * (def[0] * def[0] + def[1] * def[1]) - def[2]));
-
-  CylinderFit fit;
-  fit.a = a;
-  fit.c = c;
-  fit.radius = radius;
+  fit.c = -0.5 * (def[0] * e1 + def[1] * e2);
+  fit.radius = std::sqrt(std::max(1e-6, 0.25 * (def[0] * def[0] + def[1] * def[1]) - def[2]));
   if (!FitCylinder(points, settings, &fit)) {
     result.refused = "the fit diverged";
     return result;
   }
-  a = fit.a;
-  c = fit.c;
-  radius = fit.radius;
-  const double rms = fit.rms, share = fit.share;
+  const Eigen::Vector3d& a = fit.a;
+  const Eigen::Vector3d& c = fit.c;
+  const double radius = fit.radius, rms = fit.rms, share = fit.share;
   const Eigen::Matrix<double, 5, 5>& H = fit.H;
   if (!(radius >= settings.min_radius_m && radius <= settings.max_radius_m)) {
     result.refused = "radius " + std::to_string(radius) + " m is not a pipe's";
