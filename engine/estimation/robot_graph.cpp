@@ -356,6 +356,14 @@ namespace {
 // graphs: the keyframe lists and the first index the problem may change.
 struct SolveLimits {
   int max_iterations = 4;
+  // Levenberg-Marquardt's first trust region. Ceres' default (1e4) damps the first steps of
+  // these problems hard: a standstill's 1e-4 m sigma puts 1e8 on the diagonal, and the region
+  // only triples per successful step. A window of four iterations then ended with a 0.13 m/s^2
+  // accelerometer bias barely begun (the room with the `paper` preset: online 0.20 m off, the
+  // Follower steered into circles); kunming's full smoothings took 51 and 20 iterations, 11 and
+  // 10 with this radius (seed 10, the same estimate to 0.2 %). The problems start near their solution (warm started), so Gauss-Newton-like
+  // first steps are the right ones; a step that raises the cost still shrinks the region.
+  double initial_trust_region_radius = 1e10;
   double function_tolerance = 1e-6;   // Ceres' default
   double parameter_tolerance = 1e-8;  // Ceres' default
   int threads = 1;
@@ -371,6 +379,7 @@ SolveReport SolveChecked(ceres::Problem& problem,
   options.max_num_iterations = limits.max_iterations;
   options.function_tolerance = limits.function_tolerance;
   options.parameter_tolerance = limits.parameter_tolerance;
+  options.initial_trust_region_radius = limits.initial_trust_region_radius;
   options.linear_solver_type = problem.NumParameterBlocks() > 100 ? ceres::SPARSE_NORMAL_CHOLESKY
                                                                   : ceres::DENSE_NORMAL_CHOLESKY;
   options.num_threads = limits.threads;

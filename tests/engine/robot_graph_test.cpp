@@ -256,6 +256,29 @@ TEST(RobotGraph, DegenerateProblemIsReportedNotCrashed) {
   EXPECT_TRUE(std::isfinite(g.Last().pose[0]));
 }
 
+// The `paper` preset's accelerometer turn-on bias is 0.1 m/s^2 per axis. Standing 2 s, the
+// window must take it from the accelerometer within its iteration budget; it used to end with
+// the bias barely begun and the velocity (0.13 m/s downwards) taking the rest.
+TEST(RobotGraph, WindowLearnsALargeAccelerometerBiasAtTheFirstStandstill) {
+  GraphSettings s;
+  s.prior_accel_bias_sigma = 0.1;
+  ImuNoise noise;
+  noise.gyro_noise_density = 1.41e-5;
+  noise.accel_noise_density = 1.2e-3;
+  noise.gyro_random_walk = 1e-8;
+  noise.accel_random_walk = 1e-6;
+  const Eigen::Vector3d bias(0.02, 0.005, -0.13);
+  auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
+  for (int k = 0; k < 400; ++k) pre->Integrate(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, kG) + bias, 0.005);
+  RobotGraph g(StartAt(0.0), s, noise);
+  g.AddKeyframe(2.0, pre, Eigen::Vector3d::Zero(), 0.0, true);
+  ASSERT_TRUE(g.SolveWindow().usable);
+  const Eigen::Map<const Eigen::Vector3d> v(g.Last().speed_bias.data());
+  const Eigen::Map<const Eigen::Vector3d> ba(g.Last().speed_bias.data() + 6);
+  EXPECT_LT((ba - bias).norm(), 2e-3) << ba.transpose();
+  EXPECT_LT(v.norm(), 2e-3) << v.transpose();
+}
+
 TEST(RobotGraph, StandingRobotDoesNotDrift) {
   GraphSettings s;
   RobotGraph g(StartAt(5.0), s, ImuNoise{});
