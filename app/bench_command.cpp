@@ -116,7 +116,11 @@ int BenchRaycast(const CliArgs& cli) {
 int BenchEstimator(const CliArgs& cli) {
   if (cli.Positional().size() != 2) cli.Fail("estimator needs a run folder (from simulate or run)");
   const std::filesystem::path root = cli.Positional()[1];
-  const auto recording = root / "recording" / "cooperative.psrec";
+  const std::string mission = cli.Value("mission", "cooperative");
+  if (mission != "cooperative" && mission != "baseline") {
+    cli.Fail("--mission " + mission + ": cooperative or baseline");
+  }
+  const auto recording = root / "recording" / (mission + ".psrec");
   if (!std::filesystem::exists(recording)) {
     throw std::runtime_error(recording.string() + ": no such recording (simulate writes it)");
   }
@@ -296,7 +300,11 @@ int BenchImport(const CliArgs& cli) {
 int BenchMap(const CliArgs& cli) {
   if (cli.Positional().size() != 2) cli.Fail("map needs a run folder (from run, with LiDAR)");
   const std::filesystem::path root = cli.Positional()[1];
-  const auto recording = root / "recording" / "cooperative.psrec";
+  const std::string mission = cli.Value("mission", "cooperative");
+  if (mission != "cooperative" && mission != "baseline") {
+    cli.Fail("--mission " + mission + ": cooperative or baseline");
+  }
+  const auto recording = root / "recording" / (mission + ".psrec");
   for (const auto& f : {recording, root / "cooperative" / "leader_online.tum", root / "cooperative" / "leader.tum"}) {
     if (!std::filesystem::exists(f)) throw std::runtime_error(f.string() + ": missing (bench map needs a folder from run)");
   }
@@ -413,7 +421,7 @@ int BenchMap(const CliArgs& cli) {
 }  // namespace
 
 int BenchCommand(const std::vector<std::string>& args) {
-  const CliArgs cli("bench", args, {"world", "seed", "sweeps", "triangles"}, {"no-lidar", "json"});
+  const CliArgs cli("bench", args, {"world", "seed", "sweeps", "triangles", "mission"}, {"no-lidar", "json"});
   if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast, estimator, render, import or map");
   const std::string target = cli.Positional()[0];
   if (target != "estimator" && target != "render" && target != "import" && target != "map" && cli.Positional().size() != 1) {

@@ -7,10 +7,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <mutex>
 #include <random>
 #include <regex>
 #include <set>
 #include <thread>
+#include <unordered_map>
 
 namespace pipeslam {
 
@@ -200,7 +202,68 @@ bool IsLoopback(const std::string& host) {
   return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
 }
 
+// Requests in progress per client address, so that no one address can hold every worker. A
+// request counts from the pre-routing check until its reply is written (httplib's logger) or,
+// when the client went away mid-reply, until httplib is done with the connection: a connection
+// is served start to end on one pool thread, which remembers what it counted. An event stream
+// counts for as long as it lasts; an idle keep-alive connection does not count.
+class RequestsPerAddress {
+ public:
+  explicit RequestsPerAddress(int cap) : cap_(cap) {}
+
+  // false: `address` has `cap` requests in progress already (nothing counted).
+  bool Admit(const std::string& address) {
+    Release();  // a connection's requests come one after another
+    std::lock_guard<std::mutex> lock(mutex_);
+    int& n = open_[address];
+    if (n >= cap_) {
+      if (n == 0) open_.erase(address);
+      return false;
+    }
+    ++n;
+    counted_this_thread_ = {this, address};
+    return true;
+  }
+
+  void Release() {
+    if (counted_this_thread_.first != this) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = open_.find(counted_this_thread_.second);
+    if (it != open_.end() && --it->second <= 0) open_.erase(it);
+    counted_this_thread_ = {nullptr, {}};
+  }
+
+  int Cap() const { return cap_; }
+
+ private:
+  static thread_local std::pair<RequestsPerAddress*, std::string> counted_this_thread_;
+  const int cap_;
+  std::mutex mutex_;
+  std::unordered_map<std::string, int> open_;
+};
+
+thread_local std::pair<RequestsPerAddress*, std::string> RequestsPerAddress::counted_this_thread_;
+
+// httplib's pool, with each connection's count released when httplib is done with it.
+class CountingThreadPool : public httplib::TaskQueue {
+ public:
+  CountingThreadPool(std::size_t threads, RequestsPerAddress* counter) : pool_(threads), counter_(counter) {}
+  void enqueue(std::function<void()> fn) override {
+    pool_.enqueue([fn = std::move(fn), counter = counter_] {
+      fn();
+      counter->Release();
+    });
+  }
+  void shutdown() override { pool_.shutdown(); }
+
+ private:
+  httplib::ThreadPool pool_;
+  RequestsPerAddress* counter_;
+};
+
 struct WebServer::Impl {
+  explicit Impl(int max_requests_per_address) : per_address(max_requests_per_address) {}
+  RequestsPerAddress per_address;
   httplib::Server http;
   std::atomic<int> event_streams{0};
   int listen_socket = -1;  // the server's own socket, as httplib made it
@@ -209,7 +272,7 @@ struct WebServer::Impl {
 };
 
 WebServer::WebServer(ServerConfig config, ServerServices services)
-    : config_(std::move(config)), services_(std::move(services)), impl_(std::make_unique<Impl>()) {
+    : config_(std::move(config)), services_(std::move(services)), impl_(std::make_unique<Impl>(config_.max_requests_per_address)) {
   if (!IsLoopback(config_.host) && config_.token.empty()) {
     throw std::invalid_argument("--host " + config_.host +
                                 ": serving beyond this machine needs --token (checked on every request)");
@@ -224,7 +287,11 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
 
   httplib::Server& http = impl_->http;
   const int threads = config_.http_threads;
-  http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
+  RequestsPerAddress* per_address = &impl_->per_address;
+  http.new_task_queue = [threads, per_address] {
+    return new CountingThreadPool(static_cast<std::size_t>(threads), per_address);
+  };
+  http.set_logger([per_address](const httplib::Request&, const httplib::Response&) { per_address->Release(); });
   // httplib has one body limit for all routes: the upload's. JSON bodies are refused above
   // max_body_bytes by their handlers (JsonBody); httplib reads and drops a body over the limit.
   http.set_payload_max_length(std::max(config_.max_body_bytes, config_.max_upload_bytes));
@@ -254,8 +321,14 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
   const std::string csrf = csrf_ = RandomHex(16);
   const bool loopback = IsLoopback(config_.host);
   const std::size_t max_body = config_.max_body_bytes, max_upload = config_.max_upload_bytes;
-  http.set_pre_routing_handler([token, csrf, loopback, max_body, max_upload](const httplib::Request& req, httplib::Response& res) {
+  http.set_pre_routing_handler([token, csrf, loopback, max_body, max_upload, per_address](const httplib::Request& req, httplib::Response& res) {
     using Handler = httplib::Server::HandlerResponse;
+    if (!per_address->Admit(req.remote_addr)) {
+      res.set_header("Retry-After", "2");
+      Error(res, 429, req.remote_addr + " has " + std::to_string(per_address->Cap()) +
+                          " requests in progress already; retry in a few seconds");
+      return Handler::Handled;
+    }
     const std::string host = req.get_header_value("Host");
     if (loopback && !host.empty() && !IsLoopback(HostName(host))) {
       Error(res, 403, "Host '" + host.substr(0, 100) + "': this server answers to 127.0.0.1 and localhost only");

@@ -30,6 +30,11 @@ struct ServerConfig {
   // gets 503 with Retry-After. Idle threads cost address space, not memory.
   int http_threads = 256;
   int max_event_streams = 24;
+  // Requests in progress from one client address (event streams included); beyond it, 429 with
+  // Retry-After. On loopback every client is this machine's 127.0.0.1, so the cap matters most
+  // when serving beyond it (--host). A client still sending its headers is not counted: the
+  // read timeout drops it.
+  int max_requests_per_address = 128;
   int read_timeout_s = 5;                // a client that sends nothing for this long is dropped
   int keep_alive_timeout_s = 2;
   int run_workers = 1;                   // missions computed at once

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <thread>
 
 #include "server.h"
@@ -66,11 +67,12 @@ class Server : public ::testing::Test {
     Stop();
     std::filesystem::remove_all(dir_);
   }
-  void Start(const std::string& token) {
+  void Start(const std::string& token, const std::function<void(ServerConfig&)>& adjust = {}) {
     ServerConfig config;
     config.port = 0;
     config.runs_dir = dir_;
     config.token = token;
+    if (adjust) adjust(config);
     config.web_dir = dir_ / "ui";
     std::filesystem::create_directories(config.web_dir);
     std::ofstream(config.web_dir / "index.html") << "<!doctype html><title>ui</title>";
@@ -477,9 +479,11 @@ TEST_F(Server, EventStreamsAndSlowClientsDoNotHoldTheApi) {
   for (const int fd : sockets) {
     char buffer[256] = {};
     const ssize_t n = ::recv(fd, buffer, sizeof(buffer) - 1, MSG_DONTWAIT);
-    if (n > 0 && std::string(buffer, static_cast<std::size_t>(n)).find(" 503 ") != std::string::npos) ++refused;
+    const std::string reply = n > 0 ? std::string(buffer, static_cast<std::size_t>(n)) : std::string();
+    if (reply.find(" 503 ") != std::string::npos || reply.find(" 429 ") != std::string::npos) ++refused;
   }
   EXPECT_GE(refused, 200 - ServerConfig{}.max_event_streams);
+  // (A stream refused at the burst's peak may have met the per-address cap first: 429.)
   done = true;
   trickle.join();
   for (const int fd : sockets) ::close(fd);
@@ -510,6 +514,54 @@ TEST_F(Server, ASecondServerOnAPortInUseCannotBind) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("cannot bind"), std::string::npos) << e.what();
   }
+}
+
+// One address holds at most max_requests_per_address requests at once (event streams count for
+// as long as they last); beyond that it is told 429 and when to come back, and its count falls
+// as its requests end.
+TEST_F(Server, OneAddressIsCappedInRequestsInProgress) {
+  Stop();
+  Start("", [](ServerConfig& c) { c.max_requests_per_address = 3; });
+  const std::string id = CreateRun(R"({"world": "room", "label": "slow"})");
+  ASSERT_EQ(WaitForStatus(id, "running"), "running");
+  const std::string events = "GET /api/runs/" + id + "/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  // Three streams, each served (its first bytes say 200). A request's count is released just
+  // after its reply is written, so the previous reply's may still be held for a moment: retry.
+  std::vector<int> streams;
+  for (int attempt = 0; streams.size() < 3 && attempt < 100; ++attempt) {
+    const int fd = Connect(port_);
+    ASSERT_GE(fd, 0);
+    ASSERT_EQ(::send(fd, events.data(), events.size(), MSG_NOSIGNAL), static_cast<ssize_t>(events.size()));
+    char buffer[64] = {};
+    ASSERT_GT(::recv(fd, buffer, sizeof(buffer) - 1, 0), 0);
+    if (std::string(buffer).find(" 200 ") != std::string::npos) {
+      streams.push_back(fd);
+    } else {
+      EXPECT_NE(std::string(buffer).find(" 429 "), std::string::npos) << buffer;
+      ::close(fd);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  ASSERT_EQ(streams.size(), 3u);
+  const auto refused = client_->Get("/api/runs");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 429);
+  EXPECT_EQ(refused->get_header_value("Retry-After"), "2");
+  EXPECT_NE(refused->body.find("127.0.0.1 has 3 requests in progress"), std::string::npos) << refused->body;
+  // Refused requests hold nothing: the same holds a second time, and still three are served.
+  EXPECT_EQ(client_->Get("/api/runs")->status, 429);
+  for (const int fd : streams) ::close(fd);
+  // The streams' threads notice the closed sockets at their next event (every 50 ms here).
+  int status = 0;
+  for (int i = 0; i < 100 && status != 200; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    status = client_->Get("/api/runs")->status;
+  }
+  EXPECT_EQ(status, 200);
+  // Sequential requests on one keep-alive connection count once each, not cumulatively.
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(client_->Get("/api/runs")->status, 200);
+  EXPECT_EQ(client_->Post(("/api/runs/" + id + "/cancel").c_str(), "", "application/json")->status, 202);
+  WaitForStatus(id, "cancelled");
 }
 
 }  // namespace
