@@ -2,7 +2,8 @@
 # Installs what pipeslam needs on Debian 12 (skipping what is there) and builds it in Release.
 # Idempotent: a second run installs nothing and rebuilds only what changed.
 #   ./setup.sh            set up and build
-#   ./setup.sh test       set up, build, run every test (CTest)
+#   ./setup.sh test       set up, build, run every test (CTest), then the parsers' libFuzzer
+#                         target for a bounded time (PIPESLAM_FUZZ_SECONDS, default 60)
 #   ./setup.sh run        set up, build, run the main job (simulate and estimate the default world,
 #                         then serve the UI on it)
 set -euo pipefail
@@ -11,7 +12,8 @@ cd "$(dirname "$0")"
 PACKAGES=(build-essential cmake pkg-config git
           libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libembree-dev libgtest-dev
           libceres-dev libpcl-dev liboctomap-dev libvtk9-dev libosmesa6-dev libassimp-dev
-          libcpp-httplib-dev libsqlite3-dev zlib1g-dev chromium wrk)
+          libcpp-httplib-dev libsqlite3-dev zlib1g-dev chromium wrk
+          clang libclang-rt-14-dev)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -42,7 +44,10 @@ cmake --build --preset "$PRESET" -j"$(nproc)"
 
 case "${1:-build}" in
   build) ;;
-  test) ctest --preset "$PRESET" -j"$(nproc)" ;;
+  test)
+    ctest --preset "$PRESET" -j"$(nproc)"
+    tests/fuzz/run_input_fuzzer.sh "${PIPESLAM_FUZZ_SECONDS:-60}"
+    ;;
   run)
     shift
     RUN=${PIPESLAM_RUN:-demo}

@@ -1,0 +1,67 @@
+// libFuzzer target for pipeslam's own parsers: the first byte picks one, the rest is its input.
+//   0: a world file (YAML, with every bound the loader checks)
+//   1: a TUM trajectory
+//   2: a recording (metadata, block checksums, every record into a sink that drops them)
+// Whatever the bytes, a parser returns or throws a std::exception with a message; a crash, a
+// sanitizer report or a hang is a finding. Run by `./setup.sh test` for a bounded time.
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <unistd.h>
+
+#include "eval/tum_io.h"
+#include "io/recording.h"
+#include "world/world_loader.h"
+
+namespace {
+
+struct DropAll : pipeslam::MeasurementSink {
+  void OnImu(pipeslam::RobotId, const pipeslam::ImuSample&) override {}
+  void OnWheelTicks(pipeslam::RobotId, const pipeslam::WheelTicks&) override {}
+  void OnRange(const pipeslam::RangeReading&) override {}
+  void OnGps(pipeslam::RobotId, const pipeslam::GpsFix&) override {}
+  void OnLidar(const pipeslam::LidarScan&) override {}
+  void OnBroadcast(pipeslam::RobotId, const pipeslam::BroadcastMessage&) override {}
+  void OnStage(const pipeslam::StageEvent&) override {}
+};
+
+std::filesystem::path Written(const std::uint8_t* data, std::size_t size, const char* ext) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("pipeslam_input_fuzz_" + std::to_string(getpid()) + ext);
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  return path;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size < 1) return 0;
+  const int parser = data[0] % 3;
+  ++data;
+  --size;
+  try {
+    if (parser == 0) {
+      pipeslam::LoadWorldText(std::string(reinterpret_cast<const char*>(data), size), "fuzz.yaml");
+    } else if (parser == 1) {
+      const auto path = Written(data, size, ".tum");
+      try {
+        pipeslam::ReadTum(path);
+      } catch (const std::exception&) {
+      }
+      std::filesystem::remove(path);
+    } else {
+      const auto path = Written(data, size, ".psrec");
+      DropAll sink;
+      try {
+        pipeslam::ReplayRecording(path, sink, [](pipeslam::RobotId, const pipeslam::StampedPose&) {});
+      } catch (const std::exception&) {
+      }
+      std::filesystem::remove(path);
+    }
+  } catch (const std::exception&) {
+  }
+  return 0;
+}
