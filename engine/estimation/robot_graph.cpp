@@ -305,7 +305,90 @@ void RobotGraph::UpdateMarginal(int k) {
   marginal_.offset = S.transpose().triangularView<Eigen::Lower>().solve(gradient);
 }
 
-SolveReport RobotGraph::SolveAll() { return Solve(0, settings_.max_iterations_full, true); }
+SolveReport RobotGraph::SolveAll() {
+  BendTowardsFixes();
+  return Solve(0, settings_.max_iterations_full, true);
+}
+
+namespace {
+
+// The chain re-driven from keyframe a's position on its wheels (each link's displacement in
+// its start keyframe's estimated orientation), turned about the vertical by
+// psi(t) = rate * (t - t_a): the position reached at keyframe `until`. The window's fixes may
+// have pulled the newest keyframes onto the fix with a jump before them; the wheels have none.
+Eigen::Vector3d WheelStep(const Keyframe& i, const Eigen::Vector3d& displacement, bool stationary) {
+  if (stationary) return Eigen::Vector3d::Zero();
+  return i.Pose().world_q_body * displacement;
+}
+
+double Bearing(const Eigen::Vector3d& v) { return std::atan2(v.y(), v.x()); }
+
+double WrapAngle(double a) { return std::remainder(a, 2.0 * M_PI); }
+
+}  // namespace
+
+double RobotGraph::BendTowardsFixes() {
+  if (gps_.size() < 2) return 0.0;
+  int a = gps_.front().keyframe, m = gps_.front().keyframe;
+  const GpsRecord* last = &gps_.front();
+  for (const GpsRecord& g : gps_) {
+    a = std::min(a, g.keyframe);
+    if (g.keyframe > m) {
+      m = g.keyframe;
+      last = &g;
+    }
+  }
+  if (m <= a + 1 || keyframes_[m].stamp_s <= keyframes_[a].stamp_s) return 0.0;
+  const double t_a = keyframes_[a].stamp_s;
+  std::vector<Eigen::Vector3d> steps;  // steps[k - a - 1]: from keyframe k - 1 to k
+  for (int k = a + 1; k < Size(); ++k) {
+    steps.push_back(WheelStep(keyframes_[k - 1], links_[k - 1].displacement, links_[k - 1].stationary) *
+                    (1.0 + odometry_scale_[0]));
+  }
+  const Eigen::Vector3d p_a = keyframes_[a].Pose().world_p_body;
+  const auto driven = [&](int until, double rate) {
+    Eigen::Vector3d p = p_a;
+    for (int k = a + 1; k <= until; ++k) {
+      const double psi = rate * (0.5 * (keyframes_[k - 1].stamp_s + keyframes_[k].stamp_s) - t_a);
+      p += Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()) * steps[k - a - 1];
+    }
+    return p;
+  };
+  // Where the antenna's fix puts the keyframe's body origin (the lever turned with the body).
+  const Eigen::Vector3d target = last->fix.world_p_antenna - keyframes_[m].Pose().world_q_body * last->lever;
+  const double miss = (target - driven(m, 0.0)).head<2>().norm();
+  if (miss < 1.0 || (target - p_a).head<2>().norm() < 1.0) return 0.0;
+  // The bearing error as a function of the rate, solved by the secant method from the rate
+  // that would turn a straight, uniformly driven chain onto the target (twice the end angle).
+  const double span = keyframes_[m].stamp_s - t_a;
+  const double wanted = Bearing(target - p_a);
+  const auto error = [&](double rate) { return WrapAngle(Bearing(driven(m, rate) - p_a) - wanted); };
+  double r0 = 0.0, e0 = error(r0);
+  double r1 = -2.0 * e0 / span, e1 = error(r1);
+  for (int it = 0; it < 30 && std::abs(e1) > 1e-6 && std::abs(e1 - e0) > 1e-15; ++it) {
+    const double r2 = r1 - e1 * (r1 - r0) / (e1 - e0);
+    r0 = r1;
+    e0 = e1;
+    r1 = r2;
+    e1 = error(r1);
+  }
+  if (!std::isfinite(r1) || std::abs(e1) > 1e-3) return 0.0;
+  if ((target - driven(m, r1)).head<2>().norm() >= miss) return 0.0;
+  // Apply it: positions re-driven, orientations and velocities turned, after keyframe a.
+  Eigen::Vector3d p = p_a;
+  for (int k = a + 1; k < Size(); ++k) {
+    const double psi_step = r1 * (0.5 * (keyframes_[k - 1].stamp_s + keyframes_[k].stamp_s) - t_a);
+    p += Eigen::AngleAxisd(psi_step, Eigen::Vector3d::UnitZ()) * steps[k - a - 1];
+    Keyframe& out = keyframes_[k];
+    const Eigen::AngleAxisd turn(r1 * (out.stamp_s - t_a), Eigen::Vector3d::UnitZ());
+    Eigen::Map<Eigen::Vector3d>(out.pose.data()) = p;
+    Eigen::Map<Eigen::Quaterniond> q(out.pose.data() + 3);
+    q = (Eigen::Quaterniond(turn) * q).normalized();
+    Eigen::Map<Eigen::Vector3d> v(out.speed_bias.data());
+    v = turn * v;
+  }
+  return r1 * (keyframes_[Size() - 1].stamp_s - t_a);
+}
 
 int RobotGraph::KeyframeAtOrBefore(double stamp_s) const {
   const auto it = std::upper_bound(keyframes_.begin(), keyframes_.end(), stamp_s,

@@ -109,7 +109,15 @@ class RobotGraph {
 
   // with_covariance: also the newest keyframe's position covariance in the window (for NEES).
   SolveReport SolveWindow(bool with_covariance = false);
+  // Every keyframe, after BendTowardsFixes.
   SolveReport SolveAll();
+  // A dead-reckoned chain that reaches a fix hundreds of metres off, its heading drifted, is a
+  // problem Levenberg-Marquardt often ends in the wrong basin of (the wheels' scale far off, the
+  // path folded). This first turns the chain after its first fix about the vertical, by an
+  // angle growing linearly in time (what a constant gyro bias leaves), so that the bearing from
+  // the first fix to the last one is met. Nothing is done within 1 m of the last fix, or when
+  // the bend would not bring the estimate nearer to it. Returns the last angle applied (rad).
+  double BendTowardsFixes();
   // Both robots' graphs in one problem: range factors join the mover's keyframe and the
   // reference robot's keyframe standing at that time, both free (mission-end smoothing).
   static SolveReport SolveJointly(RobotGraph& leader, RobotGraph& follower);

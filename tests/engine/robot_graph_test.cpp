@@ -105,6 +105,45 @@ TEST(RobotGraph, SmoothingWithFixesAtBothEndsRemovesHeadingDriftEverywhere) {
   EXPECT_LT(worst, 0.15) << "after " << r.iterations << " iterations; drift was " << drift << " m";
 }
 
+// The same chain with a gyro bias ten times larger: the heading has turned 1.3 rad by the far
+// fix and the chain ends kilometres away. Levenberg-Marquardt from there ended in a wrong
+// basin (kunming's baseline: the wheels' scale 1.5-3.3x, the path folded, 1000-1900 m off);
+// the chain is bent towards the fixes first.
+TEST(RobotGraph, SmoothingFindsTheRightBasinFromAKilometreOff) {
+  GraphSettings s;
+  const ImuNoise noise;
+  const double v = 0.3, spacing = 2.0, dt = 0.05, bias = 2e-4;
+  const int n = 1000;
+  RobotGraph g(StartAt(0.0), s, noise);
+  GpsFix fix;
+  fix.sigma_horizontal_m = 0.0085f;
+  fix.sigma_vertical_m = 0.015f;
+  fix.world_p_antenna = Eigen::Vector3d(0, 0, 0.04);
+  g.AddGps(0, fix, Eigen::Vector3d(0, 0, 0.04));
+  for (int k = 1; k <= n; ++k) {
+    auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
+    for (int i = 0; i < static_cast<int>(std::lround(spacing / v / dt)); ++i) {
+      pre->Integrate(Eigen::Vector3d(0, 0, bias), Eigen::Vector3d(0, 0, kG), dt);
+    }
+    g.AddKeyframe(k * spacing / v, pre, Eigen::Vector3d(spacing, 0, 0), spacing, false);
+  }
+  const double miss = (g.Last().Pose().world_p_body - Eigen::Vector3d(n * spacing, 0, 0)).norm();
+  EXPECT_GT(miss, 1000.0);
+  fix.world_p_antenna = Eigen::Vector3d(n * spacing, 0, 0.04);
+  g.AddGps(n, fix, Eigen::Vector3d(0, 0, 0.04));
+  // The online window meets the fix first, pulling its keyframes onto it: a jump before them.
+  g.SolveWindow();
+  const SolveReport r = g.SolveAll();
+  ASSERT_TRUE(r.usable) << r.message;
+  double worst = 0.0;
+  for (int k = 0; k <= n; ++k) {
+    const Eigen::Vector3d e = g.At(k).Pose().world_p_body - Eigen::Vector3d(k * spacing, 0, 0);
+    worst = std::max(worst, e.head<2>().norm());
+  }
+  EXPECT_LT(worst, 0.5) << "after " << r.iterations << " iterations; the chain ended " << miss << " m off";
+  EXPECT_LT(std::abs(g.OdometryScaleError()), 0.01);
+}
+
 // The window prior on keyframe 1 (keyframe 0 marginalised) against the Schur complement of the
 // same factors' Gauss-Newton Hessian, taken here by central differences with the rotation
 // perturbed as a full-angle vector on the left. Ceres' quaternion tangent is half that angle:
