@@ -564,5 +564,25 @@ TEST_F(Server, OneAddressIsCappedInRequestsInProgress) {
   WaitForStatus(id, "cancelled");
 }
 
+// An upload without the token is refused on its headers: the server answers before a byte of
+// its 250 MB body is sent (a probe of eight such uploads at once held the server at 124 MB).
+TEST_F(Server, AnUnauthenticatedUploadIsRefusedBeforeItsBodyIsSent) {
+  Stop();
+  Start("s3cret-token");
+  const int fd = Connect(port_);
+  ASSERT_GE(fd, 0);
+  const std::string headers =
+      "POST /api/worlds?name=big&filename=big.stl HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+      "Content-Type: application/octet-stream\r\nContent-Length: 250000000\r\n\r\n";
+  ASSERT_EQ(::send(fd, headers.data(), headers.size(), MSG_NOSIGNAL), static_cast<ssize_t>(headers.size()));
+  timeval wait{5, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &wait, sizeof(wait));
+  char buffer[256] = {};
+  const ssize_t n = ::recv(fd, buffer, sizeof(buffer) - 1, 0);
+  ::close(fd);
+  ASSERT_GT(n, 0) << "no reply before the body";
+  EXPECT_NE(std::string(buffer).find(" 401 "), std::string::npos) << buffer;
+}
+
 }  // namespace
 }  // namespace pipeslam
