@@ -125,6 +125,11 @@ try {
   await page.waitForFunction(() => document.querySelector('#live-status').textContent.startsWith('finished'),
                              null, {timeout: 300000});
   check(true, 'the run finishes');
+  const ended = await page.evaluate(() => ({cancel: document.querySelector('#live-cancel').disabled,
+                                            phase: document.querySelector('#live-phase').textContent}));
+  check(ended.cancel && ended.phase === 'finished',
+        'a finished run offers no Cancel and names no running phase' + (ended.cancel ? '' : ': Cancel enabled') +
+        (ended.phase === 'finished' ? '' : `: phase '${ended.phase}'`));
 
   // Review.
   await page.click('#live-review');

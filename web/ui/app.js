@@ -152,6 +152,8 @@ async function watch(id) {
   $('live-frame').removeAttribute('src');
   const run = await api(`/api/runs/${encodeURIComponent(id)}`);
   $('live-status').textContent = run.status;
+  $('live-phase').textContent = '-';
+  $('live-cancel').disabled = !['queued', 'running'].includes(run.status);
   const world = await api(`/api/worlds/${encodeURIComponent(run.world)}`);
   liveCanvas.setNetwork(world.network);
   if (run.parameters && run.parameters.summary) liveCanvas.setRoute(run.parameters.summary.via);
@@ -165,6 +167,9 @@ async function watch(id) {
     $('live-status').textContent = d.status + (d.message ? ` (${d.message})` : '');
     if (!['queued', 'running'].includes(d.status)) {
       source.close();
+      // The run is over: no phase is running and there is nothing left to cancel.
+      $('live-phase').textContent = d.status;
+      $('live-cancel').disabled = true;
       $('live-review').disabled = false;
       refreshRuns();
     }
