@@ -16,14 +16,8 @@ namespace pipeslam {
 namespace {
 
 // Remembers the creep stage from the simulator's stage events.
-struct StageTracker : MeasurementSink {
+struct StageTracker : IgnoringSink {
   CreepStage stage = CreepStage::kStartup;
-  void OnImu(RobotId, const ImuSample&) override {}
-  void OnWheelTicks(RobotId, const WheelTicks&) override {}
-  void OnRange(const RangeReading&) override {}
-  void OnGps(RobotId, const GpsFix&) override {}
-  void OnLidar(const LidarScan&) override {}
-  void OnBroadcast(RobotId, const BroadcastMessage&) override {}
   void OnStage(const StageEvent& event) override { stage = event.stage; }
 };
 

@@ -215,12 +215,9 @@ class RequestsPerAddress {
   bool Admit(const std::string& address) {
     Release();  // a connection's requests come one after another
     std::lock_guard<std::mutex> lock(mutex_);
-    int& n = open_[address];
-    if (n >= cap_) {
-      if (n == 0) open_.erase(address);
-      return false;
-    }
-    ++n;
+    const auto it = open_.find(address);
+    if ((it == open_.end() ? 0 : it->second) >= cap_) return false;
+    ++open_[address];
     counted_this_thread_ = {this, address};
     return true;
   }

@@ -18,6 +18,19 @@ class MeasurementSink {
   virtual void OnStage(const StageEvent& event) = 0;
 };
 
+// A sink that drops everything: derive from it to hear only some measurements (a stage
+// tracker), or use it as is to drive a reader to its end.
+class IgnoringSink : public MeasurementSink {
+ public:
+  void OnImu(RobotId, const ImuSample&) override {}
+  void OnWheelTicks(RobotId, const WheelTicks&) override {}
+  void OnRange(const RangeReading&) override {}
+  void OnGps(RobotId, const GpsFix&) override {}
+  void OnLidar(const LidarScan&) override {}
+  void OnBroadcast(RobotId, const BroadcastMessage&) override {}
+  void OnStage(const StageEvent&) override {}
+};
+
 // Forwards every measurement to several sinks in order (the recorder and the engine, say).
 class MeasurementTee final : public MeasurementSink {
  public:

@@ -346,12 +346,14 @@ double RobotGraph::BendTowardsFixes() {
                     (1.0 + odometry_scale_[0]));
   }
   const Eigen::Vector3d p_a = keyframes_[a].Pose().world_p_body;
+  // The wheel step into keyframe k, turned by the ramp at the step's middle.
+  const auto turned_step = [&](int k, double rate) -> Eigen::Vector3d {
+    const double psi = rate * (0.5 * (keyframes_[k - 1].stamp_s + keyframes_[k].stamp_s) - t_a);
+    return Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()) * steps[k - a - 1];
+  };
   const auto driven = [&](int until, double rate) {
     Eigen::Vector3d p = p_a;
-    for (int k = a + 1; k <= until; ++k) {
-      const double psi = rate * (0.5 * (keyframes_[k - 1].stamp_s + keyframes_[k].stamp_s) - t_a);
-      p += Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()) * steps[k - a - 1];
-    }
+    for (int k = a + 1; k <= until; ++k) p += turned_step(k, rate);
     return p;
   };
   // Where the antenna's fix puts the keyframe's body origin (the lever turned with the body).
@@ -377,8 +379,7 @@ double RobotGraph::BendTowardsFixes() {
   // Apply it: positions re-driven, orientations and velocities turned, after keyframe a.
   Eigen::Vector3d p = p_a;
   for (int k = a + 1; k < Size(); ++k) {
-    const double psi_step = r1 * (0.5 * (keyframes_[k - 1].stamp_s + keyframes_[k].stamp_s) - t_a);
-    p += Eigen::AngleAxisd(psi_step, Eigen::Vector3d::UnitZ()) * steps[k - a - 1];
+    p += turned_step(k, r1);
     Keyframe& out = keyframes_[k];
     const Eigen::AngleAxisd turn(r1 * (out.stamp_s - t_a), Eigen::Vector3d::UnitZ());
     Eigen::Map<Eigen::Vector3d>(out.pose.data()) = p;

@@ -68,19 +68,9 @@ TEST(FuzzCorpus, TumFiles) {
   }
 }
 
-struct NullSink : MeasurementSink {
-  void OnImu(RobotId, const ImuSample&) override {}
-  void OnWheelTicks(RobotId, const WheelTicks&) override {}
-  void OnRange(const RangeReading&) override {}
-  void OnGps(RobotId, const GpsFix&) override {}
-  void OnLidar(const LidarScan&) override {}
-  void OnBroadcast(RobotId, const BroadcastMessage&) override {}
-  void OnStage(const StageEvent&) override {}
-};
-
 TEST(FuzzCorpus, Recordings) {
   for (const auto& f : Files("recording")) {
-    NullSink sink;
+    IgnoringSink sink;
     try {
       ReplayRecording(f, sink);
       EXPECT_EQ(f.filename(), "valid.psrec") << "accepted";

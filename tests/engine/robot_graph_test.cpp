@@ -68,41 +68,56 @@ TEST(RobotGraph, RangeFactorRemovesAnInjectedSlipError) {
   EXPECT_LT(std::abs(with), 0.02) << "without ranges: " << without;
 }
 
-// 2 km straight along +x at 0.3 m/s with a gyro whose yaw bias (2e-5 rad/s) the start prior
-// does not know: dead reckoning curves away by over 100 m. GPS at both ends; the smoothing
-// must take the curve out along the whole length, not only near the fixes.
-TEST(RobotGraph, SmoothingWithFixesAtBothEndsRemovesHeadingDriftEverywhere) {
-  GraphSettings s;
-  const ImuNoise noise;
-  const double v = 0.3, spacing = 2.0, dt = 0.05, bias = 2e-5;
-  const int n = 1000;
-  StampedPose start = StartAt(0.0);
-  RobotGraph g(start, s, noise);
+// A straight along +x, `n` keyframes 2 m apart at 0.3 m/s, dead-reckoned with a gyro whose yaw
+// bias the start prior does not know, and a GPS fix at the start; FixAtEnd adds the far one.
+constexpr double kChainSpacing = 2.0;
+
+GpsFix ChainFix(double x) {
   GpsFix fix;
   fix.sigma_horizontal_m = 0.0085f;
   fix.sigma_vertical_m = 0.015f;
-  fix.world_p_antenna = Eigen::Vector3d(0, 0, 0.04);
-  g.AddGps(0, fix, Eigen::Vector3d(0, 0, 0.04));
+  fix.world_p_antenna = Eigen::Vector3d(x, 0, 0.04);
+  return fix;
+}
+
+void DriftingChain(RobotGraph& g, int n, double yaw_bias) {
+  const ImuNoise noise;
+  const double v = 0.3, dt = 0.05;
+  g.AddGps(0, ChainFix(0.0), Eigen::Vector3d(0, 0, 0.04));
   for (int k = 1; k <= n; ++k) {
     auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
-    for (int i = 0; i < static_cast<int>(std::lround(spacing / v / dt)); ++i) {
-      pre->Integrate(Eigen::Vector3d(0, 0, bias), Eigen::Vector3d(0, 0, kG), dt);
+    for (int i = 0; i < static_cast<int>(std::lround(kChainSpacing / v / dt)); ++i) {
+      pre->Integrate(Eigen::Vector3d(0, 0, yaw_bias), Eigen::Vector3d(0, 0, kG), dt);
     }
-    g.AddKeyframe(k * spacing / v, pre, Eigen::Vector3d(spacing, 0, 0), spacing, false);
+    g.AddKeyframe(k * kChainSpacing / v, pre, Eigen::Vector3d(kChainSpacing, 0, 0), kChainSpacing, false);
   }
-  const double drift = std::abs(g.Last().Pose().world_p_body.y());
-  EXPECT_GT(drift, 100.0);  // what the smoothing has to remove
-  fix.world_p_antenna = Eigen::Vector3d(n * spacing, 0, 0.04);
-  g.AddGps(n, fix, Eigen::Vector3d(0, 0, 0.04));
-  const SolveReport r = g.SolveAll();
-  ASSERT_TRUE(r.usable) << r.message;
+}
+
+void FixAtEnd(RobotGraph& g, int n) { g.AddGps(n, ChainFix(n * kChainSpacing), Eigen::Vector3d(0, 0, 0.04)); }
+
+// The worst horizontal distance of any keyframe from the true straight.
+double WorstOffTheStraight(const RobotGraph& g, int n) {
   double worst = 0.0;
   for (int k = 0; k <= n; ++k) {
-    const Eigen::Vector3d e = g.At(k).Pose().world_p_body - Eigen::Vector3d(k * spacing, 0, 0);
+    const Eigen::Vector3d e = g.At(k).Pose().world_p_body - Eigen::Vector3d(k * kChainSpacing, 0, 0);
     worst = std::max(worst, e.head<2>().norm());
   }
+  return worst;
+}
+
+// 2 km with a yaw bias of 2e-5 rad/s: dead reckoning curves away by over 100 m. GPS at both
+// ends; the smoothing must take the curve out along the whole length, not only near the fixes.
+TEST(RobotGraph, SmoothingWithFixesAtBothEndsRemovesHeadingDriftEverywhere) {
+  const int n = 1000;
+  RobotGraph g(StartAt(0.0), GraphSettings{}, ImuNoise{});
+  DriftingChain(g, n, 2e-5);
+  const double drift = std::abs(g.Last().Pose().world_p_body.y());
+  EXPECT_GT(drift, 100.0);  // what the smoothing has to remove
+  FixAtEnd(g, n);
+  const SolveReport r = g.SolveAll();
+  ASSERT_TRUE(r.usable) << r.message;
   // Stopping once an iteration gains under 0.1 % of the cost left 13 m here.
-  EXPECT_LT(worst, 0.15) << "after " << r.iterations << " iterations; drift was " << drift << " m";
+  EXPECT_LT(WorstOffTheStraight(g, n), 0.15) << "after " << r.iterations << " iterations; drift was " << drift << " m";
 }
 
 // The same chain with a gyro bias ten times larger: the heading has turned 1.3 rad by the far
@@ -110,37 +125,17 @@ TEST(RobotGraph, SmoothingWithFixesAtBothEndsRemovesHeadingDriftEverywhere) {
 // basin (kunming's baseline: the wheels' scale 1.5-3.3x, the path folded, 1000-1900 m off);
 // the chain is bent towards the fixes first.
 TEST(RobotGraph, SmoothingFindsTheRightBasinFromAKilometreOff) {
-  GraphSettings s;
-  const ImuNoise noise;
-  const double v = 0.3, spacing = 2.0, dt = 0.05, bias = 2e-4;
   const int n = 1000;
-  RobotGraph g(StartAt(0.0), s, noise);
-  GpsFix fix;
-  fix.sigma_horizontal_m = 0.0085f;
-  fix.sigma_vertical_m = 0.015f;
-  fix.world_p_antenna = Eigen::Vector3d(0, 0, 0.04);
-  g.AddGps(0, fix, Eigen::Vector3d(0, 0, 0.04));
-  for (int k = 1; k <= n; ++k) {
-    auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
-    for (int i = 0; i < static_cast<int>(std::lround(spacing / v / dt)); ++i) {
-      pre->Integrate(Eigen::Vector3d(0, 0, bias), Eigen::Vector3d(0, 0, kG), dt);
-    }
-    g.AddKeyframe(k * spacing / v, pre, Eigen::Vector3d(spacing, 0, 0), spacing, false);
-  }
-  const double miss = (g.Last().Pose().world_p_body - Eigen::Vector3d(n * spacing, 0, 0)).norm();
+  RobotGraph g(StartAt(0.0), GraphSettings{}, ImuNoise{});
+  DriftingChain(g, n, 2e-4);
+  const double miss = (g.Last().Pose().world_p_body - Eigen::Vector3d(n * kChainSpacing, 0, 0)).norm();
   EXPECT_GT(miss, 1000.0);
-  fix.world_p_antenna = Eigen::Vector3d(n * spacing, 0, 0.04);
-  g.AddGps(n, fix, Eigen::Vector3d(0, 0, 0.04));
+  FixAtEnd(g, n);
   // The online window meets the fix first, pulling its keyframes onto it: a jump before them.
   g.SolveWindow();
   const SolveReport r = g.SolveAll();
   ASSERT_TRUE(r.usable) << r.message;
-  double worst = 0.0;
-  for (int k = 0; k <= n; ++k) {
-    const Eigen::Vector3d e = g.At(k).Pose().world_p_body - Eigen::Vector3d(k * spacing, 0, 0);
-    worst = std::max(worst, e.head<2>().norm());
-  }
-  EXPECT_LT(worst, 0.5) << "after " << r.iterations << " iterations; the chain ended " << miss << " m off";
+  EXPECT_LT(WorstOffTheStraight(g, n), 0.5) << "after " << r.iterations << " iterations; the chain ended " << miss << " m off";
   EXPECT_LT(std::abs(g.OdometryScaleError()), 0.01);
 }
 

@@ -17,16 +17,6 @@
 
 namespace {
 
-struct DropAll : pipeslam::MeasurementSink {
-  void OnImu(pipeslam::RobotId, const pipeslam::ImuSample&) override {}
-  void OnWheelTicks(pipeslam::RobotId, const pipeslam::WheelTicks&) override {}
-  void OnRange(const pipeslam::RangeReading&) override {}
-  void OnGps(pipeslam::RobotId, const pipeslam::GpsFix&) override {}
-  void OnLidar(const pipeslam::LidarScan&) override {}
-  void OnBroadcast(pipeslam::RobotId, const pipeslam::BroadcastMessage&) override {}
-  void OnStage(const pipeslam::StageEvent&) override {}
-};
-
 std::filesystem::path Written(const std::uint8_t* data, std::size_t size, const char* ext) {
   const auto path = std::filesystem::temp_directory_path() /
                     ("pipeslam_input_fuzz_" + std::to_string(getpid()) + ext);
@@ -54,7 +44,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       std::filesystem::remove(path);
     } else {
       const auto path = Written(data, size, ".psrec");
-      DropAll sink;
+      pipeslam::IgnoringSink sink;
       try {
         pipeslam::ReplayRecording(path, sink, [](pipeslam::RobotId, const pipeslam::StampedPose&) {});
       } catch (const std::exception&) {
