@@ -115,6 +115,7 @@ std::string WorldYaml(const ExtractedNetwork& net, const CadMesh& cad, const std
     skeleton.network.nodes.push_back(node);
   }
   for (const auto& p : net.pipes) skeleton.network.pipes.push_back({p.from, p.to, p.inner_diameter_m, 0});
+  skeleton.network.IndexPipes();
   std::vector<std::string> openings;
   for (std::size_t i = 0; i < ids.size(); ++i) if (net.nodes[i].type == "opening") openings.push_back(ids[i]);
   if (openings.size() < 2) throw std::runtime_error(file.string() + ": fewer than two openings; no route to drive");

@@ -25,14 +25,21 @@ constexpr double kMinBranchAngle = 30.0 * M_PI / 180.0;
 
 NodeBranches BranchesAt(const PipeNetwork& network, int node) {
   NodeBranches b;
-  for (int i = 0; i < static_cast<int>(network.pipes.size()); ++i) {
+  auto add = [&](int i) {
     const auto& p = network.pipes[i];
-    if (p.from != node && p.to != node) continue;
+    if (p.from != node && p.to != node) return;
     const int other = p.from == node ? p.to : p.from;
     b.pipes.push_back(i);
     b.neighbours.push_back(other);
     b.directions.push_back(
         (network.nodes[other].world_p - network.nodes[node].world_p).normalized());
+  };
+  const bool indexed = network.pipes_at.size() == network.nodes.size() &&
+                       network.indexed_pipes == network.pipes.size();
+  if (indexed) {
+    for (int i : network.pipes_at[node]) add(i);
+  } else {
+    for (int i = 0; i < static_cast<int>(network.pipes.size()); ++i) add(i);
   }
   return b;
 }

@@ -14,6 +14,16 @@ const char* NodeTypeName(NodeType type) {
   return "unknown";
 }
 
+void PipeNetwork::IndexPipes() {
+  pipes_at.assign(nodes.size(), {});
+  for (int i = 0; i < static_cast<int>(pipes.size()); ++i) {
+    const NetworkPipe& p = pipes[i];
+    if (p.from >= 0 && p.from < static_cast<int>(nodes.size())) pipes_at[p.from].push_back(i);
+    if (p.to != p.from && p.to >= 0 && p.to < static_cast<int>(nodes.size())) pipes_at[p.to].push_back(i);
+  }
+  indexed_pipes = pipes.size();
+}
+
 const Route& World::MissionRoute() const {
   if (routes.empty()) throw std::runtime_error(source_path + ": world has no route");
   if (mission.route.empty()) return routes.front();

@@ -35,6 +35,12 @@ struct PipeNetwork {
   std::vector<NetworkNode> nodes;
   std::vector<NetworkPipe> pipes;
   std::map<std::string, int> node_index;
+  // The pipes at each node (indices into pipes, in pipe order), filled by IndexPipes() once the
+  // pipes are in. BranchesAt reads it, and scans every pipe when it is out of date (the counts
+  // differ), so a network built by hand stays correct, only slower.
+  std::vector<std::vector<int>> pipes_at;
+  std::size_t indexed_pipes = 0;
+  void IndexPipes();
 };
 
 struct RoomObject {

@@ -370,6 +370,7 @@ void ParseNetwork(const Parser& p, const YAML::Node& root, World& w) {
     if (pipe.from == pipe.to) p.Fail(n, "pipe joins node to itself");
     w.network.pipes.push_back(pipe);
   }
+  w.network.IndexPipes();
   double length = 0.0;
   for (const NetworkPipe& pipe : w.network.pipes) {
     length += (w.network.nodes[pipe.to].world_p - w.network.nodes[pipe.from].world_p).norm();

@@ -1,4 +1,5 @@
 #include "world/world_loader.h"
+#include "world/network_validation.h"
 
 #include <gtest/gtest.h>
 
@@ -41,6 +42,25 @@ TEST(WorldLoader, LoadsEveryBuiltinWorld) {
   for (const auto& name : BuiltinWorldNames()) {
     EXPECT_NO_THROW(LoadWorld(name)) << name;
   }
+}
+
+TEST(WorldLoader, IndexesThePipesAtEachNodeAsAScanFindsThem) {
+  const World w = LoadWorld("kunming");
+  ASSERT_EQ(w.network.pipes_at.size(), w.network.nodes.size());
+  PipeNetwork unindexed = w.network;  // the same network without its index: BranchesAt scans
+  unindexed.pipes_at.clear();
+  for (int n = 0; n < static_cast<int>(w.network.nodes.size()); ++n) {
+    const NodeBranches indexed = BranchesAt(w.network, n);
+    const NodeBranches scanned = BranchesAt(unindexed, n);
+    EXPECT_EQ(indexed.pipes, scanned.pipes) << w.network.nodes[n].id;
+    EXPECT_EQ(indexed.neighbours, scanned.neighbours) << w.network.nodes[n].id;
+    EXPECT_FALSE(indexed.pipes.empty());
+  }
+  // A pipe added after indexing makes the index stale: BranchesAt must see the new pipe.
+  PipeNetwork grown = w.network;
+  grown.pipes.push_back({0, 1, 0.6, 0});
+  const NodeBranches at0 = BranchesAt(grown, 0);
+  EXPECT_EQ(at0.pipes.back(), static_cast<int>(grown.pipes.size()) - 1);
 }
 
 struct Malformed {
