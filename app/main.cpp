@@ -1,4 +1,5 @@
 // pipeslam: cooperative localization and mapping of two robots in buried pipes.
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -89,6 +90,9 @@ int main(int argc, char** argv) {
       return 0;
     }
   }
+  // Past a file-size limit (ulimit -f) a write fails with EFBIG, reported as any failed write
+  // is (naming the file, the run folder marked failed), rather than SIGXFSZ killing the process.
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     // Models are read by this program again in a child process (a model that crashes assimp
     // takes only the child); `__cad-worker` is that child's entry.

@@ -94,10 +94,10 @@ nlohmann::json RunAblation(const std::filesystem::path& recording, const nlohman
 
 }  // namespace
 
-RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
-  const auto run_start = std::chrono::steady_clock::now();
-  const auto setup = MissionSetup::Create(spec.world_yaml, spec.world_source, spec.out, spec.seed,
-                                          spec.lidar, spec.overwrite);
+namespace {
+
+RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup* setup,
+                       std::chrono::steady_clock::time_point run_start) {
   const World& world = setup->world;
   RunFolder& folder = *setup->folder;
   RunOutcome outcome;
@@ -264,6 +264,24 @@ RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
   outcome.report = report;
   outcome.completed = ok && !outcome.cancelled;
   return outcome;
+}
+
+}  // namespace
+
+RunOutcome ExecuteRun(const RunSpec& spec, const RunHooks& hooks) {
+  const auto run_start = std::chrono::steady_clock::now();
+  const auto setup = MissionSetup::Create(spec.world_yaml, spec.world_source, spec.out, spec.seed,
+                                          spec.lidar, spec.overwrite);
+  try {
+    return RunMissions(spec, hooks, setup.get(), run_start);
+  } catch (const std::exception& e) {
+    // The folder records how its run ended (a full disk, a failed write): not "running".
+    try {
+      setup->folder->WriteStatus("failed", e.what());
+    } catch (const std::exception&) {
+    }
+    throw;
+  }
 }
 
 }  // namespace pipeslam

@@ -2,13 +2,13 @@
 
 #include <octomap/OcTree.h>
 #include <pcl/io/pcd_io.h>
-#include <pcl/io/ply_io.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
+#include <cstring>
 #include <deque>
 #include <limits>
 #include <mutex>
@@ -177,17 +177,32 @@ std::filesystem::path TempFor(const std::filesystem::path& path) {
   return path.string() + ".tmp." + std::to_string(::getpid());
 }
 
-void Commit(const std::filesystem::path& temp, const std::filesystem::path& path, bool ok) {
+void Commit(const std::filesystem::path& temp, const std::filesystem::path& path, bool ok,
+            const std::string& why = "") {
   std::error_code ec;
   if (!ok) {
     std::filesystem::remove(temp, ec);
-    throw std::runtime_error(path.string() + ": could not be written");
+    throw std::runtime_error(path.string() + ": could not be written" + (why.empty() ? "" : " (" + why + ")"));
   }
   std::filesystem::rename(temp, path, ec);
   if (ec) {
     std::filesystem::remove(temp, ec);
     throw std::runtime_error(path.string() + ": could not be renamed into place: " + ec.message());
   }
+}
+
+// PCL reports some failures by its return code and others (fallocate on a full disk or past
+// the file-size limit) by throwing a message that names no file: both become our error.
+template <typename Save>
+void CommitPcl(const std::filesystem::path& temp, const std::filesystem::path& path, Save save) {
+  bool ok = false;
+  std::string why;
+  try {
+    ok = save() == 0;
+  } catch (const std::exception& e) {
+    why = e.what();
+  }
+  Commit(temp, path, ok, why);
 }
 
 }  // namespace
@@ -299,13 +314,27 @@ void MapBuilder::WritePcd(const std::filesystem::path& path) const {
     return;
   }
   const auto temp = TempFor(path);
-  Commit(temp, path, pcl::io::savePCDFileBinary(temp.string(), cloud) == 0);
+  CommitPcl(temp, path, [&] { return pcl::io::savePCDFileBinary(temp.string(), cloud); });
 }
 
 void MapBuilder::WritePly(const std::filesystem::path& path) const {
-  const auto temp = TempFor(path);
+  // Written here: PCL's PLY writer does not check its stream, so a full disk left a truncated
+  // file reported as written. Binary little-endian x y z floats, as PCL wrote them.
   const auto cloud = impl_->PclCloud();
-  Commit(temp, path, pcl::io::savePLYFileBinary(temp.string(), cloud) == 0);
+  std::string out = "ply\nformat binary_little_endian 1.0\ncomment written by pipeslam\nelement vertex " +
+                    std::to_string(cloud.size()) +
+                    "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the PLY is written in host order");
+  const std::size_t header = out.size();
+  out.resize(header + cloud.size() * 3 * sizeof(float));
+  char* at = out.data() + header;
+  for (const auto& p : cloud) {
+    const float xyz[3] = {p.x, p.y, p.z};
+    std::memcpy(at, xyz, sizeof(xyz));
+    at += sizeof(xyz);
+  }
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  WriteFileAtomically(path, out);
 }
 
 void MapBuilder::WriteOctomap(const std::filesystem::path& path) const {

@@ -21,9 +21,9 @@ struct Result {
   std::string out;  // stdout and stderr
 };
 
-Result Pipeslam(const std::string& args, bool no_display = false) {
+Result Pipeslam(const std::string& args, bool no_display = false, const std::string& wrapper = "") {
   const std::string command =
-      std::string(no_display ? "env -u DISPLAY " : "") + PIPESLAM_BINARY + " " + args + " 2>&1";
+      std::string(no_display ? "env -u DISPLAY " : "") + wrapper + PIPESLAM_BINARY + " " + args + " 2>&1";
   Result r;
   FILE* p = popen(command.c_str(), "r");
   std::array<char, 4096> buf;
@@ -274,6 +274,24 @@ TEST(Cli, ARunKilledEarlyOverAFinishedFolderLeavesNoStaleReport) {
   std::ofstream(dir / "recording" / "cooperative.psrec.tmp.999999999") << "half a recording";
   r = Pipeslam("simulate --world room --seed 3 --no-lidar --quiet --force --out " + dir.string());
   EXPECT_EQ(r.code, 0) << r.out;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Cli, ARunThatCannotWriteSaysWhichFileAndMarksItsFolderFailed) {
+  // A full disk, reproduced by a file-size limit of 3 MB (the room's recording is larger): the
+  // write fails with EFBIG rather than SIGXFSZ killing the run.
+  const auto dir = Temp("full");
+  const Result r = Pipeslam("run --world room --seed 1 --no-images --quiet --out " + dir.string(), false,
+                            "prlimit --fsize=3000000 ");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find((dir / "recording" / "cooperative.psrec").string() + ": write failed"), std::string::npos) << r.out;
+  std::ifstream status_file(dir / "status.json");
+  const std::string status((std::istreambuf_iterator<char>(status_file)), {});
+  EXPECT_NE(status.find("\"failed\""), std::string::npos) << status;
+  EXPECT_FALSE(std::filesystem::exists(dir / "report.json"));
   for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
     EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
   }

@@ -1,6 +1,9 @@
 // Map building blocks on hand-built cases: the voxel filter, pose interpolation, the map
 // quality metrics, the builder's increments and files (an empty map included).
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+
+#include <csignal>
 
 #include <Eigen/Geometry>
 
@@ -389,6 +392,41 @@ TEST(MapBuilder, WritesReadableFilesAtomicallyEvenWhenEmpty) {
   }
   // A folder that cannot be created: a clear error naming the file, nothing left behind.
   EXPECT_THROW(map.WritePcd("/proc/no/such/cloud.pcd"), std::runtime_error);
+  std::filesystem::remove_all(dir);
+}
+
+// PCL throws on a failed fallocate (a full disk) with a message that names no file. Under a
+// file-size limit of 2 KB the same failure is reproducible: the error must name the file and
+// leave neither it nor its temporary behind.
+TEST(MapBuilder, AFailedWriteNamesTheFileAndLeavesNothing) {
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_map_full";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  MapBuilder map(RobotCalibration{}, MapSettings{});
+  map.AddScan(FlatSweep(0.0), [](double) { return Pose3{}; });
+  ASSERT_GT(map.Stats().points, 1000u);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  rlimit small = saved;
+  small.rlim_cur = 2048;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  for (const char* name : {"cloud.pcd", "cloud.ply"}) {
+    std::string message;
+    try {
+      if (std::string(name).find(".pcd") != std::string::npos) {
+        map.WritePcd(dir / name);
+      } else {
+        map.WritePly(dir / name);
+      }
+    } catch (const std::runtime_error& e) {
+      message = e.what();
+    }
+    EXPECT_NE(message.find((dir / name).string()), std::string::npos) << name << ": '" << message << "'";
+  }
+  setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
   std::filesystem::remove_all(dir);
 }
 
