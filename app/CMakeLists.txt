@@ -1,5 +1,13 @@
 # app: the `pipeslam` command line. The library holds everything but main() so that tests can
 # drive the same mission loop and commands.
+# The CAD importer's child process: both sides of its protocol. Its own small executable
+# (assimp, no VTK or PCL) starts in milliseconds where `pipeslam` itself takes 0.36 s to load.
+add_library(pipeslam_cad_worker cad_worker.cpp)
+target_include_directories(pipeslam_cad_worker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(pipeslam_cad_worker PUBLIC pipeslam_sim PRIVATE pipeslam_warnings)
+add_executable(pipeslam-cad-worker cad_worker_main.cpp)
+target_link_libraries(pipeslam-cad-worker PRIVATE pipeslam_cad_worker pipeslam_warnings)
+
 add_library(pipeslam_app
   cli_args.cpp
   progress_bar.cpp
@@ -25,12 +33,12 @@ add_library(pipeslam_app
   render_command.cpp
   serve_command.cpp
   import_command.cpp
-  cad_worker.cpp
 )
 target_include_directories(pipeslam_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pipeslam_app
-  PUBLIC pipeslam_sim pipeslam_web pipeslam_render pipeslam_mapping pipeslam_engine nlohmann_json::nlohmann_json
+  PUBLIC pipeslam_cad_worker pipeslam_sim pipeslam_web pipeslam_render pipeslam_mapping pipeslam_engine nlohmann_json::nlohmann_json
   PRIVATE pipeslam_warnings)
 
 add_executable(pipeslam main.cpp)
 target_link_libraries(pipeslam PRIVATE pipeslam_app pipeslam_warnings)
+add_dependencies(pipeslam pipeslam-cad-worker)

@@ -94,12 +94,14 @@ int main(int argc, char** argv) {
   // is (naming the file, the run folder marked failed), rather than SIGXFSZ killing the process.
   std::signal(SIGXFSZ, SIG_IGN);
   try {
-    // Models are read by this program again in a child process (a model that crashes assimp
-    // takes only the child); `__cad-worker` is that child's entry.
+    // Models are read in a child process (a model that crashes assimp takes only the child):
+    // pipeslam-cad-worker beside this program, or this program again (`__cad-worker`).
     if (command == "__cad-worker") return pipeslam::CadWorkerCommand(args);
     std::error_code ec;
     const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
-    pipeslam::UseCadWorker(ec ? std::filesystem::path(argv[0]) : self);
+    const std::filesystem::path program = ec ? std::filesystem::path(argv[0]) : self;
+    const auto worker = program.parent_path() / "pipeslam-cad-worker";
+    pipeslam::UseCadWorker(std::filesystem::exists(worker, ec) ? worker : program);
     if (command == "worlds") return pipeslam::WorldsCommand(args);
     if (command == "simulate") return pipeslam::SimulateCommand(args);
     if (command == "replay") return pipeslam::ReplayCommand(args);

@@ -5,8 +5,10 @@ pipeslam_test(mapping_geometry_test mapping_geometry_test.cpp pipeslam_app)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB_APP_CLIENT REQUIRED IMPORTED_TARGET cpp-httplib)
 pipeslam_test(serve_import_test serve_import_test.cpp pipeslam_app PkgConfig::HTTPLIB_APP_CLIENT)
-target_compile_definitions(serve_import_test PRIVATE PIPESLAM_BINARY="$<TARGET_FILE:pipeslam>")
-add_dependencies(serve_import_test pipeslam)
+# The server's imports through the dedicated worker; the fuzz corpus through pipeslam itself
+# (the fallback when the worker is not installed beside it).
+target_compile_definitions(serve_import_test PRIVATE PIPESLAM_CAD_WORKER="$<TARGET_FILE:pipeslam-cad-worker>")
+add_dependencies(serve_import_test pipeslam-cad-worker)
 pipeslam_test(estimator_settings_test estimator_settings_test.cpp pipeslam_app)
 pipeslam_test(fuzz_corpus_test fuzz_corpus_test.cpp pipeslam_app PkgConfig::HTTPLIB_APP_CLIENT)
 target_compile_definitions(fuzz_corpus_test PRIVATE PIPESLAM_BINARY="$<TARGET_FILE:pipeslam>"

@@ -154,7 +154,7 @@ TEST_F(ServeImport, RefusalsNameTheProblemAndLeaveNothing) {
 // binary one) crash only the importer's child process: the upload gets 422 with the reason, the
 // server answers the next request, nothing is left in the worlds folder.
 TEST_F(ServeImport, AModelThatCrashesTheImporterLeavesTheServerRunning) {
-  UseCadWorker(PIPESLAM_BINARY);
+  UseCadWorker(PIPESLAM_CAD_WORKER);
   const std::string ascii =
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
       "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 99999\n";

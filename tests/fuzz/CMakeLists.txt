@@ -1,7 +1,9 @@
 # libFuzzer targets, built on their own with clang (not part of the main build: libFuzzer needs
 # clang, and the sanitizers would slow every test). input_fuzzer (world files, TUM, recordings:
-# our own parsers) runs for a bounded time in `./setup.sh test`; cad_import_fuzzer feeds assimp
-# in-process, where assimp's own crashes are findings for the isolated importer, not CI failures:
+# our own parsers) and cad_worker_fuzzer (CAD models through the isolated importer, as the
+# server reads them) run for a bounded time in `./setup.sh test` (run_fuzzers.sh);
+# cad_import_fuzzer feeds assimp in-process, where assimp's own crashes are findings for the
+# isolated importer, not CI failures:
 #   cmake -S tests/fuzz -B build/fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo
 #   cmake --build build/fuzz -j2
 #   ASAN_OPTIONS=detect_leaks=0 build/fuzz/cad_import_fuzzer -max_total_time=150 -timeout=20 \
@@ -34,3 +36,14 @@ target_compile_definitions(input_fuzzer PRIVATE PIPESLAM_SOURCE_ASSETS="${CMAKE_
 target_compile_options(input_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 target_link_options(input_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(input_fuzzer PRIVATE Eigen3::Eigen yaml-cpp ZLIB::ZLIB)
+
+# CAD models through the isolated importer: the child is the release build's pipeslam-cad-worker
+# (PIPESLAM_CAD_WORKER), this side (decoding its answer, the network extraction) is sanitized.
+set(APP ${CMAKE_CURRENT_SOURCE_DIR}/../../app)
+add_executable(cad_worker_fuzzer cad_worker_fuzzer.cpp ${APP}/cad_worker.cpp ${ENGINE}/core/atomic_file.cpp
+  ${SIM}/cad/cad_mesh.cpp ${SIM}/cad/network_extraction.cpp
+  ${SIM}/geometry/ray_caster.cpp ${SIM}/geometry/triangle_mesh.cpp)
+target_include_directories(cad_worker_fuzzer PRIVATE ${SIM} ${ENGINE} ${APP})
+target_compile_options(cad_worker_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
+target_link_options(cad_worker_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(cad_worker_fuzzer PRIVATE Eigen3::Eigen embree assimp::assimp)
