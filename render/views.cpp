@@ -21,6 +21,7 @@
 #include <vtkProperty.h>
 #include <vtkRenderer.h>
 #include <vtkScalarBarActor.h>
+#include <vtkStringArray.h>
 #include <vtkTable.h>
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
@@ -492,6 +493,57 @@ void AddChart(vtkRenderWindow* window, const double viewport[4], vtkSmartPointer
   window->AddRenderer(renderer);
 }
 
+// Errors spanning more than 50x are plotted on a log axis. VTK's own log axis misplaces curves
+// (its float shift-and-scale of the data meets the log transform: kunming's 0.2 m Leader was
+// drawn at 1-2 m and its 33 m baseline past 100 m), so the plot draws log10 of the error on a
+// linear axis whose ticks are labelled with the decades' values.
+struct ErrorAxis {
+  bool log = false;
+  double floor_m = 1e-4;  // errors below are drawn at it (log only)
+  double lo = 0.0, hi = 1.0;  // the axis range, in plotted units
+  double Plotted(double e) const { return log ? std::log10(std::max(e, floor_m)) : e; }
+};
+
+ErrorAxis ChooseErrorAxis(const RunScene& scene) {
+  double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  for (const SceneTrajectory& t : scene.trajectories) {
+    for (double e : t.error_m) {
+      if (!std::isfinite(e)) continue;
+      lo = std::min(lo, std::max(e, 1e-4));
+      hi = std::max(hi, e);
+    }
+  }
+  ErrorAxis a;
+  if (!(hi > 0.0)) return a;
+  if (hi / lo <= 50.0) {
+    a.hi = hi * 1.05;
+    return a;
+  }
+  // Whole decades around the data, at most five below the largest error.
+  a.log = true;
+  a.hi = std::ceil(std::log10(hi) - 1e-9);
+  a.lo = std::max(std::floor(std::log10(lo) + 1e-9), a.hi - 5.0);
+  if (a.hi <= a.lo) a.hi = a.lo + 1.0;
+  a.floor_m = std::pow(10.0, a.lo);
+  return a;
+}
+
+void LabelErrorAxis(vtkAxis* axis, const ErrorAxis& a) {
+  axis->SetBehavior(vtkAxis::FIXED);
+  axis->SetRange(a.lo, a.hi);
+  if (!a.log) return;
+  axis->SetTitle("APE (m, log scale)");
+  vtkNew<vtkDoubleArray> positions;
+  vtkNew<vtkStringArray> labels;
+  for (int k = static_cast<int>(std::lround(a.lo)); k <= static_cast<int>(std::lround(a.hi)); ++k) {
+    positions->InsertNextValue(k);
+    char text[32];
+    std::snprintf(text, sizeof(text), "%g", std::pow(10.0, k));
+    labels->InsertNextValue(text);
+  }
+  axis->SetCustomTickPositions(positions, labels);
+}
+
 vtkSmartPointer<vtkChartXY> LineChart(const RunScene& scene, bool over_chainage, int* plotted) {
   auto chart = vtkSmartPointer<vtkChartXY>::New();
   chart->SetTitle(over_chainage ? "APE over chainage" : "APE over time");
@@ -499,7 +551,7 @@ vtkSmartPointer<vtkChartXY> LineChart(const RunScene& scene, bool over_chainage,
   chart->SetShowLegend(true);
   chart->GetAxis(vtkAxis::BOTTOM)->SetTitle(over_chainage ? "chainage (m)" : "time (s)");
   chart->GetAxis(vtkAxis::LEFT)->SetTitle("APE (m)");
-  double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  const ErrorAxis axis = ChooseErrorAxis(scene);
   int color = 0;
   *plotted = 0;
   for (const SceneTrajectory& t : scene.trajectories) {
@@ -509,12 +561,14 @@ vtkSmartPointer<vtkChartXY> LineChart(const RunScene& scene, bool over_chainage,
     vtkNew<vtkDoubleArray> xs, ys;
     xs->SetName(over_chainage ? "chainage" : "time");
     ys->SetName(t.name.c_str());
+    // At most 4000 points a curve, each the largest error of its stretch (a peak is never
+    // thinned away).
     const std::size_t stride = std::max<std::size_t>(1, x.size() / 4000);
     for (std::size_t i = 0; i < x.size(); i += stride) {
+      double e = 0.0;
+      for (std::size_t j = i; j < std::min(x.size(), i + stride); ++j) e = std::max(e, t.error_m[j]);
       xs->InsertNextValue(x[i]);
-      ys->InsertNextValue(std::max(t.error_m[i], 1e-4));
-      lo = std::min(lo, std::max(t.error_m[i], 1e-4));
-      hi = std::max(hi, t.error_m[i]);
+      ys->InsertNextValue(axis.Plotted(e));
     }
     table->AddColumn(xs);
     table->AddColumn(ys);
@@ -525,7 +579,7 @@ vtkSmartPointer<vtkChartXY> LineChart(const RunScene& scene, bool over_chainage,
     line->SetWidth(2.0);
     ++*plotted;
   }
-  if (*plotted > 0 && hi / lo > 50.0) chart->GetAxis(vtkAxis::LEFT)->SetLogScale(true);
+  LabelErrorAxis(chart->GetAxis(vtkAxis::LEFT), axis);
   return chart;
 }
 
@@ -580,14 +634,23 @@ void BuildApePlot(vtkRenderWindow* window, vtkRenderer* base, const RunScene& sc
   AddChart(window, time_vp, LineChart(scene, false, &plotted));
   auto chainage = LineChart(scene, true, &plotted);
   if (plotted > 0) AddChart(window, chainage_vp, chainage);
-  const std::size_t histograms = std::min<std::size_t>(2, with_error.size());
-  const double cell = 1.0 / static_cast<double>(histograms + 1);
+  // Below the line charts: up to three histograms side by side, then the figures' table across
+  // the whole width.
+  constexpr double kTableTop = 0.17;
+  const std::size_t histograms = std::min<std::size_t>(3, with_error.size());
+  const double cell = 1.0 / static_cast<double>(histograms);
   for (std::size_t i = 0; i < histograms; ++i) {
-    const double vp[4] = {cell * i, 0.0, cell * (i + 1), 0.47};
+    const double vp[4] = {cell * i, kTableTop, cell * (i + 1), 0.47};
     AddChart(window, vp, Histogram(*with_error[i], static_cast<int>(i)));
   }
-  // The figures beside the pictures, like the paper's table 2.
-  std::string table = "APE (m)          rmse     mean   median      std      max\n";
+  // The figures beside the pictures, like the paper's table 2: every name whole, the font as
+  // large as fits the table's viewport (Courier advances 0.6 em a character).
+  std::size_t name_width = 8;
+  for (const SceneTrajectory* t : with_error) name_width = std::max(name_width, t->name.size());
+  char line[400];
+  std::snprintf(line, sizeof(line), "%-*s %8s %8s %8s %8s %8s\n", static_cast<int>(name_width), "APE (m)",
+                "rmse", "mean", "median", "std", "max");
+  std::string table = line;
   for (const SceneTrajectory* t : with_error) {
     std::vector<double> e = t->error_m;
     std::sort(e.begin(), e.end());
@@ -596,17 +659,21 @@ void BuildApePlot(vtkRenderWindow* window, vtkRenderer* base, const RunScene& sc
     const double n = static_cast<double>(e.size());
     const double mean = sum / n;
     const double median = e.size() % 2 ? e[e.size() / 2] : 0.5 * (e[e.size() / 2 - 1] + e[e.size() / 2]);
-    char row[200];
-    std::snprintf(row, sizeof(row), "%-14.14s %8.4g %8.4g %8.4g %8.4g %8.4g\n", t->name.c_str(),
-                  std::sqrt(sum2 / n), mean, median, std::sqrt(std::max(0.0, sum2 / n - mean * mean)),
-                  e.back());
-    table += row;
+    std::snprintf(line, sizeof(line), "%-*s %8.4g %8.4g %8.4g %8.4g %8.4g\n", static_cast<int>(name_width),
+                  t->name.c_str(), std::sqrt(sum2 / n), mean, median,
+                  std::sqrt(std::max(0.0, sum2 / n - mean * mean)), e.back());
+    table += line;
   }
-  table += "(over the poses plotted)";
+  table += "(every pose, m)";
+  const double columns = static_cast<double>(name_width + 5 * 9);
+  const double rows = static_cast<double>(with_error.size() + 2);
+  const double width_px = 0.92 * options.width_px, height_px = 0.9 * kTableTop * options.height_px;
+  const int font = std::max(6, std::min({TitleFont(options), static_cast<int>(width_px / (0.6 * columns)),
+                                         static_cast<int>(height_px / (1.25 * rows))}));
   vtkNew<vtkRenderer> stats;
-  stats->SetViewport(cell * histograms, 0.0, 1.0, 0.47);
+  stats->SetViewport(0.0, 0.0, 1.0, kTableTop);
   stats->SetBackground(1.0, 1.0, 1.0);
-  auto text = Text(table, TitleFont(options), 0.04, 0.5, black, true);
+  auto text = Text(table, font, 0.02, 0.5, black, true);
   text->GetTextProperty()->SetFontFamilyToCourier();
   text->GetTextProperty()->SetVerticalJustificationToCentered();
   stats->AddActor2D(text);

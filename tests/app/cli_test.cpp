@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cad/cad_mesh.h"
+#include "image.h"
 #include "geometry/world_geometry.h"
 #include "world/world_loader.h"
 
@@ -157,6 +158,32 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
                         "live/latest.json"}) {
     EXPECT_TRUE(files.count(f)) << f;
     EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+  }
+  // The run's own APE picture shows its data: each method's curve (views.cpp's series colours:
+  // the baseline orange, the cooperative Leader blue) has pixels inside the upper-left chart,
+  // and no text runs off the picture's right or bottom edge.
+  {
+    const pipeslam::Image ape = pipeslam::ReadPng(out / "images" / "ape.png");
+    const int colors[2][3] = {{235, 110, 60}, {70, 150, 235}};
+    for (const auto& c : colors) {
+      int pixels = 0;
+      for (int y = ape.height * 6 / 100; y < ape.height * 47 / 100; ++y) {
+        for (int x = 0; x < ape.width / 2; ++x) {
+          const std::uint8_t* p = ape.Pixel(x, y);
+          pixels += std::abs(p[0] - c[0]) + std::abs(p[1] - c[1]) + std::abs(p[2] - c[2]) < 40;
+        }
+      }
+      EXPECT_GT(pixels, 300) << "colour " << c[0] << "," << c[1] << "," << c[2];
+    }
+    int dark_at_edges = 0;
+    for (int y = 0; y < ape.height; ++y) {
+      for (int x = 0; x < ape.width; ++x) {
+        if (x < ape.width - 3 && y < ape.height - 3) continue;
+        const std::uint8_t* p = ape.Pixel(x, y);
+        dark_at_edges += p[0] < 120 && p[1] < 120 && p[2] < 120;
+      }
+    }
+    EXPECT_EQ(dark_at_edges, 0) << "text cut off at the edge of images/ape.png";
   }
   // A frame every 30 s of mission time (227 s here): some may be skipped on a busy machine,
   // where drawing would take more than its share of the wall time, but never the first.

@@ -6,6 +6,7 @@
 // purpose: `cmake --build build/release --target update-goldens`.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -124,13 +125,76 @@ TEST_F(Render, MapBySurfaceDistanceAndByHeightMatchGoldens) {
   ExpectMatchesGolden(height, "map_height");
 }
 
+// Dark pixels (text, axes) within `margin` pixels of the picture's right or bottom edge: text
+// running off the picture (the statistics table was cut at "me..." and "cooperative Le").
+int DarkPixelsAtTheEdges(const Image& image, int margin) {
+  int dark = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      if (x < image.width - margin && y < image.height - margin) continue;
+      const std::uint8_t* p = image.Pixel(x, y);
+      dark += p[0] < 120 && p[1] < 120 && p[2] < 120;
+    }
+  }
+  return dark;
+}
+
 TEST_F(Render, ApePlotMatchesGolden) {
   ViewOptions o = Options(ViewKind::kApePlot);
   o.width_px = 800;
   o.height_px = 450;
   const Image image = RenderView(testing::MakeGoldenScene(false), o);
   EXPECT_GT(DrawnShare(image, kWhite), 0.02);
+  EXPECT_EQ(DarkPixelsAtTheEdges(image, 3), 0);
   ExpectMatchesGolden(image, "ape_plot");
+}
+
+// Errors spanning decades go on a log axis, and each curve must sit where its value is: three
+// constant errors of 0.1, 1 and 10 m with names as long as a real run's. On a log axis the 1 m
+// curve lies halfway between the other two (VTK's own log axis drew kunming's 0.2 m Leader at
+// 1-2 m and its 33 m baseline past 100 m). The table names every method in full.
+TEST_F(Render, ApePlotPutsCurvesAtTheirValuesOnALogAxis) {
+  RunScene scene;
+  scene.title = "three decades";
+  const double errors[3] = {0.1, 1.0, 10.0};
+  const char* names[3] = {"baseline (IMU + odometry)", "cooperative Leader", "cooperative Follower"};
+  for (int k = 0; k < 3; ++k) {
+    SceneTrajectory t;
+    t.name = names[k];
+    for (int i = 0; i <= 400; ++i) {
+      t.stamp_s.push_back(10.0 * i);
+      t.chainage_m.push_back(0.5 * i);
+      t.world_p.push_back(Eigen::Vector3d(0.5 * i, 0.0, 0.0));
+      t.error_m.push_back(errors[k]);
+    }
+    scene.trajectories.push_back(t);
+  }
+  ViewOptions o = Options(ViewKind::kApePlot);
+  o.width_px = 1280;
+  o.height_px = 720;
+  const Image image = RenderView(scene, o);
+  EXPECT_EQ(DarkPixelsAtTheEdges(image, 3), 0);
+  // The series' colours (views.cpp kSeriesColors), in the left line chart (APE over time): the
+  // median row of each colour's pixels (the curve spans the chart; the legend's swatch is short).
+  const int colors[3][3] = {{235, 110, 60}, {70, 150, 235}, {120, 200, 90}};
+  double row[3];
+  for (int k = 0; k < 3; ++k) {
+    std::vector<int> rows;
+    for (int y = static_cast<int>(0.06 * o.height_px); y < static_cast<int>(0.53 * o.height_px); ++y) {
+      for (int x = 0; x < o.width_px / 2; ++x) {
+        const std::uint8_t* p = image.Pixel(x, y);
+        if (std::abs(p[0] - colors[k][0]) + std::abs(p[1] - colors[k][1]) + std::abs(p[2] - colors[k][2]) < 40) {
+          rows.push_back(y);
+        }
+      }
+    }
+    ASSERT_GT(rows.size(), 200u) << names[k] << ": its curve is not in the chart";
+    std::nth_element(rows.begin(), rows.begin() + rows.size() / 2, rows.end());
+    row[k] = rows[rows.size() / 2];
+  }
+  EXPECT_GT(row[0], row[1] + 40) << "0.1 m below 1 m";
+  EXPECT_GT(row[1], row[2] + 40) << "1 m below 10 m";
+  EXPECT_NEAR(row[1], 0.5 * (row[0] + row[2]), 3.0) << "1 m halfway between 0.1 and 10 m on a log axis";
 }
 
 TEST_F(Render, EmptyMapSaysSoInsteadOfFailing) {
