@@ -544,6 +544,13 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
         nlohmann::json files = nlohmann::json::array();
         for (const auto& f : m.value("files", nlohmann::json::array())) files.push_back(f);
         j["files"] = files;
+        // The route's length for the review's chainage slider (runs made on the command line
+        // have no plan summary).
+        const auto world = m.find("world");
+        if (world != m.end() && world->is_object() && world->contains("mission_route_length_m") &&
+            (*world)["mission_route_length_m"].is_number()) {
+          j["route_length_m"] = (*world)["mission_route_length_m"];
+        }
       } catch (const nlohmann::json::exception&) {
       }
     }

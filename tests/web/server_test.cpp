@@ -284,6 +284,21 @@ TEST_F(Server, AnIndexRebuiltFromTheFoldersKeepsEachRunsOwnStatus) {
   EXPECT_FALSE(std::filesystem::exists(dir_ / "cut-off"));
 }
 
+// A run made on the command line has no plan summary: the review's chainage slider takes the
+// route's length from its manifest (kunming's stopped at 100 m of 3681 m).
+TEST_F(Server, ARunFromTheCommandLineGivesItsRouteLength) {
+  Stop();
+  std::filesystem::create_directories(dir_ / "from-cli");
+  std::ofstream(dir_ / "from-cli" / "status.json") << R"({"status": "finished", "message": ""})";
+  std::ofstream(dir_ / "from-cli" / "manifest.json")
+      << R"({"command": "run", "seed": 1, "files": [], "world": {"name": "kunming", "mission_route_length_m": 3680.99}})";
+  Start("");
+  const auto run = Json(client_->Get("/api/runs/from-cli"));
+  EXPECT_EQ(run["status"], "finished");
+  ASSERT_TRUE(run.contains("route_length_m")) << run.dump();
+  EXPECT_DOUBLE_EQ(run["route_length_m"].get<double>(), 3680.99);
+}
+
 TEST_F(Server, TokenIsCheckedOnEveryRequest) {
   Stop();
   Start("s3cret-token");

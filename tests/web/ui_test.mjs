@@ -140,6 +140,12 @@ try {
                    /mapping time\s*[\d.]+ s of the run's [\d.]+ s/.test(mapText);
   check(mapShown, 'the map table shows the ICP peer\'s degeneracy along the axis and the mapping share' +
                   (mapShown ? '' : ': ' + mapText));
+  check(/cooperative, local \(\d+ of \d+ 10 m tiles aligned\)/.test(mapText),
+        'the map table gives the local quality (tiles aligned to the truth) beside the global');
+  const slider = await page.evaluate(() => ({max: Number(document.querySelector('#review-chainage').max),
+                                             length: window.pipeslam.review.route_length_m}));
+  check(slider.length > 0 && slider.max === Math.floor(slider.length),
+        `the chainage slider spans the route (${slider.max} of ${slider.length} m)`);
   await page.waitForFunction(() => window.pipeslam.map3d && window.pipeslam.map3d.loadedTiles > 0, null, {timeout: 120000});
   check(true, 'mesh tiles load in the 3D view (GLTFLoader, WebGL)');
   await page.waitForFunction(() => document.querySelector('#review-interior').naturalWidth > 0, null, {timeout: 60000});

@@ -225,6 +225,13 @@ function mapTable(report) {
     if (!q || q.points === undefined) continue;
     html += `<tr><td>${key}</td><td>${q.points}</td><td>${fmt(q.surface_rmse_m)}</td><td>${fmt(q.surface_p95_m)}</td>` +
             `<td>${(100 * q.ghosting).toFixed(1)} %</td><td>${(100 * q.coverage).toFixed(1)} %</td></tr>`;
+    // The same map after a rigid alignment of each tile to the truth: sharp but offset reads as such.
+    const l = q.local;
+    if (l && l.measured_points !== undefined) {
+      html += `<tr class="local"><td>${key}, local (${l.aligned_tiles} of ${l.tiles} ${fmt(l.tile_m, 0)} m tiles aligned)</td>` +
+              `<td>${l.measured_points}</td><td>${fmt(l.surface_rmse_m)}</td><td>${fmt(l.surface_p95_m)}</td>` +
+              `<td>${(100 * l.ghosting).toFixed(1)} %</td><td>${(100 * l.coverage).toFixed(1)} %</td></tr>`;
+    }
   }
   const icp = map.icp_lidar_only;
   if (icp && icp.ape) {
@@ -253,11 +260,24 @@ async function openReview(id) {
   $('review-ape').innerHTML = apeTable(report);
   $('review-map').innerHTML = mapTable(report);
   const files = run.files || [];
-  $('review-files').innerHTML = files.filter(f => !f.path.startsWith('live/') && !f.path.startsWith('tiles/tile_'))
-    .map(f => `<li><a href="${fileUrl(id, f.path)}" download>${f.path}</a> <small>${f.kind}, ${(f.bytes / 1e6).toFixed(2)} MB</small></li>`).join('');
+  // Downloads sorted by path; the mesh tiles and live frames (hundreds on a long network) as
+  // one count each, the tiles reachable through tiles/tileset.json.
+  const grouped = (f) => f.path.startsWith('live/') || f.path.startsWith('tiles/tile_') ||
+                         (f.path.startsWith('map/mesh/') && f.path !== 'map/mesh/tiles.json');
+  const listed = files.filter(f => !grouped(f)).sort((a, b) => a.path.localeCompare(b.path));
+  const tiles = files.filter(f => f.path.startsWith('tiles/tile_'));
+  const meshes = files.filter(f => f.path.startsWith('map/mesh/') && f.path !== 'map/mesh/tiles.json');
+  const frames = files.filter(f => f.path.startsWith('live/'));
+  const mb = (list) => (list.reduce((sum, f) => sum + (f.bytes || 0), 0) / 1e6).toFixed(1);
+  $('review-files').innerHTML = listed
+    .map(f => `<li><a href="${fileUrl(id, f.path)}" download>${f.path}</a> <small>${f.kind}, ${(f.bytes / 1e6).toFixed(2)} MB</small></li>`).join('') +
+    (meshes.length ? `<li>${meshes.length} surface mesh tiles (${mb(meshes)} MB), listed in map/mesh/tiles.json</li>` : '') +
+    (tiles.length ? `<li>${tiles.length} GLB tiles of the 3D view (${mb(tiles)} MB), listed in tiles/tileset.json</li>` : '') +
+    (frames.length ? `<li>${frames.length} live frames (${mb(frames)} MB) under live/</li>` : '');
   $('review-images').innerHTML = files.filter(f => f.path.startsWith('images/'))
-    .map(f => `<img src="${fileUrl(id, f.path)}" alt="${f.path}" title="${f.path}">`).join('');
-  const length = run.parameters && run.parameters.summary ? run.parameters.summary.length_m : 0;
+    .map(f => `<a href="${fileUrl(id, f.path)}" target="_blank"><img src="${fileUrl(id, f.path)}" alt="${f.path}" title="${f.path} (click for full size)"></a>`).join('');
+  // The route's length: from the run's manifest, else from the plan of a run started here.
+  const length = run.route_length_m || (run.parameters && run.parameters.summary ? run.parameters.summary.length_m : 0);
   const slider = $('review-chainage');
   slider.max = String(Math.floor(length || 100));
   slider.value = String(Math.floor((length || 100) / 2));
