@@ -38,7 +38,8 @@ int SnapshotCommand(const std::vector<std::string>& args) {
   const std::string color = cli.Value("color", "auto");
   if (color == "height") options.coloring = MapColoring::kHeight;
   else if (color == "error") options.coloring = MapColoring::kSurfaceDistance;
-  else if (color != "auto") cli.Fail("--color '" + color + "': expected auto, height or error");
+  else if (color == "pipe") options.coloring = MapColoring::kPipeDeviation;
+  else if (color != "auto") cli.Fail("--color '" + color + "': expected auto, height, error or pipe");
 
   const auto t0 = std::chrono::steady_clock::now();
   SceneRequest request;

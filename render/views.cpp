@@ -1,5 +1,8 @@
 #include "views.h"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+
 #include <vtkActor.h>
 #include <vtkAxis.h>
 #include <vtkCamera.h>
@@ -33,6 +36,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <stdexcept>
 
@@ -402,6 +406,95 @@ SceneRouteSample RouteAt(const std::vector<SceneRouteSample>& route, double s) {
   return r;
 }
 
+// Deviation of each kept map point from the pipe fitted to the map itself: the points are
+// binned by the route's chainage (1 m bins; the route lies in the truth's frame, shifted by
+// `offset` into the map's), and each bin's cross-section (the plane across the route's
+// tangent) gets a circle by an algebraic (Kasa) least-squares fit, refitted once without the
+// points beyond 3 robust sigmas of it. A bin with too few points, or points on too little of
+// the circle, gives NaN (drawn grey). Positive: outside the fitted circle; negative: inside
+// (a deposit).
+std::vector<float> PipeDeviation(const RunScene& scene, const std::vector<char>& keep,
+                                 const Eigen::Vector3d& offset, double s_lo, double s_hi) {
+  std::vector<float> out(scene.map_points.size(), std::numeric_limits<float>::quiet_NaN());
+  // The route every 0.5 m over the range (the scene's own samples may be far apart on a long
+  // route).
+  std::vector<SceneRouteSample> local;
+  const double first = std::max(0.0, s_lo - 1.0), last = std::min(scene.route.back().s_m, s_hi + 1.0);
+  for (double s = first; s <= last; s += 0.5) local.push_back(RouteAt(scene.route, s));
+  std::vector<const SceneRouteSample*> samples;
+  for (const SceneRouteSample& r : local) samples.push_back(&r);
+  if (samples.empty()) return out;
+  // Each point in the cross-section at its own chainage (its nearest point on the route), so
+  // that a bend's curvature inside a bin does not bend the circle.
+  constexpr double kBin = 1.0;
+  struct Member {
+    std::size_t point;
+    Eigen::Vector2d section;
+  };
+  std::map<long, std::vector<Member>> bins;
+  for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
+    if (!keep[i]) continue;
+    const Eigen::Vector3d p = scene.map_points[i].cast<double>() - offset;
+    const SceneRouteSample* best = samples.front();
+    double best_d = std::numeric_limits<double>::infinity();
+    for (const SceneRouteSample* r : samples) {
+      const double d = (p - r->center).squaredNorm();
+      if (d < best_d) best_d = d, best = r;
+    }
+    const double s = best->s_m + (p - best->center).dot(best->tangent);
+    const SceneRouteSample frame = RouteAt(scene.route, std::clamp(s, 0.0, scene.route.back().s_m));
+    const Eigen::Vector3d t = frame.tangent.normalized();
+    Eigen::Vector3d u = frame.up - frame.up.dot(t) * t;
+    if (u.norm() < 1e-6) u = t.unitOrthogonal();
+    u.normalize();
+    const Eigen::Vector3d d = p - frame.center;
+    bins[static_cast<long>(std::floor(s / kBin))].push_back({i, {d.dot(u), d.dot(t.cross(u))}});
+  }
+  for (const auto& [bin, members] : bins) {
+    if (members.size() < 40) continue;
+    std::vector<Eigen::Vector2d> xy(members.size());
+    for (std::size_t k = 0; k < members.size(); ++k) xy[k] = members[k].section;
+    std::vector<char> use(members.size(), 1);
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+    double radius = 0.0;
+    bool fitted = false;
+    for (int pass = 0; pass < 2; ++pass) {
+      Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      int sectors = 0, n = 0;
+      for (std::size_t k = 0; k < xy.size(); ++k) {
+        if (!use[k]) continue;
+        const Eigen::Vector3d row(xy[k].x(), xy[k].y(), 1.0);
+        a += row * row.transpose();
+        b -= row * xy[k].squaredNorm();
+        sectors |= 1 << std::clamp(static_cast<int>((std::atan2(xy[k].y(), xy[k].x()) + M_PI) / (M_PI / 4.0)), 0, 7);
+        ++n;
+      }
+      int covered = 0;
+      for (int k = 0; k < 8; ++k) covered += (sectors >> k) & 1;
+      if (n < 40 || covered < 5) break;
+      const Eigen::Vector3d x = a.ldlt().solve(b);
+      centre = {-0.5 * x(0), -0.5 * x(1)};
+      const double r2 = centre.squaredNorm() - x(2);
+      if (!(r2 > 0.0)) break;
+      radius = std::sqrt(r2);
+      fitted = true;
+      if (pass == 1) break;
+      std::vector<double> residual;
+      for (std::size_t k = 0; k < xy.size(); ++k) residual.push_back(std::abs((xy[k] - centre).norm() - radius));
+      std::vector<double> sorted = residual;
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      const double cut = std::max(0.02, 3.0 * 1.4826 * sorted[sorted.size() / 2]);
+      for (std::size_t k = 0; k < xy.size(); ++k) use[k] = residual[k] <= cut;
+    }
+    if (!fitted) continue;
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      out[members[k].point] = static_cast<float>((xy[k] - centre).norm() - radius);
+    }
+  }
+  return out;
+}
+
 void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
   const double length = scene.route.empty() ? 0.0 : scene.route.back().s_m;
   if (options.chainage_m < 0.0 || options.chainage_m > length) {
@@ -469,7 +562,24 @@ void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   if (!tiles.empty()) renderer->AddActor(MeshActor(tiles));
   if (candidates > 0) {
     const std::vector<char> keep = Thin(near.size(), candidates, options.max_points, near);
-    const CloudColoring coloring = ColorCloud(scene, options, keep);
+    CloudColoring coloring;
+    const bool pipe = at.radius_m > 0.0 && (options.coloring == MapColoring::kAuto ||
+                                           options.coloring == MapColoring::kPipeDeviation);
+    if (pipe) {
+      const Eigen::Vector3d offset = eye - (at.center + at.up * lift);
+      coloring.values = PipeDeviation(scene, keep, offset, options.chainage_m - options.interior_range_m,
+                                      options.chainage_m + options.interior_range_m);
+      coloring.lut = vtkSmartPointer<vtkLookupTable>::New();
+      coloring.lut->SetNumberOfTableValues(256);
+      // Blue inside the fitted pipe (a deposit), red outside it; the LiDAR's noise near green.
+      coloring.lut->SetHueRange(0.667, 0.0);
+      coloring.lut->SetTableRange(-0.08, 0.08);
+      coloring.lut->SetNanColor(0.55, 0.55, 0.55, 1.0);
+      coloring.lut->Build();
+      coloring.title = "off fitted pipe (m)";
+    } else {
+      coloring = ColorCloud(scene, options, keep);
+    }
     renderer->AddActor(CloudActor(scene.map_points, coloring.values, keep, coloring.lut, 3.0f));
     renderer->AddActor2D(ColorBar(coloring.lut, coloring.title, options));
   }

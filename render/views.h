@@ -15,14 +15,19 @@ enum class ViewKind { kOverview, kInterior, kMap, kApePlot };
 std::optional<ViewKind> ParseViewKind(const std::string& name);
 const char* ViewKindName(ViewKind kind);
 
-enum class MapColoring { kAuto, kHeight, kSurfaceDistance };
+// kPipeDeviation: each point's radial distance from the pipe fitted to the map itself, metre by
+// metre along the route (what an inspector looks for: ovality, dents, deposits), free of the
+// trajectory's offset, which dominates the distance to the true wall.
+enum class MapColoring { kAuto, kHeight, kSurfaceDistance, kPipeDeviation };
 
 struct ViewOptions {
   ViewKind kind = ViewKind::kOverview;
   int width_px = 1280, height_px = 720;
   double chainage_m = 0.0;                   // interior view
   double interior_range_m = 40.0;            // interior view: map drawn this far from the camera
-  MapColoring coloring = MapColoring::kAuto; // auto: distance to the true surface when known
+  // auto: the map view by distance to the true surface when known, the interior view inside a
+  // pipe by deviation from the locally fitted pipe.
+  MapColoring coloring = MapColoring::kAuto;
   std::size_t max_points = 1500000;          // clouds are thinned to this for drawing
 };
 

@@ -113,6 +113,55 @@ TEST_F(Render, InteriorOnTheStraightAndInTheBendMatchGoldens) {
   ExpectMatchesGolden(RenderView(scene, o), "interior_bend");
 }
 
+// Inside a pipe the map is coloured by its deviation from the pipe fitted to the map itself, so
+// that a deposit shows and the trajectory's offset does not: the golden pipe's map shifted by
+// 0.3 m (the estimate it was projected with is off by as much), with a 6 cm deposit on the
+// invert from 6 to 8 m. By distance to the true wall every point is red; by deviation from the
+// fitted pipe the deposit is blue and the rest is not red.
+TEST_F(Render, InteriorShowsADepositAndNotTheTrajectoryOffset) {
+  RunScene scene = testing::MakeGoldenScene(true);
+  const Eigen::Vector3d offset(0.2, 0.15, 0.15);
+  SceneTrajectory& estimate = scene.trajectories[1];
+  estimate.truth_p = scene.trajectories[0].world_p;
+  estimate.world_p = estimate.truth_p;
+  for (auto& p : estimate.world_p) p += offset;
+  scene.map_trajectory = 1;
+  for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
+    Eigen::Vector3d p = scene.map_points[i].cast<double>();
+    if (p.x() > 6.0 && p.x() < 8.0 && p.z() < -0.42) p.z() += 0.06;  // the deposit, inward
+    scene.map_points[i] = (p + offset).cast<float>();
+    scene.map_surface_distance_m[i] = static_cast<float>(offset.norm());
+  }
+  scene.mesh_tiles.clear();
+  ViewOptions o = Options(ViewKind::kInterior);
+  o.width_px = 640;
+  o.height_px = 360;
+  o.chainage_m = 3.0;
+  // Red and blue pixels left of the colour bar.
+  auto count = [&](const Image& image) {
+    std::pair<int, int> rb{0, 0};
+    for (int y = 0; y < image.height; ++y) {
+      for (int x = 0; x < image.width * 8 / 10; ++x) {
+        const std::uint8_t* p = image.Pixel(x, y);
+        rb.first += p[0] > 180 && p[1] < 80 && p[2] < 80;
+        rb.second += p[2] > 180 && p[0] < 80 && p[1] < 120;
+      }
+    }
+    return rb;
+  };
+  o.coloring = MapColoring::kSurfaceDistance;
+  const auto [error_red, error_blue] = count(RenderView(scene, o));
+  EXPECT_GT(error_red, 2000) << "by distance to the true wall the offset map is red";
+  o.coloring = MapColoring::kAuto;
+  const Image fitted = RenderView(scene, o);
+  const auto [red, blue] = count(fitted);
+  EXPECT_GT(blue, 100) << "the deposit shows";
+  EXPECT_LT(red, blue / 5) << "the offset does not";
+  EXPECT_LT(red, error_red / 20);
+  o.coloring = MapColoring::kPipeDeviation;
+  EXPECT_EQ(CompareImages(RenderView(scene, o), fitted, 0).differing_share, 0.0) << "auto is the fitted pipe";
+}
+
 TEST_F(Render, MapBySurfaceDistanceAndByHeightMatchGoldens) {
   const RunScene scene = testing::MakeGoldenScene(true);
   ViewOptions o = Options(ViewKind::kMap);
