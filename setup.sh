@@ -46,7 +46,7 @@ case "${1:-build}" in
   build) ;;
   test)
     ctest --preset "$PRESET" -j"$(nproc)"
-    tests/fuzz/run_fuzzers.sh "${PIPESLAM_FUZZ_SECONDS:-60}"
+    PIPESLAM_CAD_WORKER=build/"$PRESET"/app/pipeslam-cad-worker tests/fuzz/run_fuzzers.sh "${PIPESLAM_FUZZ_SECONDS:-60}"
     ;;
   run)
     shift
