@@ -12,15 +12,123 @@
 #include <array>
 #include <unordered_map>
 #include <cctype>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 namespace pipeslam {
 namespace {
+
+// A PLY body checked against its header before assimp reads it: assimp 5.2 crashes (SIGSEGV in
+// its post-processing) on a face index beyond the vertex count and on a binary face list of 255
+// indices. Every face must list 3 to kMaxPlyFaceVertices indices, each naming a vertex, and the
+// body must hold what the header declares. Elements other than vertex and face are walked over.
+constexpr int kMaxPlyFaceVertices = 64;
+
+struct PlyProperty {
+  std::string name, type, count_type;  // count_type non-empty: a list
+};
+struct PlyElement {
+  std::string name;
+  std::uint64_t count = 0;
+  std::vector<PlyProperty> properties;
+};
+
+int PlyTypeSize(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+// One binary scalar as a double (integers exactly up to 2^53).
+double PlyBinaryValue(const char* at, const std::string& type, bool big_endian) {
+  const int n = PlyTypeSize(type);
+  unsigned char b[8];
+  std::memcpy(b, at, n);
+  if (big_endian) std::reverse(b, b + n);
+  if (type == "char" || type == "int8") return static_cast<std::int8_t>(b[0]);
+  if (type == "uchar" || type == "uint8") return b[0];
+  if (type == "short" || type == "int16") { std::int16_t v; std::memcpy(&v, b, 2); return v; }
+  if (type == "ushort" || type == "uint16") { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
+  if (type == "int" || type == "int32") { std::int32_t v; std::memcpy(&v, b, 4); return v; }
+  if (type == "uint" || type == "uint32") { std::uint32_t v; std::memcpy(&v, b, 4); return v; }
+  if (type == "float" || type == "float32") { float v; std::memcpy(&v, b, 4); return v; }
+  double v;
+  std::memcpy(&v, b, 8);
+  return v;
+}
+
+void CheckPlyBody(const std::string& where, const std::string& data, std::size_t body_at,
+                  const std::string& format, const std::vector<PlyElement>& elements) {
+  std::uint64_t vertices = 0;
+  for (const PlyElement& e : elements) {
+    if (e.name == "vertex") vertices = e.count;
+    for (const PlyProperty& p : e.properties) {
+      if (PlyTypeSize(p.type) == 0 || (!p.count_type.empty() && PlyTypeSize(p.count_type) == 0)) {
+        throw std::runtime_error(where + "PLY property '" + p.name + "' of element '" + e.name + "' has an unknown type");
+      }
+    }
+  }
+  const bool ascii = format == "ascii";
+  const bool big_endian = format == "binary_big_endian";
+  if (!ascii && !big_endian && format != "binary_little_endian") {
+    throw std::runtime_error(where + "PLY format '" + format + "' is not ascii or binary");
+  }
+  std::size_t at = body_at;
+  std::istringstream words;
+  if (ascii) words.str(data.substr(body_at));
+  auto next = [&](const std::string& type) -> double {
+    if (ascii) {
+      double v;
+      if (!(words >> v)) throw std::runtime_error(where + "PLY body ends before the header's elements do");
+      return v;
+    }
+    const int n = PlyTypeSize(type);
+    if (at + n > data.size()) throw std::runtime_error(where + "PLY body ends before the header's elements do");
+    const double v = PlyBinaryValue(data.data() + at, type, big_endian);
+    at += n;
+    return v;
+  };
+  for (const PlyElement& e : elements) {
+    // Each record takes at least a byte (binary) or two characters (ASCII): a count beyond that
+    // is refused before anything is walked.
+    if (e.count > data.size()) {
+      throw std::runtime_error(where + "PLY element '" + e.name + "' declares " + std::to_string(e.count) +
+                               " records, more than the file's " + std::to_string(data.size()) + " bytes can hold");
+    }
+    const bool face = e.name == "face";
+    for (std::uint64_t r = 0; r < e.count; ++r) {
+      for (const PlyProperty& p : e.properties) {
+        if (p.count_type.empty()) {
+          next(p.type);
+          continue;
+        }
+        const double count = next(p.count_type);
+        const bool indices = face && (p.name == "vertex_indices" || p.name == "vertex_index");
+        if (count < 0 || count != std::floor(count) || (indices && (count < 3 || count > kMaxPlyFaceVertices))) {
+          throw std::runtime_error(where + "PLY " + e.name + " " + std::to_string(r) + " lists " +
+                                   std::to_string(static_cast<long long>(count)) + " " + p.name +
+                                   (indices ? " (a face has 3 to " + std::to_string(kMaxPlyFaceVertices) + ")" : ""));
+        }
+        for (int k = 0; k < static_cast<int>(count); ++k) {
+          const double v = next(p.type);
+          if (indices && (v < 0 || v >= static_cast<double>(vertices) || v != std::floor(v))) {
+            throw std::runtime_error(where + "PLY face " + std::to_string(r) + " names vertex " +
+                                     std::to_string(static_cast<long long>(v)) + " of " + std::to_string(vertices));
+          }
+        }
+      }
+    }
+  }
+}
 
 // What assimp may open: the model and files in its own folder (or below). A glTF buffer, an OBJ
 // material library or a Collada image naming "../../../secret.bin" or "/etc/passwd" is not
@@ -109,26 +217,42 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
     const auto end = head.find("\nend_header");
     if (end == std::string::npos) throw std::runtime_error(where + "PLY header has no end_header line in its first 64 KB");
     std::istringstream lines(head.substr(0, end));
-    std::string line, element;
+    std::string line, element, format;
     std::set<std::string> vertex_properties;
+    std::vector<PlyElement> elements;
     bool has_vertex = false;
     while (std::getline(lines, line)) {
       std::istringstream words(line);
       std::string key;
       words >> key;
-      if (key == "element") {
-        words >> element;
+      if (key == "format") {
+        words >> format;
+      } else if (key == "element") {
+        PlyElement e;
+        words >> e.name >> e.count;
+        if (!words) throw std::runtime_error(where + "PLY element line '" + line + "' has no count");
+        element = e.name;
+        elements.push_back(e);
         has_vertex = has_vertex || element == "vertex";
-      } else if (key == "property" && element == "vertex") {
-        std::string type, name;
-        words >> type >> name;
-        if (type == "list") throw std::runtime_error(where + "PLY vertex element has a list property");
-        vertex_properties.insert(name);
+      } else if (key == "property" && !elements.empty()) {
+        PlyProperty p;
+        words >> p.type;
+        if (p.type == "list") words >> p.count_type >> p.type;
+        words >> p.name;
+        if (element == "vertex") {
+          if (!p.count_type.empty()) throw std::runtime_error(where + "PLY vertex element has a list property");
+          vertex_properties.insert(p.name);
+        }
+        elements.back().properties.push_back(p);
       }
     }
     if (!has_vertex || !vertex_properties.count("x") || !vertex_properties.count("y") || !vertex_properties.count("z")) {
       throw std::runtime_error(where + "PLY header declares no vertex element with x, y and z");
     }
+    std::ifstream whole(file, std::ios::binary);
+    const std::string data((std::istreambuf_iterator<char>(whole)), std::istreambuf_iterator<char>());
+    const std::size_t body = data.find('\n', end + 1);
+    CheckPlyBody(where, data, body == std::string::npos ? data.size() : body + 1, format, elements);
   }
   // Sizes a file declares are bounded by its real size before assimp allocates for them: a
   // 22-byte GLB declaring a 4 GB chunk took 4.3 GB and 11-19 s before it was refused.

@@ -370,6 +370,24 @@ TEST(CadImportRefusals, BrokenFilesGetTheReason) {
                 "ply\nformat ascii 1.0\nelement vertex 3\nproperty float  y\nproperty float z\nelement face 1\n"
                 "property list uchar int vertex_indices\nend_header\n1 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
                 "no vertex element with x, y and z");
+  // The two 120-byte uploads that crashed assimp's post-processing (SIGSEGV): a face index out
+  // of range, and a binary face list of 255 indices; refused here, before assimp, in-process.
+  ExpectRefused("face_index.ply",
+                "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 99999\n",
+                "PLY face 0 names vertex 99999 of 3");
+  std::string list255 =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const float corners[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  list255.append(reinterpret_cast<const char*>(corners), sizeof(corners));
+  list255.push_back(static_cast<char>(255));
+  list255.append(12, '\0');
+  ExpectRefused("list_255.ply", list255, "lists 255 vertex_indices");
+  ExpectRefused("short_body.ply",
+                "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n",
+                "PLY body ends before the header's elements do");
   // Declared sizes bounded by the file's: a 22-byte GLB declaring a 4 GB chunk, an OBJ face of
   // 1.2 M corners (4.3 GB and 67 s in assimp before).
   std::string glb("glTF", 4);
