@@ -26,6 +26,7 @@ add_library(pipeslam_app
   eval_command.cpp
   run_command.cpp
   run_job.cpp
+  quality_verdict.cpp
   mission_plan.cpp
   run_scene_loader.cpp
   snapshot_command.cpp

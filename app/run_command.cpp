@@ -141,6 +141,20 @@ int RunCommand(const std::vector<std::string>& args) {
     }
     std::printf("\n");
   }
+  if (report.contains("verdict")) {
+    const auto& v = report["verdict"];
+    std::printf("quality verdict: %s (%zu checks", v["pass"].get<bool>() ? "PASS" : "FAIL", v["checks"].size());
+    if (!v["pass"].get<bool>()) {
+      std::printf("; failed:");
+      for (const auto& c : v["checks"]) {
+        if (c["pass"].get<bool>()) continue;
+        std::printf(" %s %.4g%s %s %g%s;", c["check"].get<std::string>().c_str(), c["value"].get<double>(),
+                    c["unit"].get<std::string>().c_str(), c["at_most"].get<bool>() ? ">" : "<",
+                    c["limit"].get<double>(), c["unit"].get<std::string>().c_str());
+      }
+    }
+    std::printf(")\n");
+  }
   std::printf("run folder: %s\n", out->c_str());
   return ok ? 0 : 3;
 }

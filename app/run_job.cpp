@@ -13,6 +13,7 @@
 #include "map_report.h"
 #include "replay.h"
 #include "mission_setup.h"
+#include "quality_verdict.h"
 #include "run_folder.h"
 #include "run_pictures.h"
 #include "world_info.h"
@@ -248,6 +249,7 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
                            {"missions", missions}, {"map", map}, {"timing", timing}};
   if (outcome.cancelled) report["status"] = "cancelled";
   if (!ablation.is_null()) report["ablation"] = ablation;
+  report["verdict"] = QualityVerdict(report, world.kind == World::Kind::kPipes);
   folder.WriteText("report.json", "report", report.dump(2) + "\n");
   if (spec.images && !outcome.cancelled) {
     // The pictures read the files just written, as `pipeslam render` would.

@@ -10,6 +10,7 @@ pipeslam_test(serve_import_test serve_import_test.cpp pipeslam_app PkgConfig::HT
 target_compile_definitions(serve_import_test PRIVATE PIPESLAM_CAD_WORKER="$<TARGET_FILE:pipeslam-cad-worker>")
 add_dependencies(serve_import_test pipeslam-cad-worker)
 pipeslam_test(estimator_settings_test estimator_settings_test.cpp pipeslam_app)
+pipeslam_test(quality_verdict_test quality_verdict_test.cpp pipeslam_app)
 pipeslam_test(fuzz_corpus_test fuzz_corpus_test.cpp pipeslam_app PkgConfig::HTTPLIB_APP_CLIENT)
 target_compile_definitions(fuzz_corpus_test PRIVATE PIPESLAM_BINARY="$<TARGET_FILE:pipeslam>"
                            PIPESLAM_FUZZ_CORPUS="${CMAKE_SOURCE_DIR}/tests/fuzz/corpus")

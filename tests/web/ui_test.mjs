@@ -135,6 +135,9 @@ try {
   await page.click('#live-review');
   await page.waitForFunction(() => document.querySelector('#review-ape').textContent.includes('cooperative Leader'));
   check(true, 'the APE table lists the cooperative Leader beside the paper');
+  const verdict = await page.textContent('#review-verdict');
+  check(/Quality verdict: (PASS \(\d+ checks\)|FAIL \(\d+ of \d+ checks failed\))/.test(verdict) &&
+        verdict.includes('cooperative Leader APE rmse'), `the review shows the run's quality verdict (${verdict.slice(0, 60)})`);
   const mapText = await page.evaluate(() => document.querySelector('#review-map').textContent);
   const mapShown = /information along the axis on straights \d/.test(mapText) &&
                    /mapping time\s*[\d.]+ s of the run's [\d.]+ s/.test(mapText);

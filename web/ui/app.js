@@ -247,6 +247,20 @@ function mapTable(report) {
   return html;
 }
 
+// The run's quality verdict (report.json "verdict", app/quality_verdict.h): each figure beside
+// its limit, the failed ones first.
+function verdictHtml(report) {
+  const v = report.verdict;
+  if (!v || !v.checks) return '<p class="summary">No quality verdict in this run (made before verdicts were reported).</p>';
+  const unit = (c) => c.unit === '%' ? ' %' : (c.unit ? ' ' + c.unit : '');
+  const value = (c) => c.unit === '' ? (c.check.startsWith('failed') ? String(c.value) : (c.value ? 'yes' : 'no')) : fmt(c.value, 4) + unit(c);
+  const limit = (c) => c.unit === '' ? (c.check.startsWith('failed') ? '0' : 'yes') : `${c.at_most ? '≤' : '≥'} ${c.limit}${unit(c)}`;
+  const rows = [...v.checks].sort((a, b) => Number(a.pass) - Number(b.pass))
+    .map(c => `<tr class="${c.pass ? 'pass' : 'fail'}"><td>${c.pass ? 'pass' : 'FAIL'}</td><td>${c.check}</td><td>${value(c)}</td><td>${limit(c)}</td></tr>`).join('');
+  const head = v.pass ? `Quality verdict: PASS (${v.checks.length} checks)` : `Quality verdict: FAIL (${v.failed} of ${v.checks.length} checks failed)`;
+  return `<h3 class="${v.pass ? 'pass' : 'fail'}">${head}</h3><table><tr><th></th><th>check</th><th>value</th><th>limit</th></tr>${rows}</table>`;
+}
+
 async function openReview(id) {
   show('review');
   state.selected = id;
@@ -257,6 +271,7 @@ async function openReview(id) {
   $('review-empty').hidden = true;
   $('review-body').hidden = false;
   const report = run.report || {};
+  $('review-verdict').innerHTML = verdictHtml(report);
   $('review-ape').innerHTML = apeTable(report);
   $('review-map').innerHTML = mapTable(report);
   const files = run.files || [];
