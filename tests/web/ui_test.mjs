@@ -116,6 +116,15 @@ try {
   await page.waitForFunction(() => document.querySelector('#page-live').classList.contains('active'));
   await page.waitForFunction(() => window.pipeslam.liveEvents >= 5 && document.querySelector('#live-progress').value > 0,
                              null, {timeout: 120000});
+  // Record the whole run's progress and its ETA text as they change.
+  await page.evaluate(() => {
+    window.__overall = [];
+    window.__eta = new Set();
+    setInterval(() => {
+      window.__overall.push(document.querySelector('#live-overall').value);
+      window.__eta.add(document.querySelector('#live-eta').textContent);
+    }, 100);
+  });
   const firstProgress = await page.evaluate(() => document.querySelector('#live-progress').value);
   await page.waitForFunction((v) => document.querySelector('#live-progress').value > v, firstProgress, {timeout: 120000});
   check(true, 'the live stream advances (progress, stage, errors)');
@@ -125,6 +134,13 @@ try {
   await page.waitForFunction(() => document.querySelector('#live-status').textContent.startsWith('finished'),
                              null, {timeout: 300000});
   check(true, 'the run finishes');
+  await page.waitForTimeout(300);
+  const whole = await page.evaluate(() => ({values: window.__overall, eta: [...window.__eta]}));
+  const monotone = whole.values.every((v, i) => i === 0 || v >= whole.values[i - 1]);
+  const spread = new Set(whole.values.map(v => Math.round(v * 20))).size;
+  check(monotone && whole.values[whole.values.length - 1] === 1 && spread >= 5 &&
+        whole.eta.some(t => / left$/.test(t)),
+        `the whole run's progress only advances, through the phases, to 100 %, with an ETA (${spread} steps of 5 %; ${whole.eta.slice(0, 3).join(' | ')})`);
   const ended = await page.evaluate(() => ({cancel: document.querySelector('#live-cancel').disabled,
                                             phase: document.querySelector('#live-phase').textContent}));
   check(ended.cancel && ended.phase === 'finished',

@@ -142,10 +142,46 @@ async function startRun(event) {
 
 const liveCanvas = new NetworkCanvas($('live-canvas'));
 
+// The whole run's progress from its phases: each mission's own fraction within its share of the
+// run's wall time, and the steps after the missions. The shares are those of kunming seed 1's
+// `run` (report.json "timing": the cooperative mission 265 s, the baseline 153 s, the rest
+// (the ICP peer's end, the report, the pictures) 74 s of 492 s).
+const kRunShares = {cooperative: [0.0, 0.54], baseline: [0.54, 0.31]};
+const kAfterMissions = {'LiDAR-only peer': 0.88, 'rendering': 0.95};
+const overall = {value: 0, startedMs: 0, startedAt: 0};
+
+function setOverall(value) {
+  value = Math.min(1, Math.max(overall.value, value));  // never backwards
+  overall.value = value;
+  $('live-overall').value = value;
+  const now = Date.now();
+  if (!overall.startedMs) {
+    overall.startedMs = now;
+    overall.startedAt = value;
+  }
+  const done = value - overall.startedAt, elapsed = (now - overall.startedMs) / 1000;
+  let eta = '';
+  if (value >= 1) eta = 'done';
+  else if (done > 0.01 && elapsed > 2) {
+    const left = elapsed * (1 - value) / done;
+    eta = left < 90 ? `about ${Math.max(1, Math.round(left))} s left` : `about ${Math.round(left / 60)} min left`;
+  }
+  $('live-eta').textContent = `${Math.round(100 * value)} %` + (eta ? ` · ${eta}` : '');
+}
+
+function missionProgress(mission, fraction) {
+  const share = kRunShares[mission];
+  if (share) setOverall(share[0] + share[1] * fraction);
+}
+
 async function watch(id) {
   show('live');
   state.selected = id;
   state.liveEvents = 0;
+  overall.value = 0;
+  overall.startedMs = 0;
+  $('live-overall').value = 0;
+  $('live-eta').textContent = '-';
   $('live-run').textContent = id;
   $('live-review').disabled = true;
   $('live-events').textContent = '0';
@@ -169,16 +205,23 @@ async function watch(id) {
       source.close();
       // The run is over: no phase is running and there is nothing left to cancel.
       $('live-phase').textContent = d.status;
+      if (d.status === 'finished') setOverall(1);
       $('live-cancel').disabled = true;
       $('live-review').disabled = false;
       refreshRuns();
     }
   });
-  source.addEventListener('phase', (e) => { count(); $('live-phase').textContent = JSON.parse(e.data).phase; });
+  source.addEventListener('phase', (e) => {
+    count();
+    const phase = JSON.parse(e.data).phase;
+    $('live-phase').textContent = phase;
+    if (kAfterMissions[phase]) setOverall(kAfterMissions[phase]);
+  });
   source.addEventListener('progress', (e) => {
     count();
     const d = JSON.parse(e.data);
     $('live-progress').value = d.fraction;
+    missionProgress(d.mission, d.fraction);
     $('live-time').textContent = `${d.mission} ${d.mission_time_s.toFixed(0)} s`;
   });
   source.addEventListener('live', (e) => {
@@ -186,6 +229,7 @@ async function watch(id) {
     const d = JSON.parse(e.data);
     $('live-stage').textContent = d.stage;
     $('live-progress').value = d.fraction;
+    missionProgress(d.mission, d.fraction);
     $('live-time').textContent = `${d.mission} ${d.mission_time_s.toFixed(0)} s`;
     liveCanvas.setRobots(d.robots);
     $('live-errors').tBodies[0].innerHTML = Object.entries(d.robots).map(([name, r]) =>
