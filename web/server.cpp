@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <optional>
 #include <mutex>
 #include <random>
 #include <regex>
@@ -24,6 +25,28 @@ void Reply(httplib::Response& res, int status, const nlohmann::json& body) {
   res.status = status;
   // Messages can quote a file's bytes: invalid UTF-8 is replaced, never thrown.
   res.set_content(body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), kJson);
+}
+
+// A run's route length: its manifest's world summary (a finished run, also one made on the
+// command line), else its plan's summary (a run started here, before it finishes).
+std::optional<double> RouteLengthOf(const std::filesystem::path& run_dir, const RunRecord& r) {
+  if (std::ifstream in(run_dir / "manifest.json"); in) {
+    try {
+      const auto m = nlohmann::json::parse(in);
+      const auto world = m.find("world");
+      if (world != m.end() && world->is_object() && world->contains("mission_route_length_m") &&
+          (*world)["mission_route_length_m"].is_number()) {
+        return (*world)["mission_route_length_m"].get<double>();
+      }
+    } catch (const nlohmann::json::exception&) {
+    }
+  }
+  const auto summary = r.parameters.find("summary");
+  if (summary != r.parameters.end() && summary->is_object() && summary->contains("length_m") &&
+      (*summary)["length_m"].is_number()) {
+    return (*summary)["length_m"].get<double>();
+  }
+  return std::nullopt;
 }
 
 void Error(httplib::Response& res, int status, const std::string& message) {
@@ -544,16 +567,11 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
         nlohmann::json files = nlohmann::json::array();
         for (const auto& f : m.value("files", nlohmann::json::array())) files.push_back(f);
         j["files"] = files;
-        // The route's length for the review's chainage slider (runs made on the command line
-        // have no plan summary).
-        const auto world = m.find("world");
-        if (world != m.end() && world->is_object() && world->contains("mission_route_length_m") &&
-            (*world)["mission_route_length_m"].is_number()) {
-          j["route_length_m"] = (*world)["mission_route_length_m"];
-        }
       } catch (const nlohmann::json::exception&) {
       }
     }
+    // For the review's chainage slider (runs made on the command line have no plan summary).
+    if (const auto length = RouteLengthOf(runs_dir / r->id, *r)) j["route_length_m"] = *length;
     Reply(res, 200, j);
   });
   http.Post(R"(/api/runs/([^/]+)/cancel)", [find_run, &manager](const httplib::Request& req, httplib::Response& res) {
@@ -648,7 +666,7 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     for (const Annotation& a : store.Annotations(r->id)) list.push_back(a.Json());
     Reply(res, 200, list);
   });
-  http.Post(R"(/api/runs/([^/]+)/annotations)", [find_run, &store, max_body](const httplib::Request& req, httplib::Response& res) {
+  http.Post(R"(/api/runs/([^/]+)/annotations)", [find_run, &store, max_body, runs_dir](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
     nlohmann::json j;
@@ -665,6 +683,13 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     if (!j.contains("chainage_m") || !j["chainage_m"].is_number() || !std::isfinite(j["chainage_m"].get<double>()) ||
         j["chainage_m"].get<double>() < 0.0 || j["chainage_m"].get<double>() > 1e5) {
       return Error(res, 400, "chainage_m: required, a number of metres from 0 to 100 000");
+    }
+    // On the run's own route (half a metre of slack for a mark at the exit).
+    if (const auto length = RouteLengthOf(runs_dir / r->id, *r); length && j["chainage_m"].get<double>() > *length + 0.5) {
+      char what[160];
+      std::snprintf(what, sizeof(what), "chainage_m: %.1f m is beyond the end of this run's route (%.1f m)",
+                    j["chainage_m"].get<double>(), *length);
+      return Error(res, 400, what);
     }
     if (!j.contains("note") || !j["note"].is_string() || j["note"].get<std::string>().empty() ||
         j["note"].get<std::string>().size() > 2000) {

@@ -297,6 +297,13 @@ TEST_F(Server, ARunFromTheCommandLineGivesItsRouteLength) {
   EXPECT_EQ(run["status"], "finished");
   ASSERT_TRUE(run.contains("route_length_m")) << run.dump();
   EXPECT_DOUBLE_EQ(run["route_length_m"].get<double>(), 3680.99);
+  // An annotation must lie on that route (99 999 m was accepted on a 179 m run).
+  const std::string path = "/api/runs/from-cli/annotations";
+  auto r = client_->Post(path.c_str(), R"({"chainage_m": 5000, "note": "past the exit"})", "application/json");
+  EXPECT_EQ(r->status, 400);
+  EXPECT_NE(r->body.find("beyond the end of this run's route (3681.0 m)"), std::string::npos) << r->body;
+  r = client_->Post(path.c_str(), R"({"chainage_m": 3680.5, "note": "at the exit"})", "application/json");
+  EXPECT_EQ(r->status, 201) << r->body;
 }
 
 TEST_F(Server, TokenIsCheckedOnEveryRequest) {
