@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <regex>
 #include <sstream>
 #include <limits>
 #include <queue>
@@ -113,6 +114,18 @@ std::string ApplyPlan(const std::string& world_yaml, const World& world, const M
   set("d_max_cap_m", "d_max_m", plan.d_max_cap_m, 0.8, 5.0);
   set("d_min_m", "d_min_m", plan.d_min_m, 0.3, 3.0);
   set("mover_speed_m_s", "speed_m_s", plan.mover_speed_m_s, 0.05, 1.0);
+  // The loader's rule on the two, in the request's words (it read "plan:17: mission:
+  // d_max_cap_m must exceed d_min_m by at least 0.2 m").
+  if (plan.d_max_cap_m || plan.d_min_m) {
+    const MissionSettings defaults;
+    const double d_max = mission["d_max_cap_m"] ? mission["d_max_cap_m"].as<double>() : defaults.d_max_cap_m;
+    const double d_min = mission["d_min_m"] ? mission["d_min_m"].as<double>() : defaults.d_min_m;
+    if (d_max <= d_min + 0.2) {
+      std::ostringstream m;
+      m << "d_max_m: " << d_max << " m must exceed d_min_m (" << d_min << " m) by at least 0.2 m";
+      throw PlanError(m.str());
+    }
+  }
   root["mission"] = mission;
   const auto& presets = NoisePresets();
   if (std::find(presets.begin(), presets.end(), plan.noise) == presets.end()) {
@@ -136,7 +149,12 @@ std::string ApplyPlan(const std::string& world_yaml, const World& world, const M
   try {
     LoadWorldText(text, "plan");
   } catch (const std::exception& e) {
-    throw PlanError(std::string("plan: ") + e.what());
+    // The loader names a line of the generated world file ("plan:17: ..."): drop it, the
+    // operator never saw that file.
+    std::string what = e.what();
+    static const std::regex line("^plan:[0-9]+: ");
+    what = std::regex_replace(what, line, "", std::regex_constants::format_first_only);
+    throw PlanError("the planned mission cannot run: " + what);
   }
   return text;
 }

@@ -146,6 +146,14 @@ TEST_F(ServeImport, RefusalsNameTheProblemAndLeaveNothing) {
   EXPECT_EQ(plan->status, 400) << plan->body;
   EXPECT_NE(plan->body.find("d_max_m: 99 is outside 0.8 to 5"), std::string::npos) << plan->body;
   EXPECT_EQ(plan->body.find("d_max_cap_m"), std::string::npos) << plan->body;
+  // The rule between two fields in the request's words, with no line of a file the operator
+  // never saw (it read "plan: plan:17: mission: d_max_cap_m must exceed d_min_m by at least 0.2 m").
+  const auto close = client_->Post("/api/plan", R"({"world": "room", "d_min_m": 2, "d_max_m": 2.1})", "application/json");
+  ASSERT_TRUE(close);
+  EXPECT_EQ(close->status, 400) << close->body;
+  EXPECT_NE(close->body.find("d_max_m: 2.1 m must exceed d_min_m (2 m) by at least 0.2 m"), std::string::npos) << close->body;
+  EXPECT_EQ(close->body.find("plan:"), std::string::npos) << close->body;
+  EXPECT_EQ(close->body.find("d_max_cap_m"), std::string::npos) << close->body;
   // The JSON routes keep their 1 MB limit.
   EXPECT_EQ(client_->Post("/api/plan", std::string(2 << 20, ' '), "application/json")->status, 413);
 }

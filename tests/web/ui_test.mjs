@@ -107,6 +107,21 @@ try {
   await page.screenshot({path: join(artifacts, '1b-import.png')});
   await page.selectOption('#plan-world', 'room');
   await page.waitForFunction(() => document.querySelector('#plan-entry').disabled);
+  // A refused plan: the message in the request's words, and no stale summary above it.
+  const defaults = await page.evaluate(() => ({dmin: document.querySelector('#plan-form input[name=d_min_m]').value,
+                                               dmax: document.querySelector('#plan-form input[name=d_max_m]').value}));
+  await page.fill('#plan-form input[name=d_min_m]', '2');
+  await page.fill('#plan-form input[name=d_max_m]', '2.1');
+  await page.dispatchEvent('#plan-form input[name=d_max_m]', 'change');
+  await page.waitForFunction(() => document.querySelector('#plan-error').textContent.includes('d_max_m'));
+  const refused = await page.evaluate(() => ({error: document.querySelector('#plan-error').textContent,
+                                              summary: document.querySelector('#plan-summary').textContent}));
+  check(/d_max_m: 2\.1 m must exceed d_min_m \(2 m\) by at least 0\.2 m/.test(refused.error) && !/plan:\d/.test(refused.error) &&
+        !/expected mission/.test(refused.summary),
+        `a refused plan names the request's fields and drops the old summary (${refused.error} | ${refused.summary})`);
+  await page.fill('#plan-form input[name=d_min_m]', defaults.dmin);
+  await page.fill('#plan-form input[name=d_max_m]', defaults.dmax);
+  await page.dispatchEvent('#plan-form input[name=d_max_m]', 'change');
   await page.fill('#plan-form input[name=seed]', '3');
   await page.dispatchEvent('#plan-form input[name=seed]', 'change');
   await page.waitForFunction(() => /expected mission/.test(document.querySelector('#plan-summary').textContent));

@@ -122,6 +122,9 @@ async function updatePlan() {
     planCanvas.setRoute(s.via);
     $('plan-start').disabled = false;
   } catch (e) {
+    // The last good plan's summary would read as this one's: it goes with the error.
+    $('plan-summary').textContent = 'no route planned: see below';
+    planCanvas.setRoute([]);
     $('plan-error').textContent = e.message;
     $('plan-start').disabled = true;
   }
