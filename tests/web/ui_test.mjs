@@ -185,6 +185,12 @@ try {
   await page.waitForFunction(() => document.querySelector('#review-interior').naturalWidth > 0, null, {timeout: 60000});
   check(true, 'the interior view at the chainage is rendered by the server');
   await page.screenshot({path: join(artifacts, '3-review.png'), fullPage: true});
+  await page.setViewportSize({width: 800, height: 900});
+  await page.waitForTimeout(300);
+  const widths = await page.evaluate(() => ({scroll: document.documentElement.scrollWidth, client: document.documentElement.clientWidth}));
+  check(widths.scroll <= widths.client, `at 800 px the review does not scroll sideways (${widths.scroll} of ${widths.client} px)`);
+  await page.screenshot({path: join(artifacts, '3b-review-800px.png')});
+  await page.setViewportSize({width: 1400, height: 1000});
 
   // Annotate, reload, find it kept.
   const runId = await page.evaluate(() => window.pipeslam.review.id);
