@@ -202,6 +202,18 @@ try {
   await page.waitForFunction(() => document.querySelector('#annotation-list').textContent.includes('7.5 m: deposit on the invert'),
                              null, {timeout: 30000});
   check(true, 'the annotation is kept across a reload');
+  // The address follows the page: a reload of #/review/ID opens that review, Back returns to it.
+  await page.goto(`${url}#/review/${encodeURIComponent(runId)}`);
+  await page.reload();
+  await page.waitForFunction((id) => document.querySelector('#page-review').classList.contains('active') &&
+                                     window.pipeslam.review && window.pipeslam.review.id === id, runId, {timeout: 30000});
+  check(true, 'a reload of #/review/ID opens that review');
+  await page.click('nav button[data-page=plan]');
+  await page.waitForFunction(() => location.hash === '#/plan');
+  await page.goBack();
+  await page.waitForFunction(() => document.querySelector('#page-review').classList.contains('active') &&
+                                   location.hash.startsWith('#/review/'), null, {timeout: 10000});
+  check(true, 'Back from Plan returns to the review, not out of the app');
   await page.screenshot({path: join(artifacts, '4-annotation-kept.png'), fullPage: true});
   check(errors.length === 0, 'no script errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
 

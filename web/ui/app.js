@@ -9,11 +9,33 @@ window.pipeslam = state;  // for the browser tests and for curious operators
 const fmt = (v, digits = 4) => (typeof v === 'number' ? v.toFixed(digits) : '-');
 const duration = (s) => s >= 3600 ? `${(s / 3600).toFixed(1)} h` : s >= 60 ? `${(s / 60).toFixed(0)} min` : `${s.toFixed(0)} s`;
 
-function show(page) {
+// The address follows the page (#/plan, #/live/ID, #/review/ID, #/compare), so that a reload
+// stays where it was and Back goes to the previous page, not out of the app.
+let routing = false;  // set while the address itself is being followed
+
+function show(page, id) {
   for (const b of document.querySelectorAll('nav button')) b.classList.toggle('active', b.dataset.page === page);
   for (const p of document.querySelectorAll('.page')) p.classList.toggle('active', p.id === `page-${page}`);
   if (page === 'compare') fillCompare();
+  const hash = `#/${page}` + (id ? `/${encodeURIComponent(id)}` : '');
+  if (!routing && location.hash !== hash) history.pushState(null, '', hash);
 }
+
+async function follow() {
+  const [, page, id] = (location.hash.match(/^#\/(plan|live|review|compare)(?:\/(.+))?$/) || []);
+  // openReview and watch call show() before their first await: the flag covers just that.
+  routing = true;
+  let loading = null;
+  try {
+    if (page === 'review' && id) loading = openReview(decodeURIComponent(id));
+    else if (page === 'live' && id) loading = watch(decodeURIComponent(id));
+    else show(page || 'plan');
+  } finally {
+    routing = false;
+  }
+  if (loading) await loading;
+}
+window.addEventListener('popstate', follow);
 
 // --- runs list ------------------------------------------------------------------------------
 
@@ -178,7 +200,7 @@ function missionProgress(mission, fraction) {
 }
 
 async function watch(id) {
-  show('live');
+  show('live', id);
   state.selected = id;
   state.liveEvents = 0;
   overall.value = 0;
@@ -309,7 +331,7 @@ function verdictHtml(report) {
 }
 
 async function openReview(id) {
-  show('review');
+  show('review', id);
   state.selected = id;
   refreshRuns();
   const run = await api(`/api/runs/${encodeURIComponent(id)}`);
@@ -424,12 +446,19 @@ function fillCompare() {
   renderCompare();
 }
 
+let compareGeneration = 0;
+
 async function renderCompare() {
+  // Quick switching started several renders at once, each appending its panels (three showed):
+  // only the newest one writes.
+  const generation = ++compareGeneration;
+  const ids = [$('compare-a').value, $('compare-b').value].filter(Boolean);
+  const runs = await Promise.all(ids.map(id => api(`/api/runs/${encodeURIComponent(id)}`)));
+  if (generation !== compareGeneration) return;
   const body = $('compare-body');
   body.innerHTML = '';
-  for (const id of [$('compare-a').value, $('compare-b').value]) {
-    if (!id) continue;
-    const run = await api(`/api/runs/${encodeURIComponent(id)}`);
+  for (const run of runs) {
+    const id = run.id;
     const div = document.createElement('div');
     div.innerHTML = `<h3>${run.world} seed ${run.seed}</h3><small>${run.id}</small>` +
                     `<table>${apeTable(run.report || {})}</table><table>${mapTable(run.report || {})}</table>` +
@@ -465,3 +494,4 @@ await refreshRuns();
 setInterval(refreshRuns, 5000);
 const wanted = new URLSearchParams(location.search).get('run');
 if (wanted) openReview(wanted);
+else await follow();
