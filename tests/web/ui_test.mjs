@@ -143,6 +143,24 @@ try {
   const firstProgress = await page.evaluate(() => document.querySelector('#live-progress').value);
   await page.waitForFunction((v) => document.querySelector('#live-progress').value > v, firstProgress, {timeout: 120000});
   check(true, 'the live stream advances (progress, stage, errors)');
+  // The two robots on one pixel (as on a 4 km network) and at the canvas' far corner: their
+  // labels must still neither overlap nor leave it (they were drawn on top of each other, cut).
+  const labels = await page.evaluate(() => {
+    const c = window.pipeslam.liveCanvas;
+    const saved = c.robots;
+    const corner = c.robots.leader && c.robots.leader.estimate ? c.robots.leader.estimate : [0, 0, 0];
+    let far = corner;
+    for (const n of (c.network && c.network.nodes) || []) far = n.at;
+    c.setRobots({leader: {estimate: far, truth: far}, follower: {estimate: far, truth: far}});
+    const out = {boxes: c.labels.map(b => [...b]), w: c.canvas.width, h: c.canvas.height};
+    c.setRobots(saved);
+    return out;
+  });
+  const overlap = (a, b) => !(a[0] + a[2] < b[0] || b[0] + b[2] < a[0] || a[1] < b[1] - 12 || b[1] < a[1] - 12);
+  const clear = labels.boxes.every((a, i) => labels.boxes.every((b, j) => i === j || !overlap(a, b))) &&
+                labels.boxes.every(([x, y, w]) => x >= 0 && x + w <= labels.w && y - 12 >= 0 && y <= labels.h);
+  check(labels.boxes.length >= 2 && clear,
+        `the live map's labels (the robots and any openings: ${labels.boxes.length}) neither overlap nor leave the canvas`);
   await page.waitForFunction(() => document.querySelector('#live-frame').getAttribute('src'), null, {timeout: 120000});
   check(true, 'a live map frame arrives');
   await page.screenshot({path: join(artifacts, '2-live.png')});

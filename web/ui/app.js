@@ -166,6 +166,7 @@ async function startRun(event) {
 // --- live -----------------------------------------------------------------------------------
 
 const liveCanvas = new NetworkCanvas($('live-canvas'));
+state.liveCanvas = liveCanvas;
 
 // The whole run's progress from its phases: each mission's own fraction within its share of the
 // run's wall time, and the steps after the missions. The shares are those of kunming seed 1's

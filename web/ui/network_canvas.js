@@ -56,13 +56,35 @@ export class NetworkCanvas {
       if (byId[this.route[i]] && byId[this.route[i + 1]]) line(byId[this.route[i]].at, byId[this.route[i + 1]].at, '#e9a23b', 6);
     }
     ctx.font = '12px system-ui';
+    // Labels go where they neither overlap one already drawn nor leave the canvas (the two
+    // robots, metres apart, share a pixel on a 4 km network): the first free spot of a few
+    // around the point, else the nearest one inside the canvas.
+    const placed = [];
+    const label = (text, x, y) => {
+      const w = ctx.measureText(text).width, h = 12;
+      const spots = [[8, 14], [8, -6], [-w - 8, 14], [-w - 8, -6], [8, 28], [-w - 8, 28], [8, -20], [-w - 8, -20]];
+      const inside = ([dx, dy]) => {
+        const bx = Math.min(Math.max(x + dx, 2), this.canvas.width - w - 2);
+        const by = Math.min(Math.max(y + dy, h + 2), this.canvas.height - 2);
+        return [bx, by];
+      };
+      const free = ([bx, by]) => placed.every(([px, py, pw]) => bx + w < px || px + pw < bx || by < py - h || py < by - h);
+      let spot = inside(spots[0]);
+      for (const s of spots) {
+        const c = inside(s);
+        if (free(c)) { spot = c; break; }
+      }
+      placed.push([spot[0], spot[1], w]);
+      ctx.fillText(text, spot[0], spot[1]);
+    };
     for (const n of network.nodes) {
       if (n.type === 'bend') continue;
       const [x, y] = this.toCanvas(n.at);
       ctx.fillStyle = n.type === 'opening' ? '#7bd88f' : '#c3a6ff';
       ctx.beginPath(); ctx.arc(x, y, 5, 0, 2 * Math.PI); ctx.fill();
-      ctx.fillText(`${n.id} (${n.type})`, x + 7, y - 7);
+      label(`${n.id} (${n.type})`, x, y);
     }
+    this.labels = placed;
     const colors = {leader: '#ff6b6b', follower: '#4fc3f7'};
     for (const [name, r] of Object.entries(this.robots)) {
       const color = colors[name] || '#fff';
@@ -75,7 +97,7 @@ export class NetworkCanvas {
         const [x, y] = this.toCanvas(r.estimate);
         ctx.fillStyle = color;
         ctx.beginPath(); ctx.arc(x, y, 4, 0, 2 * Math.PI); ctx.fill();
-        ctx.fillText(name, x + 8, y + 14);
+        label(name, x, y);
       }
     }
   }
