@@ -200,6 +200,22 @@ try {
         `the chainage slider spans the route (${slider.max} of ${slider.length} m)`);
   await page.waitForFunction(() => window.pipeslam.map3d && window.pipeslam.map3d.loadedTiles > 0, null, {timeout: 120000});
   check(true, 'mesh tiles load in the 3D view (GLTFLoader, WebGL)');
+  // The 3D camera: wheel zoom to the cursor, go to the slider's chainage, reset; a scale bar.
+  await page.waitForFunction(() => window.pipeslam.map3d.path.length > 1, null, {timeout: 30000});
+  const camera = await page.evaluate(async () => {
+    const m = window.pipeslam.map3d;
+    const home = m.controls.target.clone();
+    document.querySelector('#review-chainage').value = '10';
+    document.querySelector('#review-chainage').dispatchEvent(new Event('change'));
+    const moved = m.controls.target.clone();
+    const p = m.path.find(q => q.s >= 10) || m.path[m.path.length - 1];
+    const onPath = moved.distanceTo(m.toScene(p.p));
+    document.querySelector('#review-3d-reset').click();
+    return {zoomToCursor: m.controls.zoomToCursor, moved: moved.distanceTo(home), onPath,
+            back: m.controls.target.distanceTo(home), scale: document.querySelector('#review-3d .scale-bar').textContent};
+  });
+  check(camera.zoomToCursor && camera.moved > 1 && camera.onPath < 3.5 && camera.back < 1e-6 && /^\d+(\.\d+)? (cm|m|km)$/.test(camera.scale),
+        `the 3D camera goes to the chainage and back, zooms to the cursor, with a scale bar (${JSON.stringify(camera)})`);
   await page.waitForFunction(() => document.querySelector('#review-interior').naturalWidth > 0, null, {timeout: 60000});
   check(true, 'the interior view at the chainage is rendered by the server');
   await page.screenshot({path: join(artifacts, '3-review.png'), fullPage: true});

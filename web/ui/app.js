@@ -371,6 +371,13 @@ async function openReview(id) {
   await load3d(run);
 }
 
+// One chainage for the interior picture and the 3D camera: the slider, an annotation clicked.
+function goToChainage(s) {
+  $('review-chainage').value = String(s);
+  updateInterior();
+  if (state.map3d) state.map3d.goTo(Number($('review-chainage').value));
+}
+
 function updateInterior() {
   if (!state.review) return;
   const s = Number($('review-chainage').value);
@@ -411,6 +418,10 @@ async function loadAnnotations() {
   $('annotation-list').innerHTML = list.map(a =>
     `<li data-id="${a.id}">${a.chainage_m.toFixed(1)} m: ${a.note.replace(/[<>&]/g, c => ({'<': '&lt;', '>': '&gt;', '&': '&amp;'}[c]))}` +
     ` <small>${a.created_at}</small> <button data-delete="${a.id}">delete</button></li>`).join('');
+  for (const li of document.querySelectorAll('#annotation-list li')) {
+    const a = list.find(x => String(x.id) === li.dataset.id);
+    li.onclick = (e) => { if (a && e.target.tagName !== 'BUTTON') goToChainage(a.chainage_m); };
+  }
   for (const b of document.querySelectorAll('#annotation-list button')) {
     b.onclick = async () => {
       await api(`/api/runs/${encodeURIComponent(state.review.id)}/annotations/${b.dataset.delete}`, {method: 'DELETE'});
@@ -485,7 +496,9 @@ $('live-cancel').onclick = async () => {
 };
 $('live-review').onclick = () => openReview(state.selected);
 $('review-chainage').oninput = () => { $('review-chainage-value').textContent = `${Number($('review-chainage').value).toFixed(1)} m`; };
-$('review-chainage').onchange = updateInterior;
+$('review-chainage').onchange = () => goToChainage(Number($('review-chainage').value));
+$('review-3d-reset').onclick = () => { if (state.map3d) state.map3d.reset(); };
+$('review-3d-goto').onclick = () => { if (state.map3d) state.map3d.goTo(Number($('review-chainage').value)); };
 $('annotation-form').onsubmit = addAnnotation;
 $('compare-a').onchange = renderCompare;
 $('compare-b').onchange = renderCompare;

@@ -2,11 +2,17 @@
 // GLTFLoader), the cooperative Leader's trajectory and the annotations. GLBs are y-up (x, z,
 // -y of the world), so world points are converted the same way; everything is shifted by the
 // coarse mesh's centre so that float precision holds over kilometres.
+// Level of detail: the coarse tile (the whole network) always, and the fine tiles within
+// kFineRadius of the point looked at once the camera is close (at most kMaxFineTiles at once,
+// the farthest dropped); the coarse surface sits a little behind so the fine one wins. Wheel
+// zoom goes to the cursor; reset() and goTo(chainage) move the camera; a scale bar follows it.
 import * as THREE from 'three';
 import {GLTFLoader} from 'three/addons/loaders/GLTFLoader.js';
 import {OrbitControls} from 'three/addons/controls/OrbitControls.js';
 
 const kMaxFineTiles = 40;
+const kFineRadius = 60.0;       // m around the point looked at
+const kFineWithin = 250.0;      // m: the camera this close to that point loads fine tiles
 
 export class Map3D {
   constructor(container, status) {
@@ -19,6 +25,13 @@ export class Map3D {
     this.scene.background = new THREE.Color(0x0e1016);
     this.camera = new THREE.PerspectiveCamera(55, (container.clientWidth || 640) / (container.clientHeight || 420), 0.05, 20000);
     this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.zoomToCursor = true;
+    this.controls.addEventListener('end', () => this.refine());
+    this.fine = new Map();  // uri -> {scene, centre}
+    this.scale = document.createElement('div');
+    this.scale.className = 'scale-bar';
+    container.style.position = 'relative';
+    container.appendChild(this.scale);
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x404050, 2.2));
     const sun = new THREE.DirectionalLight(0xffffff, 1.5);
     sun.position.set(1, 2, 1);
@@ -32,6 +45,7 @@ export class Map3D {
     this.group.add(this.markers);
     const loop = () => {
       this.controls.update();
+      this.updateScale();
       this.renderer.render(this.scene, this.camera);
       this.frame = requestAnimationFrame(loop);
     };
@@ -52,28 +66,117 @@ export class Map3D {
 
   async load(tileUrl, tileset) {
     const loader = new GLTFLoader();
+    this.loader = loader;
+    this.tileUrl = tileUrl;
     const root = tileset.root;
     const box = root.boundingVolume.box;
     this.origin = [box[0], box[1], box[2]];
-    const glbShift = new THREE.Vector3(-this.origin[0], -this.origin[2], this.origin[1]);
+    this.glbShift = new THREE.Vector3(-this.origin[0], -this.origin[2], this.origin[1]);
     const children = root.children || [];
-    const fine = children.slice(0, kMaxFineTiles);
-    const uris = fine.length === children.length && fine.length > 0 ? fine.map(c => c.content.uri)
-                                                                    : (root.content ? [root.content.uri] : []);
-    // Short networks: every fine tile; long ones: the coarse level (the whole network).
+    this.children = children.filter(c => c.content && c.boundingVolume && c.boundingVolume.box)
+      .map(c => ({uri: c.content.uri, centre: this.toScene(c.boundingVolume.box.slice(0, 3))}));
+    // Short networks: every fine tile at once; long ones: the coarse level, fine tiles near the camera.
+    this.streaming = !(children.length > 0 && children.length <= kMaxFineTiles);
+    const uris = this.streaming ? (root.content ? [root.content.uri] : []) : children.map(c => c.content.uri);
     for (const uri of uris) {
       const gltf = await loader.loadAsync(tileUrl(uri));
-      gltf.scene.position.copy(glbShift);
+      gltf.scene.position.copy(this.glbShift);
+      if (this.streaming) {
+        // The coarse surface a little behind: where a fine tile is loaded, it shows.
+        gltf.scene.traverse((o) => {
+          if (o.material) { o.material.polygonOffset = true; o.material.polygonOffsetFactor = 2; o.material.polygonOffsetUnits = 4; }
+        });
+      }
       this.group.add(gltf.scene);
       ++this.loadedTiles;
       this.setStatus(`${this.loadedTiles} of ${uris.length} tiles`);
     }
     const half = Math.max(box[3], box[7], box[11]);
-    this.camera.position.set(half * 0.6, half * 0.8, half * 0.9);
-    this.controls.target.set(0, 0, 0);
+    this.home = {position: new THREE.Vector3(half * 0.6, half * 0.8, half * 0.9), target: new THREE.Vector3(0, 0, 0)};
     this.camera.far = half * 20 + 100;
+    this.reset();
+    this.describe();
+  }
+
+  describe() {
+    const fine = this.fine.size;
+    this.setStatus(`${this.loadedTiles} tile(s) loaded` +
+                   (this.streaming ? ` (coarse level of the whole network${fine ? `, ${fine} fine tiles near the view` : '; zoom in for the fine tiles'})` : ''));
+  }
+
+  // The camera back where it started (the whole network in view).
+  reset() {
+    if (!this.home) return;
+    this.camera.position.copy(this.home.position);
+    this.controls.target.copy(this.home.target);
     this.camera.updateProjectionMatrix();
-    this.setStatus(`${this.loadedTiles} tile(s) loaded` + (uris.length < children.length ? ' (coarse level of the whole network)' : ''));
+    this.controls.update();
+    this.refine();
+  }
+
+  // The camera at the trajectory's point at chainage s (m), looking along it from behind and above.
+  goTo(s) {
+    if (!this.path.length) return false;
+    let i = 0;
+    while (i + 1 < this.path.length && this.path[i + 1].s < s) ++i;
+    const here = this.toScene(this.path[i].p);
+    // The direction of travel over the next few metres (the robots stand still between
+    // stages: neighbouring poses are often the same point).
+    let j = i;
+    while (j + 1 < this.path.length && this.path[j].s - this.path[i].s < 3.0) ++j;
+    if (j === i && i > 0) i = Math.max(0, i - 1);
+    const ahead = this.toScene(this.path[j].p);
+    const along = ahead.clone().sub(this.toScene(this.path[j === i ? i : i].p));
+    if (along.lengthSq() < 1e-6) along.set(1, 0, 0);
+    along.normalize();
+    this.controls.target.copy(here);
+    this.camera.position.copy(here.clone().addScaledVector(along, -5).add(new THREE.Vector3(0, 2.5, 0)));
+    this.controls.update();
+    this.refine();
+    return true;
+  }
+
+  // Fine tiles near the point looked at, once the camera is close enough; the rest dropped.
+  async refine() {
+    if (!this.streaming || !this.loader || !this.children) return;
+    const target = this.controls.target;
+    const close = this.camera.position.distanceTo(target) <= kFineWithin;
+    const wanted = close ? this.children.map(c => ({c, d: c.centre.distanceTo(target)}))
+      .filter(x => x.d <= kFineRadius).sort((a, b) => a.d - b.d).slice(0, kMaxFineTiles).map(x => x.c.uri) : [];
+    const keep = new Set(wanted);
+    for (const [uri, t] of this.fine) {
+      if (keep.has(uri)) continue;
+      this.group.remove(t.scene);
+      t.scene.traverse((o) => { if (o.geometry) o.geometry.dispose(); if (o.material) o.material.dispose(); });
+      this.fine.delete(uri);
+    }
+    const generation = (this.refineGeneration = (this.refineGeneration || 0) + 1);
+    for (const uri of wanted) {
+      if (this.fine.has(uri)) continue;
+      const gltf = await this.loader.loadAsync(this.tileUrl(uri));
+      if (generation !== this.refineGeneration) return;  // the view moved on
+      gltf.scene.position.copy(this.glbShift);
+      this.group.add(gltf.scene);
+      this.fine.set(uri, {scene: gltf.scene});
+      this.describe();
+    }
+    this.describe();
+  }
+
+  // A scale bar of a round length near 100 px at the distance looked at.
+  updateScale() {
+    const h = this.renderer.domElement.clientHeight || 420;
+    const d = this.camera.position.distanceTo(this.controls.target);
+    const perPx = 2 * d * Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2)) / h;
+    const raw = perPx * 100;
+    const p = Math.pow(10, Math.floor(Math.log10(raw)));
+    const nice = [1, 2, 5, 10].map(k => k * p).find(v => v >= raw * 0.7) || raw;
+    const px = Math.round(nice / perPx);
+    const text = nice >= 1000 ? `${nice / 1000} km` : nice >= 1 ? `${nice} m` : `${Math.round(nice * 100)} cm`;
+    if (this.scaleText !== `${text}/${px}`) {
+      this.scaleText = `${text}/${px}`;
+      this.scale.innerHTML = `<span style="width:${px}px"></span>${text}`;
+    }
   }
 
   setTrajectory(poses, color = 0xff6b6b) {
