@@ -357,14 +357,15 @@ TEST(Cli, BadInputsGetClearMessages) {
   EXPECT_NE(r.out.find("junk.stl: empty file"), std::string::npos) << r.out;
   r = Pipeslam("import " + (dir / "junk.stl").string() + " --unit furlong");
   EXPECT_NE(r.out.find("--unit 'furlong'"), std::string::npos) << r.out;
-  // A face index out of range segfaulted inside assimp (exit 139); the importer's child takes it.
+  // A face index out of range segfaulted inside assimp (exit 139): now refused before assimp
+  // (the isolation itself: ServeImport.AnImporterThatCrashesOrHangsIsContained).
   std::ofstream(dir / "crash.ply") << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
                                       "property float y\nproperty float z\nelement face 1\n"
                                       "property list uchar int vertex_indices\nend_header\n"
                                       "0 0 0\n1 0 0\n0 1 0\n3 0 1 99999\n";
   r = Pipeslam("import " + (dir / "crash.ply").string());
   EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_NE(r.out.find("crash.ply: the model crashed the importer"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("crash.ply: PLY face 0 names vertex 99999 of 3"), std::string::npos) << r.out;
   std::filesystem::remove_all(dir);
 }
 

@@ -158,9 +158,9 @@ TEST_F(ServeImport, RefusalsNameTheProblemAndLeaveNothing) {
   EXPECT_EQ(client_->Post("/api/plan", std::string(2 << 20, ' '), "application/json")->status, 413);
 }
 
-// Models that crash assimp (a face index out of range in an ASCII PLY, a list count of 255 in a
-// binary one) crash only the importer's child process: the upload gets 422 with the reason, the
-// server answers the next request, nothing is left in the worlds folder.
+// Models that crashed assimp (a face index out of range in an ASCII PLY, a list count of 255 in
+// a binary one) are refused before it: the upload gets 422 with the reason, the server answers
+// the next request, nothing is left in the worlds folder.
 TEST_F(ServeImport, AModelThatCrashesTheImporterLeavesTheServerRunning) {
   UseCadWorker(PIPESLAM_CAD_WORKER);
   const std::string ascii =
@@ -181,6 +181,40 @@ TEST_F(ServeImport, AModelThatCrashesTheImporterLeavesTheServerRunning) {
   EXPECT_EQ(r->status, 422) << r->body;
   EXPECT_EQ(client_->Get("/api/worlds")->status, 200);
   EXPECT_FALSE(std::filesystem::exists(dir_ / "worlds" / "crash"));
+  EXPECT_TRUE(Leftovers().empty());
+  SetCadMeshLoader(nullptr);
+}
+
+// The isolation itself, whatever the model: an importer child that dies of SIGSEGV, and one
+// that hangs past its wall-clock limit, each give the upload a 422 naming the model and leave
+// the server answering and nothing behind (real models that crash assimp are now refused
+// before it, so the child here is a stand-in that crashes or hangs on any input).
+TEST_F(ServeImport, AnImporterThatCrashesOrHangsIsContained) {
+  const auto crash = dir_ / "crashing-worker.sh";
+  std::ofstream(crash) << "#!/bin/sh\nkill -SEGV $$\n";
+  const auto hang = dir_ / "hanging-worker.sh";
+  std::ofstream(hang) << "#!/bin/sh\nexec sleep 30\n";
+  std::filesystem::permissions(crash, std::filesystem::perms::owner_all);
+  std::filesystem::permissions(hang, std::filesystem::perms::owner_all);
+  const std::string ascii =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  UseCadWorker(crash);
+  auto r = Upload("name=crash&filename=crash.ply", ascii);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_NE(r->body.find("crash.ply: the model crashed the importer (signal 11"), std::string::npos) << r->body;
+  EXPECT_EQ(client_->Get("/api/worlds")->status, 200);
+  CadWorkerLimits quick;
+  quick.wall_seconds = 2;
+  UseCadWorker(hang, quick);
+  r = Upload("name=hang&filename=hang.ply", ascii);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_NE(r->body.find("hang.ply: the importer took longer than 2 s"), std::string::npos) << r->body;
+  EXPECT_EQ(client_->Get("/api/worlds")->status, 200);
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "worlds" / "crash"));
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "worlds" / "hang"));
   EXPECT_TRUE(Leftovers().empty());
   SetCadMeshLoader(nullptr);
 }
