@@ -231,7 +231,7 @@ class SceneCache {
 std::string Snapshot(SceneCache& cache, const std::filesystem::path& run_dir, const std::string& view,
                      double chainage, int w, int h) {
   const auto kind = ParseViewKind(view);
-  if (!kind) throw std::invalid_argument("view: '" + view + "' is not overview, interior, map or ape-plot");
+  if (!kind) throw std::invalid_argument("view: '" + view + "' is not overview, interior, map, ape-plot or unrolled");
   const std::shared_ptr<const RunScene> scene = cache.Get(run_dir);
   ViewOptions options;
   options.kind = *kind;

@@ -30,7 +30,7 @@ int SnapshotCommand(const std::vector<std::string>& args) {
   const auto out = cli.Value("out");
   if (!out) cli.Fail("--out FILE.png is required");
   const auto kind = ParseViewKind(cli.Value("view", "overview"));
-  if (!kind) cli.Fail("--view '" + cli.Value("view", "") + "': expected overview, interior, map or ape-plot");
+  if (!kind) cli.Fail("--view '" + cli.Value("view", "") + "': expected overview, interior, map, ape-plot or unrolled");
   ViewOptions options;
   options.kind = *kind;
   std::tie(options.width_px, options.height_px) = ParseSize(cli, cli.Value("size", "1280x720"));
@@ -43,7 +43,7 @@ int SnapshotCommand(const std::vector<std::string>& args) {
 
   const auto t0 = std::chrono::steady_clock::now();
   SceneRequest request;
-  request.map = options.kind == ViewKind::kMap || options.kind == ViewKind::kInterior;
+  request.map = options.kind == ViewKind::kMap || options.kind == ViewKind::kInterior || options.kind == ViewKind::kUnrolled;
   request.mesh = options.kind == ViewKind::kInterior;
   request.surface_distance = request.map && options.coloring != MapColoring::kHeight;
   const RunScene scene = LoadRunScene(cli.Positional()[0], request);

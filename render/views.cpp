@@ -31,10 +31,13 @@
 #include <vtkWindowToImageFilter.h>
 #include <vtkCoordinate.h>
 #include <vtkImageData.h>
+#include <vtkActor2D.h>
+#include <vtkImageMapper.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -406,26 +409,35 @@ SceneRouteSample RouteAt(const std::vector<SceneRouteSample>& route, double s) {
   return r;
 }
 
-// Deviation of each kept map point from the pipe fitted to the map itself: the points are
-// binned by the route's chainage (1 m bins; the route lies in the truth's frame, shifted by
-// `offset` into the map's), and each bin's cross-section (the plane across the route's
-// tangent) gets a circle by an algebraic (Kasa) least-squares fit, refitted once without the
-// points beyond 3 robust sigmas of it. A bin with too few points, or points on too little of
-// the circle, gives NaN (drawn grey). Positive: outside the fitted circle; negative: inside
-// (a deposit).
-std::vector<float> PipeDeviation(const RunScene& scene, const std::vector<char>& keep,
-                                 const Eigen::Vector3d& offset, double s_lo, double s_hi) {
-  std::vector<float> out(scene.map_points.size(), std::numeric_limits<float>::quiet_NaN());
+// Each kept map point in the pipe fitted to the map itself: the points are binned by the
+// route's chainage (1 m bins; the route lies in the truth's frame, shifted into the map's by
+// `offset_at(chainage)`, the trajectory's offset there), and each bin's cross-section (the plane
+// across the route's tangent, each point at its own chainage so that a bend's curvature inside
+// a bin does not bend the circle) gets a circle by an algebraic (Kasa) least-squares fit,
+// refitted once without the points beyond 3 robust sigmas of it. A point gets its chainage,
+// its angle around the axis (0 at the crown, clockwise looking along the route: 90 deg on the
+// right, 180 at the invert) and its radial deviation (positive outside the fitted circle,
+// negative inside: a deposit); NaN deviation where the bin had too few points, or points on too
+// little of the circle (drawn grey).
+struct PipeSection {
+  double s_m = std::numeric_limits<double>::quiet_NaN();
+  double angle_rad = 0.0;
+  float deviation_m = std::numeric_limits<float>::quiet_NaN();
+};
+
+std::vector<PipeSection> PipeSections(const RunScene& scene, const std::vector<char>& keep,
+                                      const std::function<Eigen::Vector3d(double)>& offset_at,
+                                      double s_lo, double s_hi) {
+  std::vector<PipeSection> out(scene.map_points.size());
   // The route every 0.5 m over the range (the scene's own samples may be far apart on a long
-  // route).
-  std::vector<SceneRouteSample> local;
+  // route), each shifted into the map's frame.
+  std::vector<SceneRouteSample> samples;
   const double first = std::max(0.0, s_lo - 1.0), last = std::min(scene.route.back().s_m, s_hi + 1.0);
-  for (double s = first; s <= last; s += 0.5) local.push_back(RouteAt(scene.route, s));
-  std::vector<const SceneRouteSample*> samples;
-  for (const SceneRouteSample& r : local) samples.push_back(&r);
+  for (double s = first; s <= last; s += 0.5) {
+    samples.push_back(RouteAt(scene.route, s));
+    samples.back().center += offset_at(s);
+  }
   if (samples.empty()) return out;
-  // Each point in the cross-section at its own chainage (its nearest point on the route), so
-  // that a bend's curvature inside a bin does not bend the circle.
   constexpr double kBin = 1.0;
   struct Member {
     std::size_t point;
@@ -434,21 +446,27 @@ std::vector<float> PipeDeviation(const RunScene& scene, const std::vector<char>&
   std::map<long, std::vector<Member>> bins;
   for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
     if (!keep[i]) continue;
-    const Eigen::Vector3d p = scene.map_points[i].cast<double>() - offset;
-    const SceneRouteSample* best = samples.front();
+    const Eigen::Vector3d p = scene.map_points[i].cast<double>();
+    const SceneRouteSample* best = &samples.front();
     double best_d = std::numeric_limits<double>::infinity();
-    for (const SceneRouteSample* r : samples) {
-      const double d = (p - r->center).squaredNorm();
-      if (d < best_d) best_d = d, best = r;
+    for (const SceneRouteSample& r : samples) {
+      const double d = (p - r.center).squaredNorm();
+      if (d < best_d) best_d = d, best = &r;
     }
-    const double s = best->s_m + (p - best->center).dot(best->tangent);
-    const SceneRouteSample frame = RouteAt(scene.route, std::clamp(s, 0.0, scene.route.back().s_m));
+    const double s = std::clamp(best->s_m + (p - best->center).dot(best->tangent), 0.0, scene.route.back().s_m);
+    if (s < s_lo || s > s_hi) continue;
+    SceneRouteSample frame = RouteAt(scene.route, s);
+    frame.center += offset_at(s);
     const Eigen::Vector3d t = frame.tangent.normalized();
     Eigen::Vector3d u = frame.up - frame.up.dot(t) * t;
     if (u.norm() < 1e-6) u = t.unitOrthogonal();
     u.normalize();
     const Eigen::Vector3d d = p - frame.center;
-    bins[static_cast<long>(std::floor(s / kBin))].push_back({i, {d.dot(u), d.dot(t.cross(u))}});
+    const Eigen::Vector2d xy(d.dot(u), d.dot(t.cross(u)));  // up, right
+    out[i].s_m = s;
+    const double angle = std::atan2(xy.y(), xy.x());
+    out[i].angle_rad = angle < 0.0 ? angle + 2.0 * M_PI : angle;
+    bins[static_cast<long>(std::floor(s / kBin))].push_back({i, xy});
   }
   for (const auto& [bin, members] : bins) {
     if (members.size() < 40) continue;
@@ -489,10 +507,37 @@ std::vector<float> PipeDeviation(const RunScene& scene, const std::vector<char>&
     }
     if (!fitted) continue;
     for (std::size_t k = 0; k < members.size(); ++k) {
-      out[members[k].point] = static_cast<float>((xy[k] - centre).norm() - radius);
+      out[members[k].point].deviation_m = static_cast<float>((xy[k] - centre).norm() - radius);
     }
   }
   return out;
+}
+
+// The colours of the deviation from the fitted pipe (the interior and the unrolled wall).
+vtkSmartPointer<vtkLookupTable> DeviationLut() {
+  auto lut = vtkSmartPointer<vtkLookupTable>::New();
+  lut->SetNumberOfTableValues(256);
+  // Blue inside the fitted pipe (a deposit), red outside it; the LiDAR's noise near green.
+  lut->SetHueRange(0.667, 0.0);
+  lut->SetTableRange(-0.08, 0.08);
+  lut->SetNanColor(0.55, 0.55, 0.55, 1.0);
+  lut->Build();
+  return lut;
+}
+
+// The trajectory's offset (estimate less truth) at a chainage: the map lies in the estimate's
+// frame, the route in the truth's.
+Eigen::Vector3d TrajectoryOffsetAt(const RunScene& scene, double s) {
+  if (scene.map_trajectory < 0) return Eigen::Vector3d::Zero();
+  const SceneTrajectory& t = scene.trajectories[static_cast<std::size_t>(scene.map_trajectory)];
+  if (t.chainage_m.empty() || t.truth_p.size() != t.world_p.size() || t.chainage_m.size() != t.world_p.size()) {
+    return Eigen::Vector3d::Zero();
+  }
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < t.chainage_m.size(); ++i) {
+    if (std::abs(t.chainage_m[i] - s) < std::abs(t.chainage_m[best] - s)) best = i;
+  }
+  return t.world_p[best] - t.truth_p[best];
 }
 
 void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
@@ -567,15 +612,12 @@ void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
                                            options.coloring == MapColoring::kPipeDeviation);
     if (pipe) {
       const Eigen::Vector3d offset = eye - (at.center + at.up * lift);
-      coloring.values = PipeDeviation(scene, keep, offset, options.chainage_m - options.interior_range_m,
-                                      options.chainage_m + options.interior_range_m);
-      coloring.lut = vtkSmartPointer<vtkLookupTable>::New();
-      coloring.lut->SetNumberOfTableValues(256);
-      // Blue inside the fitted pipe (a deposit), red outside it; the LiDAR's noise near green.
-      coloring.lut->SetHueRange(0.667, 0.0);
-      coloring.lut->SetTableRange(-0.08, 0.08);
-      coloring.lut->SetNanColor(0.55, 0.55, 0.55, 1.0);
-      coloring.lut->Build();
+      const auto sections = PipeSections(scene, keep, [&](double) { return offset; },
+                                         options.chainage_m - options.interior_range_m,
+                                         options.chainage_m + options.interior_range_m);
+      coloring.values.resize(sections.size());
+      for (std::size_t i = 0; i < sections.size(); ++i) coloring.values[i] = sections[i].deviation_m;
+      coloring.lut = DeviationLut();
       coloring.title = "off fitted pipe (m)";
     } else {
       coloring = ColorCloud(scene, options, keep);
@@ -790,6 +832,120 @@ void BuildApePlot(vtkRenderWindow* window, vtkRenderer* base, const RunScene& sc
   window->AddRenderer(stats);
 }
 
+// --- the wall unrolled: angle around the axis against chainage ------------------------------
+
+void BuildUnrolled(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
+  const double length = scene.route.empty() ? 0.0 : scene.route.back().s_m;
+  if (scene.route.empty() || RouteAt(scene.route, 0.5 * length).radius_m <= 0.0) {
+    throw std::runtime_error("the unrolled wall view needs a pipe (this world has no bore)");
+  }
+  if (options.chainage_m < 0.0 || options.chainage_m >= length) {
+    char what[128];
+    std::snprintf(what, sizeof(what), "chainage %.2f m is off the route (0 to %.2f m)", options.chainage_m, length);
+    throw std::runtime_error(what);
+  }
+  const double s0 = options.chainage_m, s1 = std::min(length, s0 + std::max(1.0, options.unrolled_length_m));
+  // The trajectory's offset every half metre over the window (the map is in its frame).
+  std::vector<Eigen::Vector3d> offsets;
+  for (double s = std::max(0.0, s0 - 1.0); s <= s1 + 1.5; s += 0.5) offsets.push_back(TrajectoryOffsetAt(scene, s));
+  const double first = std::max(0.0, s0 - 1.0);
+  auto offset_at = [&](double s) {
+    const std::size_t i = std::min(offsets.size() - 1, static_cast<std::size_t>(std::max(0.0, (s - first) / 0.5 + 0.5)));
+    return offsets[i];
+  };
+  // Candidates: the map points near the route over the window.
+  double radius = 0.0;
+  Bounds box;
+  for (double s = s0; s <= s1 + 1e-9; s += 1.0) {
+    const SceneRouteSample r = RouteAt(scene.route, s);
+    radius = std::max(radius, r.radius_m);
+    box.Add(r.center + offset_at(s));
+  }
+  box.Add(RouteAt(scene.route, s1).center + offset_at(s1));
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(radius + 0.5);
+  std::vector<char> keep(scene.map_points.size(), 0);
+  for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
+    const Eigen::Vector3d p = scene.map_points[i].cast<double>();
+    keep[i] = (p.array() >= (box.min - margin).array()).all() && (p.array() <= (box.max + margin).array()).all();
+  }
+  const std::vector<PipeSection> sections = PipeSections(scene, keep, offset_at, s0, s1);
+  // Cells of 0.5 m by 10 deg: the mean deviation of the points in each.
+  constexpr double kCellM = 0.5;
+  constexpr int kRows = 36;
+  const int columns = std::max(1, static_cast<int>(std::ceil((s1 - s0) / kCellM)));
+  std::vector<double> sum(static_cast<std::size_t>(columns) * kRows, 0.0);
+  std::vector<int> count(sum.size(), 0);
+  for (const PipeSection& p : sections) {
+    if (!std::isfinite(p.s_m) || !std::isfinite(p.deviation_m)) continue;
+    const int c = std::clamp(static_cast<int>((p.s_m - s0) / kCellM), 0, columns - 1);
+    const int r = std::clamp(static_cast<int>(p.angle_rad / (2.0 * M_PI) * kRows), 0, kRows - 1);
+    sum[static_cast<std::size_t>(r) * columns + c] += p.deviation_m;
+    ++count[static_cast<std::size_t>(r) * columns + c];
+  }
+  // The picture: the crown at the top and the bottom, the invert in the middle.
+  // The colour bar (ColorBar) sits from 0.85 of the width, its title wider than its bar.
+  const int left = std::max(60, options.width_px / 16), right = static_cast<int>(0.19 * options.width_px);
+  const int top = TitleFont(options) * 3, bottom = SmallFont(options) * 3;
+  const int w = std::max(8, options.width_px - left - right), h = std::max(8, options.height_px - top - bottom);
+  vtkSmartPointer<vtkLookupTable> lut = DeviationLut();
+  vtkNew<vtkImageData> image;
+  image->SetDimensions(w, h, 1);
+  image->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
+  auto* px = static_cast<unsigned char*>(image->GetScalarPointer());
+  int filled = 0;
+  for (int y = 0; y < h; ++y) {
+    // Image rows run bottom-up; angle 0 (the crown) at the top row.
+    const int r = std::clamp(static_cast<int>((h - 1 - y) * kRows / h), 0, kRows - 1);
+    for (int x = 0; x < w; ++x) {
+      const int c = std::clamp(static_cast<int>(static_cast<double>(x) * columns / w), 0, columns - 1);
+      const std::size_t cell = static_cast<std::size_t>(r) * columns + c;
+      double rgb[3];
+      if (count[cell] > 0) {
+        lut->GetColor(sum[cell] / count[cell], rgb);
+        ++filled;
+      } else {
+        rgb[0] = rgb[1] = rgb[2] = 0.3;
+      }
+      unsigned char* o = px + (static_cast<std::size_t>(y) * w + x) * 3;
+      for (int k = 0; k < 3; ++k) o[k] = static_cast<unsigned char>(std::clamp(rgb[k] * 255.0, 0.0, 255.0));
+    }
+  }
+  vtkNew<vtkImageMapper> mapper;
+  mapper->SetInputData(image);
+  mapper->SetColorWindow(255.0);
+  mapper->SetColorLevel(127.5);
+  vtkNew<vtkActor2D> picture;
+  picture->SetMapper(mapper);
+  picture->SetPosition(left, bottom);
+  renderer->AddActor2D(picture);
+  char caption[224];
+  std::snprintf(caption, sizeof(caption), "%s  -  the wall unrolled, chainage %.1f to %.1f m (0.5 m x 10 deg cells)",
+                scene.title.c_str(), s0, s1);
+  renderer->AddActor2D(Text(caption, TitleFont(options), 12, options.height_px - 1.6 * TitleFont(options), kWhite));
+  const char* around[] = {"crown", "right", "invert", "left", "crown"};
+  for (int k = 0; k <= 4; ++k) {
+    auto t = Text(around[k], SmallFont(options), left - 6, bottom + h - k * h / 4.0, kWhite);
+    t->GetTextProperty()->SetJustificationToRight();
+    t->GetTextProperty()->SetVerticalJustificationToCentered();
+    renderer->AddActor2D(t);
+  }
+  const double step = (s1 - s0) > 200.0 ? 50.0 : (s1 - s0) > 50.0 ? 10.0 : (s1 - s0) > 10.0 ? 2.0 : 0.5;
+  for (double s = std::ceil(s0 / step) * step; s <= s1 + 1e-9; s += step) {
+    char label[32];
+    std::snprintf(label, sizeof(label), "%g m", s);
+    auto t = Text(label, SmallFont(options), left + (s - s0) / (s1 - s0) * w, bottom - 4, kWhite);
+    t->GetTextProperty()->SetJustificationToCentered();
+    t->GetTextProperty()->SetVerticalJustificationToTop();
+    renderer->AddActor2D(t);
+  }
+  if (filled == 0) {
+    auto t = Text("no map points on this stretch", std::max(18, options.height_px / 18), 0.5, 0.5, kGrey, true);
+    t->GetTextProperty()->SetJustificationToCentered();
+    renderer->AddActor2D(t);
+  }
+  renderer->AddActor2D(ColorBar(lut, "off fitted pipe (m)", options));
+}
+
 Image ReadBack(vtkRenderWindow* window, int width, int height) {
   vtkNew<vtkWindowToImageFilter> grab;
   grab->SetInput(window);
@@ -815,7 +971,7 @@ Image ReadBack(vtkRenderWindow* window, int width, int height) {
 }  // namespace
 
 std::optional<ViewKind> ParseViewKind(const std::string& name) {
-  for (ViewKind k : {ViewKind::kOverview, ViewKind::kInterior, ViewKind::kMap, ViewKind::kApePlot}) {
+  for (ViewKind k : {ViewKind::kOverview, ViewKind::kInterior, ViewKind::kMap, ViewKind::kApePlot, ViewKind::kUnrolled}) {
     if (name == ViewKindName(k)) return k;
   }
   return std::nullopt;
@@ -827,6 +983,7 @@ const char* ViewKindName(ViewKind kind) {
     case ViewKind::kInterior: return "interior";
     case ViewKind::kMap: return "map";
     case ViewKind::kApePlot: return "ape-plot";
+    case ViewKind::kUnrolled: return "unrolled";
   }
   return "?";
 }
@@ -846,8 +1003,9 @@ Image RenderView(const RunScene& scene, const ViewOptions& options) {
     case ViewKind::kInterior: BuildInterior(renderer, scene, options); break;
     case ViewKind::kMap: BuildMap(renderer, scene, options); break;
     case ViewKind::kApePlot: BuildApePlot(window, renderer, scene, options); break;
+    case ViewKind::kUnrolled: BuildUnrolled(renderer, scene, options); break;
   }
-  if (options.kind != ViewKind::kApePlot) renderer->UseFXAAOn();
+  if (options.kind != ViewKind::kApePlot && options.kind != ViewKind::kUnrolled) renderer->UseFXAAOn();
   window->Render();
   return ReadBack(window, options.width_px, options.height_px);
 }

@@ -10,8 +10,11 @@
 
 namespace pipeslam {
 
-enum class ViewKind { kOverview, kInterior, kMap, kApePlot };
-// "overview", "interior", "map", "ape-plot"; nullopt for anything else.
+// kUnrolled: the pipe's wall unrolled along chainage (angle around the axis against chainage,
+// from chainage_m over unrolled_length_m), coloured by the deviation from the fitted pipe, like
+// the "unfolded" view of sewer inspection software.
+enum class ViewKind { kOverview, kInterior, kMap, kApePlot, kUnrolled };
+// "overview", "interior", "map", "ape-plot", "unrolled"; nullopt for anything else.
 std::optional<ViewKind> ParseViewKind(const std::string& name);
 const char* ViewKindName(ViewKind kind);
 
@@ -25,6 +28,7 @@ struct ViewOptions {
   int width_px = 1280, height_px = 720;
   double chainage_m = 0.0;                   // interior view
   double interior_range_m = 40.0;            // interior view: map drawn this far from the camera
+  double unrolled_length_m = 100.0;          // unrolled view: the chainage it spans
   // auto: the map view by distance to the true surface when known, the interior view inside a
   // pipe by deviation from the locally fitted pipe.
   MapColoring coloring = MapColoring::kAuto;

@@ -118,9 +118,10 @@ TEST_F(Render, InteriorOnTheStraightAndInTheBendMatchGoldens) {
 // 0.3 m (the estimate it was projected with is off by as much), with a 6 cm deposit on the
 // invert from 6 to 8 m. By distance to the true wall every point is red; by deviation from the
 // fitted pipe the deposit is blue and the rest is not red.
-TEST_F(Render, InteriorShowsADepositAndNotTheTrajectoryOffset) {
+// The golden pipe's map shifted by `offset` (and its estimate with it) with a 6 cm deposit on
+// the invert from 6 to 8 m.
+RunScene SceneWithADeposit(const Eigen::Vector3d& offset) {
   RunScene scene = testing::MakeGoldenScene(true);
-  const Eigen::Vector3d offset(0.2, 0.15, 0.15);
   SceneTrajectory& estimate = scene.trajectories[1];
   estimate.truth_p = scene.trajectories[0].world_p;
   estimate.world_p = estimate.truth_p;
@@ -133,6 +134,12 @@ TEST_F(Render, InteriorShowsADepositAndNotTheTrajectoryOffset) {
     scene.map_surface_distance_m[i] = static_cast<float>(offset.norm());
   }
   scene.mesh_tiles.clear();
+  return scene;
+}
+
+TEST_F(Render, InteriorShowsADepositAndNotTheTrajectoryOffset) {
+  const Eigen::Vector3d offset(0.2, 0.15, 0.15);
+  const RunScene scene = SceneWithADeposit(offset);
   ViewOptions o = Options(ViewKind::kInterior);
   o.width_px = 640;
   o.height_px = 360;
@@ -160,6 +167,39 @@ TEST_F(Render, InteriorShowsADepositAndNotTheTrajectoryOffset) {
   EXPECT_LT(red, error_red / 20);
   o.coloring = MapColoring::kPipeDeviation;
   EXPECT_EQ(CompareImages(RenderView(scene, o), fitted, 0).differing_share, 0.0) << "auto is the fitted pipe";
+}
+
+// The wall unrolled over the first straight (0 to 12 m): the deposit is blue to cyan at the
+// invert (the middle rows) over 6 to 8 m and nowhere else, in a map offset by 0.3 m. (It reads
+// about 4 cm, not 6: a deposit over 60 deg of the circumference pulls the fitted circle.)
+TEST_F(Render, UnrolledWallShowsTheDepositAtTheInvert) {
+  const RunScene scene = SceneWithADeposit(Eigen::Vector3d(0.2, 0.15, 0.15));
+  ViewOptions o = Options(ViewKind::kUnrolled);
+  o.width_px = 960;
+  o.height_px = 540;
+  o.chainage_m = 0.0;
+  o.unrolled_length_m = 12.0;
+  const Image image = RenderView(scene, o);
+  EXPECT_EQ(image.width, 960);
+  // The picture's layout (views.cpp BuildUnrolled): x from 60 to 778 px for 0 to 12 m, y from
+  // 45 (the crown) to 510 px (the crown again), the invert in the middle.
+  auto blue_share = [&](double s_from, double s_to, int y_from, int y_to) {
+    int blue = 0, all = 0;
+    for (int y = y_from; y < y_to; ++y) {
+      for (int x = 60 + static_cast<int>(718 * s_from / 12.0); x < 60 + static_cast<int>(718 * s_to / 12.0); ++x) {
+        const std::uint8_t* p = image.Pixel(x, y);
+        blue += p[2] > 150 && p[0] < 90;  // blue to cyan: inside the fitted pipe by 3 cm or more
+        ++all;
+      }
+    }
+    return static_cast<double>(blue) / all;
+  };
+  EXPECT_GT(blue_share(6.3, 7.7, 265, 290), 0.6) << "the deposit at the invert";
+  EXPECT_LT(blue_share(1.0, 5.0, 265, 290), 0.1) << "the invert before it";
+  EXPECT_LT(blue_share(6.3, 7.7, 60, 120), 0.1) << "the crown above it";
+  // A room has no bore to unroll; a chainage off the route is refused.
+  o.chainage_m = 99.0;
+  EXPECT_THROW(RenderView(scene, o), std::runtime_error);
 }
 
 TEST_F(Render, MapBySurfaceDistanceAndByHeightMatchGoldens) {

@@ -218,6 +218,10 @@ try {
         `the 3D camera goes to the chainage and back, zooms to the cursor, with a scale bar (${JSON.stringify(camera)})`);
   await page.waitForFunction(() => document.querySelector('#review-interior').naturalWidth > 0, null, {timeout: 60000});
   check(true, 'the interior view at the chainage is rendered by the server');
+  await page.waitForFunction(() => document.querySelector('#review-unrolled').hidden &&
+                                   /none for this run/.test(document.querySelector('#review-unrolled-note').textContent),
+                             null, {timeout: 60000});
+  check(true, 'a room has no unrolled wall: the review says so instead of a broken picture');
   await page.screenshot({path: join(artifacts, '3-review.png'), fullPage: true});
   await page.setViewportSize({width: 800, height: 900});
   await page.waitForTimeout(300);

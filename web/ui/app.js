@@ -383,6 +383,13 @@ function updateInterior() {
   const s = Number($('review-chainage').value);
   $('review-chainage-value').textContent = `${s.toFixed(1)} m`;
   $('review-interior').src = withToken(`/api/runs/${encodeURIComponent(state.review.id)}/snapshot?view=interior&chainage=${s}&size=640x360`);
+  // The wall unrolled over 100 m around the chainage (a pipe's; a room has no bore to unroll).
+  const length = Number($('review-chainage').max) || 100;
+  const from = Math.max(0, Math.min(s - 50, length - 100));
+  const unrolled = $('review-unrolled');
+  unrolled.hidden = false;
+  unrolled.onerror = () => { unrolled.hidden = true; $('review-unrolled-note').textContent = 'none for this run (no pipe bore to unroll, or no map)'; };
+  unrolled.src = withToken(`/api/runs/${encodeURIComponent(state.review.id)}/snapshot?view=unrolled&chainage=${from.toFixed(1)}&size=1100x340`);
 }
 
 async function load3d(run) {
