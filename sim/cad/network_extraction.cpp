@@ -783,7 +783,9 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       r.p = std::move(p);
       r.s = std::move(sections);
     }
-    if (r.p.size() < 2) continue;
+    // A branch none of whose sections closed keeps its skeleton points but has no sections:
+    // it is no pipe (the fuzz target found one, and a pop of the empty sections).
+    if (r.p.size() < 2 || r.s.size() != r.p.size()) continue;
     refined.push_back(std::move(r));
   }
   if (refined.empty()) throw std::runtime_error("no centreline: no cross-section of the bore closes");

@@ -5,12 +5,15 @@
 // answer 5xx. (The libFuzzer target in tests/fuzz grows the CAD corpus; this runs on every build.)
 #include <gtest/gtest.h>
 
+#include <optional>
+
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <thread>
 
 #include "cad/cad_mesh.h"
+#include "cad/network_extraction.h"
 #include "cad_worker.h"
 #include "eval/tum_io.h"
 #include "io/recording.h"
@@ -83,11 +86,20 @@ TEST(FuzzCorpus, Recordings) {
 TEST(FuzzCorpus, CadModelsThroughTheIsolatedImporter) {
   UseCadWorker(PIPESLAM_BINARY);
   for (const auto& f : Files("cad")) {
+    std::optional<CadMesh> cad;
     try {
-      LoadUntrustedCadMesh(f, {});
-      ADD_FAILURE() << f << " accepted: every model in the corpus is broken";
+      cad = LoadUntrustedCadMesh(f, {});
     } catch (const std::exception& e) {
       ExpectNamed(e, f.filename().string());
+      continue;
+    }
+    // A model that loads is refused by the network extraction, as `pipeslam import` runs it
+    // (branch_without_sections.obj: a branch whose sections never closed popped an empty list).
+    try {
+      ExtractPipeNetwork(cad->mesh, {});
+      ADD_FAILURE() << f << " accepted: every model in the corpus is broken";
+    } catch (const std::runtime_error& e) {
+      EXPECT_GT(std::string(e.what()).size(), 10u) << f;
     }
   }
   SetCadMeshLoader(nullptr);
