@@ -4,10 +4,13 @@
 # with tests/fuzz/corpus. A crash, sanitizer report or hang fails it; the input that did it is
 # left in build/fuzz/findings/.
 #   tests/fuzz/run_fuzzers.sh [SECONDS]     (default 60, per fuzzer)
+# The random seed is fixed (PIPESLAM_FUZZ_SEED, default 1) so that CI explores the same inputs
+# each time and a failure is reproducible; run it by hand with other seeds to explore further.
 # cad_worker_fuzzer's child is the release build's pipeslam-cad-worker: build that first.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 seconds=${1:-60}
+fuzz_seed=${PIPESLAM_FUZZ_SEED:-1}
 worker=${PIPESLAM_CAD_WORKER:-build/release/app/pipeslam-cad-worker}
 if [ ! -x "$worker" ]; then
   echo "fuzz: $worker is missing (build the release tree first)" >&2
@@ -51,7 +54,7 @@ run() {  # run NAME CORPUS SEEDS [ENV...]
   local name=$1 corpus=$2 seeds=$3
   shift 3
   echo "fuzz: $name for ${seconds} s"
-  env ASAN_OPTIONS=detect_leaks=0 "$@" build/fuzz/"$name" -max_total_time="$seconds" -timeout=20 \
+  env ASAN_OPTIONS=detect_leaks=0 "$@" build/fuzz/"$name" -max_total_time="$seconds" -seed="$fuzz_seed" -timeout=20 \
     -rss_limit_mb=2048 -artifact_prefix=build/fuzz/findings/ -print_final_stats=1 \
     "$corpus" "$seeds" 2>build/fuzz/"$name".log || {
     tail -40 build/fuzz/"$name".log >&2
