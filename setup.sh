@@ -2,8 +2,9 @@
 # Installs what pipeslam needs on Debian 12 (skipping what is there) and builds it in Release.
 # Idempotent: a second run installs nothing and rebuilds only what changed.
 #   ./setup.sh            set up and build
-#   ./setup.sh test       set up, build, run every test (CTest), then the parsers' libFuzzer
-#                         target for a bounded time (PIPESLAM_FUZZ_SECONDS, default 60)
+#   ./setup.sh test       set up, build, run every test (CTest), then the two libFuzzer targets
+#                         (parsers; CAD through the isolated importer) for a bounded time each
+#                         (PIPESLAM_FUZZ_SECONDS, default 60)
 #   ./setup.sh run        set up, build, run the main job (simulate and estimate the default world,
 #                         then serve the UI on it)
 set -euo pipefail

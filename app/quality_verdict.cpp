@@ -43,10 +43,10 @@ nlohmann::json QualityVerdict(const nlohmann::json& report, bool pipe_network) {
   const nlohmann::json* coop = Find(report, {"missions", "cooperative"});
   if (coop != nullptr && coop->is_object()) {
     const nlohmann::json completed = coop->value("status", std::string()) == "completed" ? 1 : 0;
-    check("mission reached the exit", &completed, 1.0, "", false);
+    check("mission reached the exit", &completed, 1.0, "yes/no", false);
     if (coop->contains("exit_without_fix")) {
       const nlohmann::json fix = (*coop)["exit_without_fix"].get<bool>() ? 0 : 1;
-      check("GPS fix at the exit", &fix, 1.0, "", false);
+      check("GPS fix at the exit", &fix, 1.0, "yes/no", false);
     }
     check("failed solves", Find(*coop, {"estimator", "failed_solves"}), 0.0, "", true);
   }

@@ -11,7 +11,8 @@
 
 namespace pipeslam {
 
-// {"pass": bool, "failed": n, "checks": [{"check", "value", "limit", "unit", "pass"}, ...]};
+// {"pass": bool, "failed": n, "checks": [{"check", "value", "limit", "unit", "at_most", "pass"}]};
+// unit "yes/no": value 1 is yes; "": a count.
 // checks whose figure the report lacks (no LiDAR: no map) are left out. The coverage limit is a
 // pipe's (the LiDAR sees all of a bore); in a room much of the walls stays out of sight.
 nlohmann::json QualityVerdict(const nlohmann::json& report, bool pipe_network);

@@ -555,23 +555,10 @@ void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   const double lift = at.radius_m > 0.0 ? 0.15 * at.radius_m : 0.5;
   Eigen::Vector3d eye = at.center + at.up * lift;
   Eigen::Vector3d look = ahead.center + ahead.up * lift;
-  if (scene.map_trajectory >= 0) {
-    // Into the map's frame: the estimated pose at this chainage, offset as the truth is from
-    // the centreline there.
-    const SceneTrajectory& t = scene.trajectories[static_cast<std::size_t>(scene.map_trajectory)];
-    auto nearest = [&t](double s) {
-      std::size_t best = 0;
-      for (std::size_t i = 1; i < t.chainage_m.size(); ++i) {
-        if (std::abs(t.chainage_m[i] - s) < std::abs(t.chainage_m[best] - s)) best = i;
-      }
-      return best;
-    };
-    if (!t.chainage_m.empty() && t.truth_p.size() == t.world_p.size()) {
-      const std::size_t i = nearest(options.chainage_m), j = nearest(ahead_s);
-      eye += t.world_p[i] - t.truth_p[i];
-      look += t.world_p[j] - t.truth_p[j];
-    }
-  }
+  // Into the map's frame: the estimated pose at this chainage, offset as the truth is from the
+  // centreline there.
+  eye += TrajectoryOffsetAt(scene, options.chainage_m);
+  look += TrajectoryOffsetAt(scene, ahead_s);
   if ((look - eye).norm() < 0.5) look = eye + at.tangent;
   vtkCamera* camera = renderer->GetActiveCamera();
   camera->SetPosition(eye.data());

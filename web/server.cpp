@@ -29,17 +29,11 @@ void Reply(httplib::Response& res, int status, const nlohmann::json& body) {
 
 // A run's route length: its manifest's world summary (a finished run, also one made on the
 // command line), else its plan's summary (a run started here, before it finishes).
-std::optional<double> RouteLengthOf(const std::filesystem::path& run_dir, const RunRecord& r) {
-  if (std::ifstream in(run_dir / "manifest.json"); in) {
-    try {
-      const auto m = nlohmann::json::parse(in);
-      const auto world = m.find("world");
-      if (world != m.end() && world->is_object() && world->contains("mission_route_length_m") &&
-          (*world)["mission_route_length_m"].is_number()) {
-        return (*world)["mission_route_length_m"].get<double>();
-      }
-    } catch (const nlohmann::json::exception&) {
-    }
+std::optional<double> RouteLengthOf(const nlohmann::json& manifest, const RunRecord& r) {
+  const auto world = manifest.find("world");
+  if (world != manifest.end() && world->is_object() && world->contains("mission_route_length_m") &&
+      (*world)["mission_route_length_m"].is_number()) {
+    return (*world)["mission_route_length_m"].get<double>();
   }
   const auto summary = r.parameters.find("summary");
   if (summary != r.parameters.end() && summary->is_object() && summary->contains("length_m") &&
@@ -47,6 +41,17 @@ std::optional<double> RouteLengthOf(const std::filesystem::path& run_dir, const 
     return (*summary)["length_m"].get<double>();
   }
   return std::nullopt;
+}
+
+// The run folder's manifest.json, or an empty object (none yet, or unreadable).
+nlohmann::json ManifestOf(const std::filesystem::path& run_dir) {
+  if (std::ifstream in(run_dir / "manifest.json"); in) {
+    try {
+      return nlohmann::json::parse(in);
+    } catch (const nlohmann::json::exception&) {
+    }
+  }
+  return nlohmann::json::object();
 }
 
 void Error(httplib::Response& res, int status, const std::string& message) {
@@ -561,17 +566,10 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
         j["report"] = nullptr;
       }
     }
-    if (std::ifstream in(runs_dir / r->id / "manifest.json"); in) {
-      try {
-        const auto m = nlohmann::json::parse(in);
-        nlohmann::json files = nlohmann::json::array();
-        for (const auto& f : m.value("files", nlohmann::json::array())) files.push_back(f);
-        j["files"] = files;
-      } catch (const nlohmann::json::exception&) {
-      }
-    }
+    const nlohmann::json manifest = ManifestOf(runs_dir / r->id);
+    if (manifest.contains("files") && manifest["files"].is_array()) j["files"] = manifest["files"];
     // For the review's chainage slider (runs made on the command line have no plan summary).
-    if (const auto length = RouteLengthOf(runs_dir / r->id, *r)) j["route_length_m"] = *length;
+    if (const auto length = RouteLengthOf(manifest, *r)) j["route_length_m"] = *length;
     Reply(res, 200, j);
   });
   http.Post(R"(/api/runs/([^/]+)/cancel)", [find_run, &manager](const httplib::Request& req, httplib::Response& res) {
@@ -685,7 +683,7 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
       return Error(res, 400, "chainage_m: required, a number of metres from 0 to 100 000");
     }
     // On the run's own route (half a metre of slack for a mark at the exit).
-    if (const auto length = RouteLengthOf(runs_dir / r->id, *r); length && j["chainage_m"].get<double>() > *length + 0.5) {
+    if (const auto length = RouteLengthOf(ManifestOf(runs_dir / r->id), *r); length && j["chainage_m"].get<double>() > *length + 0.5) {
       char what[160];
       std::snprintf(what, sizeof(what), "chainage_m: %.1f m is beyond the end of this run's route (%.1f m)",
                     j["chainage_m"].get<double>(), *length);

@@ -14,8 +14,7 @@
 #include <string>
 #include <unistd.h>
 
-#include "cad/cad_mesh.h"
-#include "cad/network_extraction.h"
+#include "cad_fuzz_input.h"
 #include "cad_worker.h"
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
@@ -33,27 +32,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const char* kExtensions[] = {".stl", ".obj", ".ply", ".dae", ".gltf", ".glb", ".off", ".3ds"};
-  if (size < 1) return 0;
-  const std::string ext = kExtensions[data[0] % 8];
-  const auto dir = std::filesystem::temp_directory_path() / ("pipeslam_cad_fuzz_" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
-  const auto path = dir / ("model" + ext);
-  {
-    std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(data + 1), static_cast<std::streamsize>(size - 1));
-  }
-  try {
-    const pipeslam::CadMesh cad = pipeslam::LoadUntrustedCadMesh(path, {});
-    pipeslam::ExtractionSettings settings;
-    settings.max_cells = 200000;
-    try {
-      pipeslam::ExtractPipeNetwork(cad.mesh, settings);
-    } catch (const std::runtime_error&) {
-    }
-  } catch (const std::runtime_error&) {
-  }
-  std::error_code ec;
-  std::filesystem::remove_all(dir, ec);
+  FuzzOneCadModel(data, size, "pipeslam_cad_fuzz_",
+                  [](const std::filesystem::path& p) { return pipeslam::LoadUntrustedCadMesh(p, {}); });
   return 0;
 }

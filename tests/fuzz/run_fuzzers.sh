@@ -21,7 +21,7 @@ cmake --build build/fuzz -j"$(nproc)" --target input_fuzzer cad_worker_fuzzer
 mkdir -p build/fuzz/findings
 
 # The first byte of an input picks the parser (input_fuzzer.cpp) or the file extension
-# (cad_worker_fuzzer.cpp): the seeds are the corpus files, prefixed.
+# (cad_fuzz_input.h): the seeds are the corpus files, prefixed.
 seed() {  # seed DIR PREFIX_BYTE FILE...
   local dir=$1 prefix=$2 n=0
   shift 2
@@ -30,25 +30,26 @@ seed() {  # seed DIR PREFIX_BYTE FILE...
     n=$((n + 1))
   done
 }
-input_seeds=build/fuzz/input_seeds
-rm -rf "$input_seeds"
-mkdir -p "$input_seeds" build/fuzz/input_corpus
+# fresh DIR: an empty folder of seeds (and the fuzzer's corpus beside it)
+fresh() {
+  rm -rf "build/fuzz/$1_seeds"
+  mkdir -p "build/fuzz/$1_seeds" "build/fuzz/$1_corpus"
+}
+fresh input
 prefix=0
 for parser in world tum recording; do
-  seed "$input_seeds" "$prefix" tests/fuzz/corpus/"$parser"/*
+  seed build/fuzz/input_seeds "$prefix" tests/fuzz/corpus/"$parser"/*
   prefix=$((prefix + 1))
 done
-cad_seeds=build/fuzz/cad_seeds
-rm -rf "$cad_seeds"
-mkdir -p "$cad_seeds" build/fuzz/cad_corpus
-# cad_worker_fuzzer.cpp's extension order: .stl .obj .ply .dae .gltf .glb .off .3ds
+fresh cad
+# cad_fuzz_input.h's extension order: .stl .obj .ply .dae .gltf .glb .off .3ds
 prefix=0
 for ext in stl obj ply dae gltf glb; do
   files=(tests/fuzz/corpus/cad/*."$ext")
-  [ -e "${files[0]}" ] && seed "$cad_seeds" "$prefix" "${files[@]}"
+  [ -e "${files[0]}" ] && seed build/fuzz/cad_seeds "$prefix" "${files[@]}"
   prefix=$((prefix + 1))
 done
-cp tests/fuzz/seeds/* "$cad_seeds"/  # already prefixed
+cp tests/fuzz/seeds/* build/fuzz/cad_seeds/  # already prefixed
 
 run() {  # run NAME CORPUS SEEDS [ENV...]
   local name=$1 corpus=$2 seeds=$3
@@ -63,5 +64,5 @@ run() {  # run NAME CORPUS SEEDS [ENV...]
   }
   grep -E "^stat::number_of_executed_units|^stat::peak_rss_mb" build/fuzz/"$name".log || true
 }
-run input_fuzzer build/fuzz/input_corpus "$input_seeds"
-run cad_worker_fuzzer build/fuzz/cad_corpus "$cad_seeds" PIPESLAM_CAD_WORKER="$(realpath "$worker")"
+run input_fuzzer build/fuzz/input_corpus build/fuzz/input_seeds
+run cad_worker_fuzzer build/fuzz/cad_corpus build/fuzz/cad_seeds PIPESLAM_CAD_WORKER="$(realpath "$worker")"

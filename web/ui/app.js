@@ -322,9 +322,10 @@ function mapTable(report) {
 function verdictHtml(report) {
   const v = report.verdict;
   if (!v || !v.checks) return '<p class="summary">No quality verdict in this run (made before verdicts were reported).</p>';
-  const unit = (c) => c.unit === '%' ? ' %' : (c.unit ? ' ' + c.unit : '');
-  const value = (c) => c.unit === '' ? (c.check.startsWith('failed') ? String(c.value) : (c.value ? 'yes' : 'no')) : fmt(c.value, 4) + unit(c);
-  const limit = (c) => c.unit === '' ? (c.check.startsWith('failed') ? '0' : 'yes') : `${c.at_most ? '≤' : '≥'} ${c.limit}${unit(c)}`;
+  const unit = (c) => c.unit === '%' ? ' %' : (c.unit && c.unit !== 'yes/no' ? ' ' + c.unit : '');
+  const yesNo = (c) => c.unit === 'yes/no';
+  const value = (c) => yesNo(c) ? (c.value ? 'yes' : 'no') : c.unit === '' ? String(c.value) : fmt(c.value, 4) + unit(c);
+  const limit = (c) => yesNo(c) ? 'yes' : `${c.at_most ? '≤' : '≥'} ${c.limit}${unit(c)}`;
   const rows = [...v.checks].sort((a, b) => Number(a.pass) - Number(b.pass))
     .map(c => `<tr class="${c.pass ? 'pass' : 'fail'}"><td>${c.pass ? 'pass' : 'FAIL'}</td><td>${c.check}</td><td>${value(c)}</td><td>${limit(c)}</td></tr>`).join('');
   const head = v.pass ? `Quality verdict: PASS (${v.checks.length} checks)` : `Quality verdict: FAIL (${v.failed} of ${v.checks.length} checks failed)`;
