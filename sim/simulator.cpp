@@ -552,8 +552,6 @@ bool Simulator::Step(MeasurementSink& sink, const PoseProvider& estimates,
     r.last_ground_travel_m = r.robot.State().ground_travel_m;
     const Eigen::Vector2d slip = r.slip.Update(here, time_s_, step, r.robot.Moving());
     r.robot.Step(geometry_.path, dt_, slip.x(), slip.y());
-    r.history.push_back({time_s_, r.robot.TruePose(geometry_.path)});
-    while (r.history.size() > 64) r.history.pop_front();
     const RobotState& st = r.robot.State();
     const double radius = here.radius_m;
     if (radius > 0.0) {
@@ -568,8 +566,18 @@ bool Simulator::Step(MeasurementSink& sink, const PoseProvider& estimates,
     stats_.travelled_m[static_cast<int>(r.id)] = st.ground_travel_m;
   }
   if (robots_.size() > 1) {
-    // The Follower cannot drive through the Leader: bodies touch at one diameter.
-    robots_[1]->robot.LimitChainage(robots_[0]->robot.State().s_m - 2.0 * calibration_.body_radius_m);
+    // The Follower cannot drive through the Leader: bodies touch at one diameter (along the
+    // route in a pipe; anywhere on a floor, where the Follower steers straight at the Leader).
+    const double contact = 2.0 * calibration_.body_radius_m;
+    if (geometry_.path.Flat()) {
+      robots_[1]->robot.KeepAwayFrom(robots_[0]->robot.FloorPoint(geometry_.path), contact);
+    } else {
+      robots_[1]->robot.LimitChainage(robots_[0]->robot.State().s_m - contact);
+    }
+  }
+  for (auto& r : robots_) {  // the truth after the contact (the Follower held back)
+    r->history.push_back({time_s_, r->robot.TruePose(geometry_.path)});
+    while (r->history.size() > 64) r->history.pop_front();
   }
   if (pan_) pan_->Step(dt_);
   if (robots_.size() > 1 && time_s_ > world_.mission.startup_still_s) {

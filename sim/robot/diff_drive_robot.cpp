@@ -43,6 +43,10 @@ void DiffDriveRobot::Step(const RoutePath& path, double dt, double slip_left, do
   const double ground_right = rate_right * radius_right_m_ * (1.0 - slip_right);
   const double v = 0.5 * (ground_left + ground_right);
   const double omega = (ground_right - ground_left) / nominal_.track_width_m;
+  if (path.Flat()) {
+    StepOnFlatFloor(path, v, omega, dt);
+    return;
+  }
 
   const PathPoint here = path.At(state_.s_m);
   const double denom = std::max(0.2, 1.0 - here.kappa_g * state_.lateral_m);
@@ -53,11 +57,60 @@ void DiffDriveRobot::Step(const RoutePath& path, double dt, double slip_left, do
   state_.ground_travel_m += std::abs(v) * dt;
 }
 
+void DiffDriveRobot::StepOnFlatFloor(const RoutePath& path, double v, double omega, double dt) {
+  if (!world_state_) {
+    const FloorContact f = path.Floor(state_.s_m, state_.lateral_m);
+    floor_point_ = f.point;
+    up_ = f.normal;
+    forward_ = std::cos(state_.heading_rad) * f.forward + std::sin(state_.heading_rad) * f.lateral;
+    world_state_ = true;
+  }
+  // The travel along the heading halfway through the step's turn (exact for a constant turn
+  // rate up to the arc's chord).
+  const double turn = omega * dt;
+  floor_point_ += v * dt * (Eigen::AngleAxisd(0.5 * turn, up_) * forward_);
+  forward_ = (Eigen::AngleAxisd(turn, up_) * forward_).normalized();
+  state_.ground_travel_m += std::abs(v) * dt;
+  RouteCoordinatesFromWorld(path);
+}
+
+void DiffDriveRobot::RouteCoordinatesFromWorld(const RoutePath& path) {
+  state_.s_m = path.Project(floor_point_, state_.s_m, 1.0);
+  const FloorContact g = path.Floor(state_.s_m, 0.0);
+  state_.lateral_m = (floor_point_ - g.point).dot(g.lateral);
+  state_.heading_rad = std::atan2(forward_.dot(g.lateral), forward_.dot(g.forward));
+  path_ = &path;
+}
+
 void DiffDriveRobot::LimitChainage(double s_max_m) {
   if (state_.s_m > s_max_m) state_.s_m = s_max_m;
 }
 
+void DiffDriveRobot::KeepAwayFrom(const Eigen::Vector3d& floor_point, double min_distance_m) {
+  if (!world_state_ || !path_) return;
+  const Eigen::Vector3d away = floor_point_ - floor_point;
+  const double d = away.norm();
+  if (d >= min_distance_m || d < 1e-9) return;
+  floor_point_ = floor_point + away * (min_distance_m / d);
+  RouteCoordinatesFromWorld(*path_);
+}
+
+Eigen::Vector3d DiffDriveRobot::FloorPoint(const RoutePath& path) const {
+  if (world_state_) return floor_point_;
+  return path.Floor(state_.s_m, state_.lateral_m).point;
+}
+
 Pose3 DiffDriveRobot::TruePose(const RoutePath& path) const {
+  if (world_state_) {
+    Eigen::Matrix3d r;
+    r.col(0) = forward_;
+    r.col(1) = up_.cross(forward_);
+    r.col(2) = up_;
+    Pose3 pose;
+    pose.world_p_body = floor_point_ + nominal_.wheel_radius_m * up_;
+    pose.world_q_body = Eigen::Quaterniond(r).normalized();
+    return pose;
+  }
   const FloorContact f = path.Floor(state_.s_m, state_.lateral_m);
   const double c = std::cos(state_.heading_rad), s = std::sin(state_.heading_rad);
   const Eigen::Vector3d x = (c * f.forward + s * f.lateral).normalized();

@@ -4,6 +4,10 @@
 // at commanded speeds (acceleration-limited); wheel slip makes the ground travel shorter than
 // the wheel's turning, which is what the encoders count.
 //
+// On a flat floor (a room) the robot moves freely, and may pass over the centre of a corner's
+// arc, where route coordinates are singular: there the true state is the floor point and the
+// heading in the world, integrated exactly, and (s, y, psi) follow from it by projection.
+//
 // Not modelled: sideways sliding on the pipe wall (the robots' lateral excursions stay small),
 // the sag of a wide wheel base on a curved floor (3.5 mm at r = 0.5 m), suspension.
 #pragma once
@@ -36,6 +40,10 @@ class DiffDriveRobot {
   // Contact with the robot ahead (or the pipe's end): the body cannot pass this chainage; the
   // wheels keep turning if commanded, so the encoders count travel that did not happen.
   void LimitChainage(double s_max_m);
+  // The same on a flat floor, where the robots need not be on the route: the body cannot come
+  // nearer than min_distance_m to a point (the other robot's floor point).
+  void KeepAwayFrom(const Eigen::Vector3d& floor_point, double min_distance_m);
+  Eigen::Vector3d FloorPoint(const RoutePath& path) const;
 
   const RobotState& State() const { return state_; }
   Pose3 TruePose(const RoutePath& path) const;
@@ -52,6 +60,14 @@ class DiffDriveRobot {
   double v_ = 0.0, omega_ = 0.0;          // rate-limited command actually applied
   double v_left_ = 0.0, v_right_ = 0.0;
   RobotState state_;
+  // Flat floors: the world state (see above), set from the route coordinates at the first step.
+  bool world_state_ = false;
+  Eigen::Vector3d floor_point_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d forward_ = Eigen::Vector3d::UnitX();  // the body's x, in the floor plane
+  Eigen::Vector3d up_ = Eigen::Vector3d::UnitZ();
+  const RoutePath* path_ = nullptr;  // the route of the last step (flat floors)
+  void StepOnFlatFloor(const RoutePath& path, double v, double omega, double dt);
+  void RouteCoordinatesFromWorld(const RoutePath& path);
 };
 
 }  // namespace pipeslam
