@@ -42,6 +42,36 @@ EstimatorSettings EstimatorSettingsFor(const World& world) {
   // Never trust a reported orientation beyond 0.1 mrad (float storage, the pose's own rounding).
   e.imu.orientation_sigma_rad = std::max(imu.orientation_sigma_rad, 1e-4);
   e.graph.range_sigma_m = std::max(world.sensors.ultrasonic.sigma_m, 1e-3);
+  // The wheels' travel noise along the body axis, from the encoder and slip models of the same
+  // settings (sim/sensors/wheel_encoder.cpp, slip_model.cpp), as a density per metre:
+  // - tyre compliance: each encoder sample's travel (v / rate) is off by N(0, ratio), each wheel
+  //   independently; the travel is the two wheels' mean: ratio^2 * (v / rate) / 2 per metre;
+  // - slip events on straights, Poisson at events_per_km, each over-reporting the mean travel by
+  //   a * v * duration, where one wheel (2/3 of the events) or both slip by a ratio r uniform in
+  //   [0.05, max]: E[a^2] = E[r^2] / 2. Their mean (a scale bias of a few 1e-4) is left to the
+  //   wheels' scale state.
+  // On a bend the outer wheel slips by bend_slip_mean +- sigma and the inner by half of it: the
+  // mean travel is over-reported by 0.75 of that, taken as a sigma per metre of the link.
+  const WheelEncoderSettings& encoder = world.sensors.encoder;
+  const SlipSettings& slip = world.slip;
+  const double v = world.mission.mover_speed_m_s;
+  const double compliance = encoder.travel_noise_ratio * encoder.travel_noise_ratio * (v / encoder.rate_hz) / 2.0;
+  const double lo = 0.05, hi = std::max(lo, slip.straight_event_max_ratio);
+  const double mean_r2 = (lo * lo + lo * hi + hi * hi) / 3.0;
+  const double event_m = v * slip.straight_event_duration_s;
+  const double events = slip.straight_events_per_km / 1000.0 * (mean_r2 / 2.0) * event_m * event_m;
+  e.graph.odometry_sigma_per_sqrt_m = std::max(std::sqrt(compliance + events), 1e-5);
+  e.graph.odometry_turn_sigma_ratio = 0.75 * (slip.bend_slip_mean + slip.bend_slip_sigma);
+  // Sideways and vertically a rolling differential drive does not move. What the displacement
+  // misses there over a 0.25 m link is the heading's noise within it (travel * ARW *
+  // sqrt(dt / 3): 0.02 mm for these gyros) and the body's roll on a round floor as it wanders
+  // off the invert; the simulator's truth shows 0.04 mm rms on straight links (simple-pipe,
+  // datasheet). 0.2 mm is taken, five times that. On a turning link the encoders' over-report
+  // (above) is turned by half the link's turn (1.5 % of travel * turn), and the simulator's
+  // bend kinematics add their own (truth: 1.9 mm rms on simple-pipe's turning links, 4 mm in
+  // an 18 deg one): 5 % of travel * turn (4.2 mm for 0.27 m and 0.31 rad).
+  e.graph.odometry_sideways_sigma_m = 2e-4;
+  e.graph.odometry_sideways_turn_ratio = 0.05;
   // Each tyre's radius is nominal * (1 + N(0, tol)); the travel is their mean.
   e.graph.odometry_scale_sigma = std::max(world.sensors.encoder.wheel_radius_tolerance / std::sqrt(2.0), 1e-5);
   return e;

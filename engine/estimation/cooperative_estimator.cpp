@@ -109,7 +109,9 @@ void CooperativeEstimator::AttachLine(Robot& f) {
   const Robot& l = *leader->second;
   if (l.total_travel_m - straight_->leader_travel_at_anchor < settings_.line_after_leader_travel_m) return;
   f.graph.AddPipeLine(f.graph.Size() - 1, straight_->anchor, l.graph.At(straight_->anchor).Pose(),
-                      straight_->axis, settings_.line_sigma_across_m, settings_.line_sigma_up_m);
+                      straight_->id, l.graph.StraightFrameOf(straight_->id),
+                      l.graph.StraightLine(straight_->id), settings_.line_sigma_across_m,
+                      settings_.line_sigma_up_m);
   ++stats_.line_factors;
 }
 
@@ -147,8 +149,8 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
   const Pose3 here = r.graph.At(k).Pose();
   bool same = false;
   if (straight_) {
-    const Eigen::Vector3d d_anchor = r.graph.At(straight_->anchor).Pose().world_q_body * straight_->axis;
-    const double angle = std::acos(std::clamp((here.world_q_body * axis).dot(d_anchor), -1.0, 1.0));
+    const Eigen::Vector3d d_line = r.graph.StraightInWorld(straight_->id).first;
+    const double angle = std::acos(std::clamp((here.world_q_body * axis).dot(d_line), -1.0, 1.0));
     same = angle <= settings_.axis_new_straight_rad;
   }
   if (!same) {
@@ -159,14 +161,17 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
       if (straight_) straight_->last_sweep_in_it = false;
       return;
     }
-    straight_ = Straight{k, axis, point, r.total_travel_m, true};
+    straight_ = Straight{k, r.graph.AddStraight(k, axis, point), r.total_travel_m, true};
     ++stats_.axis_straights;
-    return;
   }
   straight_->last_sweep_in_it = true;
-  if (k == straight_->anchor) return;  // two sweeps on one keyframe: nothing between them
-  r.graph.AddPipeAxis(k, straight_->anchor, straight_->axis, straight_->point, axis, point,
-                      sigma_dir, sigma_off);
+  // One sweep a keyframe: the sweeps of a standstill (all on the keyframe that closed the
+  // motion, dozens of them while the other robot moves) see the same wall from the same place,
+  // so the fit's error at that place is theirs in common; counted as independent it would
+  // outweigh the rest of the straight.
+  if (k == last_axis_keyframe_) return;
+  last_axis_keyframe_ = k;
+  r.graph.AddPipeAxis(k, straight_->id, axis, point, sigma_dir, sigma_off);
   ++stats_.axis_factors;
 }
 
@@ -198,9 +203,14 @@ void CooperativeEstimator::OnWheelTicks(RobotId robot, const WheelTicks& ticks) 
     r.online.push_back({r.last_ticks->stamp_s, r.graph.Last().Pose()});
     r.NewInterval(settings_.imu);
   }
+  const Eigen::Matrix3d before = r.pre->DeltaR();
   r.IntegrateSegments();
   if (moved) {
-    r.displacement += r.pre->DeltaR() * Eigen::Vector3d(d, 0.0, 0.0);
+    // The tick's travel along the heading halfway through it (the midpoint rule): the heading
+    // at its end puts a turning robot's travel off to one side, by the travel times half the
+    // turn of one tick, the same way on every tick of a bend.
+    const Eigen::Matrix3d mid = before * ExpSO3(0.5 * LogSO3(before.transpose() * r.pre->DeltaR()));
+    r.displacement += mid * Eigen::Vector3d(d, 0.0, 0.0);
     r.travel_m += std::abs(d);
     r.total_travel_m += std::abs(d);
     r.last_motion_s = ticks.stamp_s;

@@ -144,9 +144,9 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   std::optional<BroadcastMessage> heard_[kRobotCount];  // latest pose heard by each robot
   EstimatorStats stats_;
   double last_gps_keyframe_s_ = -1e9;  // mission time of the last keyframe with a GPS fix
-  struct Straight {  // the straight the Leader is in, as its first sweep saw it
-    int anchor = -1;
-    Eigen::Vector3d axis, point;  // in the anchor keyframe's body frame
+  struct Straight {  // the straight the Leader is in: the Leader graph's line landmark
+    int anchor = -1;  // the keyframe of the sweep that opened it
+    int id = -1;      // the landmark
     double leader_travel_at_anchor = 0.0;
     bool last_sweep_in_it = false;
   };
@@ -154,6 +154,7 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   // The beam table of the sweeps' layout (a world may change the LiDAR's channels or columns).
   std::optional<LidarBeamTable> beams_;
   double last_axis_refusal_travel_m_ = 0.0;  // the Leader's travel at the last refused sweep
+  int last_axis_keyframe_ = -1;               // the Leader keyframe of the last wall factor
   void AttachLine(Robot& follower);
 };
 

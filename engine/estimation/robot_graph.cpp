@@ -95,18 +95,33 @@ void RobotGraph::AddAttitude(int keyframe, const Eigen::Quaterniond& world_q_bod
   attitudes_.push_back({keyframe, world_q_body, sigma_rad});
 }
 
-void RobotGraph::AddPipeAxis(int keyframe, int anchor, const Eigen::Vector3d& anchor_axis,
-                             const Eigen::Vector3d& anchor_point, const Eigen::Vector3d& axis,
-                             const Eigen::Vector3d& point, double sigma_dir_rad, double sigma_off_m) {
-  UnaryAt(keyframe).axes.push_back(static_cast<int>(axes_.size()));
-  axes_.push_back({keyframe, anchor, anchor_axis, anchor_point, axis, point, sigma_dir_rad, sigma_off_m});
+int RobotGraph::AddStraight(int keyframe, const Eigen::Vector3d& axis, const Eigen::Vector3d& point) {
+  const Pose3 pose = keyframes_[keyframe].Pose();
+  StraightRecord s;
+  s.first_keyframe = keyframe;
+  s.frame = StraightFrame::Through(pose.world_p_body + pose.world_q_body * point, pose.world_q_body * axis);
+  straights_.push_back(s);
+  return static_cast<int>(straights_.size()) - 1;
 }
 
-void RobotGraph::AddPipeLine(int keyframe, int anchor, const Pose3& anchor_pose,
-                             const Eigen::Vector3d& anchor_axis, double sigma_across_m,
-                             double sigma_up_m) {
+void RobotGraph::AddPipeAxis(int keyframe, int straight, const Eigen::Vector3d& axis,
+                             const Eigen::Vector3d& point, double sigma_dir_rad, double sigma_off_m) {
+  UnaryAt(keyframe).axes.push_back(static_cast<int>(axes_.size()));
+  axes_.push_back({keyframe, straight, axis, point, sigma_dir_rad, sigma_off_m});
+}
+
+void RobotGraph::AddPipeLine(int keyframe, int anchor, const Pose3& anchor_pose, int straight,
+                             const StraightFrame& frame, const std::array<double, 4>& line,
+                             double sigma_across_m, double sigma_up_m) {
   UnaryAt(keyframe).lines.push_back(static_cast<int>(lines_.size()));
-  lines_.push_back({keyframe, anchor, Block(anchor_pose), anchor_axis, sigma_across_m, sigma_up_m});
+  lines_.push_back({keyframe, anchor, straight, Block(anchor_pose), frame, line, sigma_across_m, sigma_up_m});
+}
+
+std::pair<Eigen::Vector3d, Eigen::Vector3d> RobotGraph::StraightInWorld(int straight) const {
+  const StraightRecord& s = straights_[straight];
+  Eigen::Vector3d x, d;
+  s.frame.Line(s.line.data(), &x, &d);
+  return {d, x};
 }
 
 std::vector<double> RobotGraph::StandstillRotationResiduals() const {
@@ -160,22 +175,23 @@ void RobotGraph::AddUnaryFactors(ceres::Problem& problem, int k, Keyframe& kf,
   const Unary& u = unary_[k];
   for (int i : u.axes) {
     const AxisRecord& a = axes_[i];
-    double* anchor = keyframes_[a.anchor].pose.data();
-    if (a.anchor < first) {
-      problem.AddParameterBlock(anchor, kPoseSize, manifold);
-      problem.SetParameterBlockConstant(anchor);
-    }
-    problem.AddResidualBlock(PipeAxisFactor::Create(a.anchor_axis, a.anchor_point, a.axis, a.point,
-                                                    a.sigma_dir, a.sigma_off),
-                             nullptr, anchor, kf.pose.data());
+    StraightRecord& straight = straights_[a.straight];
+    // The line is free where every sweep of it is in the problem; a window that holds only
+    // its latest sweeps takes it as the older ones left it.
+    problem.AddParameterBlock(straight.line.data(), kStraightSize);
+    if (straight.first_keyframe < first) problem.SetParameterBlockConstant(straight.line.data());
+    problem.AddResidualBlock(PipeAxisFactor::Create(straight.frame, a.axis, a.point, a.sigma_dir, a.sigma_off),
+                             nullptr, straight.line.data(), kf.pose.data());
   }
   if (with_ranges) {
     for (int i : u.lines) {
       LineRecord& l = lines_[i];
       problem.AddParameterBlock(l.anchor_block.data(), kPoseSize, manifold);
       problem.SetParameterBlockConstant(l.anchor_block.data());
-      problem.AddResidualBlock(PipeLineFactor::Create(l.anchor_axis, l.sigma_across, l.sigma_up),
-                               nullptr, l.anchor_block.data(), kf.pose.data());
+      problem.AddParameterBlock(l.line_block.data(), kStraightSize);
+      problem.SetParameterBlockConstant(l.line_block.data());
+      problem.AddResidualBlock(PipeLineFactor::Create(l.frame, l.sigma_across, l.sigma_up), nullptr,
+                               l.line_block.data(), l.anchor_block.data(), kf.pose.data());
     }
   }
   if (with_ranges) {
@@ -220,9 +236,17 @@ void RobotGraph::AddLink(ceres::Problem& problem, const Link& link, Keyframe& a,
                              nullptr, a.pose.data(), b.pose.data(), b.speed_bias.data());
     return;
   }
+  const double travel = std::max(link.travel_m, 1e-4);
+  const double turn = LogSO3(link.pre->DeltaR()).norm();
+  double along = settings_.odometry_sigma_per_sqrt_m * settings_.odometry_sigma_per_sqrt_m * travel;
+  double sideways = settings_.odometry_sideways_sigma_m * settings_.odometry_sideways_sigma_m;
+  if (turn > settings_.odometry_turn_rad_per_m * travel) {
+    along += std::pow(settings_.odometry_turn_sigma_ratio * travel, 2);
+  }
+  sideways += std::pow(settings_.odometry_sideways_turn_ratio * travel * turn, 2);
   Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
-  s(0, 0) = 1.0 / (settings_.odometry_sigma_per_sqrt_m * std::sqrt(std::max(link.travel_m, 1e-4)));
-  s(1, 1) = s(2, 2) = 1.0 / settings_.odometry_sideways_sigma_m;
+  s(0, 0) = 1.0 / std::sqrt(along);
+  s(1, 1) = s(2, 2) = 1.0 / std::sqrt(sideways);
   problem.AddResidualBlock(WheelOdometryFactor::Create(link.displacement, s), nullptr,
                            a.pose.data(), b.pose.data(), odometry_scale_.data());
 }
@@ -516,6 +540,7 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
     limits.threads = settings_.full_threads;
   }
   SolveReport solved = SolveChecked(problem, {{&keyframes_, first}}, limits, start);
+  KeepStraightsFinite();
   if (with_covariance && solved.usable) {
     // The newest pose's covariance at the solution; Ceres gives it in the tangent
     // [dp, dq], of which the position block is the part the NEES needs.
@@ -564,8 +589,11 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
     RobotGraph& other = g == &leader ? follower : leader;
     for (const LineRecord& l : g->lines_) {
       if (l.anchor < 0 || l.anchor >= other.Size()) continue;
-      problem.AddResidualBlock(PipeLineFactor::Create(l.anchor_axis, l.sigma_across, l.sigma_up),
-                               nullptr, other.keyframes_[l.anchor].pose.data(),
+      if (l.straight < 0 || l.straight >= static_cast<int>(other.straights_.size())) continue;
+      double* line = other.straights_[l.straight].line.data();
+      problem.AddParameterBlock(line, kStraightSize);
+      problem.AddResidualBlock(PipeLineFactor::Create(l.frame, l.sigma_across, l.sigma_up), nullptr,
+                               line, other.keyframes_[l.anchor].pose.data(),
                                g->keyframes_[l.keyframe].pose.data());
     }
   }
@@ -574,7 +602,20 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
   limits.function_tolerance = leader.settings_.full_function_tolerance;
   limits.parameter_tolerance = leader.settings_.full_parameter_tolerance;
   limits.threads = leader.settings_.full_threads;
-  return SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}}, limits, start);
+  SolveReport solved = SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}}, limits, start);
+  leader.KeepStraightsFinite();
+  follower.KeepStraightsFinite();
+  return solved;
+}
+
+void RobotGraph::KeepStraightsFinite() {
+  // A failed solve puts the keyframes back (SolveChecked); a line it left unusable goes back to
+  // where its first sweep saw it.
+  for (StraightRecord& s : straights_) {
+    for (double v : s.line) {
+      if (!std::isfinite(v)) s.line.fill(0.0);
+    }
+  }
 }
 
 }  // namespace pipeslam

@@ -20,6 +20,7 @@ namespace ceres {
 class Problem;
 class Manifold;
 }  // namespace ceres
+#include "estimation/straight_line.h"
 #include "estimation/range_target.h"
 #include "estimation/imu_preintegration.h"
 
@@ -31,8 +32,17 @@ struct GraphSettings {
   double prior_velocity_sigma_m_s = 0.01;
   double prior_gyro_bias_sigma = 1e-3;
   double prior_accel_bias_sigma = 1e-2;
-  double odometry_sigma_per_sqrt_m = 0.01;   // along the body axis (the slip-free model)
-  double odometry_sideways_sigma_m = 0.005;  // a differential drive does not move sideways
+  // The wheels' noise (app/estimator_settings.cpp derives it from the encoder and slip models).
+  // Along the body axis: a density on a straight; on a bend (the link turns more than
+  // odometry_turn_rad_per_m per metre of travel) the outer wheel slips and the sigma grows by
+  // odometry_turn_sigma_ratio of the link's travel.
+  double odometry_sigma_per_sqrt_m = 0.01;
+  double odometry_turn_rad_per_m = 0.1;
+  double odometry_turn_sigma_ratio = 0.0;
+  // Sideways and vertically a differential drive does not move: a small constant, and on a
+  // turning link odometry_sideways_turn_ratio of its travel times its turn (rad).
+  double odometry_sideways_sigma_m = 0.005;
+  double odometry_sideways_turn_ratio = 0.0;
   double odometry_scale_sigma = 0.0014;      // the tyres' radius tolerance, two wheels averaged
   double standstill_sigma_m = 1e-4;
   double standstill_rotation_sigma_rad = 1e-4;
@@ -97,15 +107,24 @@ class RobotGraph {
               double extra_sigma_m = 0.0);
   // An orientation reported by the IMU (the `paper` preset's Gazebo IMU).
   void AddAttitude(int keyframe, const Eigen::Quaterniond& world_q_body, double sigma_rad);
-  // The pipe axis seen at this keyframe against the straight opened by keyframe `anchor` of the
-  // same graph (factors/pipe_axis_factor.h); axes and points in each keyframe's body frame.
-  void AddPipeAxis(int keyframe, int anchor, const Eigen::Vector3d& anchor_axis,
-                   const Eigen::Vector3d& anchor_point, const Eigen::Vector3d& axis,
+  // A straight pipe's axis as a line landmark (factors/pipe_axis_factor.h), first seen by the
+  // sweep at this keyframe (its axis and a point on it, in the body frame): placed in the
+  // world from the keyframe's estimate. Returns the straight's id; the opening sweep still
+  // needs AddPipeAxis.
+  int AddStraight(int keyframe, const Eigen::Vector3d& axis, const Eigen::Vector3d& point);
+  // The straight's axis seen by the sweep at this keyframe (axis and point in its body frame).
+  void AddPipeAxis(int keyframe, int straight, const Eigen::Vector3d& axis,
                    const Eigen::Vector3d& point, double sigma_dir_rad, double sigma_off_m);
-  // This robot on the line of a straight the other robot's keyframe `anchor` saw (held at
-  // anchor_pose in the window, free in the joint smoothing).
-  void AddPipeLine(int keyframe, int anchor, const Pose3& anchor_pose,
-                   const Eigen::Vector3d& anchor_axis, double sigma_across_m, double sigma_up_m);
+  // This robot on the invert line of another graph's straight: through that graph's keyframe
+  // `anchor` (held at anchor_pose in the window, free in the joint smoothing) along the
+  // straight's line (held at `line` in the window, the other graph's landmark jointly).
+  void AddPipeLine(int keyframe, int anchor, const Pose3& anchor_pose, int straight,
+                   const StraightFrame& frame, const std::array<double, 4>& line,
+                   double sigma_across_m, double sigma_up_m);
+  const StraightFrame& StraightFrameOf(int straight) const { return straights_[straight].frame; }
+  const std::array<double, 4>& StraightLine(int straight) const { return straights_[straight].line; }
+  // The straight's direction and a point on its axis, in the world, at the current estimate.
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> StraightInWorld(int straight) const;
 
   // with_covariance: also the newest keyframe's position covariance in the window (for NEES).
   SolveReport SolveWindow(bool with_covariance = false);
@@ -157,15 +176,21 @@ class RobotGraph {
     Eigen::Vector3d lever;
     double extra_sigma_m;
   };
+  struct StraightRecord {
+    int first_keyframe;  // the sweep that opened it
+    StraightFrame frame;
+    std::array<double, 4> line{};  // the parameter block (pipe_axis_factor.h)
+  };
   struct AxisRecord {
-    int keyframe, anchor;
-    Eigen::Vector3d anchor_axis, anchor_point, axis, point;
+    int keyframe, straight;
+    Eigen::Vector3d axis, point;
     double sigma_dir, sigma_off;
   };
   struct LineRecord {
-    int keyframe, anchor;
+    int keyframe, anchor, straight;  // the anchor and the straight are the other graph's
     std::array<double, 7> anchor_block;
-    Eigen::Vector3d anchor_axis;
+    StraightFrame frame;
+    std::array<double, 4> line_block;
     double sigma_across, sigma_up;
   };
   struct AttitudeRecord {
@@ -198,6 +223,7 @@ class RobotGraph {
   void AddMarginalPrior(ceres::Problem& problem, Keyframe& k) const;
   struct Link;
   void AddLink(ceres::Problem& problem, const Link& link, Keyframe& a, Keyframe& b) const;
+  void KeepStraightsFinite();
 
   GraphSettings settings_;
   ImuNoise noise_;
@@ -208,6 +234,7 @@ class RobotGraph {
   std::vector<RangeRecord> ranges_;
   std::vector<GpsRecord> gps_;
   std::vector<AttitudeRecord> attitudes_;
+  std::vector<StraightRecord> straights_;
   std::vector<AxisRecord> axes_;
   std::vector<LineRecord> lines_;
   int ranges_gated_ = 0;

@@ -37,6 +37,26 @@ TEST(EstimatorSettings, FollowTheNoisePreset) {
   EXPECT_LT(paper.imu.gyro_random_walk, 1e-7);  // Gazebo's bias does not move
 }
 
+// The wheels' noise follows the encoder and slip models of the preset: `paper` has no slip on
+// straights and nominal tyres, so only the tyres' compliance is left (2e-3 of each 50 Hz
+// sample's 6 mm, the two wheels averaged): 1.1e-4 m/sqrt(m); `datasheet` adds its slip
+// events (20 a km, 0.6 s at 0.3 m/s, ratio 0.05-0.25): 2.9e-3 m/sqrt(m).
+TEST(EstimatorSettings, TheWheelsNoiseFollowsTheSlipAndEncoderModels) {
+  const EstimatorSettings paper = EstimatorSettingsFor(RoomWith("paper"));
+  EXPECT_NEAR(paper.graph.odometry_sigma_per_sqrt_m, std::sqrt(0.002 * 0.002 * 0.006 / 2.0), 1e-7);
+  const EstimatorSettings datasheet = EstimatorSettingsFor(RoomWith("datasheet"));
+  const double r2 = (0.05 * 0.05 + 0.05 * 0.25 + 0.25 * 0.25) / 3.0;
+  EXPECT_NEAR(datasheet.graph.odometry_sigma_per_sqrt_m,
+              std::sqrt(0.002 * 0.002 * 0.006 / 2.0 + 0.02 * r2 / 2.0 * 0.18 * 0.18), 1e-7);
+  // A bend's slip (3 % +- 1 % on the outer wheel, half on the inner) in both presets.
+  EXPECT_NEAR(paper.graph.odometry_turn_sigma_ratio, 0.75 * 0.04, 1e-12);
+  EXPECT_NEAR(datasheet.graph.odometry_turn_sigma_ratio, 0.75 * 0.04, 1e-12);
+  // A world that lets its wheels slip more on bends tells the estimator so.
+  std::string text = ReadWorldText(LoadWorld("room")) + "\nslip: {bend_slip_mean: 0.1}\n";
+  EXPECT_NEAR(EstimatorSettingsFor(LoadWorldText(text, "room+slip")).graph.odometry_turn_sigma_ratio,
+              0.75 * 0.11, 1e-12);
+}
+
 TEST(EstimatorSettings, PaperPresetsOrientationReachesTheEstimatorLiveAndReplayed) {
   const World world = RoomWith("paper");
   const WorldGeometry geometry = WorldGeometry::Build(world);

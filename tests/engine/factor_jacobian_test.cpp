@@ -162,15 +162,17 @@ TEST(FactorJacobians, PriorAndStandstillFactors) {
 
 TEST(FactorJacobians, PipeAxisAndLineFactors) {
   std::mt19937 rng(5);
+  std::normal_distribution<double> n(0.0, 0.02);
   const std::unique_ptr<ceres::Manifold> pose(NewPoseManifold());
+  const StraightFrame frame =
+      StraightFrame::Through(Eigen::Vector3d(3.0, -1.0, 0.5), Eigen::Vector3d(0.99, 0.1, 0.02));
   for (int trial = 0; trial < 3; ++trial) {
+    const Block line = {n(rng), n(rng), n(rng), n(rng)};
     std::unique_ptr<ceres::CostFunction> axis(PipeAxisFactor::Create(
-        Eigen::Vector3d(0.99, 0.1, 0.02).normalized(), Eigen::Vector3d(0.05, 0.02, 0.45),
-        Eigen::Vector3d(0.98, -0.15, 0.0).normalized(), Eigen::Vector3d(-0.1, 0.03, 0.43), 3e-4, 4e-3));
-    CheckJacobians(*axis, {RandomPose(rng), RandomPose(rng)}, {pose.get(), pose.get()}, 1e-5);
-    std::unique_ptr<ceres::CostFunction> line(
-        PipeLineFactor::Create(Eigen::Vector3d(0.99, 0.1, 0.02).normalized(), 0.05, 0.01));
-    CheckJacobians(*line, {RandomPose(rng), RandomPose(rng)}, {pose.get(), pose.get()}, 1e-5);
+        frame, Eigen::Vector3d(0.98, -0.15, 0.0).normalized(), Eigen::Vector3d(-0.1, 0.03, 0.43), 3e-4, 4e-3));
+    CheckJacobians(*axis, {line, RandomPose(rng)}, {nullptr, pose.get()}, 1e-5);
+    std::unique_ptr<ceres::CostFunction> on_line(PipeLineFactor::Create(frame, 0.05, 0.01));
+    CheckJacobians(*on_line, {line, RandomPose(rng), RandomPose(rng)}, {nullptr, pose.get(), pose.get()}, 1e-5);
   }
 }
 
@@ -186,31 +188,38 @@ TEST(FactorJacobians, PipeAxisFactorCarriesNoInformationAlongTheAxisOrInRoll) {
     Eigen::Vector3d point = q.conjugate() * (x0 - p);
     *c = point - point.dot(*a) * *a;
   };
-  const Eigen::Vector3d p_a(2.0, -1.2, 0.1), p_j(9.0, 0.3, 0.2);
-  const Eigen::Quaterniond q_a(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()));
+  const Eigen::Vector3d p_j(9.0, 0.3, 0.2);
   const Eigen::Quaterniond q_j(Eigen::AngleAxisd(0.15, Eigen::Vector3d(0.1, 0.2, 1.0).normalized()));
-  Eigen::Vector3d a_a, c_a, a_j, c_j;
-  observe(p_a, q_a, &a_a, &c_a);
+  Eigen::Vector3d a_j, c_j;
   observe(p_j, q_j, &a_j, &c_j);
-  std::unique_ptr<ceres::CostFunction> f(PipeAxisFactor::Create(a_a, c_a, a_j, c_j, 3e-4, 4e-3));
+  // The line seen first 2 m further along (another point of the same axis).
+  const StraightFrame frame = StraightFrame::Through(x0 - 2.0 * d, d);
+  std::unique_ptr<ceres::CostFunction> f(PipeAxisFactor::Create(frame, a_j, c_j, 3e-4, 4e-3));
   auto block = [](const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
     return Block{p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()};
   };
-  const Block anchor = block(p_a, q_a);
-  for (double v : Evaluate(*f, {anchor, block(p_j, q_j)})) EXPECT_NEAR(v, 0.0, 1e-9);
+  const Block line = {0.0, 0.0, 0.0, 0.0};
+  for (double v : Evaluate(*f, {line, block(p_j, q_j)})) EXPECT_NEAR(v, 0.0, 1e-9);
   for (double shift : {-3.0, 0.5, 40.0}) {
-    for (double v : Evaluate(*f, {anchor, block(p_j + shift * d, q_j)})) EXPECT_NEAR(v, 0.0, 1e-8);
+    for (double v : Evaluate(*f, {line, block(p_j + shift * d, q_j)})) EXPECT_NEAR(v, 0.0, 1e-8);
   }
   for (double roll : {-0.4, 0.1, 1.0}) {
     const Eigen::Quaterniond turn(Eigen::AngleAxisd(roll, d));
     const Block rolled = block(x0 + turn * (p_j - x0), turn * q_j);
-    for (double v : Evaluate(*f, {anchor, rolled})) EXPECT_NEAR(v, 0.0, 1e-8);
+    for (double v : Evaluate(*f, {line, rolled})) EXPECT_NEAR(v, 0.0, 1e-8);
   }
   // The other four directions are observed: a sideways step or a yaw shows.
-  const auto side = Evaluate(*f, {anchor, block(p_j + 0.01 * d.cross(Eigen::Vector3d::UnitZ()).normalized(), q_j)});
+  const auto side = Evaluate(*f, {line, block(p_j + 0.01 * d.cross(Eigen::Vector3d::UnitZ()).normalized(), q_j)});
   EXPECT_GT(std::abs(side[2]) + std::abs(side[3]), 1.0);
-  const auto yaw = Evaluate(*f, {anchor, block(p_j, Eigen::Quaterniond(Eigen::AngleAxisd(1e-3, Eigen::Vector3d::UnitZ())) * q_j)});
+  const auto yaw = Evaluate(*f, {line, block(p_j, Eigen::Quaterniond(Eigen::AngleAxisd(1e-3, Eigen::Vector3d::UnitZ())) * q_j)});
   EXPECT_GT(std::abs(yaw[0]) + std::abs(yaw[1]), 1.0);
+  // The line's four parameters are all observed by a sweep: none leaves the residual alone.
+  for (int i = 0; i < 4; ++i) {
+    Block moved = line;
+    moved[i] = 1e-3;
+    const auto r = Evaluate(*f, {moved, block(p_j, q_j)});
+    EXPECT_GT(std::abs(r[0]) + std::abs(r[1]) + std::abs(r[2]) + std::abs(r[3]), 0.2) << "parameter " << i;
+  }
 }
 
 TEST(FactorJacobians, RangeFactorMeasuresTheTransducerToTargetDistance) {

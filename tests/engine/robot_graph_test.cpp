@@ -230,6 +230,7 @@ TEST(RobotGraph, WallFactorRemovesTheHeadingDriftOfABiasedGyroInAStraightPipe) {
     const int n = 1000;
     RobotGraph g(StartAt(0.0), s, noise);
     const Eigen::Vector3d axis_point(0.0, 0.0, 0.4);  // in the body frame, nearest the origin
+    const int straight = g.AddStraight(0, Eigen::Vector3d::UnitX(), axis_point);
     for (int k = 1; k <= n; ++k) {
       auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
       for (int i = 0; i < static_cast<int>(std::lround(spacing / v / dt)); ++i) {
@@ -237,8 +238,7 @@ TEST(RobotGraph, WallFactorRemovesTheHeadingDriftOfABiasedGyroInAStraightPipe) {
       }
       g.AddKeyframe(k * spacing / v, pre, Eigen::Vector3d(spacing, 0, 0), spacing, false);
       if (wall) {
-        g.AddPipeAxis(k, 0, Eigen::Vector3d::UnitX(), axis_point, Eigen::Vector3d::UnitX(), axis_point,
-                      3e-4, 4e-3);
+        g.AddPipeAxis(k, straight, Eigen::Vector3d::UnitX(), axis_point, 3e-4, 4e-3);
       }
     }
     EXPECT_TRUE(g.SolveAll().usable);
@@ -251,6 +251,48 @@ TEST(RobotGraph, WallFactorRemovesTheHeadingDriftOfABiasedGyroInAStraightPipe) {
   const double without = run(false), with = run(true);
   EXPECT_GT(without, 100.0);
   EXPECT_LT(with, 0.01) << "without the wall factor " << without << " m";
+}
+
+// The same straight with the `paper` preset's IMU (its orientation reported) and a fix at each
+// end, every sweep right but the first, which saw the axis turned by 2 mrad and 1 cm to the
+// side (an unlucky fit). Tied to that first sweep, every later one would have to see the axis
+// 2 mrad off the heading the IMU reports: 2 m off at 1 km. The line is what all 501 sweeps
+// agree on.
+TEST(RobotGraph, AStraightIsWhatAllItsSweepsSeeNotWhatItsFirstSaw) {
+  GraphSettings s;
+  const ImuNoise noise;
+  const double v = 0.3, spacing = 2.0, dt = 0.05;
+  const int n = 500;
+  RobotGraph g(StartAt(0.0), s, noise);
+  const Eigen::Vector3d axis_point(0.0, 0.0, 0.4);
+  const Eigen::Vector3d first_axis(std::cos(2e-3), std::sin(2e-3), 0.0);
+  const Eigen::Vector3d first_point(0.0, 0.01, 0.4);
+  const int straight = g.AddStraight(0, first_axis, first_point);
+  g.AddPipeAxis(0, straight, first_axis, first_point, 3e-4, 4e-3);
+  for (int k = 1; k <= n; ++k) {
+    auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
+    for (int i = 0; i < static_cast<int>(std::lround(spacing / v / dt)); ++i) {
+      pre->Integrate(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, kG), dt);
+    }
+    g.AddKeyframe(k * spacing / v, pre, Eigen::Vector3d(spacing, 0, 0), spacing, false);
+    g.AddPipeAxis(k, straight, Eigen::Vector3d::UnitX(), axis_point, 3e-4, 4e-3);
+    g.AddAttitude(k, Eigen::Quaterniond::Identity(), 1e-4);
+  }
+  GpsFix fix;
+  fix.sigma_horizontal_m = 0.0085f;
+  fix.sigma_vertical_m = 0.015f;
+  fix.world_p_antenna = Eigen::Vector3d(n * spacing, 0, 0.04);
+  g.AddGps(n, fix, Eigen::Vector3d(0, 0, 0.04));
+  ASSERT_TRUE(g.SolveAll().usable);
+  double worst = 0.0;
+  for (int k = 0; k <= n; ++k) worst = std::max(worst, std::abs(g.At(k).Pose().world_p_body.y()));
+  EXPECT_LT(worst, 0.01);
+  const auto [d, x] = g.StraightInWorld(straight);
+  EXPECT_LT(std::abs(d.y()), 1e-4) << "the line's direction " << d.transpose();
+  // Its side: where the robots are (the first sweep's 1 cm is one of 501 opinions).
+  const Eigen::Vector3d mid = g.At(n / 2).Pose().world_p_body;
+  const Eigen::Vector3d on_line = x + (mid - x).dot(d) * d;
+  EXPECT_LT(std::abs(on_line.y() - mid.y()), 1e-3) << x.transpose();
 }
 
 // Wheels that over-report by 0.3 % over 1 km, fixes at both ends: the full smoothing finds the
