@@ -17,6 +17,11 @@
 #include "commands.h"
 #include "estimator_report.h"
 #include "eval/trajectory_metrics.h"
+#include "eval/tum_io.h"
+#include "estimation/pipe_axis_fit.h"
+#include "geometry/route_path.h"
+#include "core/lidar_geometry.h"
+#include "core/measurement_sink.h"
 #include "geometry/world_geometry.h"
 #include "io/recording.h"
 #include "map_report.h"
@@ -32,6 +37,10 @@
 #include "world/world_loader.h"
 #include "world_info.h"
 #include "eval/tum_io.h"
+#include "estimation/pipe_axis_fit.h"
+#include "geometry/route_path.h"
+#include "core/lidar_geometry.h"
+#include "core/measurement_sink.h"
 
 namespace pipeslam {
 namespace {
@@ -131,6 +140,14 @@ int BenchEstimator(const CliArgs& cli) {
                            {"records", result.records},
                            {"wall_time_s", wall},
                            {"estimator", EstimatorStatsJson(result.estimator)}};
+  if (const auto out_dir = cli.Value("out")) {
+    // The replayed smoothed trajectories, for evo or `pipeslam eval` against the truth.
+    const std::filesystem::path out = *out_dir;
+    std::filesystem::create_directories(out);
+    for (const auto& [id, estimate] : result.estimates) {
+      WriteTum(out / (std::string(RobotName(id)) + ".tum"), estimate);
+    }
+  }
   for (const auto& [id, estimate] : result.estimates) {
     const auto truth = result.truth.find(id);
     if (truth == result.truth.end()) continue;
@@ -420,11 +437,105 @@ int BenchMap(const CliArgs& cli) {
 
 }  // namespace
 
+// The wall factor's input against the truth: each Leader sweep of a run's recording fitted as
+// the estimator fits it (estimation/pipe_axis_fit.h), its axis and offset compared with the
+// route's centreline seen from the Leader's true pose.
+int BenchAxis(const CliArgs& cli) {
+  if (cli.Positional().size() != 2) cli.Fail("axis needs a run folder (from run, with LiDAR)");
+  const std::filesystem::path root = cli.Positional()[1];
+  const auto recording = root / "recording" / "cooperative.psrec";
+  if (!std::filesystem::exists(recording)) {
+    throw std::runtime_error(recording.string() + ": no such recording (run writes it)");
+  }
+  const World world = LoadWorldFile(root / "world.yaml");
+  const RoutePath path = RoutePath::FromWorld(world);
+  const RobotCalibration robot;
+  struct Sink final : IgnoringSink {
+    const RoutePath* path = nullptr;
+    const RobotCalibration* robot = nullptr;
+    std::optional<StampedPose> leader;
+    std::optional<LidarBeamTable> beams;
+    double hint_s = 0.0;
+    long sweeps = 0, refused = 0;
+    std::vector<Eigen::Vector4d> errors;  // direction y, z (rad); offset y, z (m), body frame
+    std::vector<double> sigma_dir, sigma_off;
+    void OnLidar(const LidarScan& scan) override {
+      if (!leader) return;
+      ++sweeps;
+      if (!beams || beams->Channels() != scan.channels || beams->Columns() != scan.columns) {
+        LidarIntrinsics layout = robot->lidar;
+        layout.channels = scan.channels;
+        layout.columns = scan.columns;
+        beams.emplace(layout);
+      }
+      const PipeAxisFitResult fit = FitPipeAxis(scan, *beams, *robot);
+      if (!fit.axis) {
+        ++refused;
+        return;
+      }
+      const Pose3& pose = leader->pose;
+      hint_s = path->Project(pose.world_p_body, hint_s, 10.0);
+      const PathPoint here = path->At(hint_s);
+      const Eigen::Quaterniond to_body = pose.world_q_body.conjugate();
+      Eigen::Vector3d axis = to_body * here.tangent;
+      if (axis.x() < 0.0) axis = -axis;
+      Eigen::Vector3d point = to_body * (here.center - pose.world_p_body);
+      point -= point.dot(axis) * axis;
+      const Eigen::Vector3d d_err = fit.axis->body_axis - axis;
+      const Eigen::Vector3d o_err = fit.axis->body_axis_point - point;
+      errors.emplace_back(d_err.y(), d_err.z(), o_err.y(), o_err.z());
+      sigma_dir.push_back(fit.axis->direction_sigma_rad);
+      sigma_off.push_back(fit.axis->offset_sigma_m);
+    }
+  } sink;
+  sink.path = &path;
+  sink.robot = &robot;
+  ReplayRecording(recording, sink, [&](RobotId id, const StampedPose& p) {
+    if (id == RobotId::kLeader) sink.leader = p;
+  });
+  const auto n = static_cast<double>(sink.errors.size());
+  Eigen::Vector4d mean = Eigen::Vector4d::Zero(), sq = Eigen::Vector4d::Zero();
+  for (const Eigen::Vector4d& e : sink.errors) {
+    mean += e;
+    sq += e.cwiseProduct(e);
+  }
+  if (n > 0) {
+    mean /= n;
+    sq /= n;
+  }
+  const Eigen::Vector4d rms = sq.cwiseSqrt();
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  nlohmann::json report = {
+      {"recording", recording.string()}, {"sweeps", sink.sweeps}, {"refused", sink.refused},
+      {"fitted", sink.errors.size()},
+      {"direction_error_rad", {{"yaw_mean", mean[0]}, {"yaw_rms", rms[0]}, {"pitch_mean", mean[1]}, {"pitch_rms", rms[1]}}},
+      {"offset_error_m", {{"lateral_mean", mean[2]}, {"lateral_rms", rms[2]}, {"vertical_mean", mean[3]}, {"vertical_rms", rms[3]}}},
+      {"fit_sigma_median", {{"direction_rad", median(sink.sigma_dir)}, {"offset_m", median(sink.sigma_off)}}}};
+  if (cli.Flag("json")) {
+    std::cout << report.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%ld Leader sweeps, %ld refused (not one straight pipe), %zu fitted\n", sink.sweeps,
+              sink.refused, sink.errors.size());
+  std::printf("axis direction against the truth (mrad): yaw mean %+.3f rms %.3f, pitch mean %+.3f rms %.3f"
+              " (the fit's own sigma, median: %.3f)\n", 1e3 * mean[0], 1e3 * rms[0], 1e3 * mean[1],
+              1e3 * rms[1], 1e3 * median(sink.sigma_dir));
+  std::printf("axis offset against the truth (mm): lateral mean %+.2f rms %.2f, vertical mean %+.2f rms %.2f"
+              " (the fit's own sigma, median: %.2f)\n", 1e3 * mean[2], 1e3 * rms[2], 1e3 * mean[3],
+              1e3 * rms[3], 1e3 * median(sink.sigma_off));
+  return 0;
+}
+
 int BenchCommand(const std::vector<std::string>& args) {
-  const CliArgs cli("bench", args, {"world", "seed", "sweeps", "triangles", "mission"}, {"no-lidar", "json"});
-  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast, estimator, render, import or map");
+  const CliArgs cli("bench", args, {"world", "seed", "sweeps", "triangles", "mission", "out"}, {"no-lidar", "json"});
+  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast, estimator, axis, render, import or map");
   const std::string target = cli.Positional()[0];
-  if (target != "estimator" && target != "render" && target != "import" && target != "map" && cli.Positional().size() != 1) {
+  if (target != "estimator" && target != "render" && target != "import" && target != "map" &&
+      target != "axis" && cli.Positional().size() != 1) {
     cli.Fail("'" + target + "' takes no folder argument");
   }
   if (target == "sim") return BenchSim(cli);
@@ -432,11 +543,12 @@ int BenchCommand(const std::vector<std::string>& args) {
   if (target == "estimator") return BenchEstimator(cli);
   if (target == "render") return BenchRender(cli);
   if (target == "map") return BenchMap(cli);
+  if (target == "axis") return BenchAxis(cli);
   if (target == "import") {
     if (cli.Positional().size() > 2) cli.Fail("import takes at most one CAD file");
     return BenchImport(cli);
   }
-  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator, render, import, map)");
+  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator, axis, render, import, map)");
 }
 
 }  // namespace pipeslam

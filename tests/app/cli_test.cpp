@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cad/cad_mesh.h"
+#include "eval/tum_io.h"
 #include "image.h"
 #include "geometry/world_geometry.h"
 #include "world/world_loader.h"
@@ -111,6 +112,22 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
   const Result replay = Pipeslam("replay " + out.string());
   EXPECT_EQ(replay.code, 0) << replay.out;
   EXPECT_NE(replay.out.find("identical"), std::string::npos);
+  // The wall factor's input against the truth: the Leader's sweeps of the straights, fitted,
+  // see the pipe's axis to better than the 0.5 mrad and 1 mm.
+  const Result axis = Pipeslam("bench axis " + out.string() + " --json");
+  ASSERT_EQ(axis.code, 0) << axis.out;
+  const auto fit = nlohmann::json::parse(axis.out);
+  EXPECT_GT(fit["fitted"].get<int>(), 100);
+  EXPECT_LT(fit["direction_error_rad"]["yaw_rms"].get<double>(), 5e-4);
+  EXPECT_LT(fit["direction_error_rad"]["pitch_rms"].get<double>(), 5e-4);
+  EXPECT_LT(fit["offset_error_m"]["lateral_rms"].get<double>(), 1e-3);
+  EXPECT_LT(fit["offset_error_m"]["vertical_rms"].get<double>(), 1e-3);
+  // The replayed smoothing's trajectories, written for evaluation.
+  const Result bench = Pipeslam("bench estimator " + out.string() + " --out " + (out / "replayed").string());
+  ASSERT_EQ(bench.code, 0) << bench.out;
+  for (const char* robot : {"leader", "follower"}) {
+    EXPECT_GT(pipeslam::ReadTum(out / "replayed" / (std::string(robot) + ".tum")).size(), 500u) << robot;
+  }
   // A second run into the same folder is refused: nothing already written is lost.
   const Result again = Pipeslam("simulate --world simple-pipe --out " + out.string());
   EXPECT_EQ(again.code, 1);
