@@ -212,6 +212,8 @@ vtkSmartPointer<vtkScalarBarActor> ColorBar(vtkLookupTable* lut, const std::stri
 const double kWhite[3] = {0.95, 0.95, 0.95};
 const double kGrey[3] = {0.62, 0.66, 0.72};
 const double kLabel[3] = {1.0, 0.86, 0.45};
+// The interior's chainage ruler: magenta, a hue no colour scale of these views uses.
+const double kRuler[3] = {1.0, 0.35, 1.0};
 
 std::pair<double, double> ErrorRange(const RunScene& scene) {
   double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
@@ -540,6 +542,64 @@ Eigen::Vector3d TrajectoryOffsetAt(const RunScene& scene, double s) {
   return t.world_p[best] - t.truth_p[best];
 }
 
+// A chainage ruler on the floor ahead of the interior camera, in the map's frame: a spine along
+// the invert, a tick across it every metre, every fifth one labelled with its chainage.
+void AddChainageRuler(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options,
+                      double from_s, double to_s) {
+  vtkNew<vtkPoints> points;
+  vtkNew<vtkCellArray> lines;
+  // height: above the invert, as a share of the radius (the map's surface is a few cm rough).
+  auto floor_at = [&](double s, double across, double height = 0.1) {
+    const SceneRouteSample at = RouteAt(scene.route, s);
+    const Eigen::Vector3d left = at.up.cross(at.tangent).normalized();
+    const double r = at.radius_m;
+    const Eigen::Vector3d floor = r > 0.0 ? Eigen::Vector3d(at.center - at.up * ((1.0 - height) * r))
+                                          : Eigen::Vector3d(at.center + at.up * 0.01);
+    return Eigen::Vector3d(floor + left * across + TrajectoryOffsetAt(scene, s));
+  };
+  auto add_line = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    const vtkIdType ids[2] = {points->InsertNextPoint(a.data()), points->InsertNextPoint(b.data())};
+    lines->InsertNextCell(2, ids);
+  };
+  const double radius = RouteAt(scene.route, from_s).radius_m;
+  const double half = radius > 0.0 ? 0.2 * radius : 0.15;
+  const double step = 0.5;
+  for (double s = from_s; s + step <= to_s; s += step) add_line(floor_at(s, 0.0), floor_at(s + step, 0.0));
+  // Ticks every metre, the whole fives longer; a tick is labelled with its chainage where the
+  // label clears the one before it on the screen (perspective crowds the far ones together).
+  const int font = SmallFont(options);
+  double last_label_y = -1e9;
+  for (double s = std::ceil(from_s); s <= to_s; s += 1.0) {
+    const bool five = std::fmod(s, 5.0) == 0.0;
+    const double w = five ? 1.6 * half : half;
+    add_line(floor_at(s, -w), floor_at(s, w));
+    const Eigen::Vector3d end = floor_at(s, -w);  // the right-hand end, seen from behind
+    vtkNew<vtkCoordinate> where;
+    where->SetCoordinateSystemToWorld();
+    where->SetValue(end.x(), end.y(), end.z());
+    const int* px = where->GetComputedDisplayValue(renderer);
+    if (px[0] < 0 || px[1] < 0 || px[0] >= options.width_px || px[1] >= options.height_px) continue;
+    if (std::abs(px[1] - last_label_y) < 1.3 * font) continue;
+    last_label_y = px[1];
+    char text[32];
+    std::snprintf(text, sizeof(text), "%.0f m", s);
+    auto label = Text(text, font, px[0] + 6, px[1] - 0.4 * font, kRuler);
+    label->GetTextProperty()->SetBold(true);
+    renderer->AddActor2D(label);
+  }
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(points);
+  poly->SetLines(lines);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(poly);
+  vtkNew<vtkActor> actor;
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(kRuler[0], kRuler[1], kRuler[2]);
+  actor->GetProperty()->SetLineWidth(3.0f);
+  actor->GetProperty()->LightingOff();
+  renderer->AddActor(actor);
+}
+
 void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
   const double length = scene.route.empty() ? 0.0 : scene.route.back().s_m;
   if (options.chainage_m < 0.0 || options.chainage_m > length) {
@@ -614,6 +674,8 @@ void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   }
   const auto [lo, hi] = ErrorRange(scene);
   AddTrajectories(renderer, scene, ErrorLookupTable(lo, hi, hi / lo > 20.0));
+  AddChainageRuler(renderer, scene, options, options.chainage_m,
+                   std::min(length, options.chainage_m + options.interior_range_m));
   renderer->AddActor2D(Text(Legend(scene), SmallFont(options), 12, 12, kWhite));
 }
 

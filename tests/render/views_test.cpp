@@ -169,6 +169,33 @@ TEST_F(Render, InteriorShowsADepositAndNotTheTrajectoryOffset) {
   EXPECT_EQ(CompareImages(RenderView(scene, o), fitted, 0).differing_share, 0.0) << "auto is the fitted pipe";
 }
 
+// The interior has a chainage ruler on the floor ahead (magenta, a hue no colour scale uses),
+// in the map's frame: with the map 0.2 m to one side of the truth, the ruler moves with it.
+TEST_F(Render, InteriorHasAChainageRulerOnTheMapsFloor) {
+  ViewOptions o = Options(ViewKind::kInterior);
+  o.width_px = 640;
+  o.height_px = 360;
+  o.chainage_m = 3.0;
+  auto ruler = [&](const Eigen::Vector3d& offset) {
+    const Image image = RenderView(SceneWithADeposit(offset), o);
+    long n = 0;
+    double sum_x = 0.0;
+    for (int y = image.height / 2; y < image.height; ++y) {
+      for (int x = 0; x < image.width * 8 / 10; ++x) {
+        const std::uint8_t* p = image.Pixel(x, y);
+        if (p[0] > 200 && p[1] < 150 && p[2] > 200) ++n, sum_x += x;
+      }
+    }
+    return std::pair<long, double>{n, n > 0 ? sum_x / n : 0.0};
+  };
+  const auto [n, x] = ruler(Eigen::Vector3d::Zero());
+  EXPECT_GT(n, 300) << "no ruler below the horizon";
+  // The camera moves with the map too: the ruler stays where the floor is in the picture.
+  const auto [n_off, x_off] = ruler(Eigen::Vector3d(0.0, 0.2, 0.0));
+  EXPECT_GT(n_off, 300);
+  EXPECT_NEAR(x_off, x, 0.05 * o.width_px);
+}
+
 // The wall unrolled over the first straight (0 to 12 m): the deposit is blue to cyan at the
 // invert (the middle rows) over 6 to 8 m and nowhere else, in a map offset by 0.3 m. (It reads
 // about 4 cm, not 6: a deposit over 60 deg of the circumference pulls the fitted circle.)
