@@ -458,7 +458,7 @@ int BenchAxis(const CliArgs& cli) {
     double hint_s = 0.0;
     long sweeps = 0, refused = 0;
     std::vector<Eigen::Vector4d> errors;  // direction y, z (rad); offset y, z (m), body frame
-    std::vector<double> sigma_dir, sigma_off;
+    std::vector<double> sigma_dir, sigma_off, chainage;
     void OnLidar(const LidarScan& scan) override {
       if (!leader) return;
       ++sweeps;
@@ -484,6 +484,7 @@ int BenchAxis(const CliArgs& cli) {
       const Eigen::Vector3d d_err = fit.axis->body_axis - axis;
       const Eigen::Vector3d o_err = fit.axis->body_axis_point - point;
       errors.emplace_back(d_err.y(), d_err.z(), o_err.y(), o_err.z());
+      chainage.push_back(hint_s);
       sigma_dir.push_back(fit.axis->direction_sigma_rad);
       sigma_off.push_back(fit.axis->offset_sigma_m);
     }
@@ -504,6 +505,13 @@ int BenchAxis(const CliArgs& cli) {
     sq /= n;
   }
   const Eigen::Vector4d rms = sq.cwiseSqrt();
+  // The worst sweep in each component, and where it was.
+  Eigen::Vector4d worst = Eigen::Vector4d::Zero(), worst_at = Eigen::Vector4d::Zero();
+  for (std::size_t i = 0; i < sink.errors.size(); ++i) {
+    for (int c = 0; c < 4; ++c) {
+      if (std::abs(sink.errors[i][c]) > std::abs(worst[c])) worst[c] = sink.errors[i][c], worst_at[c] = sink.chainage[i];
+    }
+  }
   auto median = [](std::vector<double> v) {
     if (v.empty()) return 0.0;
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -514,7 +522,9 @@ int BenchAxis(const CliArgs& cli) {
       {"fitted", sink.errors.size()},
       {"direction_error_rad", {{"yaw_mean", mean[0]}, {"yaw_rms", rms[0]}, {"pitch_mean", mean[1]}, {"pitch_rms", rms[1]}}},
       {"offset_error_m", {{"lateral_mean", mean[2]}, {"lateral_rms", rms[2]}, {"vertical_mean", mean[3]}, {"vertical_rms", rms[3]}}},
-      {"fit_sigma_median", {{"direction_rad", median(sink.sigma_dir)}, {"offset_m", median(sink.sigma_off)}}}};
+      {"fit_sigma_median", {{"direction_rad", median(sink.sigma_dir)}, {"offset_m", median(sink.sigma_off)}}},
+      {"worst", {{"yaw_rad", worst[0]}, {"yaw_at_m", worst_at[0]}, {"pitch_rad", worst[1]}, {"pitch_at_m", worst_at[1]},
+                 {"lateral_m", worst[2]}, {"lateral_at_m", worst_at[2]}, {"vertical_m", worst[3]}, {"vertical_at_m", worst_at[3]}}}};
   if (cli.Flag("json")) {
     std::cout << report.dump(2) << "\n";
     return 0;
@@ -527,6 +537,9 @@ int BenchAxis(const CliArgs& cli) {
   std::printf("axis offset against the truth (mm): lateral mean %+.2f rms %.2f, vertical mean %+.2f rms %.2f"
               " (the fit's own sigma, median: %.2f)\n", 1e3 * mean[2], 1e3 * rms[2], 1e3 * mean[3],
               1e3 * rms[3], 1e3 * median(sink.sigma_off));
+  std::printf("worst sweeps: yaw %+.3f mrad at chainage %.1f m, pitch %+.3f mrad at %.1f m, lateral %+.2f mm"
+              " at %.1f m, vertical %+.2f mm at %.1f m\n", 1e3 * worst[0], worst_at[0], 1e3 * worst[1],
+              worst_at[1], 1e3 * worst[2], worst_at[2], 1e3 * worst[3], worst_at[3]);
   return 0;
 }
 

@@ -44,6 +44,8 @@ const char* kUsage =
     "                                  replay DIR's recording of that mission into the factor\n"
     "                                  graph: online window per keyframe (median, p99), full smoothing;\n"
     "                                  --out writes the smoothed trajectories (TUM) to DIR2\n"
+    "  bench axis DIR [--json]         the Leader's sweeps of a run fitted as the wall factor fits\n"
+    "                                  them, against the pipe's true axis (bias, rms, worst)\n"
     "  bench render DIR [--json]       overview at 1920x1080 and the GLB tiles of a run folder\n"
     "  bench map DIR [--json]          the Leader's map of a run (from run, with LiDAR) replayed\n"
     "                                  from its recording: online map, rebuild, mesh, quality\n"

@@ -178,10 +178,11 @@ void RobotGraph::AddUnaryFactors(ceres::Problem& problem, int k, Keyframe& kf,
     StraightRecord& straight = straights_[a.straight];
     // The line is free where every sweep of it is in the problem; a window that holds only
     // its latest sweeps takes it as the older ones left it.
-    problem.AddParameterBlock(straight.line.data(), kStraightSize);
-    if (straight.first_keyframe < first) problem.SetParameterBlockConstant(straight.line.data());
-    problem.AddResidualBlock(PipeAxisFactor::Create(straight.frame, a.axis, a.point, a.sigma_dir, a.sigma_off),
-                             nullptr, straight.line.data(), kf.pose.data());
+    double* line = AddStraightBlock(problem, a.straight);
+    if (straight.first_keyframe < first) problem.SetParameterBlockConstant(line);
+    problem.AddResidualBlock(PipeAxisFactor::Create(straight.frame, a.axis, a.point, a.sigma_dir,
+                                                    settings_.wall_offset ? a.sigma_off : 0.0),
+                             nullptr, line, kf.pose.data());
   }
   if (with_ranges) {
     for (int i : u.lines) {
@@ -590,8 +591,7 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
     for (const LineRecord& l : g->lines_) {
       if (l.anchor < 0 || l.anchor >= other.Size()) continue;
       if (l.straight < 0 || l.straight >= static_cast<int>(other.straights_.size())) continue;
-      double* line = other.straights_[l.straight].line.data();
-      problem.AddParameterBlock(line, kStraightSize);
+      double* line = other.AddStraightBlock(problem, l.straight);
       problem.AddResidualBlock(PipeLineFactor::Create(l.frame, l.sigma_across, l.sigma_up), nullptr,
                                line, other.keyframes_[l.anchor].pose.data(),
                                g->keyframes_[l.keyframe].pose.data());
@@ -606,6 +606,19 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
   leader.KeepStraightsFinite();
   follower.KeepStraightsFinite();
   return solved;
+}
+
+double* RobotGraph::AddStraightBlock(ceres::Problem& problem, int straight) {
+  double* line = straights_[straight].line.data();
+  if (problem.HasParameterBlock(line)) return line;
+  if (settings_.wall_offset) {
+    problem.AddParameterBlock(line, kStraightSize);
+  } else {
+    // Only the direction (l2, l3) is observed: the position across the axis is held.
+    static ceres::SubsetManifold direction_only(kStraightSize, {0, 1});
+    problem.AddParameterBlock(line, kStraightSize, &direction_only);
+  }
+  return line;
 }
 
 void RobotGraph::KeepStraightsFinite() {

@@ -260,6 +260,7 @@ TEST(RobotGraph, WallFactorRemovesTheHeadingDriftOfABiasedGyroInAStraightPipe) {
 // agree on.
 TEST(RobotGraph, AStraightIsWhatAllItsSweepsSeeNotWhatItsFirstSaw) {
   GraphSettings s;
+  s.wall_offset = true;  // the line's position across the axis estimated too
   const ImuNoise noise;
   const double v = 0.3, spacing = 2.0, dt = 0.05;
   const int n = 500;

@@ -49,8 +49,9 @@ class PipeAxisFactor {
     const Vec3 off = p_j + q_j * point_.cast<T>() - x;
     residual[0] = e1.dot(dir_j) / T(sigma_dir_);
     residual[1] = e2.dot(dir_j) / T(sigma_dir_);
-    residual[2] = e1.dot(off) / T(sigma_off_);
-    residual[3] = e2.dot(off) / T(sigma_off_);
+    // sigma_off <= 0: the direction only (the offset rows carry nothing).
+    residual[2] = sigma_off_ > 0.0 ? e1.dot(off) / T(sigma_off_) : T(0);
+    residual[3] = sigma_off_ > 0.0 ? e2.dot(off) / T(sigma_off_) : T(0);
     return true;
   }
 
