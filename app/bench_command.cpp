@@ -17,11 +17,6 @@
 #include "commands.h"
 #include "estimator_report.h"
 #include "eval/trajectory_metrics.h"
-#include "eval/tum_io.h"
-#include "estimation/pipe_axis_fit.h"
-#include "geometry/route_path.h"
-#include "core/lidar_geometry.h"
-#include "core/measurement_sink.h"
 #include "geometry/world_geometry.h"
 #include "io/recording.h"
 #include "map_report.h"
@@ -435,8 +430,6 @@ int BenchMap(const CliArgs& cli) {
   return 0;
 }
 
-}  // namespace
-
 // The wall factor's input against the truth: each Leader sweep of a run's recording fitted as
 // the estimator fits it (estimation/pipe_axis_fit.h), its axis and offset compared with the
 // route's centreline seen from the Leader's true pose.
@@ -462,13 +455,8 @@ int BenchAxis(const CliArgs& cli) {
     void OnLidar(const LidarScan& scan) override {
       if (!leader) return;
       ++sweeps;
-      if (!beams || beams->Channels() != scan.channels || beams->Columns() != scan.columns) {
-        LidarIntrinsics layout = robot->lidar;
-        layout.channels = scan.channels;
-        layout.columns = scan.columns;
-        beams.emplace(layout);
-      }
-      const PipeAxisFitResult fit = FitPipeAxis(scan, *beams, *robot);
+      const PipeAxisFitResult fit =
+          FitPipeAxis(scan, BeamTableFor(beams, robot->lidar, scan.channels, scan.columns), *robot);
       if (!fit.axis) {
         ++refused;
         return;
@@ -542,6 +530,8 @@ int BenchAxis(const CliArgs& cli) {
               worst_at[1], 1e3 * worst[2], worst_at[2], 1e3 * worst[3], worst_at[3]);
   return 0;
 }
+
+}  // namespace
 
 int BenchCommand(const std::vector<std::string>& args) {
   const CliArgs cli("bench", args, {"world", "seed", "sweeps", "triangles", "mission", "out"}, {"no-lidar", "json"});

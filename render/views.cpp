@@ -543,7 +543,7 @@ Eigen::Vector3d TrajectoryOffsetAt(const RunScene& scene, double s) {
 }
 
 // A chainage ruler on the floor ahead of the interior camera, in the map's frame: a spine along
-// the invert, a tick across it every metre, every fifth one labelled with its chainage.
+// the invert and a tick across it every metre (see the loop for the labels).
 void AddChainageRuler(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options,
                       double from_s, double to_s) {
   vtkNew<vtkPoints> points;

@@ -570,7 +570,7 @@ bool Simulator::Step(MeasurementSink& sink, const PoseProvider& estimates,
     // route in a pipe; anywhere on a floor, where the Follower steers straight at the Leader).
     const double contact = 2.0 * calibration_.body_radius_m;
     if (geometry_.path.Flat()) {
-      robots_[1]->robot.KeepAwayFrom(robots_[0]->robot.FloorPoint(geometry_.path), contact);
+      robots_[1]->robot.KeepAwayFrom(geometry_.path, robots_[0]->robot.FloorPoint(geometry_.path), contact);
     } else {
       robots_[1]->robot.LimitChainage(robots_[0]->robot.State().s_m - contact);
     }

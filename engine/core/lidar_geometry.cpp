@@ -35,4 +35,15 @@ LidarBeamTable::LidarBeamTable(const LidarIntrinsics& lidar) {
   }
 }
 
+const LidarBeamTable& BeamTableFor(std::optional<LidarBeamTable>& cache, const LidarIntrinsics& lidar,
+                                   int channels, int columns) {
+  if (!cache || cache->Channels() != channels || cache->Columns() != columns) {
+    LidarIntrinsics layout = lidar;
+    layout.channels = channels;
+    layout.columns = columns;
+    cache.emplace(layout);
+  }
+  return *cache;
+}
+
 }  // namespace pipeslam

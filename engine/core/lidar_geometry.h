@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <vector>
 
 namespace pipeslam {
@@ -35,5 +36,10 @@ class LidarBeamTable {
  private:
   std::vector<double> cos_el_, sin_el_, cos_az_, sin_az_;
 };
+
+// The beam table of a sweep's layout (a world may change the channels or columns), kept in
+// `cache` and rebuilt only when the layout changes; the rest of the intrinsics from `lidar`.
+const LidarBeamTable& BeamTableFor(std::optional<LidarBeamTable>& cache, const LidarIntrinsics& lidar,
+                                   int channels, int columns);
 
 }  // namespace pipeslam

@@ -122,13 +122,8 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
   if (it == robots_.end()) return;
   Robot& r = *it->second;
   ++stats_.axis_sweeps;
-  if (!beams_ || beams_->Channels() != scan.channels || beams_->Columns() != scan.columns) {
-    LidarIntrinsics layout = calibration_.lidar;
-    layout.channels = scan.channels;
-    layout.columns = scan.columns;
-    beams_.emplace(layout);
-  }
-  const PipeAxisFitResult fit = FitPipeAxis(scan, *beams_, calibration_, settings_.axis_fit);
+  const LidarBeamTable& beams = BeamTableFor(beams_, calibration_.lidar, scan.channels, scan.columns);
+  const PipeAxisFitResult fit = FitPipeAxis(scan, beams, calibration_, settings_.axis_fit);
   if (!fit.axis) {
     ++stats_.axis_refused;
     if (stats_.axis_refusals.size() < 5) stats_.axis_refusals.push_back(fit.refused);

@@ -540,8 +540,9 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
     limits.parameter_tolerance = settings_.full_parameter_tolerance;
     limits.threads = settings_.full_threads;
   }
+  const auto lines = StraightLines();
   SolveReport solved = SolveChecked(problem, {{&keyframes_, first}}, limits, start);
-  KeepStraightsFinite();
+  if (!solved.usable) RestoreStraightLines(lines);
   if (with_covariance && solved.usable) {
     // The newest pose's covariance at the solution; Ceres gives it in the tangent
     // [dp, dq], of which the position block is the part the NEES needs.
@@ -602,9 +603,12 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
   limits.function_tolerance = leader.settings_.full_function_tolerance;
   limits.parameter_tolerance = leader.settings_.full_parameter_tolerance;
   limits.threads = leader.settings_.full_threads;
+  const auto leader_lines = leader.StraightLines(), follower_lines = follower.StraightLines();
   SolveReport solved = SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}}, limits, start);
-  leader.KeepStraightsFinite();
-  follower.KeepStraightsFinite();
+  if (!solved.usable) {
+    leader.RestoreStraightLines(leader_lines);
+    follower.RestoreStraightLines(follower_lines);
+  }
   return solved;
 }
 
@@ -621,14 +625,15 @@ double* RobotGraph::AddStraightBlock(ceres::Problem& problem, int straight) {
   return line;
 }
 
-void RobotGraph::KeepStraightsFinite() {
-  // A failed solve puts the keyframes back (SolveChecked); a line it left unusable goes back to
-  // where its first sweep saw it.
-  for (StraightRecord& s : straights_) {
-    for (double v : s.line) {
-      if (!std::isfinite(v)) s.line.fill(0.0);
-    }
-  }
+std::vector<std::array<double, 4>> RobotGraph::StraightLines() const {
+  std::vector<std::array<double, 4>> out;
+  out.reserve(straights_.size());
+  for (const StraightRecord& s : straights_) out.push_back(s.line);
+  return out;
+}
+
+void RobotGraph::RestoreStraightLines(const std::vector<std::array<double, 4>>& lines) {
+  for (std::size_t i = 0; i < lines.size() && i < straights_.size(); ++i) straights_[i].line = lines[i];
 }
 
 }  // namespace pipeslam

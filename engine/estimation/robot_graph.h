@@ -44,13 +44,11 @@ struct GraphSettings {
   double odometry_sideways_sigma_m = 0.005;
   double odometry_sideways_turn_ratio = 0.0;
   double odometry_scale_sigma = 0.0014;      // the tyres' radius tolerance, two wheels averaged
-  // The wall factor's offset rows (the axis's position across it). Off by default: measured
-  // against the truth the fit's offset is unbiased to 0.04 mm (`pipeslam bench axis`), yet the
-  // rows leave the estimate worse on every pipe world tried (simple-pipe `paper`: a 1.3 cm sag
-  // over its first straight, 0.0061 m where the direction alone gives 0.0033 m; kunming
-  // `datasheet` seeds 1 and 2: 0.241 and 0.436 m where it gives 0.197 and 0.297 m). The cause
-  // is not found; until it is, a straight observes its direction only and its line's position
-  // across the axis is held where its first sweep put it.
+  // The wall factor's offset rows (the axis's position across it). Off by default: the fit's
+  // offset is unbiased against the truth (`pipeslam bench axis`), yet the rows left the estimate
+  // worse on every pipe world tried (the README gives the figures); the cause is not found.
+  // Without them a straight observes its direction only, its line's position across the axis
+  // held where its first sweep put it.
   bool wall_offset = false;
   double standstill_sigma_m = 1e-4;
   double standstill_rotation_sigma_rad = 1e-4;
@@ -231,7 +229,9 @@ class RobotGraph {
   void AddMarginalPrior(ceres::Problem& problem, Keyframe& k) const;
   struct Link;
   void AddLink(ceres::Problem& problem, const Link& link, Keyframe& a, Keyframe& b) const;
-  void KeepStraightsFinite();
+  // The lines' values, to put back after a failed solve (SolveChecked does the keyframes).
+  std::vector<std::array<double, 4>> StraightLines() const;
+  void RestoreStraightLines(const std::vector<std::array<double, 4>>& lines);
   // The straight's line as a parameter block (its position held when wall_offset is off).
   double* AddStraightBlock(ceres::Problem& problem, int straight);
 

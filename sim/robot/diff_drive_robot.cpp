@@ -79,20 +79,20 @@ void DiffDriveRobot::RouteCoordinatesFromWorld(const RoutePath& path) {
   const FloorContact g = path.Floor(state_.s_m, 0.0);
   state_.lateral_m = (floor_point_ - g.point).dot(g.lateral);
   state_.heading_rad = std::atan2(forward_.dot(g.lateral), forward_.dot(g.forward));
-  path_ = &path;
 }
 
 void DiffDriveRobot::LimitChainage(double s_max_m) {
   if (state_.s_m > s_max_m) state_.s_m = s_max_m;
 }
 
-void DiffDriveRobot::KeepAwayFrom(const Eigen::Vector3d& floor_point, double min_distance_m) {
-  if (!world_state_ || !path_) return;
+void DiffDriveRobot::KeepAwayFrom(const RoutePath& path, const Eigen::Vector3d& floor_point,
+                                  double min_distance_m) {
+  if (!world_state_) return;
   const Eigen::Vector3d away = floor_point_ - floor_point;
   const double d = away.norm();
   if (d >= min_distance_m || d < 1e-9) return;
   floor_point_ = floor_point + away * (min_distance_m / d);
-  RouteCoordinatesFromWorld(*path_);
+  RouteCoordinatesFromWorld(path);
 }
 
 Eigen::Vector3d DiffDriveRobot::FloorPoint(const RoutePath& path) const {

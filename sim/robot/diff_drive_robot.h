@@ -42,7 +42,7 @@ class DiffDriveRobot {
   void LimitChainage(double s_max_m);
   // The same on a flat floor, where the robots need not be on the route: the body cannot come
   // nearer than min_distance_m to a point (the other robot's floor point).
-  void KeepAwayFrom(const Eigen::Vector3d& floor_point, double min_distance_m);
+  void KeepAwayFrom(const RoutePath& path, const Eigen::Vector3d& floor_point, double min_distance_m);
   Eigen::Vector3d FloorPoint(const RoutePath& path) const;
 
   const RobotState& State() const { return state_; }
@@ -65,7 +65,6 @@ class DiffDriveRobot {
   Eigen::Vector3d floor_point_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d forward_ = Eigen::Vector3d::UnitX();  // the body's x, in the floor plane
   Eigen::Vector3d up_ = Eigen::Vector3d::UnitZ();
-  const RoutePath* path_ = nullptr;  // the route of the last step (flat floors)
   void StepOnFlatFloor(const RoutePath& path, double v, double omega, double dt);
   void RouteCoordinatesFromWorld(const RoutePath& path);
 };

@@ -57,7 +57,7 @@ TEST(DiffDriveRobot, OnAFloorItStopsAtAnotherRobotsBody) {
   robot.Command(0.3, 0.0);
   for (int i = 0; i < 200; ++i) {
     robot.Step(path, 0.02, 0.0, 0.0);
-    robot.KeepAwayFrom(other, 0.15);
+    robot.KeepAwayFrom(path, other, 0.15);
   }
   EXPECT_NEAR((robot.FloorPoint(path) - other).norm(), 0.15, 1e-9);
 }
