@@ -31,6 +31,7 @@ add_library(pipeslam_app
   run_scene_loader.cpp
   snapshot_command.cpp
   run_pictures.cpp
+  inspection_report.cpp
   render_command.cpp
   serve_command.cpp
   import_command.cpp

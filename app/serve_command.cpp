@@ -12,6 +12,7 @@
 #include <set>
 #include <unistd.h>
 
+#include "inspection_report.h"
 #include "cad_world.h"
 #include "cli_args.h"
 #include "core/atomic_file.h"
@@ -284,6 +285,11 @@ ServerServices MakeServerServices(const std::filesystem::path& worlds_dir) {
   auto cache = std::make_shared<SceneCache>();
   s.snapshot = [cache](const std::filesystem::path& run_dir, const std::string& view, double chainage, int w, int h) {
     return Snapshot(*cache, run_dir, view, chainage, w, h);
+  };
+  s.inspection = [](const std::filesystem::path& run_dir, const nlohmann::json& run,
+                    const nlohmann::json& observations, const std::string& format) {
+    const InspectionReportInput input{run_dir, run, observations};
+    return format == "csv" ? ObservationsCsv(input) : InspectionReportHtml(input);
   };
   return s;
 }

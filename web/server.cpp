@@ -657,6 +657,27 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     const std::string png = svc.snapshot(runs_dir / r->id, view, chainage, w, h);
     res.set_content(png, "image/png");
   });
+  // The inspection report (HTML that prints to PDF) and the observations as CSV.
+  http.Get(R"(/api/runs/([^/]+)/(report|observations\.csv))", [find_run, &svc, &store, runs_dir](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    if (!svc.inspection) return Error(res, 501, "this server makes no inspection reports");
+    const bool csv = req.matches[2] == "observations.csv";
+    nlohmann::json observations = nlohmann::json::array();
+    for (const Annotation& a : store.Annotations(r->id)) observations.push_back(a.Json());
+    std::string body;
+    try {
+      body = svc.inspection(runs_dir / r->id, r->Json(), observations, csv ? "csv" : "html");
+    } catch (const std::runtime_error& e) {
+      return Error(res, 409, "run '" + r->id + "' has no report: " + e.what());
+    }
+    if (csv) {
+      res.set_header("Content-Disposition", "attachment; filename=\"" + r->id + "-observations.csv\"");
+      res.set_content(body, "text/csv; charset=utf-8");
+    } else {
+      res.set_content(body, "text/html; charset=utf-8");
+    }
+  });
   http.Get(R"(/api/runs/([^/]+)/annotations)", [find_run, &store](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;

@@ -73,6 +73,12 @@ struct ServerServices {
   std::function<std::string(const std::filesystem::path&, const std::string& view, double chainage_m,
                             int width, int height)>
       snapshot;
+  // A run's inspection report (format "html") or its observations ("csv"); run: the index's
+  // record, observations: its annotations. Throws std::runtime_error("file: what") for a run
+  // folder without its results.
+  std::function<std::string(const std::filesystem::path& run_dir, const nlohmann::json& run,
+                            const nlohmann::json& observations, const std::string& format)>
+      inspection;
   // Imports an uploaded model as a new world and returns the import summary with "world": name.
   // Throws std::invalid_argument (400), HttpError (409 name taken, 422 model refused).
   std::function<nlohmann::json(const WorldUpload&)> import_world;

@@ -15,3 +15,4 @@ pipeslam_test(fuzz_corpus_test fuzz_corpus_test.cpp pipeslam_app PkgConfig::HTTP
 target_compile_definitions(fuzz_corpus_test PRIVATE PIPESLAM_BINARY="$<TARGET_FILE:pipeslam>"
                            PIPESLAM_FUZZ_CORPUS="${CMAKE_SOURCE_DIR}/tests/fuzz/corpus")
 add_dependencies(fuzz_corpus_test pipeslam)
+pipeslam_test(inspection_report_test inspection_report_test.cpp pipeslam_app)

@@ -53,6 +53,12 @@ ServerServices FakeServices() {
     if (view != "overview") throw std::invalid_argument("view: '" + view + "' is not a view");
     return "PNG";
   };
+  // Echoes what the server handed over: the run's record and its annotations.
+  s.inspection = [](const std::filesystem::path& run_dir, const nlohmann::json& run, const nlohmann::json& observations,
+                    const std::string& format) -> std::string {
+    if (!std::filesystem::exists(run_dir / "report.json")) throw std::runtime_error("report.json: missing");
+    return format + " " + run["id"].get<std::string>() + " " + observations.dump();
+  };
   return s;
 }
 
@@ -233,6 +239,31 @@ TEST_F(Server, AnnotationsAreValidatedAndKeptAcrossARestart) {
   EXPECT_DOUBLE_EQ(list[0]["chainage_m"].get<double>(), 12.5);
   EXPECT_EQ(client_->Delete((path + "/" + std::to_string(list[0]["id"].get<long>())).c_str())->status, 204);
   EXPECT_EQ(client_->Delete((path + "/999").c_str())->status, 404);
+}
+
+TEST_F(Server, TheInspectionReportAndItsObservationsCsv) {
+  const std::string id = CreateRun(R"({"world": "room"})");
+  EXPECT_EQ(WaitForStatus(id, "finished"), "finished");
+  const std::string base = "/api/runs/" + id;
+  ASSERT_EQ(client_->Post((base + "/annotations").c_str(), R"({"chainage_m": 4.5, "note": "crack"})", "application/json")->status, 201);
+  auto r = client_->Get((base + "/report").c_str());
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(r->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_EQ(r->body.rfind("html " + id + " [", 0), 0u) << r->body;
+  EXPECT_NE(r->body.find("\"note\":\"crack\""), std::string::npos) << r->body;
+  r = client_->Get((base + "/observations.csv").c_str());
+  ASSERT_EQ(r->status, 200);
+  EXPECT_EQ(r->get_header_value("Content-Type"), "text/csv; charset=utf-8");
+  EXPECT_NE(r->get_header_value("Content-Disposition").find(id + "-observations.csv"), std::string::npos);
+  EXPECT_EQ(r->body.rfind("csv " + id, 0), 0u);
+  EXPECT_EQ(client_->Get("/api/runs/nope/report")->status, 404);
+  EXPECT_EQ(client_->Get("/api/runs/nope/observations.csv")->status, 404);
+  // A run without its results: 409 with the reason, no server path in it.
+  std::filesystem::remove(dir_ / id / "report.json");
+  r = client_->Get((base + "/report").c_str());
+  EXPECT_EQ(r->status, 409);
+  EXPECT_NE(Json(r)["error"].get<std::string>().find("report.json: missing"), std::string::npos) << r->body;
+  EXPECT_EQ(Json(r)["error"].get<std::string>().find(dir_.string()), std::string::npos) << r->body;
 }
 
 TEST_F(Server, ARunLeftRunningByADeadServerIsMarkedInterrupted) {

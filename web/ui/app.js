@@ -342,6 +342,11 @@ async function openReview(id) {
   $('review-empty').hidden = true;
   $('review-body').hidden = false;
   const report = run.report || {};
+  const finished = run.report !== undefined && run.report !== null;
+  for (const [link, path] of [['review-report', 'report'], ['review-observations', 'observations.csv']]) {
+    $(link).hidden = !finished;
+    $(link).href = `/api/runs/${encodeURIComponent(id)}/${path}`;
+  }
   $('review-verdict').innerHTML = verdictHtml(report);
   $('review-ape').innerHTML = apeTable(report);
   $('review-map').innerHTML = mapTable(report);
