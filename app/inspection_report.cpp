@@ -110,8 +110,10 @@ double NiceStep(double rough) {
   return 10.0 * decade;
 }
 
-std::string Metres(double m) {
-  return m >= 1000.0 && std::fmod(m, 1000.0) == 0.0 ? Fixed(m / 1000.0, 0) + " km" : Fixed(m, m < 10 ? 1 : 0) + " m";
+// A chainage label with the decimals its tick step needs (0.5 m steps: one).
+std::string Metres(double m, double step) {
+  if (m >= 1000.0 && std::fmod(m, 1000.0) == 0.0) return Fixed(m / 1000.0, 0) + " km";
+  return Fixed(m, step >= 1.0 ? 0 : 1) + " m";
 }
 
 // The network from above (north up): every pipe in grey, the route in blue with a tick and its
@@ -181,7 +183,7 @@ std::string RouteSvg(const ReportData& d, double* step_out) {
     if (clear) {
       labels.push_back(l);
       svg += "<text x=\"" + Fixed(l.x(), 1) + "\" y=\"" + Fixed(l.y() + 4.0, 1) + "\" class=\"chainage\">" +
-             Metres(s) + "</text>\n";
+             Metres(s, step) + "</text>\n";
     }
   }
   for (const auto& n : d.world.network.nodes) {
@@ -200,7 +202,7 @@ std::string RouteSvg(const ReportData& d, double* step_out) {
   const double bar = NiceStep(0.2 * extent.x());
   svg += "<line x1=\"" + Fixed(kPad, 1) + "\" y1=\"" + Fixed(height - 16.0, 1) + "\" x2=\"" +
          Fixed(kPad + bar * k, 1) + "\" y2=\"" + Fixed(height - 16.0, 1) + "\" class=\"scale\"/>" +
-         "<text x=\"" + Fixed(kPad, 1) + "\" y=\"" + Fixed(height - 22.0, 1) + "\" class=\"node\">" + Metres(bar) +
+         "<text x=\"" + Fixed(kPad, 1) + "\" y=\"" + Fixed(height - 22.0, 1) + "\" class=\"node\">" + Metres(bar, bar) +
          "</text>\n";
   svg += "<text x=\"" + Fixed(kWidth - kPad, 1) + "\" y=\"24\" class=\"node\">N &#8593;</text>\n</svg>\n";
   return svg;
@@ -241,7 +243,7 @@ std::string HeaderSection(const InspectionReportInput& input, const ReportData& 
   out += Row({"Results written (UTC)", Escape(date)});
   out += Row({"Seed", d.report.contains("seed") ? d.report["seed"].dump() : std::string("n/a")});
   out += Row({"Noise preset", Escape(noise)});
-  out += Row({"Leader LiDAR", lidar ? "on (the map and the wall factor)" : "off (no map)"});
+  out += Row({"Leader LiDAR", !lidar ? "off (no map)" : room ? "on (the map)" : "on (the map and the wall factor)"});
   out += "</table>\n</header>\n";
   return out;
 }
@@ -249,8 +251,9 @@ std::string HeaderSection(const InspectionReportInput& input, const ReportData& 
 std::string RouteSection(const ReportData& d) {
   double step = 0.0;
   const std::string svg = RouteSvg(d, &step);
-  return "<section>\n<h2>Route</h2>\n" + svg + "<p class=\"muted\">Chainage along the route from its first opening, a tick every " +
-         Metres(step) + "; numbered circles are the observations below.</p>\n</section>\n";
+  return "<section>\n<h2>Route</h2>\n" + svg + "<p class=\"muted\">Chainage along the route from its start" +
+         (d.world.kind == World::Kind::kRoom ? "" : " (the first opening)") + ", a tick every " + Metres(step, step) +
+         "; numbered circles are the observations below.</p>\n</section>\n";
 }
 
 std::string ResultsSection(const ReportData& d) {

@@ -90,7 +90,7 @@ TEST_F(InspectionReport, TheRouteHasATickEveryStepToItsEnd) {
   const double step = std::stod(m[1]);
   EXPECT_GE(step, 1.0);
   EXPECT_EQ(Count(html, "class=\"tick\""), static_cast<int>(std::floor(length / step + 1e-9)) + 1);
-  EXPECT_NE(html.find(">0.0 m</text>"), std::string::npos);
+  EXPECT_TRUE(html.find(">0 m</text>") != std::string::npos || html.find(">0.0 m</text>") != std::string::npos);
   // Labelled ticks: none beyond the route's end.
   const std::regex label(">([0-9.]+) m</text>");
   int labels = 0;

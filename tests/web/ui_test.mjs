@@ -4,8 +4,8 @@
 // review, loads mesh tiles in the 3D view (WebGL through SwiftShader), adds an annotation,
 // reloads and finds it kept. Screenshots go to the artefacts folder.
 //   node ui_test.mjs PIPESLAM_BINARY ARTIFACTS_DIR
-import {spawn} from 'node:child_process';
-import {mkdirSync, mkdtempSync, rmSync, writeFileSync} from 'node:fs';
+import {execFileSync, spawn} from 'node:child_process';
+import {mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, writeFileSync} from 'node:fs';
 import {tmpdir} from 'node:os';
 import {join, dirname} from 'node:path';
 import {fileURLToPath} from 'node:url';
@@ -253,6 +253,33 @@ try {
                                    location.hash.startsWith('#/review/'), null, {timeout: 10000});
   check(true, 'Back from Plan returns to the review, not out of the app');
   await page.screenshot({path: join(artifacts, '4-annotation-kept.png'), fullPage: true});
+
+  // The inspection report prints: chromium's own --print-to-pdf on the review's link, the PDF
+  // read back with poppler (pdftotext, pdftoppm): its text, and the route drawn on page 1.
+  const reportHref = await page.evaluate(() => document.querySelector('#review-report').href);
+  check(reportHref.endsWith(`/api/runs/${encodeURIComponent(runId)}/report`), `the review links the inspection report (${reportHref})`);
+  const pdf = join(artifacts, 'inspection-report.pdf');
+  execFileSync(process.env.CHROMIUM || '/usr/bin/chromium',
+               ['--headless', '--no-sandbox', '--disable-gpu', '--no-pdf-header-footer', `--print-to-pdf=${pdf}`, reportHref],
+               {stdio: 'ignore', timeout: 120000});
+  const pages = Number(/Pages:\s+(\d+)/.exec(execFileSync('pdfinfo', [pdf]).toString())[1]);
+  const text = execFileSync('pdftotext', ['-layout', pdf, '-']).toString();
+  check(pages >= 2 && /Inspection report/.test(text) && /Quality verdict: (PASS|FAIL)/.test(text) &&
+        /7\.50\s+.*deposit on the invert/.test(text) && /cooperative Leader/.test(text),
+        `the report prints: ${pages} pages with the header, the verdict, the APE table and the observation`);
+  execFileSync('pdftoppm', ['-r', '50', '-f', '1', '-l', '1', pdf, join(artifacts, 'inspection-report-page')]);
+  const ppmName = readdirSync(artifacts).find(f => f.startsWith('inspection-report-page') && f.endsWith('.ppm'));
+  const ppm = readFileSync(join(artifacts, ppmName));
+  const header = /^P6\s+(\d+)\s+(\d+)\s+255\s/.exec(ppm.toString('latin1', 0, 40));
+  const [w, h] = [Number(header[1]), Number(header[2])];
+  const pixels = ppm.subarray(header[0].length);
+  let ink = 0, route = 0;
+  for (let i = 0; i < w * h; ++i) {
+    const [r, g, b] = [pixels[3 * i], pixels[3 * i + 1], pixels[3 * i + 2]];
+    if (r + g + b < 384) ++ink;
+    if (b > 150 && b - r > 80 && g < 140) ++route;  // the route's blue (#1f5fbf)
+  }
+  check(ink > 0.005 * w * h && route > 50, `page 1 has text and the route drawn (${ink} dark, ${route} route-blue pixels of ${w}x${h})`);
   check(errors.length === 0, 'no script errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
 
   // A second server with a token (from the environment): the UI loads from one ?token= visit
