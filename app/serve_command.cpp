@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <cstdio>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -229,6 +230,34 @@ class SceneCache {
   std::shared_ptr<const RunScene> scene_;
 };
 
+// Each trajectory that has errors, thinned to max_points in time order: the largest error of
+// each stretch, so a spike survives thinning (as on images/ape.png).
+nlohmann::json ApeSeries(const std::filesystem::path& run_dir, int max_points) {
+  SceneRequest request;
+  request.map = false;
+  request.mesh = false;
+  const RunScene scene = LoadRunScene(run_dir, request);
+  nlohmann::json series = nlohmann::json::array();
+  for (const SceneTrajectory& t : scene.trajectories) {
+    if (t.error_m.empty() || t.chainage_m.size() != t.error_m.size()) continue;
+    nlohmann::json times = nlohmann::json::array(), chainages = nlohmann::json::array(), errors = nlohmann::json::array();
+    const std::size_t n = t.error_m.size();
+    const std::size_t buckets = std::min<std::size_t>(n, static_cast<std::size_t>(max_points));
+    for (std::size_t b = 0; b < buckets; ++b) {
+      std::size_t worst = b * n / buckets;
+      for (std::size_t i = worst; i < (b + 1) * n / buckets; ++i) {
+        if (t.error_m[i] > t.error_m[worst]) worst = i;
+      }
+      times.push_back(t.stamp_s[worst]);
+      chainages.push_back(t.chainage_m[worst]);
+      errors.push_back(t.error_m[worst]);
+    }
+    series.push_back({{"name", t.name}, {"t_s", times}, {"chainage_m", chainages}, {"error_m", errors}, {"poses", n}});
+  }
+  if (series.empty()) throw std::runtime_error("cooperative/leader.tum, truth/leader.tum: no estimate with its truth");
+  return {{"series", series}};
+}
+
 std::string Snapshot(SceneCache& cache, const std::filesystem::path& run_dir, const std::string& view,
                      double chainage, int w, int h) {
   const auto kind = ParseViewKind(view);
@@ -285,6 +314,30 @@ ServerServices MakeServerServices(const std::filesystem::path& worlds_dir) {
   auto cache = std::make_shared<SceneCache>();
   s.snapshot = [cache](const std::filesystem::path& run_dir, const std::string& view, double chainage, int w, int h) {
     return Snapshot(*cache, run_dir, view, chainage, w, h);
+  };
+  // The series of the last few runs looked at, until their manifest changes (kunming's truth
+  // takes seconds to read).
+  struct SeriesCache {
+    std::mutex mutex;
+    std::map<std::pair<std::filesystem::path, int>, std::pair<std::filesystem::file_time_type, nlohmann::json>> kept;
+  };
+  auto series_cache = std::make_shared<SeriesCache>();
+  s.ape_series = [series_cache](const std::filesystem::path& run_dir, int max_points) {
+    std::error_code ec;
+    const auto stamp = std::filesystem::last_write_time(run_dir / "manifest.json", ec);
+    const auto key = std::make_pair(run_dir, max_points);
+    {
+      std::lock_guard lock(series_cache->mutex);
+      const auto it = series_cache->kept.find(key);
+      if (!ec && it != series_cache->kept.end() && it->second.first == stamp) return it->second.second;
+    }
+    nlohmann::json j = ApeSeries(run_dir, max_points);
+    if (!ec) {
+      std::lock_guard lock(series_cache->mutex);
+      if (series_cache->kept.size() >= 8) series_cache->kept.clear();
+      series_cache->kept[key] = {stamp, j};
+    }
+    return j;
   };
   s.inspection = [](const std::filesystem::path& run_dir, const nlohmann::json& run,
                     const nlohmann::json& observations, const std::string& format) {

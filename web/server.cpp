@@ -657,6 +657,24 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     const std::string png = svc.snapshot(runs_dir / r->id, view, chainage, w, h);
     res.set_content(png, "image/png");
   });
+  http.Get(R"(/api/runs/([^/]+)/ape-series)", [find_run, &svc, runs_dir](const httplib::Request& req, httplib::Response& res) {
+    const auto r = find_run(req, res);
+    if (!r) return;
+    if (!svc.ape_series) return Error(res, 501, "this server gives no error series");
+    int points = 1500;
+    if (req.has_param("points")) {
+      const std::string text = req.get_param_value("points");
+      char* end = nullptr;
+      const long n = std::strtol(text.c_str(), &end, 10);
+      if (text.empty() || *end != '\0' || n < 10 || n > 20000) return Error(res, 400, "points: expected a whole number from 10 to 20 000");
+      points = static_cast<int>(n);
+    }
+    try {
+      Reply(res, 200, svc.ape_series(runs_dir / r->id, points));
+    } catch (const std::runtime_error& e) {
+      return Error(res, 409, "run '" + r->id + "' has no error series: " + e.what());
+    }
+  });
   // The inspection report (HTML that prints to PDF) and the observations as CSV.
   http.Get(R"(/api/runs/([^/]+)/(report|observations\.csv))", [find_run, &svc, &store, runs_dir](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);

@@ -79,6 +79,10 @@ struct ServerServices {
   std::function<std::string(const std::filesystem::path& run_dir, const nlohmann::json& run,
                             const nlohmann::json& observations, const std::string& format)>
       inspection;
+  // A run's position errors for the review's plot: {"series": [{"name", "t_s", "chainage_m",
+  // "error_m"}]}, each thinned to at most max_points (the largest error of each stretch kept).
+  // Throws std::runtime_error("file: what") for a folder without trajectories.
+  std::function<nlohmann::json(const std::filesystem::path& run_dir, int max_points)> ape_series;
   // Imports an uploaded model as a new world and returns the import summary with "world": name.
   // Throws std::invalid_argument (400), HttpError (409 name taken, 422 model refused).
   std::function<nlohmann::json(const WorldUpload&)> import_world;

@@ -53,6 +53,10 @@ ServerServices FakeServices() {
     if (view != "overview") throw std::invalid_argument("view: '" + view + "' is not a view");
     return "PNG";
   };
+  s.ape_series = [](const std::filesystem::path& run_dir, int points) -> nlohmann::json {
+    if (!std::filesystem::exists(run_dir / "report.json")) throw std::runtime_error("cooperative/leader.tum: missing");
+    return {{"series", nlohmann::json::array()}, {"points", points}};
+  };
   // Echoes what the server handed over: the run's record and its annotations.
   s.inspection = [](const std::filesystem::path& run_dir, const nlohmann::json& run, const nlohmann::json& observations,
                     const std::string& format) -> std::string {
@@ -241,7 +245,7 @@ TEST_F(Server, AnnotationsAreValidatedAndKeptAcrossARestart) {
   EXPECT_EQ(client_->Delete((path + "/999").c_str())->status, 404);
 }
 
-TEST_F(Server, TheInspectionReportAndItsObservationsCsv) {
+TEST_F(Server, TheInspectionReportItsObservationsCsvAndTheErrorSeries) {
   const std::string id = CreateRun(R"({"world": "room"})");
   EXPECT_EQ(WaitForStatus(id, "finished"), "finished");
   const std::string base = "/api/runs/" + id;
@@ -256,6 +260,14 @@ TEST_F(Server, TheInspectionReportAndItsObservationsCsv) {
   EXPECT_EQ(r->get_header_value("Content-Type"), "text/csv; charset=utf-8");
   EXPECT_NE(r->get_header_value("Content-Disposition").find(id + "-observations.csv"), std::string::npos);
   EXPECT_EQ(r->body.rfind("csv " + id, 0), 0u);
+  r = client_->Get((base + "/ape-series").c_str());
+  ASSERT_EQ(r->status, 200);
+  EXPECT_EQ(Json(r)["points"], 1500);
+  EXPECT_EQ(Json(client_->Get((base + "/ape-series?points=300").c_str()))["points"], 300);
+  for (const char* bad : {"?points=", "?points=5", "?points=1e9", "?points=12x"}) {
+    EXPECT_EQ(client_->Get((base + "/ape-series" + bad).c_str())->status, 400) << bad;
+  }
+  EXPECT_EQ(client_->Get("/api/runs/nope/ape-series")->status, 404);
   EXPECT_EQ(client_->Get("/api/runs/nope/report")->status, 404);
   EXPECT_EQ(client_->Get("/api/runs/nope/observations.csv")->status, 404);
   // A run without its results: 409 with the reason, no server path in it.
@@ -264,6 +276,7 @@ TEST_F(Server, TheInspectionReportAndItsObservationsCsv) {
   EXPECT_EQ(r->status, 409);
   EXPECT_NE(Json(r)["error"].get<std::string>().find("report.json: missing"), std::string::npos) << r->body;
   EXPECT_EQ(Json(r)["error"].get<std::string>().find(dir_.string()), std::string::npos) << r->body;
+  EXPECT_EQ(client_->Get((base + "/ape-series").c_str())->status, 409);
 }
 
 TEST_F(Server, ARunLeftRunningByADeadServerIsMarkedInterrupted) {

@@ -230,6 +230,30 @@ try {
   await page.screenshot({path: join(artifacts, '3b-review-800px.png')});
   await page.setViewportSize({width: 1400, height: 1000});
 
+  // The error plot: data from the server, the Leader's curve drawn, hover tells a point's
+  // figures, a click moves the review's chainage there.
+  await page.waitForFunction(() => window.pipeslam.apeSeries && window.pipeslam.apeSeries.length > 0, null, {timeout: 30000});
+  const plot = await page.evaluate(() => {
+    const leader = window.pipeslam.apeSeries.find(s => s.name === 'cooperative Leader');
+    const c = document.querySelector('#review-ape-plot');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let red = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i] > 200 && d[i + 1] < 120 && d[i + 2] < 120) ++red;
+    const mid = window.pipeslam.apePlot.points.filter(p => p[2] === leader)[Math.floor(leader.error_m.length / 2)];
+    return {points: leader ? leader.error_m.length : 0, red, at: mid ? [mid[0], mid[1]] : null,
+            chainage: mid ? leader.chainage_m[mid[3]] : null};
+  });
+  check(plot.points > 10 && plot.red > 100, `the error plot has the Leader's data (${plot.points} points, ${plot.red} red pixels)`);
+  await page.locator('#review-ape-plot').scrollIntoViewIfNeeded();
+  const plotBox = await page.locator('#review-ape-plot').boundingBox();
+  await page.mouse.move(plotBox.x + plot.at[0], plotBox.y + plot.at[1]);
+  await page.waitForFunction(() => !document.querySelector('#review-ape-tip').hidden);
+  const tip = await page.evaluate(() => document.querySelector('#review-ape-tip').textContent);
+  check(/^cooperative Leader: [\d.]+ m at [\d.]+ m chainage, t [\d.]+ s$/.test(tip), `hovering the plot tells the point (${tip})`);
+  await page.mouse.click(plotBox.x + plot.at[0], plotBox.y + plot.at[1]);
+  await page.waitForFunction((s) => Math.abs(Number(document.querySelector('#review-chainage').value) - s) <= 0.5, plot.chainage);
+  check(true, `a click on the plot moves the review to ${plot.chainage.toFixed(1)} m`);
+
   // Annotate, reload, find it kept.
   const runId = await page.evaluate(() => window.pipeslam.review.id);
   await page.fill('#annotation-form input[name=chainage_m]', '7.5');

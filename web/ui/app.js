@@ -1,6 +1,7 @@
 // pipeslam's operator UI: plan an inspection, watch it run, review and compare results.
 import {api, events, fileUrl, parseTum, withToken, uploadWorld} from './api.js';
 import {NetworkCanvas} from './network_canvas.js';
+import {ApePlot} from './ape_plot.js';
 
 const $ = (id) => document.getElementById(id);
 const state = {runs: [], selected: null, world: null, source: null, map3d: null, liveEvents: 0};
@@ -345,7 +346,7 @@ async function openReview(id) {
   const finished = run.report !== undefined && run.report !== null;
   for (const [link, path] of [['review-report', 'report'], ['review-observations', 'observations.csv']]) {
     $(link).hidden = !finished;
-    $(link).href = `/api/runs/${encodeURIComponent(id)}/${path}`;
+    $(link).href = withToken(`/api/runs/${encodeURIComponent(id)}/${path}`);
   }
   $('review-verdict').innerHTML = verdictHtml(report);
   $('review-ape').innerHTML = apeTable(report);
@@ -373,13 +374,32 @@ async function openReview(id) {
   slider.max = String(Math.floor(length || 100));
   slider.value = String(Math.floor((length || 100) / 2));
   updateInterior();
+  loadApeSeries(run, length);
   await loadAnnotations();
   await load3d(run);
+}
+
+// The error plot's data, fetched beside the rest (kunming's truth takes the server seconds).
+async function loadApeSeries(run, length) {
+  if (!state.apePlot) state.apePlot = new ApePlot($('review-ape-plot'), $('review-ape-tip'), (s) => goToChainage(s));
+  state.apeSeries = null;
+  state.apePlot.setSeries([], length);
+  state.apePlot.setChainage(Number($('review-chainage').value));
+  if (!run.report) return;
+  try {
+    const data = await api(`/api/runs/${encodeURIComponent(run.id)}/ape-series?points=1500`);
+    if (!state.review || state.review.id !== run.id) return;
+    state.apeSeries = data.series;
+    state.apePlot.setSeries(data.series, length);
+  } catch (e) {
+    $('review-ape-plot-note').textContent = `no error series: ${e.message}`;
+  }
 }
 
 // One chainage for the interior picture and the 3D camera: the slider, an annotation clicked.
 function goToChainage(s) {
   $('review-chainage').value = String(s);
+  if (state.apePlot) state.apePlot.setChainage(Number($('review-chainage').value));
   updateInterior();
   if (state.map3d) state.map3d.goTo(Number($('review-chainage').value));
 }
@@ -508,7 +528,10 @@ $('live-cancel').onclick = async () => {
   try { await api(`/api/runs/${encodeURIComponent(state.selected)}/cancel`, {method: 'POST'}); } catch (e) { alert(e.message); }
 };
 $('live-review').onclick = () => openReview(state.selected);
-$('review-chainage').oninput = () => { $('review-chainage-value').textContent = `${Number($('review-chainage').value).toFixed(1)} m`; };
+$('review-chainage').oninput = () => {
+  $('review-chainage-value').textContent = `${Number($('review-chainage').value).toFixed(1)} m`;
+  if (state.apePlot) state.apePlot.setChainage(Number($('review-chainage').value));
+};
 $('review-chainage').onchange = () => goToChainage(Number($('review-chainage').value));
 $('review-3d-reset').onclick = () => { if (state.map3d) state.map3d.reset(); };
 $('review-3d-goto').onclick = () => { if (state.map3d) state.map3d.goTo(Number($('review-chainage').value)); };
