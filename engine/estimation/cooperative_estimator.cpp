@@ -142,11 +142,8 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
   const double sigma_dir = std::max(settings_.axis_min_direction_sigma_rad, infl * fit.axis->direction_sigma_rad);
   const double sigma_off = std::max(settings_.axis_min_offset_sigma_m, infl * fit.axis->offset_sigma_m);
   const Pose3 here = r.graph.At(k).Pose();
-  // A refused sweep ends the straight: what the fit cannot take for one straight pipe (a bend,
-  // a junction's side openings, an opening) is where the pipes are joined, and the pipes on
-  // either side of a joint need not be in line (a grade changes at a junction).
   bool same = false;
-  if (straight_ && straight_->last_sweep_in_it) {
+  if (straight_) {
     const Eigen::Vector3d d_line = r.graph.StraightInWorld(straight_->id).first;
     const double angle = std::acos(std::clamp((here.world_q_body * axis).dot(d_line), -1.0, 1.0));
     same = angle <= settings_.axis_new_straight_rad;

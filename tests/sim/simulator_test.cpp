@@ -113,44 +113,6 @@ TEST(Simulator, KunmingWholeRouteInsideThePipe) {
   EXPECT_GT(s.gps_fixes, 0);
 }
 
-// A grade that changes at a tee: the pipes on either side are two straights. Taken for one, the
-// Leader's line landmark averages both grades and the Follower, held on that line, sags between
-// the openings (1.1 cm on simple-pipe's four-way before a refused sweep ended a straight).
-TEST(Simulator, AGradeChangeAtAJunctionStartsANewStraight) {
-  const auto file = std::filesystem::temp_directory_path() / "pipeslam_graded_tee.yaml";
-  std::ofstream(file) << "format: pipeslam-world/1\nname: graded-tee\nkind: pipes\ninner_diameter_m: 0.6\n"
-                         "bend_radius_m: 0.9\nnoise: paper\nnodes:\n"
-                         "  - {id: A, type: opening, at: [0, 0, -1.5]}\n"
-                         "  - {id: T, type: tee, at: [30, 0, -1.53]}\n"
-                         "  - {id: S, type: opening, at: [30, 8, -1.53]}\n"
-                         "  - {id: B, type: opening, at: [60, 0, -1.68]}\n"
-                         "pipes:\n  - [A, T]\n  - [T, S]\n  - [T, B]\nroutes:\n  - {name: main, via: [A, T, B]}\n";
-  Mission m;
-  m.world = LoadWorld(file.string());
-  std::filesystem::remove(file);
-  m.geometry = std::make_unique<WorldGeometry>(WorldGeometry::Build(m.world));
-  MissionRequest r;
-  r.world = &m.world;
-  r.geometry = m.geometry.get();
-  r.options.lidar = true;
-  r.estimator = EstimatorKind::kFactorGraph;
-  m.run = RunMission(r);
-  ASSERT_EQ(m.run.stats.status, "completed");
-  // 1 and 5 mrad of grade: a 4 mrad kink at the tee.
-  EXPECT_GE(m.run.estimator.axis_straights, 2);
-  for (RobotId id : m.run.robots) {
-    const auto& truth = m.run.truth.at(id);
-    double worst = 0.0;
-    for (const StampedPose& e : m.run.smoothed.at(id)) {
-      const auto it = std::lower_bound(truth.begin(), truth.end(), e.stamp_s,
-                                       [](const StampedPose& p, double t) { return p.stamp_s < t; });
-      if (it == truth.end() || std::abs(it->stamp_s - e.stamp_s) > 1e-3) continue;
-      worst = std::max(worst, std::abs(e.pose.world_p_body.z() - it->pose.world_p_body.z()));
-    }
-    EXPECT_LT(worst, 0.005) << RobotName(id);
-  }
-}
-
 TEST(Simulator, BaselineDrivesTheRouteContinuously) {
   const Mission m = RunWorld("simple-pipe", MissionKind::kBaseline, false);
   EXPECT_EQ(m.run.stats.status, "completed");
