@@ -86,13 +86,27 @@ export class Map3D {
         gltf.scene.traverse((o) => {
           if (o.material) { o.material.polygonOffset = true; o.material.polygonOffsetFactor = 2; o.material.polygonOffsetUnits = 4; }
         });
+        // At the network's scale a 1 m bore is thinner than a pixel and its triangles draw
+        // nothing: the coarse surface's vertices also as points of a fixed screen size.
+        gltf.scene.updateMatrixWorld(true);
+        gltf.scene.traverse((o) => {
+          if (!o.isMesh || !o.geometry.attributes.position) return;
+          const dots = new THREE.Points(o.geometry, new THREE.PointsMaterial({color: 0x8a93a6, size: 2.5, sizeAttenuation: false}));
+          dots.applyMatrix4(o.matrixWorld);
+          this.group.add(dots);
+        });
       }
       this.group.add(gltf.scene);
       ++this.loadedTiles;
       this.setStatus(`${this.loadedTiles} of ${uris.length} tiles`);
     }
     const half = Math.max(box[3], box[7], box[11]);
-    this.home = {position: new THREE.Vector3(half * 0.6, half * 0.8, half * 0.9), target: new THREE.Vector3(0, 0, 0)};
+    // Far enough that the network's bounding sphere fits the narrower of the view's two angles.
+    const vertical = THREE.MathUtils.degToRad(this.camera.fov);
+    const narrow = Math.min(vertical, 2 * Math.atan(Math.tan(vertical / 2) * this.camera.aspect));
+    const radius = Math.hypot(box[3], box[7], box[11]);
+    const distance = 1.05 * radius / Math.sin(narrow / 2);
+    this.home = {position: new THREE.Vector3(0.45, 0.8, 0.4).normalize().multiplyScalar(distance), target: new THREE.Vector3(0, 0, 0)};
     this.camera.far = half * 20 + 100;
     this.reset();
     this.describe();
