@@ -227,6 +227,22 @@ RobotGraph::Unary& RobotGraph::UnaryAt(int keyframe) {
   return unary_[keyframe];
 }
 
+WheelSigmas WheelOdometrySigmas(const GraphSettings& settings, double travel_m, double turn_rad) {
+  const double travel = std::max(travel_m, 1e-4);
+  double along = settings.odometry_sigma_per_sqrt_m * settings.odometry_sigma_per_sqrt_m * travel;
+  double sideways = settings.odometry_sideways_sigma_m * settings.odometry_sideways_sigma_m;
+  const bool turning = turn_rad > settings.odometry_turn_rad_per_m * travel;
+  if (turning) along += std::pow(settings.odometry_turn_sigma_ratio * travel, 2);
+  // What a bend puts sideways (its slip turned by the link's turn, its kinematics) is the same
+  // on each of its links: the bend's slip is one ratio for the whole bend
+  // (sim/sensors/slip_model.cpp draws it on entering). Counted as independent per link it would
+  // be sqrt(N) too small over the bend's N links, and the wheels would outvote the gyro on the
+  // heading out of the bend. N from this link's turn and a nominal bend.
+  const double links = turning ? std::max(1.0, settings.odometry_nominal_bend_rad / turn_rad) : 1.0;
+  sideways += std::pow(settings.odometry_sideways_turn_ratio * travel * turn_rad, 2) * links;
+  return {std::sqrt(along), std::sqrt(sideways)};
+}
+
 void RobotGraph::AddLink(ceres::Problem& problem, const Link& link, Keyframe& a, Keyframe& b) const {
   problem.AddResidualBlock(ImuFactor::Create(link.pre), nullptr, a.pose.data(), a.speed_bias.data(),
                            b.pose.data(), b.speed_bias.data());
@@ -237,17 +253,10 @@ void RobotGraph::AddLink(ceres::Problem& problem, const Link& link, Keyframe& a,
                              nullptr, a.pose.data(), b.pose.data(), b.speed_bias.data());
     return;
   }
-  const double travel = std::max(link.travel_m, 1e-4);
-  const double turn = LogSO3(link.pre->DeltaR()).norm();
-  double along = settings_.odometry_sigma_per_sqrt_m * settings_.odometry_sigma_per_sqrt_m * travel;
-  double sideways = settings_.odometry_sideways_sigma_m * settings_.odometry_sideways_sigma_m;
-  if (turn > settings_.odometry_turn_rad_per_m * travel) {
-    along += std::pow(settings_.odometry_turn_sigma_ratio * travel, 2);
-  }
-  sideways += std::pow(settings_.odometry_sideways_turn_ratio * travel * turn, 2);
+  const WheelSigmas sigma = WheelOdometrySigmas(settings_, link.travel_m, LogSO3(link.pre->DeltaR()).norm());
   Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
-  s(0, 0) = 1.0 / std::sqrt(along);
-  s(1, 1) = s(2, 2) = 1.0 / std::sqrt(sideways);
+  s(0, 0) = 1.0 / sigma.along_m;
+  s(1, 1) = s(2, 2) = 1.0 / sigma.sideways_m;
   problem.AddResidualBlock(WheelOdometryFactor::Create(link.displacement, s), nullptr,
                            a.pose.data(), b.pose.data(), odometry_scale_.data());
 }

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <memory>
 #include <optional>
 #include <string>
@@ -39,6 +40,9 @@ struct GraphSettings {
   double odometry_sigma_per_sqrt_m = 0.01;
   double odometry_turn_rad_per_m = 0.1;
   double odometry_turn_sigma_ratio = 0.0;
+  // What a bend puts sideways holds over the whole bend: a turning link's share is counted once
+  // for each link of a bend of this angle (the estimator does not know the network's bends).
+  double odometry_nominal_bend_rad = M_PI / 2.0;
   // Sideways and vertically a differential drive does not move: a small constant, and on a
   // turning link odometry_sideways_turn_ratio of its travel times its turn (rad).
   double odometry_sideways_sigma_m = 0.005;
@@ -94,6 +98,13 @@ struct SolveReport {
   double final_cost = 0.0;
   double seconds = 0.0;
 };
+
+// The wheel odometry factor's sigmas for a link of this travel and turn (1-sigma, metres):
+// along the body axis, and sideways / vertically.
+struct WheelSigmas {
+  double along_m = 0.0, sideways_m = 0.0;
+};
+WheelSigmas WheelOdometrySigmas(const GraphSettings& settings, double travel_m, double turn_rad);
 
 class RobotGraph {
  public:

@@ -1,6 +1,7 @@
 // The noise presets reach the estimator: its noise model is derived from the world's sensor
 // settings, in a live mission and in a replay of its recording.
 #include "estimator_settings.h"
+#include "estimation/robot_graph.h"
 
 #include <gtest/gtest.h>
 
@@ -55,6 +56,25 @@ TEST(EstimatorSettings, TheWheelsNoiseFollowsTheSlipAndEncoderModels) {
   std::string text = ReadWorldText(LoadWorld("room")) + "\nslip: {bend_slip_mean: 0.1}\n";
   EXPECT_NEAR(EstimatorSettingsFor(LoadWorldText(text, "room+slip")).graph.odometry_turn_sigma_ratio,
               0.75 * 0.11, 1e-12);
+}
+
+// A bend's slip is drawn once for the whole bend, so what it puts sideways is the same on each
+// link: over a 90 deg bend the links' sideways sigmas must add up as one bias held through it
+// (N times a link's share), not as N independent errors (sqrt(N) times). Straight links keep
+// their own small sigma.
+TEST(EstimatorSettings, ABendsSidewaysErrorAddsUpAsOneBiasOverTheBend) {
+  const GraphSettings g = EstimatorSettingsFor(LoadWorld("kunming")).graph;
+  const double travel = 0.27, radius = 3.048, turn = travel / radius;
+  const int links = static_cast<int>(std::round(0.5 * M_PI * radius / travel));
+  const double share = g.odometry_sideways_turn_ratio * travel * turn;  // one link's bias
+  double variance = 0.0;
+  for (int i = 0; i < links; ++i) {
+    const double s = WheelOdometrySigmas(g, travel, turn).sideways_m;
+    variance += s * s - g.odometry_sideways_sigma_m * g.odometry_sideways_sigma_m;
+  }
+  EXPECT_NEAR(std::sqrt(variance), links * share, 0.06 * links * share);
+  EXPECT_NEAR(WheelOdometrySigmas(g, travel, 0.0).sideways_m, g.odometry_sideways_sigma_m, 1e-12);
+  EXPECT_NEAR(WheelOdometrySigmas(g, travel, 0.0).along_m, g.odometry_sigma_per_sqrt_m * std::sqrt(travel), 1e-12);
 }
 
 TEST(EstimatorSettings, PaperPresetsOrientationReachesTheEstimatorLiveAndReplayed) {
