@@ -2,6 +2,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -13,11 +14,11 @@
 #include <set>
 #include <unistd.h>
 
-#include "inspection_report.h"
 #include "cad_world.h"
 #include "cli_args.h"
 #include "core/atomic_file.h"
 #include "commands.h"
+#include "inspection_report.h"
 #include "mission_plan.h"
 #include "run_job.h"
 #include "run_scene_loader.h"
@@ -202,33 +203,36 @@ JobResult RunJobInBackground(const RunJob& job, JobContext& context) {
   return result;
 }
 
-// The scene of the run last asked for, kept while its manifest is unchanged: moving the review's
-// chainage slider over a kunming run would otherwise read 60 MB of ground truth, the map and
-// its mesh, and rebuild the world's surface for every picture.
-class SceneCache {
+// What was computed from a run folder, kept while the folder's manifest is unchanged (a run
+// still computing has no manifest yet: nothing of it is kept), at most `capacity` entries.
+// Moving the review's chainage slider over a kunming run would otherwise read 60 MB of ground
+// truth, the map and its mesh, and rebuild the world's surface for every picture.
+template <class Value>
+class FolderCache {
  public:
-  std::shared_ptr<const RunScene> Get(const std::filesystem::path& run_dir) {
+  explicit FolderCache(std::size_t capacity) : capacity_(capacity) {}
+  std::shared_ptr<const Value> Get(const std::filesystem::path& run_dir, int variant,
+                                   const std::function<Value()>& compute) {
     std::error_code ec;
     const auto stamp = std::filesystem::last_write_time(run_dir / "manifest.json", ec);
+    const auto key = std::make_pair(run_dir, variant);
     std::lock_guard lock(mutex_);
-    if (!ec && scene_ && run_dir == run_dir_ && stamp == stamp_) return scene_;
-    SceneRequest request;
-    request.surface_distance = true;
-    auto scene = std::make_shared<const RunScene>(LoadRunScene(run_dir, request));
-    if (!ec) {  // a run still computing has no manifest yet: not kept
-      run_dir_ = run_dir;
-      stamp_ = stamp;
-      scene_ = scene;
+    const auto it = kept_.find(key);
+    if (!ec && it != kept_.end() && it->second.first == stamp) return it->second.second;
+    auto value = std::make_shared<const Value>(compute());
+    if (!ec) {
+      if (kept_.size() >= capacity_) kept_.clear();
+      kept_[key] = {stamp, value};
     }
-    return scene;
+    return value;
   }
 
  private:
+  std::size_t capacity_;
   std::mutex mutex_;
-  std::filesystem::path run_dir_;
-  std::filesystem::file_time_type stamp_;
-  std::shared_ptr<const RunScene> scene_;
+  std::map<std::pair<std::filesystem::path, int>, std::pair<std::filesystem::file_time_type, std::shared_ptr<const Value>>> kept_;
 };
+using SceneCache = FolderCache<RunScene>;
 
 // Each trajectory that has errors, thinned to max_points in time order: the largest error of
 // each stretch, so a spike survives thinning (as on images/ape.png).
@@ -241,18 +245,12 @@ nlohmann::json ApeSeries(const std::filesystem::path& run_dir, int max_points) {
   for (const SceneTrajectory& t : scene.trajectories) {
     if (t.error_m.empty() || t.chainage_m.size() != t.error_m.size()) continue;
     nlohmann::json times = nlohmann::json::array(), chainages = nlohmann::json::array(), errors = nlohmann::json::array();
-    const std::size_t n = t.error_m.size();
-    const std::size_t buckets = std::min<std::size_t>(n, static_cast<std::size_t>(max_points));
-    for (std::size_t b = 0; b < buckets; ++b) {
-      std::size_t worst = b * n / buckets;
-      for (std::size_t i = worst; i < (b + 1) * n / buckets; ++i) {
-        if (t.error_m[i] > t.error_m[worst]) worst = i;
-      }
-      times.push_back(t.stamp_s[worst]);
-      chainages.push_back(t.chainage_m[worst]);
-      errors.push_back(t.error_m[worst]);
+    for (std::size_t i : ErrorPeaks(t.error_m, static_cast<std::size_t>(max_points))) {
+      times.push_back(t.stamp_s[i]);
+      chainages.push_back(t.chainage_m[i]);
+      errors.push_back(t.error_m[i]);
     }
-    series.push_back({{"name", t.name}, {"t_s", times}, {"chainage_m", chainages}, {"error_m", errors}, {"poses", n}});
+    series.push_back({{"name", t.name}, {"t_s", times}, {"chainage_m", chainages}, {"error_m", errors}, {"poses", t.error_m.size()}});
   }
   if (series.empty()) throw std::runtime_error("cooperative/leader.tum, truth/leader.tum: no estimate with its truth");
   return {{"series", series}};
@@ -262,7 +260,11 @@ std::string Snapshot(SceneCache& cache, const std::filesystem::path& run_dir, co
                      double chainage, int w, int h) {
   const auto kind = ParseViewKind(view);
   if (!kind) throw std::invalid_argument("view: '" + view + "' is not overview, interior, map, ape-plot or unrolled");
-  const std::shared_ptr<const RunScene> scene = cache.Get(run_dir);
+  const std::shared_ptr<const RunScene> scene = cache.Get(run_dir, 0, [&run_dir] {
+    SceneRequest request;
+    request.surface_distance = true;
+    return LoadRunScene(run_dir, request);
+  });
   ViewOptions options;
   options.kind = *kind;
   options.chainage_m = chainage;
@@ -311,33 +313,14 @@ ServerServices MakeServerServices(const std::filesystem::path& worlds_dir) {
   s.import_world = [worlds_dir](const WorldUpload& upload) { return ImportUploadedWorld(worlds_dir, upload); };
   s.upload_dir = worlds_dir;
   s.run = RunJobInBackground;
-  auto cache = std::make_shared<SceneCache>();
+  auto cache = std::make_shared<SceneCache>(1);  // a scene holds the map: one at a time
   s.snapshot = [cache](const std::filesystem::path& run_dir, const std::string& view, double chainage, int w, int h) {
     return Snapshot(*cache, run_dir, view, chainage, w, h);
   };
-  // The series of the last few runs looked at, until their manifest changes (kunming's truth
-  // takes seconds to read).
-  struct SeriesCache {
-    std::mutex mutex;
-    std::map<std::pair<std::filesystem::path, int>, std::pair<std::filesystem::file_time_type, nlohmann::json>> kept;
-  };
-  auto series_cache = std::make_shared<SeriesCache>();
-  s.ape_series = [series_cache](const std::filesystem::path& run_dir, int max_points) {
-    std::error_code ec;
-    const auto stamp = std::filesystem::last_write_time(run_dir / "manifest.json", ec);
-    const auto key = std::make_pair(run_dir, max_points);
-    {
-      std::lock_guard lock(series_cache->mutex);
-      const auto it = series_cache->kept.find(key);
-      if (!ec && it != series_cache->kept.end() && it->second.first == stamp) return it->second.second;
-    }
-    nlohmann::json j = ApeSeries(run_dir, max_points);
-    if (!ec) {
-      std::lock_guard lock(series_cache->mutex);
-      if (series_cache->kept.size() >= 8) series_cache->kept.clear();
-      series_cache->kept[key] = {stamp, j};
-    }
-    return j;
+  // The series of the last few runs looked at (kunming's truth takes seconds to read).
+  auto series = std::make_shared<FolderCache<nlohmann::json>>(8);
+  s.ape_series = [series](const std::filesystem::path& run_dir, int max_points) {
+    return *series->Get(run_dir, max_points, [&] { return ApeSeries(run_dir, max_points); });
   };
   s.inspection = [](const std::filesystem::path& run_dir, const nlohmann::json& run,
                     const nlohmann::json& observations, const std::string& format) {

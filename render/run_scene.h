@@ -3,7 +3,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -55,5 +57,22 @@ struct RunScene {
   std::vector<float> map_surface_distance_m;          // per map point; may be empty
   std::vector<SceneMesh> mesh_tiles;
 };
+
+// At most max_points indices into error_m, in order: the largest error of each of that many
+// equal stretches, so a plot thinned this way never loses a peak (all of them when there are
+// fewer).
+inline std::vector<std::size_t> ErrorPeaks(const std::vector<double>& error_m, std::size_t max_points) {
+  const std::size_t n = error_m.size(), buckets = std::min(n, std::max<std::size_t>(1, max_points));
+  std::vector<std::size_t> out;
+  out.reserve(buckets);
+  for (std::size_t b = 0; b < buckets; ++b) {
+    std::size_t worst = b * n / buckets;
+    for (std::size_t i = worst; i < (b + 1) * n / buckets; ++i) {
+      if (error_m[i] > error_m[worst]) worst = i;
+    }
+    out.push_back(worst);
+  }
+  return out;
+}
 
 }  // namespace pipeslam

@@ -762,14 +762,10 @@ vtkSmartPointer<vtkChartXY> LineChart(const RunScene& scene, bool over_chainage,
     vtkNew<vtkDoubleArray> xs, ys;
     xs->SetName(over_chainage ? "chainage" : "time");
     ys->SetName(t.name.c_str());
-    // At most 4000 points a curve, each the largest error of its stretch (a peak is never
-    // thinned away).
-    const std::size_t stride = std::max<std::size_t>(1, x.size() / 4000);
-    for (std::size_t i = 0; i < x.size(); i += stride) {
-      double e = 0.0;
-      for (std::size_t j = i; j < std::min(x.size(), i + stride); ++j) e = std::max(e, t.error_m[j]);
+    // At most 4000 points a curve, each the largest error of its stretch.
+    for (std::size_t i : ErrorPeaks(t.error_m, 4000)) {
       xs->InsertNextValue(x[i]);
-      ys->InsertNextValue(axis.Plotted(e));
+      ys->InsertNextValue(axis.Plotted(t.error_m[i]));
     }
     table->AddColumn(xs);
     table->AddColumn(ys);

@@ -48,9 +48,9 @@ struct GraphSettings {
   double odometry_sideways_sigma_m = 0.005;
   double odometry_sideways_turn_ratio = 0.0;
   double odometry_scale_sigma = 0.0014;      // the tyres' radius tolerance, two wheels averaged
-  // The wall factor's offset rows (the axis's position across it). Off by default: the fit's
-  // offset is unbiased against the truth (`pipeslam bench axis`), yet the rows left the estimate
-  // worse on every pipe world tried (the README gives the figures); the cause is not found.
+  // The wall factor's offset rows (the axis's position across it). Off by default: a straight
+  // that runs through a junction where the grade changes is one line landmark for two pipes,
+  // and the rows pull the robot onto that averaged line (the README has the measurements).
   // Without them a straight observes its direction only, its line's position across the axis
   // held where its first sweep put it.
   bool wall_offset = false;

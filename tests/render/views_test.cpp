@@ -381,3 +381,22 @@ TEST(Image, PngRoundTripAndComparison) {
 
 }  // namespace
 }  // namespace pipeslam
+
+namespace pipeslam {
+namespace {
+
+// Thinning a long error series keeps every stretch's peak (a 10 000-pose run plotted at 100
+// points still shows its one spike), in order, and keeps everything of a short one.
+TEST(ErrorPeaks, ThinningKeepsEachStretchsLargestError) {
+  std::vector<double> e(10000, 0.1);
+  e[4321] = 5.0;
+  const std::vector<std::size_t> kept = ErrorPeaks(e, 100);
+  ASSERT_EQ(kept.size(), 100u);
+  EXPECT_TRUE(std::is_sorted(kept.begin(), kept.end()));
+  EXPECT_NE(std::find(kept.begin(), kept.end(), 4321u), kept.end());
+  EXPECT_EQ(ErrorPeaks(std::vector<double>(7, 1.0), 100).size(), 7u);
+  EXPECT_TRUE(ErrorPeaks({}, 100).empty());
+}
+
+}  // namespace
+}  // namespace pipeslam

@@ -1,6 +1,8 @@
 // The review's interactive error plot: each method's position error against chainage on a log
 // scale (decades labelled), the review's chainage as a marker, hover for a point's time,
 // chainage and error, a click to move the review to that chainage.
+import {niceStep} from './api.js';
+
 const COLOURS = {'cooperative Leader': '#ff5252', 'baseline (IMU + odometry)': '#ffab40'};
 const PAD = {left: 58, right: 12, top: 10, bottom: 30};
 
@@ -76,8 +78,7 @@ export class ApePlot {
       g.fillText(d >= 0 ? `${Math.pow(10, d)} m` : `${Math.pow(10, d).toFixed(-d)} m`, PAD.left - 6, y + 4);
     }
     const rough = this.length / Math.max(2, Math.floor((w - PAD.left) / 90));
-    const decade = Math.pow(10, Math.floor(Math.log10(rough)));
-    const step = [1, 2, 5, 10].map(m => m * decade).find(v => v >= rough);
+    const step = niceStep(rough);
     g.textAlign = 'center';
     for (let s = 0; s <= this.length + 1e-9; s += step) {
       const x = this.x(s, w);

@@ -65,3 +65,10 @@ export function parseTum(text) {
   }
   return poses;
 }
+
+// A round length for ticks and scale bars: 1, 2 or 5 times a power of ten, the first of them at
+// least atLeast times `rough` (within the decade of `rough`; 10 times it at most).
+export function niceStep(rough, atLeast = 1) {
+  const decade = Math.pow(10, Math.floor(Math.log10(rough)));
+  return [1, 2, 5, 10].map(m => m * decade).find(v => v >= rough * atLeast);
+}

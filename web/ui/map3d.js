@@ -9,6 +9,7 @@
 import * as THREE from 'three';
 import {GLTFLoader} from 'three/addons/loaders/GLTFLoader.js';
 import {OrbitControls} from 'three/addons/controls/OrbitControls.js';
+import {niceStep} from './api.js';
 
 const kMaxFineTiles = 40;
 const kFineRadius = 60.0;       // m around the point looked at
@@ -183,8 +184,7 @@ export class Map3D {
     const d = this.camera.position.distanceTo(this.controls.target);
     const perPx = 2 * d * Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2)) / h;
     const raw = perPx * 100;
-    const p = Math.pow(10, Math.floor(Math.log10(raw)));
-    const nice = [1, 2, 5, 10].map(k => k * p).find(v => v >= raw * 0.7) || raw;
+    const nice = niceStep(raw, 0.7) || raw;
     const px = Math.round(nice / perPx);
     const text = nice >= 1000 ? `${nice / 1000} km` : nice >= 1 ? `${nice} m` : `${Math.round(nice * 100)} cm`;
     if (this.scaleText !== `${text}/${px}`) {
