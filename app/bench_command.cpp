@@ -165,6 +165,11 @@ int BenchEstimator(const CliArgs& cli) {
   std::printf("full smoothing: %ld solves, %.2f s in all, %.2f s of it at mission end\n",
               e["full_smoothings"].get<long>(), e["full_smoothing_s"].get<double>(),
               e["final_smoothing_s"].get<double>());
+  const auto& f = e["final_smoothing"];
+  std::printf("mission-end smoothing: %d iterations; preprocessor %.2f s, residuals %.2f s, "
+              "Jacobians %.2f s, linear solves %.2f s\n",
+              f["iterations"].get<int>(), f["preprocessor_s"].get<double>(), f["residual_s"].get<double>(),
+              f["jacobian_s"].get<double>(), f["linear_solver_s"].get<double>());
   for (auto& [robot, rmse] : report["ape_rmse_m"].items()) {
     std::printf("%-9s smoothed APE rmse %.4f m\n", robot.c_str(), rmse.get<double>());
   }

@@ -36,6 +36,12 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
           {"full_smoothings", stats.full_smoothings},
           {"full_smoothing_s", stats.full_smoothing_s},
           {"final_smoothing_s", stats.final_smoothing_s},
+          {"final_smoothing",
+           {{"iterations", stats.final_smoothing.iterations},
+            {"preprocessor_s", stats.final_smoothing.preprocessor_s},
+            {"residual_s", stats.final_smoothing.residual_s},
+            {"jacobian_s", stats.final_smoothing.jacobian_s},
+            {"linear_solver_s", stats.final_smoothing.linear_solver_s}}},
           {"problems", stats.problems},
           {"measurements_refused", stats.refused.count},
           {"refusals", stats.refused.first}};

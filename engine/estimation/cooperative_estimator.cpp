@@ -450,9 +450,13 @@ void CooperativeEstimator::SmoothAll() {
   if (settings_.cooperative && leader != robots_.end() && follower != robots_.end()) {
     // Both robots together, the ranges joining their keyframes. Smoothing one robot alone
     // would move it away from the poses the other robot's ranges were measured against.
-    Record(RobotGraph::SolveJointly(leader->second->graph, follower->second->graph), false);
+    stats_.final_smoothing = RobotGraph::SolveJointly(leader->second->graph, follower->second->graph);
+    Record(stats_.final_smoothing, false);
   } else {
-    for (auto& [id, r] : robots_) Record(r->graph.SolveAll(), false);
+    for (auto& [id, r] : robots_) {
+      stats_.final_smoothing = r->graph.SolveAll();
+      Record(stats_.final_smoothing, false);
+    }
   }
 }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "estimation/factors/attitude_factor.h"
 #include "estimation/factors/gps_factor.h"
@@ -484,7 +485,50 @@ struct SolveLimits {
   double initial_trust_region_radius = 1e10;
   double function_tolerance = 1e-6;   // Ceres' default
   double parameter_tolerance = 1e-8;  // Ceres' default
+  double converged_step_m = 0.0;      // 0: Ceres' tolerances only
   int threads = 1;
+};
+
+// Ends the solve once an accepted step has moved no keyframe's position by more than a bound.
+// Ceres writes each accepted iterate into the parameter blocks (update_state_every_iteration),
+// so the keyframes read here are the current estimate.
+class StepConvergence final : public ceres::IterationCallback {
+ public:
+  StepConvergence(const std::vector<std::pair<std::vector<Keyframe>*, int>>& graphs, double bound_m)
+      : graphs_(graphs), bound_m_(bound_m) {
+    Snapshot();
+  }
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    if (summary.iteration == 0) return ceres::SOLVER_CONTINUE;
+    // A step refused after one that moved nothing by a centimetre: the quadratic model no
+    // longer predicts the cost at this scale, and shrinking the region only crawls on.
+    if (!summary.step_is_successful) {
+      return last_largest_m_ < 10.0 * bound_m_ ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
+    }
+    double largest = 0.0;
+    std::size_t i = 0;
+    for (const auto& [g, first] : graphs_) {
+      for (auto k = g->begin() + first; k != g->end(); ++k, ++i) {
+        const Eigen::Map<const Eigen::Vector3d> p(k->pose.data());
+        largest = std::max(largest, (p - positions_[i]).norm());
+      }
+    }
+    Snapshot();
+    last_largest_m_ = largest;
+    return largest < bound_m_ ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  void Snapshot() {
+    positions_.clear();
+    for (const auto& [g, first] : graphs_) {
+      for (auto k = g->begin() + first; k != g->end(); ++k) positions_.emplace_back(k->pose[0], k->pose[1], k->pose[2]);
+    }
+  }
+  std::vector<std::pair<std::vector<Keyframe>*, int>> graphs_;
+  double bound_m_;
+  double last_largest_m_ = std::numeric_limits<double>::infinity();
+  std::vector<Eigen::Vector3d> positions_;
 };
 
 SolveReport SolveChecked(ceres::Problem& problem,
@@ -502,11 +546,21 @@ SolveReport SolveChecked(ceres::Problem& problem,
                                                                   : ceres::DENSE_NORMAL_CHOLESKY;
   options.num_threads = limits.threads;
   options.logging_type = ceres::SILENT;
+  std::unique_ptr<StepConvergence> converged;
+  if (limits.converged_step_m > 0.0) {
+    converged = std::make_unique<StepConvergence>(graphs, limits.converged_step_m);
+    options.update_state_every_iteration = true;
+    options.callbacks.push_back(converged.get());
+  }
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
   report.usable = summary.IsSolutionUsable();
   report.iterations = static_cast<int>(summary.iterations.size());
   report.final_cost = summary.final_cost;
+  report.preprocessor_s = summary.preprocessor_time_in_seconds;
+  report.residual_s = summary.residual_evaluation_time_in_seconds;
+  report.jacobian_s = summary.jacobian_evaluation_time_in_seconds;
+  report.linear_solver_s = summary.linear_solver_time_in_seconds;
   if (!report.usable) report.message = summary.message;
   bool finite = true;
   for (const auto& [g, first] : graphs) {
@@ -547,6 +601,7 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
   if (full) {
     limits.function_tolerance = settings_.full_function_tolerance;
     limits.parameter_tolerance = settings_.full_parameter_tolerance;
+    limits.converged_step_m = settings_.full_converged_step_m;
     limits.threads = settings_.full_threads;
   }
   const auto lines = StraightLines();
@@ -611,6 +666,7 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
   limits.max_iterations = leader.settings_.max_iterations_full;
   limits.function_tolerance = leader.settings_.full_function_tolerance;
   limits.parameter_tolerance = leader.settings_.full_parameter_tolerance;
+  limits.converged_step_m = leader.settings_.full_converged_step_m;
   limits.threads = leader.settings_.full_threads;
   const auto leader_lines = leader.StraightLines(), follower_lines = follower.StraightLines();
   SolveReport solved = SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}}, limits, start);

@@ -71,6 +71,12 @@ struct GraphSettings {
   int max_iterations_full = 50;
   double full_function_tolerance = 1e-10;
   double full_parameter_tolerance = 1e-10;
+  // ... but it is converged once an accepted step moves no keyframe by more than this, or a
+  // step is refused after one that moved none by ten times it. The relative tolerances alone
+  // keep going through a tail where the cost changes in its seventh digit, each step moving a
+  // few keyframes by millimetres and shrinking by a third, and each a linear solve of the whole
+  // mission.
+  double full_converged_step_m = 1e-3;
   int full_threads = 2;  // Jacobians in parallel (the linear solve is CHOLMOD's, one thread)
 };
 
@@ -97,6 +103,9 @@ struct SolveReport {
   int iterations = 0;
   double final_cost = 0.0;
   double seconds = 0.0;
+  // Where the solve's time went (Ceres' summary): the preprocessor (ordering, the symbolic
+  // factorisation), evaluating residuals and Jacobians, and the linear solves.
+  double preprocessor_s = 0.0, residual_s = 0.0, jacobian_s = 0.0, linear_solver_s = 0.0;
 };
 
 // The wheel odometry factor's sigmas for a link of this travel and turn (1-sigma, metres):

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <memory>
+#include <vector>
 
 #include "estimation/factors/imu_factor.h"
 #include "estimation/factors/standstill_factor.h"
@@ -118,6 +120,29 @@ TEST(RobotGraph, SmoothingWithFixesAtBothEndsRemovesHeadingDriftEverywhere) {
   ASSERT_TRUE(r.usable) << r.message;
   // Stopping once an iteration gains under 0.1 % of the cost left 13 m here.
   EXPECT_LT(WorstOffTheStraight(g, n), 0.15) << "after " << r.iterations << " iterations; drift was " << drift << " m";
+}
+
+// The smoothing stops once a step moves no keyframe by more than full_converged_step_m (or a
+// step is refused after one under ten times that). Solved again from where it stopped, the
+// chain must be done within a step or two and move by less than that looser bound: the rule
+// must not stop short of the solution on a 2 km chain whose drift mode is soft.
+TEST(RobotGraph, SmoothingStopsOnceAStepMovesNoKeyframe) {
+  const int n = 1000;
+  GraphSettings s;
+  RobotGraph g(StartAt(0.0), s, ImuNoise{});
+  DriftingChain(g, n, 2e-5);
+  FixAtEnd(g, n);
+  const SolveReport first = g.SolveAll();
+  ASSERT_TRUE(first.usable) << first.message;
+  std::vector<Eigen::Vector3d> solved;
+  for (int k = 0; k <= n; ++k) solved.push_back(g.At(k).Pose().world_p_body);
+  const SolveReport again = g.SolveAll();
+  ASSERT_TRUE(again.usable) << again.message;
+  EXPECT_LE(again.iterations, 3) << "iterations counted as Ceres does, the initial evaluation included";
+  double moved = 0.0;
+  for (int k = 0; k <= n; ++k) moved = std::max(moved, (g.At(k).Pose().world_p_body - solved[k]).norm());
+  EXPECT_LT(moved, 10.0 * s.full_converged_step_m);
+  EXPECT_LT(WorstOffTheStraight(g, n), 0.15);
 }
 
 // The same chain with a gyro bias ten times larger: the heading has turned 1.3 rad by the far
