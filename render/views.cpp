@@ -43,6 +43,7 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "label_layout.h"
 #include "osmesa_window.h"
 
 namespace pipeslam {
@@ -259,6 +260,38 @@ void NoMapYet(vtkRenderer* renderer, const ViewOptions& options) {
 
 // --- overview: the whole network from above -------------------------------------------------
 
+// The junctions' and openings' names beside their points, none over another, the colour bar,
+// the title or the legend (label_layout.h). Needs the camera set.
+void AddPlaceNames(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options,
+                   bool color_bar, long legend_lines) {
+  const double w = options.width_px, h = options.height_px;
+  std::vector<PixelRect> reserved;
+  reserved.push_back({{0.0, h - 2.0 * TitleFont(options)}, {w, h}});
+  reserved.push_back({{0.0, 0.0}, {w, 12.0 + 1.3 * SmallFont(options) * legend_lines}});
+  if (color_bar) reserved.push_back({{0.86 * w, 0.10 * h}, {w, 0.93 * h}});
+  std::vector<vtkSmartPointer<vtkTextActor>> texts;
+  std::vector<LabelBox> boxes;
+  for (const SceneLabel& label : scene.labels) {
+    auto text = vtkSmartPointer<vtkTextActor>::New();
+    text->SetInput(label.text.c_str());
+    text->GetTextProperty()->SetFontSize(SmallFont(options));
+    text->GetTextProperty()->SetColor(kLabel[0], kLabel[1], kLabel[2]);
+    double bbox[4] = {0.0, 0.0, 0.0, 0.0};  // x min, x max, y min, y max
+    text->GetBoundingBox(renderer, bbox);
+    vtkNew<vtkCoordinate> where;
+    where->SetCoordinateSystemToWorld();
+    where->SetValue(label.world_p.x(), label.world_p.y(), label.world_p.z());
+    const double* px = where->GetComputedDoubleDisplayValue(renderer);
+    boxes.push_back({{px[0], px[1]}, {bbox[1] - bbox[0], bbox[3] - bbox[2]}});
+    texts.push_back(text);
+  }
+  const std::vector<Eigen::Vector2d> corners = PlaceLabels(boxes, w, h, reserved);
+  for (std::size_t i = 0; i < texts.size(); ++i) {
+    texts[i]->SetPosition(corners[i].x(), corners[i].y());
+    renderer->AddActor2D(texts[i]);
+  }
+}
+
 void BuildOverview(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
   Bounds bounds;
   for (const auto& line : scene.network) for (const auto& p : line) bounds.Add(p);
@@ -276,20 +309,12 @@ void BuildOverview(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   const auto [lo, hi] = ErrorRange(scene);
   auto lut = ErrorLookupTable(lo, hi, hi / lo > 20.0);
   AddTrajectories(renderer, scene, lut);
-  for (const SceneLabel& label : scene.labels) {
-    auto text = vtkSmartPointer<vtkTextActor>::New();
-    text->SetInput(label.text.c_str());
-    text->GetTextProperty()->SetFontSize(SmallFont(options));
-    text->GetTextProperty()->SetColor(kLabel[0], kLabel[1], kLabel[2]);
-    text->GetPositionCoordinate()->SetCoordinateSystemToWorld();
-    text->GetPositionCoordinate()->SetValue(label.world_p.x(), label.world_p.y(), label.world_p.z());
-    renderer->AddActor2D(text);
-  }
   bool any_error = false;
   for (const auto& t : scene.trajectories) any_error = any_error || (t.colored_by_error && !t.error_m.empty());
   if (any_error) renderer->AddActor2D(ColorBar(lut, "APE (m)", options));
   renderer->AddActor2D(Text(scene.title + "  -  network overview", TitleFont(options), 12, options.height_px - 1.6 * TitleFont(options), kWhite));
-  renderer->AddActor2D(Text(Legend(scene), SmallFont(options), 12, 12, kWhite));
+  const std::string legend = Legend(scene);
+  renderer->AddActor2D(Text(legend, SmallFont(options), 12, 12, kWhite));
 
   vtkCamera* camera = renderer->GetActiveCamera();
   camera->ParallelProjectionOn();
@@ -305,6 +330,7 @@ void BuildOverview(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
   camera->SetFocalPoint(c.x() + 0.04 * size.x(), c.y(), c.z());
   camera->SetPosition(c.x() + 0.04 * size.x(), c.y(), c.z() + size.norm() + 20.0);
   renderer->ResetCameraClippingRange();
+  AddPlaceNames(renderer, scene, options, any_error, std::count(legend.begin(), legend.end(), '\n') + 1);
 }
 
 // --- map coloring shared by the map and interior views -----------------------------------------

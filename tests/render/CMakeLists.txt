@@ -4,6 +4,8 @@ pipeslam_test(views_test views_test.cpp pipeslam_render)
 target_include_directories(views_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(views_test PRIVATE
   PIPESLAM_ARTIFACTS_DIR="${PROJECT_BINARY_DIR}/test-artifacts/render")
+pipeslam_test(label_layout_test label_layout_test.cpp pipeslam_render)
+target_include_directories(label_layout_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 pipeslam_test(mesh_tiles_test mesh_tiles_test.cpp pipeslam_render assimp::assimp nlohmann_json::nlohmann_json)
 target_include_directories(mesh_tiles_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
