@@ -3,7 +3,7 @@
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel RenderingCore RenderingOpenGL2 RenderingFreeType
   RenderingAnnotation RenderingContext2D RenderingContextOpenGL2 ChartsCore IOImage
-  InteractionStyle FiltersSources)
+  InteractionStyle FiltersSources FiltersCore)
 find_library(OSMESA_LIBRARY OSMesa REQUIRED)
 
 add_library(pipeslam_render

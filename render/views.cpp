@@ -18,6 +18,7 @@
 #include <vtkPlot.h>
 #include <vtkPlotBar.h>
 #include <vtkPointData.h>
+#include <vtkPolyDataNormals.h>
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper.h>
@@ -453,9 +454,17 @@ struct PipeSection {
   float deviation_m = std::numeric_limits<float>::quiet_NaN();
 };
 
+// A 1 m stretch's fitted circle, in its section frame (up, right) about the offset route.
+struct SectionFit {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  double radius_m = 0.0;
+};
+constexpr double kSectionBinM = 1.0;
+
 std::vector<PipeSection> PipeSections(const RunScene& scene, const std::vector<char>& keep,
                                       const std::function<Eigen::Vector3d(double)>& offset_at,
-                                      double s_lo, double s_hi) {
+                                      double s_lo, double s_hi,
+                                      std::map<long, SectionFit>* fits = nullptr) {
   std::vector<PipeSection> out(scene.map_points.size());
   // The route every 0.5 m over the range (the scene's own samples may be far apart on a long
   // route), each shifted into the map's frame.
@@ -466,7 +475,7 @@ std::vector<PipeSection> PipeSections(const RunScene& scene, const std::vector<c
     samples.back().center += offset_at(s);
   }
   if (samples.empty()) return out;
-  constexpr double kBin = 1.0;
+  constexpr double kBin = kSectionBinM;
   struct Member {
     std::size_t point;
     Eigen::Vector2d section;
@@ -534,6 +543,7 @@ std::vector<PipeSection> PipeSections(const RunScene& scene, const std::vector<c
       for (std::size_t k = 0; k < xy.size(); ++k) use[k] = residual[k] <= cut;
     }
     if (!fitted) continue;
+    if (fits) (*fits)[bin] = {centre, radius};
     for (std::size_t k = 0; k < members.size(); ++k) {
       out[members[k].point].deviation_m = static_cast<float>((xy[k] - centre).norm() - radius);
     }
@@ -551,6 +561,206 @@ vtkSmartPointer<vtkLookupTable> DeviationLut() {
   lut->SetNanColor(0.55, 0.55, 0.55, 1.0);
   lut->Build();
   return lut;
+}
+
+// The section frame at chainage s: the offset route's centre, the up and right axes of
+// PipeSections.
+struct SectionFrame {
+  Eigen::Vector3d center, up, right;
+};
+SectionFrame SectionFrameAt(const RunScene& scene, double s, const Eigen::Vector3d& offset) {
+  const SceneRouteSample r = RouteAt(scene.route, s);
+  const Eigen::Vector3d t = r.tangent.normalized();
+  Eigen::Vector3d u = r.up - r.up.dot(t) * t;
+  if (u.norm() < 1e-6) u = t.unitOrthogonal();
+  u.normalize();
+  return {r.center + offset, u, t.cross(u)};
+}
+
+// The wall as the map measured it, for the view inside the pipe: a tube of cells 10 deg around
+// the pipe (and along it as long as a dozen points need), each at the fitted circle of its
+// metre moved out by the median deviation of the map points in it (the LiDAR's 3 cm noise over a
+// dozen points: about 1 cm; no smoothing across cells, which would fade a deposit), coloured by
+// that deviation. A cell with too few points, or
+// whose points stand far off the circle (a branch opening there), is left open: the points
+// still show what is there. Marching tetrahedra at 12.5 cm (the tiles) faceted a 1 m pipe.
+struct WallCells {
+  int rings = 0, around = 0;
+  std::vector<Eigen::Vector3d> vertex;  // per cell (ring-major); NaN where the cell is open
+  std::vector<double> deviation_m;      // NaN where open
+};
+
+WallCells ComputeWallCells(const RunScene& scene, const std::vector<PipeSection>& sections,
+                           const std::map<long, SectionFit>& fits,
+                           const std::function<Eigen::Vector3d(double)>& offset_at, double s_lo,
+                           double s_hi) {
+  WallCells out;
+  constexpr int kAround = 36;
+  constexpr int kMinPoints = 4;
+  // Long enough cells for about a dozen points each at the map's density here (the loaded map
+  // is thinned), between 0.1 and 1 m.
+  std::size_t in_range = 0;
+  for (const PipeSection& p : sections) in_range += std::isfinite(p.s_m) && p.s_m >= s_lo && p.s_m < s_hi;
+  const double per_m = in_range / std::max(1.0, s_hi - s_lo);
+  const double kCellM = std::clamp(12.0 * kAround / std::max(per_m, 1.0), 0.1, 1.0);
+  const int rings = std::max(0, static_cast<int>(std::floor((s_hi - s_lo) / kCellM)));
+  if (rings < 2 || fits.empty()) return out;
+  std::vector<std::vector<float>> cells(static_cast<std::size_t>(rings) * kAround);
+  for (const PipeSection& p : sections) {
+    if (!std::isfinite(p.s_m) || !std::isfinite(p.deviation_m) || p.s_m < s_lo) continue;
+    const int ring = static_cast<int>((p.s_m - s_lo) / kCellM);
+    if (ring >= rings) continue;
+    const int a = std::clamp(static_cast<int>(p.angle_rad / (2.0 * M_PI) * kAround), 0, kAround - 1);
+    cells[static_cast<std::size_t>(ring) * kAround + a].push_back(p.deviation_m);
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> deviation(cells.size(), nan);
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    std::vector<float>& v = cells[c];
+    if (static_cast<int>(v.size()) < kMinPoints) continue;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    const double median = v[v.size() / 2];
+    if (std::abs(median) < 0.15) deviation[c] = median;
+  }
+  auto at = [&](int ring, int a) { return deviation[static_cast<std::size_t>(ring) * kAround + ((a + kAround) % kAround)]; };
+  // Small gaps (a cell or two the sweeps' pattern left empty) closed from their neighbours: a
+  // cell with at least three of its eight neighbours known takes their mean, a few passes.
+  for (int pass = 0; pass < 3; ++pass) {
+    std::vector<double> filled = deviation;
+    for (int ring = 0; ring < rings; ++ring) {
+      for (int a = 0; a < kAround; ++a) {
+        if (std::isfinite(at(ring, a))) continue;
+        double sum = 0.0;
+        int n = 0;
+        for (int dr = -1; dr <= 1; ++dr) {
+          for (int da = -1; da <= 1; ++da) {
+            if ((dr == 0 && da == 0) || ring + dr < 0 || ring + dr >= rings) continue;
+            const double v = at(ring + dr, a + da);
+            if (std::isfinite(v)) sum += v, ++n;
+          }
+        }
+        if (n >= 3) filled[static_cast<std::size_t>(ring) * kAround + a] = sum / n;
+      }
+    }
+    deviation.swap(filled);
+  }
+  const std::vector<double>& smooth = deviation;
+  out.rings = rings;
+  out.around = kAround;
+  out.vertex.assign(cells.size(), Eigen::Vector3d::Constant(nan));
+  out.deviation_m.assign(cells.size(), nan);
+  for (int ring = 0; ring < rings; ++ring) {
+    const double s = s_lo + (ring + 0.5) * kCellM;
+    const auto fit = fits.find(static_cast<long>(std::floor(s / kSectionBinM)));
+    if (fit == fits.end()) continue;
+    const SectionFrame f = SectionFrameAt(scene, s, offset_at(s));
+    for (int a = 0; a < kAround; ++a) {
+      const std::size_t c = static_cast<std::size_t>(ring) * kAround + a;
+      if (!std::isfinite(smooth[c])) continue;
+      const double angle = (a + 0.5) * 2.0 * M_PI / kAround;
+      const double r = fit->second.radius_m + smooth[c];
+      const Eigen::Vector2d xy = fit->second.centre + r * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+      out.vertex[c] = f.center + f.up * xy.x() + f.right * xy.y();
+      out.deviation_m[c] = smooth[c];
+    }
+  }
+  return out;
+}
+
+vtkSmartPointer<vtkActor> WallSurfaceActor(const WallCells& wall, vtkLookupTable* lut) {
+  const int rings = wall.rings, kAround = wall.around;
+  if (rings < 2) return nullptr;
+  vtkNew<vtkPoints> points;
+  vtkNew<vtkFloatArray> values;
+  std::vector<vtkIdType> id(wall.vertex.size(), -1);
+  for (std::size_t c = 0; c < wall.vertex.size(); ++c) {
+    if (!std::isfinite(wall.deviation_m[c])) continue;
+    id[c] = points->InsertNextPoint(wall.vertex[c].data());
+    values->InsertNextValue(static_cast<float>(wall.deviation_m[c]));
+  }
+  vtkNew<vtkCellArray> triangles;
+  for (int ring = 0; ring + 1 < rings; ++ring) {
+    for (int a = 0; a < kAround; ++a) {
+      const vtkIdType q[4] = {id[static_cast<std::size_t>(ring) * kAround + a],
+                              id[static_cast<std::size_t>(ring) * kAround + (a + 1) % kAround],
+                              id[static_cast<std::size_t>(ring + 1) * kAround + (a + 1) % kAround],
+                              id[static_cast<std::size_t>(ring + 1) * kAround + a]};
+      if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[3] < 0) continue;
+      const vtkIdType t0[3] = {q[0], q[1], q[2]}, t1[3] = {q[0], q[2], q[3]};
+      triangles->InsertNextCell(3, t0);
+      triangles->InsertNextCell(3, t1);
+    }
+  }
+  if (triangles->GetNumberOfCells() == 0) return nullptr;
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(points);
+  poly->SetPolys(triangles);
+  poly->GetPointData()->SetScalars(values);
+  vtkNew<vtkPolyDataNormals> normals;
+  normals->SetInputData(poly);
+  normals->SplittingOff();
+  normals->ConsistencyOn();
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputConnection(normals->GetOutputPort());
+  mapper->SetLookupTable(lut);
+  mapper->SetScalarRange(lut->GetTableRange());
+  mapper->SetScalarModeToUsePointData();
+  mapper->ScalarVisibilityOn();
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetAmbient(0.35);
+  actor->GetProperty()->SetDiffuse(0.8);
+  actor->GetProperty()->BackfaceCullingOff();
+  return actor;
+}
+
+// Dark rings on the wall at each whole metre ahead (and thin lines along it every 30 deg), at the
+// fitted circles: a tube of one colour has no depth to the eye without them.
+vtkSmartPointer<vtkActor> WallGridActor(const RunScene& scene, const std::map<long, SectionFit>& fits,
+                                        const std::function<Eigen::Vector3d(double)>& offset_at,
+                                        double s_lo, double s_hi) {
+  vtkNew<vtkPoints> points;
+  vtkNew<vtkCellArray> lines;
+  auto wall_at = [&](double s, double angle, Eigen::Vector3d* out) {
+    const auto fit = fits.find(static_cast<long>(std::floor(s / kSectionBinM)));
+    if (fit == fits.end()) return false;
+    const SectionFrame f = SectionFrameAt(scene, s, offset_at(s));
+    // A hair inside the wall, so that the surface does not hide the line.
+    const double r = 0.985 * fit->second.radius_m;
+    const Eigen::Vector2d xy = fit->second.centre + r * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+    *out = f.center + f.up * xy.x() + f.right * xy.y();
+    return true;
+  };
+  auto add = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    const vtkIdType ids[2] = {points->InsertNextPoint(a.data()), points->InsertNextPoint(b.data())};
+    lines->InsertNextCell(2, ids);
+  };
+  constexpr int kSegments = 72;
+  for (double s = std::ceil(s_lo); s <= s_hi; s += 1.0) {
+    for (int k = 0; k < kSegments; ++k) {
+      Eigen::Vector3d a, b;
+      if (wall_at(s, k * 2.0 * M_PI / kSegments, &a) && wall_at(s, (k + 1) * 2.0 * M_PI / kSegments, &b)) add(a, b);
+    }
+  }
+  for (int k = 0; k < 12; ++k) {
+    const double angle = k * 2.0 * M_PI / 12.0;
+    for (double s = s_lo; s + 0.25 <= s_hi; s += 0.25) {
+      Eigen::Vector3d a, b;
+      if (wall_at(s, angle, &a) && wall_at(s + 0.25, angle, &b)) add(a, b);
+    }
+  }
+  if (lines->GetNumberOfCells() == 0) return nullptr;
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(points);
+  poly->SetLines(lines);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(poly);
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(0.08, 0.1, 0.12);
+  actor->GetProperty()->SetLineWidth(1.5f);
+  actor->GetProperty()->LightingOff();
+  return actor;
 }
 
 // The trajectory's offset (estimate less truth) at a chainage: the map lies in the estimate's
@@ -626,41 +836,78 @@ void AddChainageRuler(vtkRenderer* renderer, const RunScene& scene, const ViewOp
   renderer->AddActor(actor);
 }
 
-void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
-  const double length = scene.route.empty() ? 0.0 : scene.route.back().s_m;
-  if (options.chainage_m < 0.0 || options.chainage_m > length) {
+// Where the interior view looks from, and the map points it draws (near the eye, not behind).
+struct InteriorSetup {
+  double length = 0.0, lift = 0.0, ahead_s = 0.0;
+  SceneRouteSample at;
+  Eigen::Vector3d eye = Eigen::Vector3d::Zero(), look = Eigen::Vector3d::Zero();
+  std::vector<char> near;
+  std::size_t candidates = 0;
+};
+
+InteriorSetup SetUpInterior(const RunScene& scene, const ViewOptions& options) {
+  InteriorSetup v;
+  v.length = scene.route.empty() ? 0.0 : scene.route.back().s_m;
+  if (options.chainage_m < 0.0 || options.chainage_m > v.length) {
     char what[128];
     std::snprintf(what, sizeof(what), "chainage %.2f m is off the route (0 to %.2f m)",
-                  options.chainage_m, length);
+                  options.chainage_m, v.length);
     throw std::runtime_error(what);
   }
-  const SceneRouteSample at = RouteAt(scene.route, options.chainage_m);
-  const double ahead_s = std::min(length, options.chainage_m + 2.0);
-  const SceneRouteSample ahead = RouteAt(scene.route, ahead_s);
+  v.at = RouteAt(scene.route, options.chainage_m);
+  v.ahead_s = std::min(v.length, options.chainage_m + 2.0);
+  const SceneRouteSample ahead = RouteAt(scene.route, v.ahead_s);
   // Flat floor (room): eye at 0.5 m; in a pipe on the axis, slightly above.
-  const double lift = at.radius_m > 0.0 ? 0.15 * at.radius_m : 0.5;
-  Eigen::Vector3d eye = at.center + at.up * lift;
-  Eigen::Vector3d look = ahead.center + ahead.up * lift;
+  v.lift = v.at.radius_m > 0.0 ? 0.15 * v.at.radius_m : 0.5;
+  v.eye = v.at.center + v.at.up * v.lift;
+  v.look = ahead.center + ahead.up * v.lift;
   // Into the map's frame: the estimated pose at this chainage, offset as the truth is from the
   // centreline there.
-  eye += TrajectoryOffsetAt(scene, options.chainage_m);
-  look += TrajectoryOffsetAt(scene, ahead_s);
-  if ((look - eye).norm() < 0.5) look = eye + at.tangent;
+  v.eye += TrajectoryOffsetAt(scene, options.chainage_m);
+  v.look += TrajectoryOffsetAt(scene, v.ahead_s);
+  if ((v.look - v.eye).norm() < 0.5) v.look = v.eye + v.at.tangent;
+  const double range2 = options.interior_range_m * options.interior_range_m;
+  v.near.assign(scene.map_points.size(), 0);
+  for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
+    const Eigen::Vector3d d = scene.map_points[i].cast<double>() - v.eye;
+    // Behind the camera is never seen.
+    if (d.squaredNorm() <= range2 && d.dot(v.at.tangent) > -1.0) v.near[i] = 1, ++v.candidates;
+  }
+  return v;
+}
+
+bool PipeColoring(const InteriorSetup& v, const ViewOptions& options) {
+  return v.at.radius_m > 0.0 &&
+         (options.coloring == MapColoring::kAuto || options.coloring == MapColoring::kPipeDeviation);
+}
+
+// The wall ahead (ComputeWallCells) from the near points, each against its metre's fitted
+// circle; `sections` gets every near point's section (for the points' colours).
+WallCells InteriorWall(const RunScene& scene, const ViewOptions& options, const InteriorSetup& v,
+                       std::vector<PipeSection>* sections, std::map<long, SectionFit>* fits) {
+  const Eigen::Vector3d offset = v.eye - (v.at.center + v.at.up * v.lift);
+  const auto offset_at = [&](double) { return offset; };
+  *sections = PipeSections(scene, v.near, offset_at, options.chainage_m - options.interior_range_m,
+                           options.chainage_m + options.interior_range_m, fits);
+  return ComputeWallCells(scene, *sections, *fits, offset_at, std::max(0.0, options.chainage_m - 1.0),
+                          std::min(v.length, options.chainage_m + options.interior_range_m));
+}
+
+void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& options) {
+  const InteriorSetup v = SetUpInterior(scene, options);
+  const double length = v.length;
+  const SceneRouteSample& at = v.at;
+  const Eigen::Vector3d& eye = v.eye;
+  const std::vector<char>& near = v.near;
+  const std::size_t candidates = v.candidates;
+  const double range2 = options.interior_range_m * options.interior_range_m;
   vtkCamera* camera = renderer->GetActiveCamera();
   camera->SetPosition(eye.data());
-  camera->SetFocalPoint(look.data());
+  camera->SetFocalPoint(v.look.data());
   camera->SetViewUp(at.up.data());
   camera->SetViewAngle(75.0);
   camera->SetClippingRange(0.02, options.interior_range_m * 1.5);
 
-  const double range2 = options.interior_range_m * options.interior_range_m;
-  std::vector<char> near(scene.map_points.size(), 0);
-  std::size_t candidates = 0;
-  for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
-    const Eigen::Vector3d d = scene.map_points[i].cast<double>() - eye;
-    // Behind the camera is never seen.
-    if (d.squaredNorm() <= range2 && d.dot(at.tangent) > -1.0) near[i] = 1, ++candidates;
-  }
   std::vector<const SceneMesh*> tiles;
   for (const SceneMesh& tile : scene.mesh_tiles) {
     bool close = false;
@@ -677,17 +924,30 @@ void BuildInterior(vtkRenderer* renderer, const RunScene& scene, const ViewOptio
     NoMapYet(renderer, options);
     return;
   }
-  if (!tiles.empty()) renderer->AddActor(MeshActor(tiles));
+  const bool pipe = PipeColoring(v, options);
+  // In a pipe: every near point against its metre's fitted circle; the wall ahead drawn from
+  // them (WallSurfaceActor), the tiles' mesh where that cannot be built.
+  std::vector<PipeSection> sections;
+  vtkSmartPointer<vtkActor> wall;
+  if (pipe && candidates > 0) {
+    std::map<long, SectionFit> fits;
+    wall = WallSurfaceActor(InteriorWall(scene, options, v, &sections, &fits), DeviationLut());
+    if (wall) {
+      const Eigen::Vector3d offset = eye - (at.center + at.up * v.lift);
+      auto grid = WallGridActor(scene, fits, [&](double) { return offset; }, std::max(0.0, options.chainage_m - 1.0),
+                                std::min(length, options.chainage_m + options.interior_range_m));
+      if (grid) renderer->AddActor(grid);
+    }
+  }
+  if (wall) {
+    renderer->AddActor(wall);
+  } else if (!tiles.empty()) {
+    renderer->AddActor(MeshActor(tiles));
+  }
   if (candidates > 0) {
     const std::vector<char> keep = Thin(near.size(), candidates, options.max_points, near);
     CloudColoring coloring;
-    const bool pipe = at.radius_m > 0.0 && (options.coloring == MapColoring::kAuto ||
-                                           options.coloring == MapColoring::kPipeDeviation);
     if (pipe) {
-      const Eigen::Vector3d offset = eye - (at.center + at.up * lift);
-      const auto sections = PipeSections(scene, keep, [&](double) { return offset; },
-                                         options.chainage_m - options.interior_range_m,
-                                         options.chainage_m + options.interior_range_m);
       coloring.values.resize(sections.size());
       for (std::size_t i = 0; i < sections.size(); ++i) coloring.values[i] = sections[i].deviation_m;
       coloring.lut = DeviationLut();
@@ -1057,6 +1317,19 @@ const char* ViewKindName(ViewKind kind) {
     case ViewKind::kUnrolled: return "unrolled";
   }
   return "?";
+}
+
+std::vector<Eigen::Vector3d> InteriorWallVertices(const RunScene& scene, const ViewOptions& options) {
+  const InteriorSetup v = SetUpInterior(scene, options);
+  std::vector<Eigen::Vector3d> out;
+  if (!PipeColoring(v, options) || v.candidates == 0) return out;
+  std::vector<PipeSection> sections;
+  std::map<long, SectionFit> fits;
+  const WallCells wall = InteriorWall(scene, options, v, &sections, &fits);
+  for (std::size_t c = 0; c < wall.vertex.size(); ++c) {
+    if (std::isfinite(wall.deviation_m[c])) out.push_back(wall.vertex[c]);
+  }
+  return out;
 }
 
 Image RenderView(const RunScene& scene, const ViewOptions& options) {

@@ -2,8 +2,10 @@
 // the view inside the pipe at a chainage, the map, and the error plots (like EVO's).
 #pragma once
 
+#include <Eigen/Core>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "image.h"
 #include "run_scene.h"
@@ -38,5 +40,10 @@ struct ViewOptions {
 // Throws std::runtime_error when no offscreen context can be made or the size is absurd. An
 // empty map renders a "no map yet" picture rather than failing.
 Image RenderView(const RunScene& scene, const ViewOptions& options);
+
+// The vertices of the wall surface the interior view draws in a pipe (cells 10 deg around the
+// axis, at the fitted circle moved by the points' median deviation): empty where the view draws
+// the tiles' mesh instead (a room, or too few points). For tests of the surface's accuracy.
+std::vector<Eigen::Vector3d> InteriorWallVertices(const RunScene& scene, const ViewOptions& options);
 
 }  // namespace pipeslam

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "golden_scene.h"
 #include "image.h"
@@ -135,6 +136,36 @@ RunScene SceneWithADeposit(const Eigen::Vector3d& offset) {
   }
   scene.mesh_tiles.clear();
   return scene;
+}
+
+// The wall surface of the interior view, from a map placed with a perfectly known trajectory
+// (points on the true wall with the scene's 2 cm noise): its vertices lie on the true wall to
+// within 1 cm rms, on the straight and in the bend. The tiles' marching tetrahedra at 12.5 cm
+// were what the view drew before, facets visible at any error.
+TEST_F(Render, InteriorWallSurfaceLiesOnTheTrueWall) {
+  RunScene scene = testing::MakeGoldenScene(true);
+  scene.map_trajectory = -1;  // the map in the truth's frame
+  const double length = scene.route.back().s_m;
+  for (const double chainage : {2.0, 12.0}) {
+    ViewOptions o = Options(ViewKind::kInterior);
+    o.chainage_m = chainage;
+    const std::vector<Eigen::Vector3d> wall = InteriorWallVertices(scene, o);
+    ASSERT_GT(wall.size(), 500u) << "at chainage " << chainage;
+    double sum2 = 0.0, worst = 0.0;
+    for (const Eigen::Vector3d& v : wall) {
+      double nearest = std::numeric_limits<double>::infinity(), radius = 0.0;
+      for (double s = 0.0; s <= length; s += 0.005) {
+        const SceneRouteSample r = testing::GoldenRouteAt(s);
+        const double d = (v - r.center).norm();
+        if (d < nearest) nearest = d, radius = r.radius_m;
+      }
+      const double e = nearest - radius;
+      sum2 += e * e;
+      worst = std::max(worst, std::abs(e));
+    }
+    const double rms = std::sqrt(sum2 / wall.size());
+    EXPECT_LT(rms, 0.01) << "at chainage " << chainage << " (worst " << worst << " m)";
+  }
 }
 
 TEST_F(Render, InteriorShowsADepositAndNotTheTrajectoryOffset) {
