@@ -413,6 +413,8 @@ void CooperativeEstimator::Record(const SolveReport& report, bool window) {
     ++stats_.failed_solves;
     if (report.degenerate) ++stats_.degenerate_solves;
     if (stats_.problems.size() < 5) stats_.problems.push_back(report.message);
+  } else if (!report.message.empty() && stats_.problems.size() < 5) {
+    stats_.problems.push_back(report.message);  // solved, but not at the first try (a wrong basin)
   }
 }
 

@@ -95,7 +95,7 @@ struct EstimatorStats {
   double full_smoothing_s = 0.0;   // all of them, the mission-end one included
   double final_smoothing_s = 0.0;  // the mission-end one
   SolveReport final_smoothing;     // its solve: iterations and where the time went
-  std::vector<std::string> problems;  // first few failure messages
+  std::vector<std::string> problems;  // first few failure messages (and wrong basins re-solved)
   RefusedMeasurements refused;        // at the door: NaN, infinity, impossible magnitudes
 };
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "estimation/factors/attitude_factor.h"
@@ -342,7 +343,36 @@ void RobotGraph::UpdateMarginal(int k) {
 
 SolveReport RobotGraph::SolveAll() {
   BendTowardsFixes();
-  return Solve(0, settings_.max_iterations_full, true);
+  const std::vector<Keyframe> start = keyframes_;
+  const auto lines = StraightLines();
+  const double scale = odometry_scale_[0];
+  SolveReport free = Solve(0, settings_.max_iterations_full, true);
+  // A chain hundreds of metres off its far fix can stretch its wheels to meet it instead of
+  // turning, to a scale hundreds of times the tyres' tolerance (the README has the kunming
+  // case). Such a solution is refused: from the same start, solved first with the scale held,
+  // then freed from there.
+  const double limit = kScaleBasinSigmas * settings_.odometry_scale_sigma;
+  if (!(std::abs(odometry_scale_[0]) > limit)) return free;
+  char why[160];
+  std::snprintf(why, sizeof(why), "the wheels' scale error reached %+.4f (over %.0f sigma); solved again with it held first",
+                odometry_scale_[0], kScaleBasinSigmas);
+  keyframes_ = start;
+  RestoreStraightLines(lines);
+  odometry_scale_[0] = scale;
+  estimate_scale_ = false;
+  const SolveReport held = Solve(0, settings_.max_iterations_full, true);
+  estimate_scale_ = true;
+  SolveReport freed = Solve(0, settings_.max_iterations_full, true);
+  for (const SolveReport* r : {static_cast<const SolveReport*>(&free), &held}) {
+    freed.iterations += r->iterations;
+    freed.seconds += r->seconds;
+    freed.preprocessor_s += r->preprocessor_s;
+    freed.residual_s += r->residual_s;
+    freed.jacobian_s += r->jacobian_s;
+    freed.linear_solver_s += r->linear_solver_s;
+  }
+  if (freed.usable) freed.message = why;
+  return freed;
 }
 
 namespace {
@@ -595,7 +625,7 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
   std::unique_ptr<ceres::Manifold> manifold(NewPoseManifold());
   SolveReport report;
   if (!AddToProblem(problem, first, manifold.get(), true, &report)) return report;
-  HoldOrEstimateOdometryScale(problem, full && first == 0);
+  HoldOrEstimateOdometryScale(problem, full && first == 0 && estimate_scale_);
   SolveLimits limits;
   limits.max_iterations = max_iterations;
   if (full) {

@@ -154,8 +154,12 @@ class RobotGraph {
 
   // with_covariance: also the newest keyframe's position covariance in the window (for NEES).
   SolveReport SolveWindow(bool with_covariance = false);
-  // Every keyframe, after BendTowardsFixes.
+  // Every keyframe, after BendTowardsFixes. A solution whose wheels' scale error is beyond
+  // kScaleBasinSigmas of its prior is a wrong basin: solved again from the same start with the
+  // scale held first, then freed (the report's message says so; report.json lists it under
+  // the estimator's "problems").
   SolveReport SolveAll();
+  static constexpr double kScaleBasinSigmas = 20.0;
   // A dead-reckoned chain that reaches a fix hundreds of metres off, its heading drifted, is a
   // problem Levenberg-Marquardt often ends in the wrong basin of (the wheels' scale far off, the
   // path folded). This first turns the chain after its first fix about the vertical, by an
@@ -280,6 +284,7 @@ class RobotGraph {
   // the full smoothing. Mutable: problems built by const members point at it.
   mutable std::array<double, 1> odometry_scale_ = {0.0};
   std::vector<Unary> unary_;  // per keyframe
+  bool estimate_scale_ = true;  // SolveAll's first pass holds it
   long marginal_fallbacks_ = 0;  // windows that had to hold their oldest keyframe fixed
 };
 

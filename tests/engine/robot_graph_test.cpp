@@ -164,6 +164,58 @@ TEST(RobotGraph, SmoothingFindsTheRightBasinFromAKilometreOff) {
   EXPECT_LT(std::abs(g.OdometryScaleError()), 0.01);
 }
 
+// The wheels over-report by 0.3 % (three times the tyres' tolerance) on a straight 2 km chain
+// with a fix at each end: SolveAll holds the scale on its first pass and frees it on the second,
+// which must still find it (the far fix is 6 m short of where the wheels say).
+TEST(RobotGraph, SmoothingStillEstimatesTheWheelsScaleAfterHoldingIt) {
+  const int n = 1000;
+  RobotGraph g(StartAt(0.0), GraphSettings{}, ImuNoise{});
+  const ImuNoise noise;
+  const double v = 0.3, dt = 0.05;
+  g.AddGps(0, ChainFix(0.0), Eigen::Vector3d(0, 0, 0.04));
+  for (int k = 1; k <= n; ++k) {
+    auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
+    for (int i = 0; i < static_cast<int>(std::lround(kChainSpacing / v / dt)); ++i) {
+      pre->Integrate(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, kG), dt);
+    }
+    g.AddKeyframe(k * kChainSpacing / v, pre, Eigen::Vector3d(1.003 * kChainSpacing, 0, 0), 1.003 * kChainSpacing, false);
+  }
+  FixAtEnd(g, n);
+  const SolveReport r = g.SolveAll();
+  ASSERT_TRUE(r.usable) << r.message;
+  EXPECT_NEAR(g.OdometryScaleError(), 1.0 / 1.003 - 1.0, 0.0005);  // true = (1 + k) measured
+  EXPECT_LT(std::abs(g.Last().Pose().world_p_body.x() - n * kChainSpacing), 0.05);
+  EXPECT_EQ(r.message, "") << "2 sigma is no wrong basin";
+}
+
+// A scale error beyond RobotGraph::kScaleBasinSigmas of its prior is taken for a wrong basin:
+// the solve is repeated from the same start with the scale held first, and says so. Here the
+// prior is made 14 times too tight for the same 0.3 % chain (and the wheels otherwise exact), so
+// the (right) solution, 30 sigma, trips the rule; the repeat must end there too.
+TEST(RobotGraph, AWheelsScaleFarBeyondItsToleranceIsSolvedAgainWithItHeldFirst) {
+  const int n = 1000;
+  GraphSettings s;
+  s.odometry_scale_sigma = 0.0001;
+  s.odometry_sigma_per_sqrt_m = 0.0001;  // wheels that only the scale can be wrong in
+  RobotGraph g(StartAt(0.0), s, ImuNoise{});
+  const ImuNoise noise;
+  const double v = 0.3, dt = 0.05;
+  g.AddGps(0, ChainFix(0.0), Eigen::Vector3d(0, 0, 0.04));
+  for (int k = 1; k <= n; ++k) {
+    auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
+    for (int i = 0; i < static_cast<int>(std::lround(kChainSpacing / v / dt)); ++i) {
+      pre->Integrate(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, kG), dt);
+    }
+    g.AddKeyframe(k * kChainSpacing / v, pre, Eigen::Vector3d(1.003 * kChainSpacing, 0, 0), 1.003 * kChainSpacing, false);
+  }
+  FixAtEnd(g, n);
+  const SolveReport r = g.SolveAll();
+  ASSERT_TRUE(r.usable) << r.message;
+  EXPECT_NE(r.message.find("solved again with it held first"), std::string::npos) << r.message << " k " << g.OdometryScaleError();
+  EXPECT_LT(std::abs(g.Last().Pose().world_p_body.x() - n * kChainSpacing), 0.05);
+  EXPECT_LT(WorstOffTheStraight(g, n), 0.05);
+}
+
 // The window prior on keyframe 1 (keyframe 0 marginalised) against the Schur complement of the
 // same factors' Gauss-Newton Hessian, taken here by central differences with the rotation
 // perturbed as a full-angle vector on the left. Ceres' quaternion tangent is half that angle:
