@@ -644,7 +644,6 @@ WallCells ComputeWallCells(const RunScene& scene, const std::vector<PipeSection>
     }
     deviation.swap(filled);
   }
-  const std::vector<double>& smooth = deviation;
   out.rings = rings;
   out.around = kAround;
   out.vertex.assign(cells.size(), Eigen::Vector3d::Constant(nan));
@@ -656,12 +655,12 @@ WallCells ComputeWallCells(const RunScene& scene, const std::vector<PipeSection>
     const SectionFrame f = SectionFrameAt(scene, s, offset_at(s));
     for (int a = 0; a < kAround; ++a) {
       const std::size_t c = static_cast<std::size_t>(ring) * kAround + a;
-      if (!std::isfinite(smooth[c])) continue;
+      if (!std::isfinite(deviation[c])) continue;
       const double angle = (a + 0.5) * 2.0 * M_PI / kAround;
-      const double r = fit->second.radius_m + smooth[c];
+      const double r = fit->second.radius_m + deviation[c];
       const Eigen::Vector2d xy = fit->second.centre + r * Eigen::Vector2d(std::cos(angle), std::sin(angle));
       out.vertex[c] = f.center + f.up * xy.x() + f.right * xy.y();
-      out.deviation_m[c] = smooth[c];
+      out.deviation_m[c] = deviation[c];
     }
   }
   return out;

@@ -164,12 +164,9 @@ TEST(RobotGraph, SmoothingFindsTheRightBasinFromAKilometreOff) {
   EXPECT_LT(std::abs(g.OdometryScaleError()), 0.01);
 }
 
-// The wheels over-report by 0.3 % (three times the tyres' tolerance) on a straight 2 km chain
-// with a fix at each end: SolveAll holds the scale on its first pass and frees it on the second,
-// which must still find it (the far fix is 6 m short of where the wheels say).
-TEST(RobotGraph, SmoothingStillEstimatesTheWheelsScaleAfterHoldingIt) {
-  const int n = 1000;
-  RobotGraph g(StartAt(0.0), GraphSettings{}, ImuNoise{});
+// The straight chain without gyro bias, its wheels reporting `ratio` times the true travel, with
+// the fix at the start (FixAtEnd adds the far one).
+void OverReportingChain(RobotGraph& g, int n, double ratio) {
   const ImuNoise noise;
   const double v = 0.3, dt = 0.05;
   g.AddGps(0, ChainFix(0.0), Eigen::Vector3d(0, 0, 0.04));
@@ -178,8 +175,17 @@ TEST(RobotGraph, SmoothingStillEstimatesTheWheelsScaleAfterHoldingIt) {
     for (int i = 0; i < static_cast<int>(std::lround(kChainSpacing / v / dt)); ++i) {
       pre->Integrate(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, kG), dt);
     }
-    g.AddKeyframe(k * kChainSpacing / v, pre, Eigen::Vector3d(1.003 * kChainSpacing, 0, 0), 1.003 * kChainSpacing, false);
+    g.AddKeyframe(k * kChainSpacing / v, pre, Eigen::Vector3d(ratio * kChainSpacing, 0, 0), ratio * kChainSpacing, false);
   }
+}
+
+// The wheels over-report by 0.3 % (three times the tyres' tolerance) on a straight 2 km chain
+// with a fix at each end: SolveAll holds the scale on its first pass and frees it on the second,
+// which must still find it (the far fix is 6 m short of where the wheels say).
+TEST(RobotGraph, SmoothingStillEstimatesTheWheelsScaleAfterHoldingIt) {
+  const int n = 1000;
+  RobotGraph g(StartAt(0.0), GraphSettings{}, ImuNoise{});
+  OverReportingChain(g, n, 1.003);
   FixAtEnd(g, n);
   const SolveReport r = g.SolveAll();
   ASSERT_TRUE(r.usable) << r.message;
@@ -198,16 +204,7 @@ TEST(RobotGraph, AWheelsScaleFarBeyondItsToleranceIsSolvedAgainWithItHeldFirst) 
   s.odometry_scale_sigma = 0.0001;
   s.odometry_sigma_per_sqrt_m = 0.0001;  // wheels that only the scale can be wrong in
   RobotGraph g(StartAt(0.0), s, ImuNoise{});
-  const ImuNoise noise;
-  const double v = 0.3, dt = 0.05;
-  g.AddGps(0, ChainFix(0.0), Eigen::Vector3d(0, 0, 0.04));
-  for (int k = 1; k <= n; ++k) {
-    auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
-    for (int i = 0; i < static_cast<int>(std::lround(kChainSpacing / v / dt)); ++i) {
-      pre->Integrate(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, kG), dt);
-    }
-    g.AddKeyframe(k * kChainSpacing / v, pre, Eigen::Vector3d(1.003 * kChainSpacing, 0, 0), 1.003 * kChainSpacing, false);
-  }
+  OverReportingChain(g, n, 1.003);
   FixAtEnd(g, n);
   const SolveReport r = g.SolveAll();
   ASSERT_TRUE(r.usable) << r.message;
