@@ -239,7 +239,14 @@ try {
     const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
     let red = 0;
     for (let i = 0; i < d.length; i += 4) if (d[i] > 200 && d[i + 1] < 120 && d[i + 2] < 120) ++red;
-    const mid = window.pipeslam.apePlot.points.filter(p => p[2] === leader)[Math.floor(leader.error_m.length / 2)];
+    // A Leader point that no other series' point lies within 8 px of, nearest the middle: on a
+    // small run the curves overlap, and the hover then rightly names whichever point is closest.
+    const all = window.pipeslam.apePlot.points;
+    const others = all.filter(p => p[2] !== leader);
+    const own = all.filter(p => p[2] === leader);
+    const isolated = own.filter(p => others.every(q => (q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2 > 64));
+    const pool = isolated.length > 0 ? isolated : own;
+    const mid = pool[Math.floor(pool.length / 2)];
     return {points: leader ? leader.error_m.length : 0, red, at: mid ? [mid[0], mid[1]] : null,
             chainage: mid ? leader.chainage_m[mid[3]] : null};
   });
