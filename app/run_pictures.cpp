@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "mesh_tiles.h"
+#include "pipe_fit.h"
 #include "run_scene_loader.h"
 #include "views.h"
 
@@ -23,7 +24,7 @@ nlohmann::json WriteRunPictures(RunFolder& folder, const WorldGeometry* geometry
   auto t = std::chrono::steady_clock::now();
   SceneRequest request;
   request.surface_distance = true;
-  const RunScene scene = LoadRunScene(folder.Root(), request, geometry);
+  RunScene scene = LoadRunScene(folder.Root(), request, geometry);
   out["load_s"] = SecondsSince(t);
 
   t = std::chrono::steady_clock::now();
@@ -53,10 +54,13 @@ nlohmann::json WriteRunPictures(RunFolder& folder, const WorldGeometry* geometry
 
   if (settings.tiles) {
     t = std::chrono::steady_clock::now();
-    const TilesetSummary tiles = WriteTileset(scene.mesh_tiles, folder.Path("tiles"));
+    // Each vertex coloured by its deviation from the pipe fitted to the map there.
+    std::vector<SceneMesh> meshes = std::move(scene.mesh_tiles);
+    MeasureTilesAgainstThePipe(scene, meshes);
+    const TilesetSummary tiles = WriteTileset(meshes, folder.Path("tiles"));
     folder.Register("tiles/tileset.json", "tiles/tileset");
     if (tiles.tiles > 0) folder.Register("tiles/coarse.glb", "tiles/glb");
-    for (const SceneMesh& tile : scene.mesh_tiles) {
+    for (const SceneMesh& tile : meshes) {
       if (tile.triangles.empty()) continue;
       folder.Register("tiles/" + tile.name + ".glb", "tiles/glb");
     }

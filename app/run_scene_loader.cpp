@@ -150,7 +150,7 @@ RunScene LoadRunScene(const std::filesystem::path& run_dir, const SceneRequest& 
                                  file.string() + "' is outside the run folder");
       }
       PlyMesh mesh = ReadPly(run_dir / file);
-      scene.mesh_tiles.push_back({file.stem().string(), std::move(mesh.vertices), std::move(mesh.triangles)});
+      scene.mesh_tiles.push_back({file.stem().string(), std::move(mesh.vertices), std::move(mesh.triangles), {}});
     }
   }
   if (request.surface_distance && !scene.map_points.empty()) {

@@ -10,6 +10,7 @@ add_library(pipeslam_render
   osmesa_window.cpp
   image.cpp
   views.cpp
+  pipe_fit.cpp
   label_layout.cpp
   mesh_tiles.cpp
   live_frames.cpp

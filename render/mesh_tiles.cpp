@@ -11,6 +11,7 @@
 #include <unordered_set>
 
 #include "core/atomic_file.h"
+#include "pipe_fit.h"
 
 namespace pipeslam {
 
@@ -84,6 +85,22 @@ std::string EncodeGlb(const SceneMesh& mesh) {
   Append(bin, positions.data(), positions.size());
   const std::size_t normals_at = bin.size();
   Append(bin, normals.data(), normals.size());
+  // Vertex colours by the deviation from the fitted pipe, when the mesh has them: glTF's
+  // COLOR_0 is linear, so the sRGB scale of the pictures is linearised.
+  const bool coloured = mesh.deviation_m.size() == n && n > 0;
+  const std::size_t colours_at = bin.size();
+  if (coloured) {
+    std::vector<std::uint8_t> rgba(4 * n, 255);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::array<std::uint8_t, 3> c = DeviationColour(mesh.deviation_m[i]);
+      for (int k = 0; k < 3; ++k) {
+        const double srgb = c[k] / 255.0;
+        const double linear = srgb <= 0.04045 ? srgb / 12.92 : std::pow((srgb + 0.055) / 1.055, 2.4);
+        rgba[4 * i + k] = static_cast<std::uint8_t>(std::lround(255.0 * linear));
+      }
+    }
+    Append(bin, rgba.data(), rgba.size());
+  }
   const std::size_t indices_at = bin.size();
   for (const auto& t : mesh.triangles) Append(bin, t.data(), 3);
   const std::size_t indices_bytes = bin.size() - indices_at;
@@ -97,13 +114,19 @@ std::string EncodeGlb(const SceneMesh& mesh) {
   gltf["materials"] = {{{"name", "pipe wall"},
                         {"doubleSided", true},
                         {"pbrMetallicRoughness",
-                         {{"baseColorFactor", {0.62, 0.60, 0.55, 1.0}}, {"metallicFactor", 0.0},
+                         {{"baseColorFactor", coloured ? nlohmann::json{1.0, 1.0, 1.0, 1.0}
+                                                       : nlohmann::json{0.62, 0.60, 0.55, 1.0}},
+                          {"metallicFactor", 0.0},
                           {"roughnessFactor", 0.9}}}}};
   gltf["buffers"] = {{{"byteLength", bin.size()}}};
   gltf["bufferViews"] = {
       {{"buffer", 0}, {"byteOffset", 0}, {"byteLength", normals_at}, {"target", 34962}},
-      {{"buffer", 0}, {"byteOffset", normals_at}, {"byteLength", indices_at - normals_at}, {"target", 34962}},
+      {{"buffer", 0}, {"byteOffset", normals_at}, {"byteLength", colours_at - normals_at}, {"target", 34962}},
       {{"buffer", 0}, {"byteOffset", indices_at}, {"byteLength", indices_bytes}, {"target", 34963}}};
+  if (coloured) {
+    gltf["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", colours_at},
+                                   {"byteLength", indices_at - colours_at}, {"target", 34962}});
+  }
   nlohmann::json position_accessor = {{"bufferView", 0}, {"componentType", 5126}, {"count", n}, {"type", "VEC3"}};
   if (n > 0) {
     position_accessor["min"] = {lo.x(), lo.y(), lo.z()};
@@ -115,6 +138,11 @@ std::string EncodeGlb(const SceneMesh& mesh) {
                         {"type", "SCALAR"}}};
   nlohmann::json primitive = {{"attributes", {{"POSITION", 0}, {"NORMAL", 1}}},
                                {"indices", 2}, {"material", 0}, {"mode", 4}};
+  if (coloured) {
+    gltf["accessors"].push_back({{"bufferView", 3}, {"componentType", 5121}, {"normalized", true},
+                                 {"count", n}, {"type", "VEC4"}});
+    primitive["attributes"]["COLOR_0"] = 3;
+  }
   gltf["meshes"] = nlohmann::json::array({{{"primitives", nlohmann::json::array({primitive})}}});
   std::string json = gltf.dump();
   Pad(json, ' ');
@@ -142,6 +170,10 @@ SceneMesh ClusterVertices(const std::vector<SceneMesh>& tiles, double cell_m) {
   std::unordered_map<std::array<std::int64_t, 3>, std::uint32_t, KeyHash> cell_of;
   std::vector<Eigen::Vector3d> sums;
   std::vector<int> counts;
+  std::vector<double> deviation_sums;  // over the cell's vertices that have one
+  std::vector<int> deviation_counts;
+  bool coloured = !tiles.empty();
+  for (const SceneMesh& tile : tiles) coloured = coloured && tile.deviation_m.size() == tile.vertices.size();
   SceneMesh out;
   out.name = "coarse";
   std::unordered_set<std::uint64_t> seen;
@@ -156,9 +188,15 @@ SceneMesh ClusterVertices(const std::vector<SceneMesh>& tiles, double cell_m) {
       if (added) {
         sums.emplace_back(Eigen::Vector3d::Zero());
         counts.push_back(0);
+        deviation_sums.push_back(0.0);
+        deviation_counts.push_back(0);
       }
       sums[it->second] += v.cast<double>();
       ++counts[it->second];
+      if (coloured && std::isfinite(tile.deviation_m[i])) {
+        deviation_sums[it->second] += tile.deviation_m[i];
+        ++deviation_counts[it->second];
+      }
       remap[i] = it->second;
     }
     for (const auto& t : tile.triangles) {
@@ -176,6 +214,13 @@ SceneMesh ClusterVertices(const std::vector<SceneMesh>& tiles, double cell_m) {
   }
   out.vertices.resize(sums.size());
   for (std::size_t i = 0; i < sums.size(); ++i) out.vertices[i] = (sums[i] / counts[i]).cast<float>();
+  if (coloured) {
+    out.deviation_m.resize(sums.size());
+    for (std::size_t i = 0; i < sums.size(); ++i) {
+      out.deviation_m[i] = deviation_counts[i] > 0 ? static_cast<float>(deviation_sums[i] / deviation_counts[i])
+                                                   : std::numeric_limits<float>::quiet_NaN();
+    }
+  }
   return out;
 }
 

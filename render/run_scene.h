@@ -42,6 +42,8 @@ struct SceneMesh {
   std::string name;  // e.g. "tile_-26_0_-1" (the surface tile's grid coordinates)
   std::vector<Eigen::Vector3f> vertices;
   std::vector<std::array<std::uint32_t, 3>> triangles;
+  // Per vertex: off the pipe fitted to the map (pipe_fit.h), NaN where none; may be empty.
+  std::vector<float> deviation_m;
 };
 
 struct RunScene {

@@ -1,4 +1,5 @@
 #include "views.h"
+#include "pipe_fit.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
@@ -420,136 +421,7 @@ void BuildMap(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& o
 
 // --- interior: inside the pipe at a chainage, looking along the route ----------------------------
 
-SceneRouteSample RouteAt(const std::vector<SceneRouteSample>& route, double s) {
-  if (route.empty()) throw std::runtime_error("the interior view needs the route (none in this scene)");
-  if (s <= route.front().s_m) return route.front();
-  if (s >= route.back().s_m) return route.back();
-  const auto it = std::lower_bound(route.begin(), route.end(), s,
-                                   [](const SceneRouteSample& a, double v) { return a.s_m < v; });
-  const SceneRouteSample& b = *it;
-  const SceneRouteSample& a = *(it - 1);
-  const double u = (s - a.s_m) / std::max(1e-9, b.s_m - a.s_m);
-  SceneRouteSample r;
-  r.s_m = s;
-  r.center = a.center + u * (b.center - a.center);
-  r.tangent = (a.tangent + u * (b.tangent - a.tangent)).normalized();
-  r.up = (a.up + u * (b.up - a.up)).normalized();
-  r.radius_m = a.radius_m + u * (b.radius_m - a.radius_m);
-  return r;
-}
 
-// Each kept map point in the pipe fitted to the map itself: the points are binned by the
-// route's chainage (1 m bins; the route lies in the truth's frame, shifted into the map's by
-// `offset_at(chainage)`, the trajectory's offset there), and each bin's cross-section (the plane
-// across the route's tangent, each point at its own chainage so that a bend's curvature inside
-// a bin does not bend the circle) gets a circle by an algebraic (Kasa) least-squares fit,
-// refitted once without the points beyond 3 robust sigmas of it. A point gets its chainage,
-// its angle around the axis (0 at the crown, clockwise looking along the route: 90 deg on the
-// right, 180 at the invert) and its radial deviation (positive outside the fitted circle,
-// negative inside: a deposit); NaN deviation where the bin had too few points, or points on too
-// little of the circle (drawn grey).
-struct PipeSection {
-  double s_m = std::numeric_limits<double>::quiet_NaN();
-  double angle_rad = 0.0;
-  float deviation_m = std::numeric_limits<float>::quiet_NaN();
-};
-
-// A 1 m stretch's fitted circle, in its section frame (up, right) about the offset route.
-struct SectionFit {
-  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
-  double radius_m = 0.0;
-};
-constexpr double kSectionBinM = 1.0;
-
-std::vector<PipeSection> PipeSections(const RunScene& scene, const std::vector<char>& keep,
-                                      const std::function<Eigen::Vector3d(double)>& offset_at,
-                                      double s_lo, double s_hi,
-                                      std::map<long, SectionFit>* fits = nullptr) {
-  std::vector<PipeSection> out(scene.map_points.size());
-  // The route every 0.5 m over the range (the scene's own samples may be far apart on a long
-  // route), each shifted into the map's frame.
-  std::vector<SceneRouteSample> samples;
-  const double first = std::max(0.0, s_lo - 1.0), last = std::min(scene.route.back().s_m, s_hi + 1.0);
-  for (double s = first; s <= last; s += 0.5) {
-    samples.push_back(RouteAt(scene.route, s));
-    samples.back().center += offset_at(s);
-  }
-  if (samples.empty()) return out;
-  constexpr double kBin = kSectionBinM;
-  struct Member {
-    std::size_t point;
-    Eigen::Vector2d section;
-  };
-  std::map<long, std::vector<Member>> bins;
-  for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
-    if (!keep[i]) continue;
-    const Eigen::Vector3d p = scene.map_points[i].cast<double>();
-    const SceneRouteSample* best = &samples.front();
-    double best_d = std::numeric_limits<double>::infinity();
-    for (const SceneRouteSample& r : samples) {
-      const double d = (p - r.center).squaredNorm();
-      if (d < best_d) best_d = d, best = &r;
-    }
-    const double s = std::clamp(best->s_m + (p - best->center).dot(best->tangent), 0.0, scene.route.back().s_m);
-    if (s < s_lo || s > s_hi) continue;
-    SceneRouteSample frame = RouteAt(scene.route, s);
-    frame.center += offset_at(s);
-    const Eigen::Vector3d t = frame.tangent.normalized();
-    Eigen::Vector3d u = frame.up - frame.up.dot(t) * t;
-    if (u.norm() < 1e-6) u = t.unitOrthogonal();
-    u.normalize();
-    const Eigen::Vector3d d = p - frame.center;
-    const Eigen::Vector2d xy(d.dot(u), d.dot(t.cross(u)));  // up, right
-    out[i].s_m = s;
-    const double angle = std::atan2(xy.y(), xy.x());
-    out[i].angle_rad = angle < 0.0 ? angle + 2.0 * M_PI : angle;
-    bins[static_cast<long>(std::floor(s / kBin))].push_back({i, xy});
-  }
-  for (const auto& [bin, members] : bins) {
-    if (members.size() < 40) continue;
-    std::vector<Eigen::Vector2d> xy(members.size());
-    for (std::size_t k = 0; k < members.size(); ++k) xy[k] = members[k].section;
-    std::vector<char> use(members.size(), 1);
-    Eigen::Vector2d centre = Eigen::Vector2d::Zero();
-    double radius = 0.0;
-    bool fitted = false;
-    for (int pass = 0; pass < 2; ++pass) {
-      Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d b = Eigen::Vector3d::Zero();
-      int sectors = 0, n = 0;
-      for (std::size_t k = 0; k < xy.size(); ++k) {
-        if (!use[k]) continue;
-        const Eigen::Vector3d row(xy[k].x(), xy[k].y(), 1.0);
-        a += row * row.transpose();
-        b -= row * xy[k].squaredNorm();
-        sectors |= 1 << std::clamp(static_cast<int>((std::atan2(xy[k].y(), xy[k].x()) + M_PI) / (M_PI / 4.0)), 0, 7);
-        ++n;
-      }
-      int covered = 0;
-      for (int k = 0; k < 8; ++k) covered += (sectors >> k) & 1;
-      if (n < 40 || covered < 5) break;
-      const Eigen::Vector3d x = a.ldlt().solve(b);
-      centre = {-0.5 * x(0), -0.5 * x(1)};
-      const double r2 = centre.squaredNorm() - x(2);
-      if (!(r2 > 0.0)) break;
-      radius = std::sqrt(r2);
-      fitted = true;
-      if (pass == 1) break;
-      std::vector<double> residual;
-      for (std::size_t k = 0; k < xy.size(); ++k) residual.push_back(std::abs((xy[k] - centre).norm() - radius));
-      std::vector<double> sorted = residual;
-      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-      const double cut = std::max(0.02, 3.0 * 1.4826 * sorted[sorted.size() / 2]);
-      for (std::size_t k = 0; k < xy.size(); ++k) use[k] = residual[k] <= cut;
-    }
-    if (!fitted) continue;
-    if (fits) (*fits)[bin] = {centre, radius};
-    for (std::size_t k = 0; k < members.size(); ++k) {
-      out[members[k].point].deviation_m = static_cast<float>((xy[k] - centre).norm() - radius);
-    }
-  }
-  return out;
-}
 
 // The colours of the deviation from the fitted pipe (the interior and the unrolled wall).
 vtkSmartPointer<vtkLookupTable> DeviationLut() {
@@ -557,25 +429,12 @@ vtkSmartPointer<vtkLookupTable> DeviationLut() {
   lut->SetNumberOfTableValues(256);
   // Blue inside the fitted pipe (a deposit), red outside it; the LiDAR's noise near green.
   lut->SetHueRange(0.667, 0.0);
-  lut->SetTableRange(-0.08, 0.08);
+  lut->SetTableRange(-kDeviationColourRangeM, kDeviationColourRangeM);
   lut->SetNanColor(0.55, 0.55, 0.55, 1.0);
   lut->Build();
   return lut;
 }
 
-// The section frame at chainage s: the offset route's centre, the up and right axes of
-// PipeSections.
-struct SectionFrame {
-  Eigen::Vector3d center, up, right;
-};
-SectionFrame SectionFrameAt(const RunScene& scene, double s, const Eigen::Vector3d& offset) {
-  const SceneRouteSample r = RouteAt(scene.route, s);
-  const Eigen::Vector3d t = r.tangent.normalized();
-  Eigen::Vector3d u = r.up - r.up.dot(t) * t;
-  if (u.norm() < 1e-6) u = t.unitOrthogonal();
-  u.normalize();
-  return {r.center + offset, u, t.cross(u)};
-}
 
 // The wall as the map measured it, for the view inside the pipe: a tube of cells 10 deg around
 // the pipe (and along it as long as a dozen points need), each at the fitted circle of its
@@ -762,20 +621,6 @@ vtkSmartPointer<vtkActor> WallGridActor(const RunScene& scene, const std::map<lo
   return actor;
 }
 
-// The trajectory's offset (estimate less truth) at a chainage: the map lies in the estimate's
-// frame, the route in the truth's.
-Eigen::Vector3d TrajectoryOffsetAt(const RunScene& scene, double s) {
-  if (scene.map_trajectory < 0) return Eigen::Vector3d::Zero();
-  const SceneTrajectory& t = scene.trajectories[static_cast<std::size_t>(scene.map_trajectory)];
-  if (t.chainage_m.empty() || t.truth_p.size() != t.world_p.size() || t.chainage_m.size() != t.world_p.size()) {
-    return Eigen::Vector3d::Zero();
-  }
-  std::size_t best = 0;
-  for (std::size_t i = 1; i < t.chainage_m.size(); ++i) {
-    if (std::abs(t.chainage_m[i] - s) < std::abs(t.chainage_m[best] - s)) best = i;
-  }
-  return t.world_p[best] - t.truth_p[best];
-}
 
 // A chainage ruler on the floor ahead of the interior camera, in the map's frame: a spine along
 // the invert and a tick across it every metre (see the loop for the labels).

@@ -11,6 +11,7 @@
 
 #include "golden_scene.h"
 #include "mesh_tiles.h"
+#include "pipe_fit.h"
 
 namespace pipeslam {
 namespace {
@@ -174,6 +175,73 @@ TEST(MeshTiles, VertexClusteringDropsDegenerateTriangles) {
       EXPECT_NEAR(std::hypot(v.y(), v.z()), 0.5, 0.3);
     }
   }
+}
+
+// The tiles carry each vertex's deviation from the pipe fitted to the map (not to the truth), so
+// that the browser's 3D view shows a deposit: the golden wall's mesh is pushed 5 cm inwards at
+// the invert between 4 and 6 m while its map points stay where they were.
+TEST(MeshTiles, VerticesAreColouredByTheirDeviationFromThePipeFittedToTheMap) {
+  const RunScene scene = testing::MakeGoldenScene(true);
+  std::vector<SceneMesh> tiles = CutIntoTiles(scene.mesh_tiles[0], 5.0);
+  auto in_deposit = [](const Eigen::Vector3f& v) { return v.x() > 4.0f && v.x() < 6.0f && v.y() > -1.0f && v.y() < 1.0f && v.z() < -0.4f; };
+  for (SceneMesh& tile : tiles) {
+    for (Eigen::Vector3f& v : tile.vertices) {
+      if (in_deposit(v)) v = Eigen::Vector3f(v.x(), 0.9f * v.y(), 0.9f * v.z());
+    }
+  }
+  MeasureTilesAgainstThePipe(scene, tiles);
+  std::size_t deposit = 0, wall = 0, unknown = 0;
+  double worst_wall = 0.0;
+  for (const SceneMesh& tile : tiles) {
+    ASSERT_EQ(tile.deviation_m.size(), tile.vertices.size());
+    for (std::size_t i = 0; i < tile.vertices.size(); ++i) {
+      const float d = tile.deviation_m[i];
+      if (!std::isfinite(d)) {
+        ++unknown;
+        continue;
+      }
+      if (in_deposit(Eigen::Vector3f(tile.vertices[i].x(), tile.vertices[i].y() / 0.9f, tile.vertices[i].z() / 0.9f)) &&
+          std::hypot(tile.vertices[i].y(), tile.vertices[i].z()) < 0.47f) {
+        EXPECT_NEAR(d, -0.05, 0.01) << tile.vertices[i].transpose();
+        ++deposit;
+      } else {
+        worst_wall = std::max(worst_wall, std::abs(static_cast<double>(d)));
+        ++wall;
+      }
+    }
+  }
+  EXPECT_GE(deposit, 10u);
+  EXPECT_LT(worst_wall, 0.015);  // the map's noise is 2 cm a point; the fit's radius is unbiased
+  EXPECT_LT(unknown, (deposit + wall) / 20);  // the pipe's ends only
+
+  // In the GLB: COLOR_0, blue over the deposit, green on the wall.
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_glb_colour_test";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  for (const SceneMesh& tile : tiles) {
+    std::ofstream(dir / "tile.glb", std::ios::binary) << EncodeGlb(tile);
+    Assimp::Importer importer;
+    const aiScene* read = importer.ReadFile((dir / "tile.glb").string(), 0);
+    ASSERT_NE(read, nullptr) << importer.GetErrorString();
+    const aiMesh* mesh = read->mMeshes[0];
+    ASSERT_TRUE(mesh->HasVertexColors(0));
+    ASSERT_EQ(mesh->mNumVertices, tile.vertices.size());
+    for (unsigned i = 0; i < mesh->mNumVertices; ++i) {
+      const aiColor4D c = mesh->mColors[0][i];
+      const float d = tile.deviation_m[i];
+      if (!std::isfinite(d)) continue;
+      if (d < -0.04f) {
+        EXPECT_GT(c.b, 2.0f * c.r) << d;
+      }
+      if (std::abs(d) < 0.01f) {
+        EXPECT_GT(c.g, c.r) << d;
+      }
+    }
+  }
+  std::filesystem::remove_all(dir);
+  EXPECT_EQ(DeviationColour(std::nan("")), (std::array<std::uint8_t, 3>{140, 140, 140}));
+  EXPECT_EQ(DeviationColour(-1.0), (std::array<std::uint8_t, 3>{0, 0, 255}));
+  EXPECT_EQ(DeviationColour(1.0), (std::array<std::uint8_t, 3>{255, 0, 0}));
 }
 
 }  // namespace

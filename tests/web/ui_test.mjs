@@ -216,6 +216,24 @@ try {
   });
   check(camera.zoomToCursor && camera.moved > 1 && camera.onPath < 3.5 && camera.back < 1e-6 && /^\d+(\.\d+)? (cm|m|km)$/.test(camera.scale),
         `the 3D camera goes to the chainage and back, zooms to the cursor, with a scale bar (${JSON.stringify(camera)})`);
+  // A click in the 3D view (not a drag) on the trajectory moves the review there.
+  await page.locator('#review-3d canvas').scrollIntoViewIfNeeded();
+  const aim = await page.evaluate(() => {
+    const m = window.pipeslam.map3d;
+    const q = m.path[Math.floor(m.path.length * 0.7)];
+    return {s: q.s, p: q.p, at: m.screenOf(q.s)};
+  });
+  check(aim.at !== null, `the trajectory's point at ${aim.s.toFixed(1)} m is on screen in the reset view`);
+  const box3d = await page.locator('#review-3d canvas').boundingBox();
+  await page.mouse.click(box3d.x + aim.at[0], box3d.y + aim.at[1]);
+  await page.waitForFunction((p) => {
+    const m = window.pipeslam.map3d;
+    const s = Number(document.querySelector('#review-chainage').value);
+    const q = m.path.find(x => x.s >= s) || m.path[m.path.length - 1];
+    return Math.hypot(q.p[0] - p[0], q.p[1] - p[1], q.p[2] - p[2]) < 1.0 && m.here.visible;
+  }, aim.p, {timeout: 10000});
+  check(true, `a click on the trajectory in 3D moves the review to its chainage (${await page.inputValue('#review-chainage')} m, aimed at ${aim.s.toFixed(1)} m)`);
+  await page.click('#review-3d-reset');
   await page.waitForFunction(() => document.querySelector('#review-interior').naturalWidth > 0, null, {timeout: 60000});
   check(true, 'the interior view at the chainage is rendered by the server');
   await page.waitForFunction(() => document.querySelector('#review-unrolled').hidden &&

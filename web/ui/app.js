@@ -422,7 +422,7 @@ async function load3d(run) {
   const { Map3D } = await import('./map3d.js');
   if (state.map3d) state.map3d.dispose();
   const status = $('review-3d-status');
-  state.map3d = new Map3D($('review-3d'), status);
+  state.map3d = new Map3D($('review-3d'), status, (s) => goToChainage(s));
   const has = (p) => (run.files || []).some(f => f.path === p);
   if (!has('tiles/tileset.json')) {
     status.textContent = 'no mesh tiles in this run (run with LiDAR)';

@@ -6,6 +6,9 @@
 // kFineRadius of the point looked at once the camera is close (at most kMaxFineTiles at once,
 // the farthest dropped); the coarse surface sits a little behind so the fine one wins. Wheel
 // zoom goes to the cursor; reset() and goTo(chainage) move the camera; a scale bar follows it.
+// The surface is coloured per vertex by its deviation from the pipe fitted to the map (the
+// tiles' COLOR_0, the pictures' scale). A click (not a drag) on the surface or near the
+// trajectory picks the chainage there (onPick).
 import * as THREE from 'three';
 import {GLTFLoader} from 'three/addons/loaders/GLTFLoader.js';
 import {OrbitControls} from 'three/addons/controls/OrbitControls.js';
@@ -16,9 +19,10 @@ const kFineRadius = 60.0;       // m around the point looked at
 const kFineWithin = 250.0;      // m: the camera this close to that point loads fine tiles
 
 export class Map3D {
-  constructor(container, status) {
+  constructor(container, status, onPick = null) {
     this.container = container;
     this.status = status;
+    this.onPick = onPick;
     this.renderer = new THREE.WebGLRenderer({antialias: true, preserveDrawingBuffer: true});
     this.renderer.setSize(container.clientWidth || 640, container.clientHeight || 420);
     container.appendChild(this.renderer.domElement);
@@ -44,6 +48,17 @@ export class Map3D {
     this.path = [];
     this.markers = new THREE.Group();
     this.group.add(this.markers);
+    // The review's chainage: a ring across the trajectory there.
+    this.here = new THREE.Mesh(new THREE.TorusGeometry(0.6, 0.06, 8, 32), new THREE.MeshBasicMaterial({color: 0xe040fb}));
+    this.here.visible = false;
+    this.group.add(this.here);
+    const canvas = this.renderer.domElement;
+    canvas.addEventListener('pointerdown', (e) => { this.down = [e.clientX, e.clientY]; });
+    canvas.addEventListener('pointerup', (e) => {
+      if (!this.down || Math.hypot(e.clientX - this.down[0], e.clientY - this.down[1]) > 4) return;
+      const s = this.pick(e);
+      if (s !== null && this.onPick) this.onPick(s);
+    });
     const loop = () => {
       this.controls.update();
       this.updateScale();
@@ -92,7 +107,9 @@ export class Map3D {
         gltf.scene.updateMatrixWorld(true);
         gltf.scene.traverse((o) => {
           if (!o.isMesh || !o.geometry.attributes.position) return;
-          const dots = new THREE.Points(o.geometry, new THREE.PointsMaterial({color: 0x8a93a6, size: 2.5, sizeAttenuation: false}));
+          const coloured = !!o.geometry.attributes.color;
+          const dots = new THREE.Points(o.geometry, new THREE.PointsMaterial({
+            color: coloured ? 0xffffff : 0x8a93a6, vertexColors: coloured, size: 2.5, sizeAttenuation: false}));
           dots.applyMatrix4(o.matrixWorld);
           this.group.add(dots);
         });
@@ -147,8 +164,56 @@ export class Map3D {
     this.controls.target.copy(here);
     this.camera.position.copy(here.clone().addScaledVector(along, -5).add(new THREE.Vector3(0, 2.5, 0)));
     this.controls.update();
+    this.here.position.copy(here);
+    this.here.lookAt(here.clone().add(along));
+    this.here.visible = true;
     this.refine();
     return true;
+  }
+
+  // The chainage nearest a point in the scene: the trajectory's nearest pose.
+  chainageNear(point) {
+    let best = null, bestD = Infinity;
+    for (const q of this.path) {
+      const d = this.toScene(q.p).distanceToSquared(point);
+      if (d < bestD) { bestD = d; best = q; }
+    }
+    return best ? best.s : null;
+  }
+
+  // The chainage under the cursor: the trajectory's point drawn within 10 px of it (the red
+  // line; at the network's scale the bore is thinner than a pixel), else where the ray meets
+  // the surface, taken to the trajectory's nearest pose.
+  pick(e) {
+    if (!this.path.length) return null;
+    const rect = this.renderer.domElement.getBoundingClientRect();
+    const cx = e.clientX - rect.left, cy = e.clientY - rect.top;
+    let best = null, bestD = 10 * 10;
+    const v = new THREE.Vector3();
+    for (const q of this.path) {
+      v.copy(this.toScene(q.p)).project(this.camera);
+      if (v.z > 1) continue;  // behind the camera
+      const d = ((v.x + 1) / 2 * rect.width - cx) ** 2 + ((1 - v.y) / 2 * rect.height - cy) ** 2;
+      if (d < bestD) { bestD = d; best = q.s; }
+    }
+    if (best !== null) return best;
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(new THREE.Vector2(cx / rect.width * 2 - 1, -(cy / rect.height) * 2 + 1), this.camera);
+    const meshes = [];
+    this.group.traverse((o) => { if (o.isMesh && o !== this.here && !this.markers.children.includes(o)) meshes.push(o); });
+    const hit = ray.intersectObjects(meshes, false)[0];
+    return hit ? this.chainageNear(hit.point) : null;
+  }
+
+  // Where a chainage is on screen (CSS px in the canvas), for tests and tooltips; null off screen.
+  screenOf(s) {
+    if (!this.path.length) return null;
+    let i = 0;
+    while (i + 1 < this.path.length && this.path[i + 1].s < s) ++i;
+    const v = this.toScene(this.path[i].p).project(this.camera);
+    if (Math.abs(v.x) > 1 || Math.abs(v.y) > 1 || v.z > 1) return null;
+    const rect = this.renderer.domElement.getBoundingClientRect();
+    return [(v.x + 1) / 2 * rect.width, (1 - v.y) / 2 * rect.height];
   }
 
   // Fine tiles near the point looked at, once the camera is close enough; the rest dropped.
