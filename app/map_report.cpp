@@ -126,28 +126,10 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
   return j;
 }
 
-MapEvaluation::IcpPeerInput MapEvaluation::TakeIcpInput(MissionRun& run) {
-  IcpPeerInput input;
-  if (!run.map) return input;
-  std::tie(input.scans, input.gyro) = run.map->TakeScans();
-  input.truth = run.truth.at(run.mapped_robot);
-  input.initial = run.initial.at(run.mapped_robot).pose;
-  return input;
-}
-
-nlohmann::json MapEvaluation::IcpPeer(const IcpPeerInput& input, RunFolder& folder,
-                                      const std::atomic<bool>* cancel) const {
-  if (input.scans.empty() || input.truth.empty()) return {{"error", "no LiDAR sweeps"}};
+nlohmann::json MapEvaluation::IcpPeerReport(const IcpOdometry& icp, const std::vector<StampedPose>& truth,
+                                            RunFolder& folder, double busy_s) const {
+  if (icp.Frames().empty() || truth.empty()) return {{"error", "no LiDAR sweeps"}};
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<StampedPose>& truth = input.truth;
-  IcpOdometry icp(RobotCalibration{}, IcpSettings{}, {0.0, input.initial});
-  const auto& scans = input.scans;
-  const auto& gyro = input.gyro;
-  for (std::size_t i = 0; i < scans.size(); ++i) {
-    if (cancel && cancel->load()) return {{"error", "cancelled"}};
-    const Eigen::Quaterniond turn = i == 0 ? Eigen::Quaterniond::Identity() : gyro[i - 1].inverse() * gyro[i];
-    icp.AddScan(scans[i], &turn);
-  }
   const std::vector<StampedPose> estimate = icp.Trajectory();
   // The truth at the sweeps' own stamps, so that association is exact.
   std::vector<StampedPose> truth_at;
@@ -189,7 +171,7 @@ nlohmann::json MapEvaluation::IcpPeer(const IcpPeerInput& input, RunFolder& fold
           {"straight_frames", straight_eig.size()},
           {"straight_translation_eigen_min_median", median(straight_eig)},
           {"straight_information_along_axis_median", median(straight_axis)},
-          {"wall_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+          {"wall_time_s", busy_s + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
 }
 
 }  // namespace pipeslam

@@ -14,6 +14,8 @@
 
 namespace pipeslam {
 
+class IcpOdometry;
+
 // The pipe-surface mesh of a map's points, with normals turned towards the sensor positions of the
 // trajectory the map was built with (from the map thinned to 10 cm: the mesh's grid needs no more).
 std::vector<SurfaceTile> MapSurface(const std::vector<Eigen::Vector3f>& map_points,
@@ -31,20 +33,11 @@ class MapEvaluation {
   // The same figures after each 10 m tile is rigidly aligned to the truth (report.json
   // "map.*.local").
   nlohmann::json LocalJson(const std::vector<Eigen::Vector3f>& points) const;
-  // The LiDAR-only peer on run.map's sweeps: trajectory (written as icp/leader.tum), APE,
-  // degeneracy figures. It needs only what IcpPeerInput holds, so it can run on its own thread
-  // once the mission's map is written (it reads nothing else that changes); `cancel`, when set,
-  // stops it between sweeps and it returns an error entry.
-  struct IcpPeerInput {
-    std::vector<LidarScan> scans;
-    std::vector<Eigen::Quaterniond> gyro;  // each sweep's gyro attitude
-    std::vector<StampedPose> truth;        // the mapped robot's
-    Pose3 initial;
-  };
-  // Moves the sweeps out of run.map.
-  static IcpPeerInput TakeIcpInput(MissionRun& run);
-  nlohmann::json IcpPeer(const IcpPeerInput& input, RunFolder& folder,
-                         const std::atomic<bool>* cancel = nullptr) const;
+  // The LiDAR-only peer's report, once it has registered the mapped robot's sweeps
+  // (IcpPeerWorker, fed while the mission ran): its trajectory (written as icp/leader.tum), APE
+  // against the robot's truth, degeneracy figures. busy_s: the registration's own time.
+  nlohmann::json IcpPeerReport(const IcpOdometry& icp, const std::vector<StampedPose>& truth,
+                               RunFolder& folder, double busy_s) const;
 
  private:
   struct Impl;

@@ -95,6 +95,13 @@ MissionRun RunMission(const MissionRequest& request) {
   if (use_graph && request.map && request.options.lidar) {
     run.map = std::make_unique<MapBuilder>(RobotCalibration{}, *request.map);
     for (MapListener* listener : request.map_listeners) run.map->AddListener(listener);
+    if (request.icp_peer) {
+      run.icp_peer = std::make_unique<IcpPeerWorker>(RobotCalibration{}, IcpSettings{},
+                                                     StampedPose{0.0, run.initial.at(run.mapped_robot).pose});
+      run.map->SetScanTap([peer = run.icp_peer.get()](const LidarScan& scan, const Eigen::Quaterniond& gyro) {
+        peer->Push(scan, gyro);
+      });
+    }
     run.mapped_robot = run.robots.front();  // the LiDAR rides on the first robot
     map_feed = std::make_unique<OnlineMapFeed>(run.mapped_robot, graph, *run.map);
     tee.Add(map_feed.get());

@@ -12,6 +12,7 @@
 
 #include "core/types.h"
 #include "estimation/cooperative_estimator.h"
+#include "mapping/icp_peer_worker.h"
 #include "mapping/map_builder.h"
 #include "geometry/world_geometry.h"
 #include "simulator.h"
@@ -45,6 +46,9 @@ struct MissionRun {
   // rebuilt with the smoothed trajectory. Its scans stay in it for the LiDAR-only peer.
   std::unique_ptr<MapBuilder> map;
   RobotId mapped_robot = RobotId::kLeader;
+  // request.icp_peer only: the LiDAR-only peer, fed the map's sweeps while the mission ran and
+  // perhaps still registering the last of them (IcpPeerWorker::Finish waits).
+  std::unique_ptr<IcpPeerWorker> icp_peer;
   double map_online_s = 0.0;   // wall time mapping while the mission ran
   double map_rebuild_s = 0.0;  // wall time of the rebuild with smoothed poses
   double wall_time_s = 0.0;
@@ -63,6 +67,9 @@ struct MissionRequest {
   std::optional<std::filesystem::path> recording;  // write the recording here
   std::optional<MapSettings> map;                  // build the map (factor graph, LiDAR on)
   std::vector<MapListener*> map_listeners;         // told of each map increment while running
+  // Also register the mapped robot's sweeps with the LiDAR-only ICP peer while running, on a
+  // thread of its own (MissionRun::icp_peer).
+  bool icp_peer = false;
   std::function<void(double fraction, const Simulator&)> progress;
   // Called about every 10 s of mission time; returning false cancels the mission (its status
   // becomes "cancelled" and nothing is smoothed or mapped again).

@@ -41,20 +41,28 @@ int RunCommand(const std::vector<std::string>& args) {
   spec.ablation = cli.Flag("ablation");
   spec.overwrite = cli.Flag("force");
   const bool quiet = cli.Flag("quiet") || cli.Flag("json");
-  std::map<std::string, std::unique_ptr<ProgressBar>> bars;
+  // The two missions run side by side: one bar for both (their mean fraction), each named.
+  std::unique_ptr<ProgressBar> bar;
+  std::map<std::string, std::pair<double, double>> missions;  // label -> fraction, mission time
   RunHooks hooks;
   hooks.progress = [&](const std::string& label, double fraction, double mission_s) {
-    auto& bar = bars[label];
-    if (!bar) bar = std::make_unique<ProgressBar>(label, quiet);
-    char detail[96];
-    std::snprintf(detail, sizeof(detail), "mission %.0f s", mission_s);
-    bar->Update(fraction, detail);
+    missions[label] = {fraction, mission_s};
+    if (!bar) bar = std::make_unique<ProgressBar>("missions", quiet);
+    double sum = 0.0;
+    std::string detail;
+    for (const auto& [name, m] : missions) {
+      sum += m.first;
+      char part[96];
+      std::snprintf(part, sizeof(part), "%s%s %.0f s", detail.empty() ? "" : ", ", name.c_str(), m.second);
+      detail += part;
+    }
+    bar->Update(sum / 2.0, detail);
   };
   hooks.phase = [&](const std::string& phase) {
-    for (auto& [label, bar] : bars) {
-      if (bar) bar->Finish("done");
-      bar.reset();
-    }
+    // A mission's map evaluation while the other may still run keeps the bar.
+    if (phase == "missions" || (phase.size() > 4 && phase.compare(phase.size() - 4, 4, " map") == 0)) return;
+    if (bar) bar->Finish("done");
+    bar.reset();
     if (!quiet && phase == "rendering") std::fprintf(stderr, "rendering images and mesh tiles...\n");
   };
   const RunOutcome outcome = ExecuteRun(spec, hooks);

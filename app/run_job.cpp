@@ -109,24 +109,19 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
   nlohmann::json map = nlohmann::json::object();
   std::unique_ptr<MapEvaluation> map_evaluation;
   if (setup->lidar) map_evaluation = std::make_unique<MapEvaluation>(*setup->geometry);
-  // The LiDAR-only peer needs only the cooperative mission's sweeps and truth: it runs on its
-  // own thread beside the baseline mission (2 cores; the simulator uses one) and is joined
-  // before the report is written, or stopped if the run is cancelled or fails.
-  std::thread icp_thread;
-  std::atomic<bool> icp_cancel{false};
-  nlohmann::json icp_result;
-  std::exception_ptr icp_error;
-  struct JoinPeer {
-    std::thread& thread;
-    std::atomic<bool>& cancel;
-    ~JoinPeer() {
-      if (!thread.joinable()) return;
-      cancel = true;
-      thread.join();
-    }
-  } join_peer{icp_thread, icp_cancel};
+  // The two missions run side by side (2 cores), each writing its own files; their figures are
+  // merged under `results`, and the hooks are called one at a time. The LiDAR-only peer
+  // registers the cooperative mission's sweeps on a third thread while that mission runs.
+  std::mutex results, hook_mutex;
+  RunHooks serial;
+  if (hooks.progress) serial.progress = [&](const std::string& l, double f, double t) { const std::lock_guard g(hook_mutex); hooks.progress(l, f, t); };
+  if (hooks.observer) serial.observer = [&](const std::string& l, const MissionSnapshot& m) { const std::lock_guard g(hook_mutex); return hooks.observer(l, m); };
+  if (hooks.live_frame) serial.live_frame = [&](const std::string& f) { const std::lock_guard g(hook_mutex); hooks.live_frame(f); };
+  if (hooks.phase) serial.phase = [&](const std::string& p) { const std::lock_guard g(hook_mutex); hooks.phase(p); };
+  std::atomic<bool> cancelled{false};
+  std::unique_ptr<IcpPeerWorker> icp_peer;
+  std::vector<StampedPose> icp_truth;
   auto mission = [&](MissionKind kind, const std::string& label) {
-    if (hooks.phase) hooks.phase(label);
     MissionRequest request = setup->Request(kind, label);
     request.estimator = EstimatorKind::kFactorGraph;
     if (setup->lidar) {
@@ -138,95 +133,123 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
         request.map->octomap_every_n_scans = 0;
       }
     }
+    request.icp_peer = setup->lidar && kind == MissionKind::kCooperative;
     // Live frames of the cooperative map for the web stream.
     std::unique_ptr<LiveFrameWriter> live;
     if (setup->lidar && kind == MissionKind::kCooperative && spec.images) {
       LiveFrameSettings live_settings;
       live_settings.title = world.name + " live";
       live = std::make_unique<LiveFrameWriter>(folder.Path("live"), live_settings);
-      if (hooks.live_frame) live->OnFrame([&](const std::string& f) { hooks.live_frame("live/" + f); });
+      if (serial.live_frame) live->OnFrame([&](const std::string& f) { serial.live_frame("live/" + f); });
       request.map_listeners.push_back(live.get());
     }
     const std::string recording = "recording/" + label + ".psrec";
-    if (hooks.progress) {
+    if (serial.progress) {
       request.progress = [&](double fraction, const Simulator& sim) {
-        hooks.progress(label, fraction, sim.Time());
+        serial.progress(label, fraction, sim.Time());
       };
     }
-    if (hooks.observer) {
-      request.observer = [&](const MissionSnapshot& s) { return hooks.observer(label, s); };
-    }
+    // Either mission stops at its next snapshot once the other failed or the run was cancelled.
+    request.observer = [&](const MissionSnapshot& s) {
+      return !cancelled && (!serial.observer || serial.observer(label, s));
+    };
     MissionRun run = RunMission(request);
     folder.Register(recording, "recording");
+    nlohmann::json my_methods = nlohmann::json::object(), my_timing = nlohmann::json::object();
+    nlohmann::json my_missions = nlohmann::json::object(), my_map = nlohmann::json::object();
     if (live) {
       for (const std::string& frame : live->Files()) folder.Register("live/" + frame, "image/live");
       if (live->Frames() > 0) folder.Register("live/latest.json", "live");
-      timing[label + "_live_frames"] = {{"frames", live->Frames()}, {"skipped", live->Skipped()},
-                                        {"render_s", live->RenderSeconds()}};
+      my_timing[label + "_live_frames"] = {{"frames", live->Frames()}, {"skipped", live->Skipped()},
+                                           {"render_s", live->RenderSeconds()}};
     }
     nlohmann::json fixes = nlohmann::json::object();
     for (RobotId id : run.robots) {
       fixes[RobotName(id)] = {{"entry", run.stats.gps_fixes_at_entry[static_cast<int>(id)]},
                               {"exit", run.stats.gps_fixes_at_exit[static_cast<int>(id)]}};
     }
-    missions[label] = {{"status", run.stats.status}, {"estimator", EstimatorStatsJson(run.estimator)},
-                       {"creep_cycles", run.stats.creep_cycles}, {"gps_fixes_at_openings", fixes},
-                       {"exit_without_fix", run.stats.exit_without_fix}, {"noise", world.noise_preset}};
-    timing[label] = {{"mission_time_s", run.stats.mission_time_s}, {"wall_time_s", run.wall_time_s}};
-    if (run.stats.status == "cancelled") {
-      outcome.cancelled = true;
-      return false;
-    }
-    for (RobotId id : run.robots) {
-      const std::string name = RobotName(id);
-      WriteTum(folder.Path("truth/" + name + ".tum"), run.truth.at(id), "ground truth, " + name);
-      folder.Register("truth/" + name + ".tum", "trajectory/truth");
-      const std::string dir = kind == MissionKind::kCooperative ? "cooperative/" : "baseline/";
-      const std::string file = kind == MissionKind::kCooperative ? name : "robot";
-      WriteTum(folder.Path(dir + file + ".tum"), run.smoothed.at(id), "smoothed, " + name);
-      folder.Register(dir + file + ".tum", "trajectory/smoothed");
-      WriteTum(folder.Path(dir + file + "_online.tum"), run.online.at(id), "online window, " + name);
-      folder.Register(dir + file + "_online.tum", "trajectory/online");
-      methods[kind == MissionKind::kCooperative ? "cooperative_" + name : "baseline"] =
-          MethodJson(run.truth.at(id), run.smoothed.at(id));
-      methods[kind == MissionKind::kCooperative ? "cooperative_" + name + "_online"
-                                                : "baseline_online"] =
-          MethodJson(run.truth.at(id), run.online.at(id));
-      missions[label]["online_nees"][name] = NeesJson(run.estimator.covariance_samples, id, run.truth.at(id));
-    }
-    if (map_evaluation && run.map) {
-      if (hooks.phase) hooks.phase(label + " map");
-      // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
-      const bool cooperative = kind == MissionKind::kCooperative;
-      map[label] = map_evaluation->Evaluate(run, cooperative ? &folder : nullptr);
-      if (cooperative) {
-        icp_thread = std::thread([&, input = MapEvaluation::TakeIcpInput(run)] {
-          try {
-            icp_result = map_evaluation->IcpPeer(input, folder, &icp_cancel);
-          } catch (...) {
-            icp_error = std::current_exception();
-          }
-        });
+    my_missions[label] = {{"status", run.stats.status}, {"estimator", EstimatorStatsJson(run.estimator)},
+                          {"creep_cycles", run.stats.creep_cycles}, {"gps_fixes_at_openings", fixes},
+                          {"exit_without_fix", run.stats.exit_without_fix}, {"noise", world.noise_preset}};
+    my_timing[label] = {{"mission_time_s", run.stats.mission_time_s}, {"wall_time_s", run.wall_time_s}};
+    const bool completed = run.stats.status == "completed";
+    if (run.stats.status == "cancelled") cancelled = true;
+    if (run.stats.status != "cancelled") {
+      for (RobotId id : run.robots) {
+        const std::string name = RobotName(id);
+        WriteTum(folder.Path("truth/" + name + ".tum"), run.truth.at(id), "ground truth, " + name);
+        folder.Register("truth/" + name + ".tum", "trajectory/truth");
+        const std::string dir = kind == MissionKind::kCooperative ? "cooperative/" : "baseline/";
+        const std::string file = kind == MissionKind::kCooperative ? name : "robot";
+        WriteTum(folder.Path(dir + file + ".tum"), run.smoothed.at(id), "smoothed, " + name);
+        folder.Register(dir + file + ".tum", "trajectory/smoothed");
+        WriteTum(folder.Path(dir + file + "_online.tum"), run.online.at(id), "online window, " + name);
+        folder.Register(dir + file + "_online.tum", "trajectory/online");
+        my_methods[kind == MissionKind::kCooperative ? "cooperative_" + name : "baseline"] =
+            MethodJson(run.truth.at(id), run.smoothed.at(id));
+        my_methods[kind == MissionKind::kCooperative ? "cooperative_" + name + "_online"
+                                                     : "baseline_online"] =
+            MethodJson(run.truth.at(id), run.online.at(id));
+        my_missions[label]["online_nees"][name] = NeesJson(run.estimator.covariance_samples, id, run.truth.at(id));
       }
-      timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
-      timing[label]["mapping_online_s"] = run.map_online_s;
-      timing[label]["mapping_rebuild_s"] = run.map_rebuild_s;
-      if (map[label].contains("mesh")) timing[label]["mapping_mesh_s"] = map[label]["mesh"]["seconds"];
+      if (map_evaluation && run.map) {
+        if (serial.phase) serial.phase(label + " map");
+        // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
+        const bool cooperative = kind == MissionKind::kCooperative;
+        my_map[label] = map_evaluation->Evaluate(run, cooperative ? &folder : nullptr);
+        my_timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
+        my_timing[label]["mapping_online_s"] = run.map_online_s;
+        my_timing[label]["mapping_rebuild_s"] = run.map_rebuild_s;
+        if (my_map[label].contains("mesh")) my_timing[label]["mapping_mesh_s"] = my_map[label]["mesh"]["seconds"];
+      }
     }
-    return run.stats.status == "completed";
+    const std::lock_guard lock(results);
+    if (run.icp_peer && run.stats.status != "cancelled") {
+      icp_peer = std::move(run.icp_peer);  // may still be registering the last sweeps
+      icp_truth = run.truth.at(run.mapped_robot);
+    }
+    methods.update(my_methods);
+    timing.update(my_timing);
+    missions.update(my_missions);
+    map.update(my_map);
+    return completed;
   };
-  bool ok = mission(MissionKind::kCooperative, "cooperative");
-  if (!outcome.cancelled) ok = mission(MissionKind::kBaseline, "baseline") && ok;
-  if (icp_thread.joinable()) {
-    if (outcome.cancelled) icp_cancel = true;
-    else if (hooks.phase) hooks.phase("LiDAR-only peer");
-    icp_thread.join();
-    if (icp_error) std::rethrow_exception(icp_error);
-    map["icp_lidar_only"] = icp_result;
+  if (serial.phase) serial.phase("missions");
+  // The baseline on a thread of its own; an exception there is carried back and rethrown.
+  bool baseline_ok = false;
+  std::exception_ptr baseline_error;
+  std::thread baseline([&] {
+    try {
+      baseline_ok = mission(MissionKind::kBaseline, "baseline");
+    } catch (...) {
+      baseline_error = std::current_exception();
+      cancelled = true;  // the cooperative mission stops at its next snapshot
+    }
+  });
+  bool ok = false;
+  try {
+    ok = mission(MissionKind::kCooperative, "cooperative");
+  } catch (...) {
+    cancelled = true;
+    baseline.join();
+    throw;
+  }
+  baseline.join();
+  if (baseline_error) std::rethrow_exception(baseline_error);
+  ok = ok && baseline_ok;
+  outcome.cancelled = cancelled;
+  if (icp_peer) {
+    if (outcome.cancelled) {
+      icp_peer->Cancel();
+    } else {
+      if (serial.phase) serial.phase("LiDAR-only peer");
+      const IcpOdometry& icp = icp_peer->Finish();
+      map["icp_lidar_only"] = map_evaluation->IcpPeerReport(icp, icp_truth, folder, icp_peer->BusySeconds());
+    }
   }
   nlohmann::json ablation;
   if (spec.ablation && !outcome.cancelled && methods.contains("cooperative_leader")) {
-    if (hooks.phase) hooks.phase("ablation");
+    if (serial.phase) serial.phase("ablation");
     ablation = RunAblation(folder.Path("recording/cooperative.psrec"), methods, spec.lidar);
   }
   // The paper's Leader row is the cooperative method.
@@ -253,7 +276,7 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
   folder.WriteText("report.json", "report", report.dump(2) + "\n");
   if (spec.images && !outcome.cancelled) {
     // The pictures read the files just written, as `pipeslam render` would.
-    if (hooks.phase) hooks.phase("rendering");
+    if (serial.phase) serial.phase("rendering");
     report["timing"]["render"] = WriteRunPictures(folder, setup->geometry.get(), RunPicturesSettings{});
     report["timing"]["render"].erase("images");
     folder.WriteText("report.json", "report", report.dump(2) + "\n");

@@ -33,6 +33,7 @@ add_library(pipeslam_mapping
   mapping/pose_interpolation.cpp
   mapping/map_builder.cpp
   mapping/icp_odometry.cpp
+  mapping/icp_peer_worker.cpp
   mapping/online_map_feed.cpp
   mapping/surface_mesh.cpp
   eval/map_quality.cpp

@@ -28,6 +28,7 @@ struct MapBuilder::Impl {
   std::optional<LidarBeamTable> beams;  // of calibration.lidar
   MapSettings settings;
   std::vector<MapListener*> listeners;
+  std::function<void(const LidarScan&, const Eigen::Quaterniond&)> scan_tap;
   std::vector<LidarScan> scans;
   std::vector<Eigen::Quaterniond> attitudes;
   long scans_mapped = 0;
@@ -222,8 +223,13 @@ MapBuilder::~MapBuilder() = default;
 
 void MapBuilder::AddListener(MapListener* listener) { impl_->listeners.push_back(listener); }
 
+void MapBuilder::SetScanTap(std::function<void(const LidarScan&, const Eigen::Quaterniond&)> tap) {
+  impl_->scan_tap = std::move(tap);
+}
+
 void MapBuilder::AddScan(const LidarScan& scan, const std::function<Pose3(double)>& pose_at,
                          const Eigen::Quaterniond* gyro_attitude) {
+  if (impl_->scan_tap) impl_->scan_tap(scan, gyro_attitude ? *gyro_attitude : Eigen::Quaterniond::Identity());
   const auto t0 = std::chrono::steady_clock::now();
   if (impl_->settings.keep_scans) {
     impl_->scans.push_back(scan);

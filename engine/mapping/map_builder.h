@@ -54,6 +54,9 @@ class MapBuilder {
   MapBuilder& operator=(const MapBuilder&) = delete;
 
   void AddListener(MapListener* listener);
+  // Told of every sweep AddScan() is given, with its gyro attitude (identity where none), before
+  // it is mapped: the LiDAR-only peer registers them while the mission runs.
+  void SetScanTap(std::function<void(const LidarScan&, const Eigen::Quaterniond&)> tap);
   // pose_at(t): the body pose the map should use at time t within the sweep.
   // gyro_attitude: the robot's gyro-only attitude at the sweep's start, kept with the scan.
   void AddScan(const LidarScan& scan, const std::function<Pose3(double)>& pose_at,

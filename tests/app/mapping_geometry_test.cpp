@@ -11,6 +11,7 @@
 #include "geometry/world_geometry.h"
 #include "core/lidar_geometry.h"
 #include "mapping/icp_odometry.h"
+#include "mapping/icp_peer_worker.h"
 #include "mapping/map_builder.h"
 #include "mapping/scan_projection.h"
 #include "sensors/lidar_sensor.h"
@@ -142,6 +143,49 @@ TEST(IcpOdometry, DegenerateAlongAStraightPipeNotInTheRoom) {
   const double pipe_travel = (in_pipe.back().pose.world_p_body - in_pipe.front().pose.world_p_body).norm();
   EXPECT_NEAR(room_travel, 6.0, 0.3);
   EXPECT_LT(pipe_travel, 3.0);
+}
+
+// The peer fed sweep by sweep while a mission runs gives the same frames as registering the
+// sweeps one after another: the worker keeps their order and turns the gyro attitudes into the
+// rotation since the previous sweep as IcpOdometry expects.
+TEST(IcpPeerWorker, RegistersThePushedSweepsAsTheOdometryWouldInOrder) {
+  const WorldGeometry room = WorldGeometry::Build(LoadWorld("room"));
+  LidarSensor lidar(LidarSettings{}, RobotCalibration{}, RandomStream(5, "lidar"));
+  const Pose3 first = OnFloor(room, 2.0);
+  IcpOdometry direct(RobotCalibration{}, IcpSettings{}, {0.0, first});
+  IcpPeerWorker worker(RobotCalibration{}, IcpSettings{}, {0.0, first});
+  Pose3 previous = first;
+  for (double s = 2.0; s <= 8.0; s += 0.5) {
+    const Pose3 pose = OnFloor(room, s);
+    const LidarScan scan = lidar.Sweep(s, [&](double) { return pose; }, *room.caster);
+    const Eigen::Quaterniond turn = previous.world_q_body.inverse() * pose.world_q_body;
+    direct.AddScan(scan, s == 2.0 ? nullptr : &turn);
+    worker.Push(scan, pose.world_q_body);  // the gyro's attitude, here exact
+    previous = pose;
+  }
+  const IcpOdometry& fed = worker.Finish();
+  ASSERT_EQ(fed.Frames().size(), direct.Frames().size());
+  EXPECT_EQ(worker.Sweeps(), direct.Frames().size());
+  for (std::size_t i = 0; i < fed.Frames().size(); ++i) {
+    EXPECT_LT((fed.Frames()[i].pose.world_p_body - direct.Frames()[i].pose.world_p_body).norm(), 1e-6) << i;
+    EXPECT_LT(fed.Frames()[i].pose.world_q_body.angularDistance(direct.Frames()[i].pose.world_q_body), 1e-6) << i;
+  }
+  // The room's matching recovers its 0.5 m steps (not a worker that dropped sweeps).
+  EXPECT_NEAR((fed.Frames().back().pose.world_p_body - fed.Frames().front().pose.world_p_body).norm(), 6.0, 0.3);
+}
+
+TEST(IcpPeerWorker, ACancelledPeerStopsAndKeepsWhatItRegistered) {
+  const WorldGeometry room = WorldGeometry::Build(LoadWorld("room"));
+  LidarSensor lidar(LidarSettings{}, RobotCalibration{}, RandomStream(5, "lidar"));
+  const Pose3 pose = OnFloor(room, 2.0);
+  IcpPeerWorker worker(RobotCalibration{}, IcpSettings{}, {0.0, pose});
+  const LidarScan scan = lidar.Sweep(2.0, [&](double) { return pose; }, *room.caster);
+  for (int i = 0; i < 50; ++i) worker.Push(scan, pose.world_q_body);
+  worker.Cancel();
+  worker.Push(scan, pose.world_q_body);  // refused once cancelled
+  const IcpOdometry& icp = worker.Finish();
+  EXPECT_LT(icp.Frames().size(), 50u);
+  EXPECT_EQ(icp.Frames().size(), worker.Sweeps());
 }
 
 }  // namespace

@@ -169,13 +169,12 @@ async function startRun(event) {
 const liveCanvas = new NetworkCanvas($('live-canvas'));
 state.liveCanvas = liveCanvas;
 
-// The whole run's progress from its phases: each mission's own fraction within its share of the
-// run's wall time, and the steps after the missions. The shares are those of kunming seed 1's
-// `run` (report.json "timing": the cooperative mission 265 s, the baseline 153 s, the rest
-// (the ICP peer's end, the report, the pictures) 74 s of 492 s).
-const kRunShares = {cooperative: [0.0, 0.54], baseline: [0.54, 0.31]};
-const kAfterMissions = {'LiDAR-only peer': 0.88, 'rendering': 0.95};
-const overall = {value: 0, startedMs: 0, startedAt: 0};
+// The whole run's progress from its phases. The two missions run side by side: their mean
+// fraction fills the first 85 % (on kunming seed 1 they end about 85 % into the run's wall
+// time), then the steps after them (the LiDAR-only peer's last sweeps and report, the pictures).
+const kMissionsShare = 0.85;
+const kAfterMissions = {'LiDAR-only peer': 0.86, 'rendering': 0.93};
+const overall = {value: 0, startedMs: 0, startedAt: 0, missions: {}, times: {}};
 
 function setOverall(value) {
   value = Math.min(1, Math.max(overall.value, value));  // never backwards
@@ -196,9 +195,19 @@ function setOverall(value) {
   $('live-eta').textContent = `${Math.round(100 * value)} %` + (eta ? ` · ${eta}` : '');
 }
 
+// The route's progress and mission time shown are the cooperative mission's (the creep is what
+// the operator watches); both missions' times are listed.
+function showMissionTime(d) {
+  overall.times[d.mission] = d.mission_time_s;
+  if (d.mission === 'cooperative') $('live-progress').value = d.fraction;
+  $('live-time').textContent = Object.entries(overall.times).map(([m, t]) => `${m} ${t.toFixed(0)} s`).join(' · ');
+}
+
 function missionProgress(mission, fraction) {
-  const share = kRunShares[mission];
-  if (share) setOverall(share[0] + share[1] * fraction);
+  if (!['cooperative', 'baseline'].includes(mission)) return;
+  overall.missions[mission] = fraction;
+  const f = overall.missions;
+  setOverall(kMissionsShare * ((f.cooperative || 0) + (f.baseline || 0)) / 2);
 }
 
 async function watch(id) {
@@ -207,6 +216,9 @@ async function watch(id) {
   state.liveEvents = 0;
   overall.value = 0;
   overall.startedMs = 0;
+  overall.missions = {};
+  overall.times = {};
+  state.liveErrors = {};
   $('live-overall').value = 0;
   $('live-eta').textContent = '-';
   $('live-run').textContent = id;
@@ -247,20 +259,21 @@ async function watch(id) {
   source.addEventListener('progress', (e) => {
     count();
     const d = JSON.parse(e.data);
-    $('live-progress').value = d.fraction;
     missionProgress(d.mission, d.fraction);
-    $('live-time').textContent = `${d.mission} ${d.mission_time_s.toFixed(0)} s`;
+    showMissionTime(d);
   });
   source.addEventListener('live', (e) => {
     count();
     const d = JSON.parse(e.data);
-    $('live-stage').textContent = d.stage;
-    $('live-progress').value = d.fraction;
+    if (d.mission === 'cooperative') $('live-stage').textContent = d.stage;
     missionProgress(d.mission, d.fraction);
-    $('live-time').textContent = `${d.mission} ${d.mission_time_s.toFixed(0)} s`;
-    liveCanvas.setRobots(d.robots);
-    $('live-errors').tBodies[0].innerHTML = Object.entries(d.robots).map(([name, r]) =>
-      `<tr><td>${d.mission} ${name}</td><td>${fmt(r.error_m, 3)}</td><td>${fmt(r.max_error_m, 3)}</td></tr>`).join('');
+    showMissionTime(d);
+    // The map draws the cooperative robots; the table has both missions' rows.
+    if (d.mission === 'cooperative') liveCanvas.setRobots(d.robots);
+    state.liveErrors[d.mission] = d.robots;
+    $('live-errors').tBodies[0].innerHTML = Object.entries(state.liveErrors).flatMap(([mission, robots]) =>
+      Object.entries(robots).map(([name, r]) =>
+        `<tr><td>${mission} ${name}</td><td>${fmt(r.error_m, 3)}</td><td>${fmt(r.max_error_m, 3)}</td></tr>`)).join('');
   });
   source.addEventListener('frame', (e) => {
     count();
