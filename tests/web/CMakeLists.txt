@@ -9,3 +9,17 @@ add_test(NAME Web.BrowserPlanLiveReviewAnnotate
          COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/ui_test.mjs $<TARGET_FILE:pipeslam>
                  ${PROJECT_BINARY_DIR}/test-artifacts/web)
 set_tests_properties(Web.BrowserPlanLiveReviewAnnotate PROPERTIES TIMEOUT 900 ENVIRONMENT "DISPLAY=")
+
+# The review at kunming's scale: a run without LiDAR (minutes, not the quarter hour of a LiDAR
+# run) given a synthetic map, then the browser over it.
+add_executable(long_review_fixture long_review_fixture.cpp)
+target_link_libraries(long_review_fixture PRIVATE pipeslam_app pipeslam_warnings)
+set(PIPESLAM_LONG_RUNS ${PROJECT_BINARY_DIR}/test-fixtures/long-review)
+add_test(NAME Web.LongReviewFixture
+         COMMAND sh -c "\"$0\" run --world kunming --seed 1 --no-lidar --no-images --quiet --force --out \"$2\" >/dev/null && \"$1\" \"$2\" && \"$0\" render \"$2\" >/dev/null"
+                 $<TARGET_FILE:pipeslam> $<TARGET_FILE:long_review_fixture> ${PIPESLAM_LONG_RUNS}/kunming-seed1)
+set_tests_properties(Web.LongReviewFixture PROPERTIES FIXTURES_SETUP long_review TIMEOUT 1800)
+add_test(NAME Web.BrowserReviewsTheKunmingNetwork
+         COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/ui_long_test.mjs $<TARGET_FILE:pipeslam>
+                 ${PIPESLAM_LONG_RUNS} kunming-seed1 ${PROJECT_BINARY_DIR}/test-artifacts/web-long)
+set_tests_properties(Web.BrowserReviewsTheKunmingNetwork PROPERTIES FIXTURES_REQUIRED long_review TIMEOUT 900 ENVIRONMENT "DISPLAY=")
