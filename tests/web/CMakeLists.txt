@@ -11,12 +11,13 @@ add_test(NAME Web.BrowserPlanLiveReviewAnnotate
 set_tests_properties(Web.BrowserPlanLiveReviewAnnotate PROPERTIES TIMEOUT 900 ENVIRONMENT "DISPLAY=")
 
 # The review at kunming's scale: a run without LiDAR (minutes, not the quarter hour of a LiDAR
-# run) given a synthetic map, then the browser over it.
+# run; its 1.2 GB recording deleted, the review does not read it) given a synthetic map, then
+# the browser over it.
 add_executable(long_review_fixture long_review_fixture.cpp)
 target_link_libraries(long_review_fixture PRIVATE pipeslam_app pipeslam_warnings)
 set(PIPESLAM_LONG_RUNS ${PROJECT_BINARY_DIR}/test-fixtures/long-review)
 add_test(NAME Web.LongReviewFixture
-         COMMAND sh -c "\"$0\" run --world kunming --seed 1 --no-lidar --no-images --quiet --force --out \"$2\" >/dev/null && \"$1\" \"$2\" && \"$0\" render \"$2\" >/dev/null"
+         COMMAND sh -c "\"$0\" run --world kunming --seed 1 --no-lidar --no-images --quiet --force --out \"$2\" >/dev/null && rm -rf \"$2/recording\" && \"$1\" \"$2\" && \"$0\" render \"$2\" >/dev/null"
                  $<TARGET_FILE:pipeslam> $<TARGET_FILE:long_review_fixture> ${PIPESLAM_LONG_RUNS}/kunming-seed1)
 set_tests_properties(Web.LongReviewFixture PROPERTIES FIXTURES_SETUP long_review TIMEOUT 1800)
 add_test(NAME Web.BrowserReviewsTheKunmingNetwork

@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
       at.push_back(truth[j].pose.world_p_body);
       offset.push_back(e.pose.world_p_body - truth[j].pose.world_p_body);
     }
-    std::vector<Eigen::Vector3f> sites(at.begin(), at.end());
+    std::vector<Eigen::Vector3f> sites(at.size());
     for (std::size_t i = 0; i < at.size(); ++i) sites[i] = at[i].cast<float>();
     const KdTree3f poses(sites);
     std::mt19937 rng(11);

@@ -1,0 +1,68 @@
+// Benchmark: how soon a run's review is usable in Debian's chromium over loopback, and what it
+// fetched by then. "Usable": the APE table, the 3D view's first level drawn, and the interior
+// picture at the slider's chainage shown; the error plot's data is timed beside them. Two page
+// loads: cold (the server's first look at the run) and warm (the same server again).
+//   node review_bench.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID
+import {spawn} from 'node:child_process';
+import {join, dirname} from 'node:path';
+import {fileURLToPath} from 'node:url';
+import {createRequire} from 'node:module';
+
+const [binary, runs, runId] = process.argv.slice(2);
+if (!runId) throw new Error('usage: node review_bench.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID');
+const uiDir = join(dirname(fileURLToPath(import.meta.url)), '../../web/ui');
+const {chromium} = createRequire(join(uiDir, 'package.json'))('playwright-core');
+const server = spawn(binary, ['serve', '--port', '0', '--runs', runs], {stdio: ['ignore', 'pipe', 'inherit']});
+const url = await new Promise((resolve, reject) => {
+  let out = '';
+  server.stdout.on('data', (d) => {
+    out += d;
+    const m = out.match(/http:\/\/127\.0\.0\.1:(\d+)\//);
+    if (m) resolve(m[0]);
+  });
+  server.on('exit', (code) => reject(new Error(`server exited with ${code}: ${out}`)));
+});
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-gpu', '--no-first-run'],
+});
+const results = [];
+try {
+  for (const label of ['cold', 'warm']) {
+    const context = await browser.newContext({viewport: {width: 1400, height: 1000}});
+    const page = await context.newPage();
+    let bytes = 0, requests = 0;
+    page.on('requestfinished', async (r) => {
+      try {
+        const s = await r.sizes();
+        bytes += s.responseBodySize + s.responseHeadersSize;
+        ++requests;
+      } catch (e) { /* the page moved on */ }
+    });
+    const t0 = Date.now();
+    const at = {};
+    const when = (name, fn) => page.waitForFunction(fn, null, {timeout: 300000}).then(() => {
+      at[name] = (Date.now() - t0) / 1000;
+      if (name === 'view') at.bytes_at_view = bytes, at.requests_at_view = requests;
+    });
+    await page.goto(`${url}#/review/${encodeURIComponent(runId)}`);
+    await Promise.all([
+      when('tables', () => window.pipeslam.review && document.querySelector('#review-ape').textContent.includes('cooperative Leader')),
+      when('3d', () => window.pipeslam.map3d && window.pipeslam.map3d.loadedTiles > 0),
+      when('interior', () => document.querySelector('#review-interior').naturalWidth > 0),
+      when('plot', () => window.pipeslam.apeSeries && window.pipeslam.apeSeries.length > 0),
+    ]);
+    at.view = Math.max(at.tables, at['3d'], at.interior);
+    at.bytes_at_view = bytes;
+    results.push({label, ...at, bytes_mb: +(bytes / 1e6).toFixed(1), requests});
+    await context.close();
+  }
+} finally {
+  await browser.close();
+  server.kill('SIGTERM');
+}
+for (const r of results) {
+  console.log(`${r.label}: tables ${r.tables.toFixed(2)} s, 3D first level ${r['3d'].toFixed(2)} s, interior ` +
+              `${r.interior.toFixed(2)} s, error plot ${r.plot.toFixed(2)} s; usable at ${r.view.toFixed(2)} s; ` +
+              `${r.bytes_mb} MB in ${r.requests} responses by the last of these`);
+}
