@@ -155,6 +155,7 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
     };
     MissionRun run = RunMission(request);
     folder.Register(recording, "recording");
+    if (live && run.stats.status != "cancelled") live->Finish();
     nlohmann::json my_methods = nlohmann::json::object(), my_timing = nlohmann::json::object();
     nlohmann::json my_missions = nlohmann::json::object(), my_map = nlohmann::json::object();
     if (live) {

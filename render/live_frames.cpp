@@ -33,6 +33,7 @@ void LiveFrameWriter::OnMapIncrement(const MapIncrement& increment) {
   point_count_ += increment.new_points.size();
   if (!increment.new_points.empty()) {
     path_.push_back((0.5f * (increment.region_min + increment.region_max)).cast<double>());
+    last_increment_s_ = increment.stamp_s;
   }
   if (increment.stamp_s - last_frame_s_ < settings_.interval_s || path_.empty()) return;
   const double wall_s = std::chrono::duration<double>(now - first_increment_).count();
@@ -44,7 +45,13 @@ void LiveFrameWriter::OnMapIncrement(const MapIncrement& increment) {
   WriteFrame(increment.stamp_s);
 }
 
+void LiveFrameWriter::Finish() {
+  if (path_.empty() || last_increment_s_ <= last_written_s_) return;
+  WriteFrame(last_increment_s_);
+}
+
 void LiveFrameWriter::WriteFrame(double stamp_s) {
+  last_written_s_ = stamp_s;
   const auto start = std::chrono::steady_clock::now();
   const Eigen::Vector3f focus = path_.back().cast<float>();
   const float r2 = static_cast<float>(settings_.window_m * settings_.window_m);

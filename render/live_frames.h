@@ -32,6 +32,9 @@ class LiveFrameWriter : public MapListener {
  public:
   LiveFrameWriter(std::filesystem::path dir, LiveFrameSettings settings);
   void OnMapIncrement(const MapIncrement& increment) override;
+  // The mission is over: the map as it ended gets a frame (whatever the budget skipped since
+  // the last one), so that the stream never stands on a stale picture.
+  void Finish();
 
   // Told the file name of each frame once it is in place (the web stream announces it).
   void OnFrame(std::function<void(const std::string&)> callback) { on_frame_ = std::move(callback); }
@@ -52,6 +55,7 @@ class LiveFrameWriter : public MapListener {
   std::chrono::steady_clock::time_point first_increment_;
   int skipped_ = 0;
   double last_frame_s_ = -1e300;
+  double last_increment_s_ = -1e300, last_written_s_ = -1e300;
   int frames_ = 0;
   double render_s_ = 0.0;
   std::vector<std::string> files_;

@@ -55,5 +55,42 @@ TEST(LiveFrames, OneFramePerIntervalOfMissionTime) {
   std::filesystem::remove_all(dir);
 }
 
+// A frame the budget skipped at the end of a mission would leave the stream on a stale picture
+// (a 49 s room run stood on frame 8): Finish() draws the map as it ended.
+TEST(LiveFrames, TheMapAsTheMissionEndedGetsAFrame) {
+  unsetenv("DISPLAY");
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_live_finish_test";
+  std::filesystem::remove_all(dir);
+  LiveFrameSettings settings;
+  settings.interval_s = 10.0;
+  settings.max_wall_share = 0.0;  // after the first frame, every one is skipped
+  settings.free_render_s = 0.0;
+  settings.width_px = 320;
+  settings.height_px = 180;
+  LiveFrameWriter writer(dir, settings);
+  const RunScene scene = testing::MakeGoldenScene(true);
+  const std::size_t per = scene.map_points.size() / 46;
+  for (int k = 0; k < 46; ++k) {
+    MapIncrement inc;
+    inc.stamp_s = k;
+    inc.scan_index = k;
+    inc.new_points.assign(scene.map_points.begin() + k * per, scene.map_points.begin() + (k + 1) * per);
+    inc.region_min = inc.region_max = inc.new_points.front();
+    writer.OnMapIncrement(inc);
+  }
+  EXPECT_EQ(writer.Frames(), 1);
+  EXPECT_GT(writer.Skipped(), 0);
+  writer.Finish();
+  EXPECT_EQ(writer.Frames(), 2);
+  std::ifstream in(dir / "latest.json");
+  const auto latest = nlohmann::json::parse(in);
+  EXPECT_EQ(latest["frame"], writer.Files().back());
+  EXPECT_DOUBLE_EQ(latest["stamp_s"].get<double>(), 45.0);
+  EXPECT_EQ(latest["map_points"].get<std::size_t>(), 46 * per);
+  writer.Finish();  // nothing new since: no frame
+  EXPECT_EQ(writer.Frames(), 2);
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace pipeslam
