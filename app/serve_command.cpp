@@ -234,15 +234,28 @@ class FolderCache {
 };
 using SceneCache = FolderCache<RunScene>;
 
+// The scene the review's server pictures draw (the interior, the unrolled wall): inside a pipe
+// coloured by the pipe fitted to the map, so the map's distances to the true surface (over a
+// second on kunming) are loaded only for a room, whose interior shows them. The error series
+// reads the same scene, so that a review's first look parses the run's trajectories once.
+bool PipeScene(const std::filesystem::path& run_dir) {
+  return LoadWorldFile(run_dir / "world.yaml").kind == World::Kind::kPipes;
+}
+
+std::shared_ptr<const RunScene> ReviewScene(SceneCache& cache, const std::filesystem::path& run_dir, bool distances) {
+  return cache.Get(run_dir, distances ? 0 : 1, [&run_dir, distances] {
+    SceneRequest request;
+    request.surface_distance = distances;
+    return LoadRunScene(run_dir, request);
+  });
+}
+
 // Each trajectory that has errors, thinned to max_points in time order: the largest error of
 // each stretch, so a spike survives thinning (as on images/ape.png).
-nlohmann::json ApeSeries(const std::filesystem::path& run_dir, int max_points) {
-  SceneRequest request;
-  request.map = false;
-  request.mesh = false;
-  const RunScene scene = LoadRunScene(run_dir, request);
+nlohmann::json ApeSeries(SceneCache& cache, const std::filesystem::path& run_dir, int max_points) {
+  const std::shared_ptr<const RunScene> scene = ReviewScene(cache, run_dir, !PipeScene(run_dir));
   nlohmann::json series = nlohmann::json::array();
-  for (const SceneTrajectory& t : scene.trajectories) {
+  for (const SceneTrajectory& t : scene->trajectories) {
     if (t.error_m.empty() || t.chainage_m.size() != t.error_m.size()) continue;
     nlohmann::json times = nlohmann::json::array(), chainages = nlohmann::json::array(), errors = nlohmann::json::array();
     for (std::size_t i : ErrorPeaks(t.error_m, static_cast<std::size_t>(max_points))) {
@@ -260,11 +273,8 @@ std::string Snapshot(SceneCache& cache, const std::filesystem::path& run_dir, co
                      double chainage, int w, int h) {
   const auto kind = ParseViewKind(view);
   if (!kind) throw std::invalid_argument("view: '" + view + "' is not overview, interior, map, ape-plot or unrolled");
-  const std::shared_ptr<const RunScene> scene = cache.Get(run_dir, 0, [&run_dir] {
-    SceneRequest request;
-    request.surface_distance = true;
-    return LoadRunScene(run_dir, request);
-  });
+  const bool review_view = *kind == ViewKind::kInterior || *kind == ViewKind::kUnrolled;
+  const std::shared_ptr<const RunScene> scene = ReviewScene(cache, run_dir, !(review_view && PipeScene(run_dir)));
   ViewOptions options;
   options.kind = *kind;
   options.chainage_m = chainage;
@@ -319,9 +329,12 @@ ServerServices MakeServerServices(const std::filesystem::path& worlds_dir) {
   };
   // The series of the last few runs looked at (kunming's truth takes seconds to read).
   auto series = std::make_shared<FolderCache<nlohmann::json>>(8);
-  s.ape_series = [series](const std::filesystem::path& run_dir, int max_points) {
-    return *series->Get(run_dir, max_points, [&] { return ApeSeries(run_dir, max_points); });
+  s.ape_series = [series, cache](const std::filesystem::path& run_dir, int max_points) {
+    return *series->Get(run_dir, max_points, [&] { return ApeSeries(*cache, run_dir, max_points); });
   };
+  // The newest finished run's review scene, read before anyone asks (on kunming its first
+  // interior picture otherwise waits seconds for the map and the trajectories).
+  s.warm_up = [cache](const std::filesystem::path& run_dir) { ReviewScene(*cache, run_dir, !PipeScene(run_dir)); };
   s.inspection = [](const std::filesystem::path& run_dir, const nlohmann::json& run,
                     const nlohmann::json& observations, const std::string& format) {
     const InspectionReportInput input{run_dir, run, observations};

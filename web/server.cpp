@@ -309,6 +309,20 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     std::fprintf(stderr, "run index: %d interrupted run(s) marked, %d run folder(s) imported\n", interrupted, imported);
   }
   manager_ = std::make_unique<RunManager>(*store_, services_.run, config_.run_workers, config_.max_queued_runs);
+  if (services_.warm_up) {
+    for (const RunRecord& run : store_->List()) {  // newest first
+      if (run.status != "finished") continue;
+      // Detached: it holds only its own copies (the service and the folder), never the server.
+      std::thread([warm = services_.warm_up, dir = config_.runs_dir / run.id] {
+        try {
+          warm(dir);
+        } catch (const std::exception& e) {
+          std::fprintf(stderr, "warm-up of %s: %s\n", dir.string().c_str(), e.what());
+        }
+      }).detach();
+      break;
+    }
+  }
 
   httplib::Server& http = impl_->http;
   const int threads = config_.http_threads;

@@ -83,6 +83,9 @@ struct ServerServices {
   // "error_m"}]}, each thinned to at most max_points (the largest error of each stretch kept).
   // Throws std::runtime_error("file: what") for a folder without trajectories.
   std::function<nlohmann::json(const std::filesystem::path& run_dir, int max_points)> ape_series;
+  // Called once at start, on a thread of its own, with the newest finished run's folder: reads
+  // what its review will ask for first (optional).
+  std::function<void(const std::filesystem::path& run_dir)> warm_up;
   // Imports an uploaded model as a new world and returns the import summary with "world": name.
   // Throws std::invalid_argument (400), HttpError (409 name taken, 422 model refused).
   std::function<nlohmann::json(const WorldUpload&)> import_world;

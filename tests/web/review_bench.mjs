@@ -2,7 +2,7 @@
 // fetched by then. "Usable": the APE table, the 3D view's first level drawn, and the interior
 // picture at the slider's chainage shown; the error plot's data is timed beside them. Two page
 // loads: cold (the server's first look at the run) and warm (the same server again).
-//   node review_bench.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID
+//   [SETTLE=S] [VERBOSE=1] node review_bench.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID
 import {spawn} from 'node:child_process';
 import {join, dirname} from 'node:path';
 import {fileURLToPath} from 'node:url';
@@ -28,18 +28,23 @@ const browser = await chromium.launch({
 });
 const results = [];
 try {
-  for (const label of ['cold', 'warm']) {
+  // SETTLE=S: the first visit S seconds after the server started (it reads the newest finished
+  // run's review scene at start), as an operator opening the address it printed; by default at once.
+  const settle = Number(process.env.SETTLE || 0);
+  if (settle > 0) await new Promise((r) => setTimeout(r, 1000 * settle));
+  for (const label of [settle > 0 ? `first visit after ${settle} s` : 'cold', 'warm']) {
     const context = await browser.newContext({viewport: {width: 1400, height: 1000}});
     const page = await context.newPage();
     let bytes = 0, requests = 0;
+    const t0 = Date.now();
     page.on('requestfinished', async (r) => {
       try {
         const s = await r.sizes();
         bytes += s.responseBodySize + s.responseHeadersSize;
         ++requests;
+        if (process.env.VERBOSE) console.log(label, ((Date.now() - t0) / 1000).toFixed(2), r.url().replace(url, '/').slice(0, 90), s.responseBodySize);
       } catch (e) { /* the page moved on */ }
     });
-    const t0 = Date.now();
     const at = {};
     const when = (name, fn) => page.waitForFunction(fn, null, {timeout: 300000}).then(() => {
       at[name] = (Date.now() - t0) / 1000;

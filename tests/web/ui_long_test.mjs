@@ -142,6 +142,16 @@ try {
   }
   check(pages >= 2 && /Inspection report/.test(text) && /kunming/.test(text) && route > 50,
         `the kunming report prints: ${pages} pages, the route drawn on page 1 (${route} route-blue pixels)`);
+  // Compare: the parameters and headline figures side by side with B's difference from A (one
+  // run here, so A and B are the same run and every difference is nought).
+  await page.goto(`${url}#/compare`);
+  await page.waitForFunction(() => document.querySelector('#compare-diff table') &&
+                                   document.querySelectorAll('#compare-body > div').length === 2);
+  const diff = await page.evaluate(() => [...document.querySelectorAll('#compare-diff tr')].map(tr => [...tr.cells].map(c => c.textContent)));
+  const leader = diff.find(r => r[0] === 'cooperative Leader APE rmse (m)');
+  check(diff.some(r => r[0] === 'noise preset' && r[1] === 'datasheet') && leader && leader[1] === leader[2] &&
+        /^\+0\.0000 \(1\.00x\)$/.test(leader[3]),
+        `compare tabulates both runs' parameters and figures with the difference (${leader && leader.join(' | ')})`);
   check(errors.length === 0, 'no script errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
 } catch (e) {
   failed = true;

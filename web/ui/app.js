@@ -506,6 +506,43 @@ function fillCompare() {
 
 let compareGeneration = 0;
 
+// The two runs' parameters and headline figures in one table, with B's difference from A (and
+// the ratio for errors and times).
+function compareTable(runs) {
+  if (runs.length < 2) return '';
+  const get = (o, path) => path.reduce((x, k) => (x == null ? undefined : x[k]), o);
+  const rows = [
+    ['world', (r) => r.world],
+    ['seed', (r) => r.seed],
+    ['noise preset', (r) => get(r, ['report', 'missions', 'cooperative', 'noise'])],
+    ['LiDAR', (r) => { const l = get(r, ['parameters', 'lidar']) ?? get(r, ['parameters', 'plan', 'lidar']); return l === undefined ? undefined : (l ? 'on' : 'off'); }],
+    ['route length (m)', (r) => r.route_length_m, 1],
+    ['creep cycles', (r) => get(r, ['report', 'missions', 'cooperative', 'creep_cycles']), 0],
+    ['quality verdict', (r) => { const v = get(r, ['report', 'verdict']); return v ? (v.pass ? 'PASS' : `FAIL (${v.failed})`) : undefined; }],
+    ['cooperative Leader APE rmse (m)', (r) => get(r, ['report', 'methods', 'cooperative_leader', 'ape', 'rmse']), 4, true],
+    ['cooperative Leader APE max (m)', (r) => get(r, ['report', 'methods', 'cooperative_leader', 'ape', 'max']), 4, true],
+    ['cooperative Follower APE rmse (m)', (r) => get(r, ['report', 'methods', 'cooperative_follower', 'ape', 'rmse']), 4, true],
+    ['baseline APE rmse (m)', (r) => get(r, ['report', 'methods', 'baseline', 'ape', 'rmse']), 4, true],
+    ['map surface rmse (m)', (r) => get(r, ['report', 'map', 'cooperative', 'surface_rmse_m']), 4, true],
+    ['map ghosting, local (%)', (r) => { const g = get(r, ['report', 'map', 'cooperative', 'local', 'ghosting']); return g === undefined ? undefined : 100 * g; }, 2, true],
+    ['map coverage, local (%)', (r) => { const c = get(r, ['report', 'map', 'cooperative', 'local', 'coverage']); return c === undefined ? undefined : 100 * c; }, 1],
+    ['run wall time (s)', (r) => get(r, ['report', 'timing', 'run', 'wall_time_s']), 0, true],
+  ];
+  const cell = (v, digits) => v === undefined || v === null ? '–' : typeof v === 'number' && digits !== undefined ? fmt(v, digits) : String(v);
+  const body = rows.map(([label, value, digits, ratio]) => {
+    const [a, b] = runs.map(value);
+    let diff = '';
+    if (typeof a === 'number' && typeof b === 'number' && digits !== undefined) {
+      diff = (b - a >= 0 ? '+' : '') + fmt(b - a, digits);
+      if (ratio && a > 0) diff += ` (${(b / a).toFixed(2)}x)`;
+    } else if (a !== undefined && b !== undefined && String(a) !== String(b)) {
+      diff = 'differs';
+    }
+    return `<tr><td>${label}</td><td>${cell(a, digits)}</td><td>${cell(b, digits)}</td><td>${diff}</td></tr>`;
+  }).join('');
+  return `<table class="compare-diff"><tr><th></th><th>A: ${runs[0].id}</th><th>B: ${runs[1].id}</th><th>B − A</th></tr>${body}</table>`;
+}
+
 async function renderCompare() {
   // Quick switching started several renders at once, each appending its panels (three showed):
   // only the newest one writes.
@@ -513,6 +550,7 @@ async function renderCompare() {
   const ids = [$('compare-a').value, $('compare-b').value].filter(Boolean);
   const runs = await Promise.all(ids.map(id => api(`/api/runs/${encodeURIComponent(id)}`)));
   if (generation !== compareGeneration) return;
+  $('compare-diff').innerHTML = compareTable(runs);
   const body = $('compare-body');
   body.innerHTML = '';
   for (const run of runs) {

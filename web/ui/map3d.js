@@ -23,6 +23,8 @@ export class Map3D {
     this.container = container;
     this.status = status;
     this.onPick = onPick;
+    this.renders = 0;
+    this.frame = 0;
     this.renderer = new THREE.WebGLRenderer({antialias: true, preserveDrawingBuffer: true});
     this.renderer.setSize(container.clientWidth || 640, container.clientHeight || 420);
     container.appendChild(this.renderer.domElement);
@@ -59,13 +61,22 @@ export class Map3D {
       const s = this.pick(e);
       if (s !== null && this.onPick) this.onPick(s);
     });
-    const loop = () => {
+    // Drawn on demand (the camera moved, tiles came or went), not every animation frame: a 4 km
+    // network's coarse level is half a million triangles, and a software GL (or a laptop's
+    // battery) should not redraw it while nothing changes.
+    this.controls.addEventListener('change', () => this.requestRender());
+    this.requestRender();
+  }
+
+  requestRender() {
+    if (this.frame) return;
+    this.frame = requestAnimationFrame(() => {
+      this.frame = 0;
       this.controls.update();
       this.updateScale();
       this.renderer.render(this.scene, this.camera);
-      this.frame = requestAnimationFrame(loop);
-    };
-    loop();
+      ++this.renders;
+    });
   }
 
   dispose() {
@@ -116,6 +127,7 @@ export class Map3D {
       }
       this.group.add(gltf.scene);
       ++this.loadedTiles;
+      this.requestRender();
       this.setStatus(`${this.loadedTiles} of ${uris.length} tiles`);
     }
     const half = Math.max(box[3], box[7], box[11]);
@@ -143,6 +155,7 @@ export class Map3D {
     this.controls.target.copy(this.home.target);
     this.camera.updateProjectionMatrix();
     this.controls.update();
+    this.requestRender();
     this.refine();
   }
 
@@ -167,6 +180,7 @@ export class Map3D {
     this.here.position.copy(here);
     this.here.lookAt(here.clone().add(along));
     this.here.visible = true;
+    this.requestRender();
     this.refine();
     return true;
   }
@@ -229,6 +243,7 @@ export class Map3D {
       this.group.remove(t.scene);
       t.scene.traverse((o) => { if (o.geometry) o.geometry.dispose(); if (o.material) o.material.dispose(); });
       this.fine.delete(uri);
+      this.requestRender();
     }
     const generation = (this.refineGeneration = (this.refineGeneration || 0) + 1);
     for (const uri of wanted) {
@@ -238,6 +253,7 @@ export class Map3D {
       gltf.scene.position.copy(this.glbShift);
       this.group.add(gltf.scene);
       this.fine.set(uri, {scene: gltf.scene});
+      this.requestRender();
       this.describe();
     }
     this.describe();
@@ -274,6 +290,7 @@ export class Map3D {
     }
     const geometry = new THREE.BufferGeometry().setFromPoints(points);
     this.group.add(new THREE.Line(geometry, new THREE.LineBasicMaterial({color})));
+    this.requestRender();
   }
 
   // Annotations sit on the trajectory at their chainage (distance along it).
@@ -287,5 +304,6 @@ export class Map3D {
       marker.position.copy(this.toScene(best.p));
       this.markers.add(marker);
     }
+    this.requestRender();
   }
 }
