@@ -67,6 +67,26 @@ std::string RecordingMetadata(const MissionRequest& request, const Simulator& si
   return j.dump();
 }
 
+namespace {
+
+// A recording's LiDAR sweeps, in order, and nothing else.
+class SweepsOnly final : public MeasurementSink {
+ public:
+  explicit SweepsOnly(const std::function<void(const LidarScan&)>& each) : each_(each) {}
+  void OnWheelTicks(RobotId, const WheelTicks&) override {}
+  void OnImu(RobotId, const ImuSample&) override {}
+  void OnLidar(const LidarScan& scan) override { each_(scan); }
+  void OnRange(const RangeReading&) override {}
+  void OnGps(RobotId, const GpsFix&) override {}
+  void OnBroadcast(RobotId, const BroadcastMessage&) override {}
+  void OnStage(const StageEvent&) override {}
+
+ private:
+  const std::function<void(const LidarScan&)>& each_;
+};
+
+}  // namespace
+
 MissionRun RunMission(const MissionRequest& request) {
   const auto start = std::chrono::steady_clock::now();
   Simulator sim(*request.world, *request.geometry, request.options);
@@ -93,7 +113,10 @@ MissionRun RunMission(const MissionRequest& request) {
   if (use_graph) tee.Add(&graph);
   std::unique_ptr<OnlineMapFeed> map_feed;
   if (use_graph && request.map && request.options.lidar) {
-    run.map = std::make_unique<MapBuilder>(RobotCalibration{}, *request.map);
+    // With a recording the sweeps are read back from it for the rebuild, not held all mission.
+    MapSettings map_settings = *request.map;
+    if (request.recording) map_settings.keep_scans = false;
+    run.map = std::make_unique<MapBuilder>(RobotCalibration{}, map_settings);
     for (MapListener* listener : request.map_listeners) run.map->AddListener(listener);
     if (request.icp_peer) {
       run.icp_peer = std::make_unique<IcpPeerWorker>(RobotCalibration{}, IcpSettings{},
@@ -157,17 +180,25 @@ MissionRun RunMission(const MissionRequest& request) {
       run.smoothed[id] = graph.Smoothed(id);
     }
     run.estimator = graph.Stats();
-    if (run.map) {
-      run.map_online_s = run.map->Seconds();
-      const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
-      run.map->Rebuild([&](double t) { return InterpolatePose(smoothed, t); });
-      run.map_rebuild_s = run.map->Seconds() - run.map_online_s;
-    }
   }
   if (recorder) {
     recorder->Close();
     run.recording_bytes = recorder->Bytes();
     run.recording_records = recorder->Records();
+  }
+  if (use_graph && run.map) {
+    run.map_online_s = run.map->Seconds();
+    const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
+    const auto pose_at = [&](double t) { return InterpolatePose(smoothed, t); };
+    if (request.recording) {
+      run.map->RebuildFrom([&](const std::function<void(const LidarScan&)>& each) {
+        SweepsOnly sweeps(each);
+        ReplayRecording(*request.recording, sweeps);
+      }, pose_at);
+    } else {
+      run.map->Rebuild(pose_at);
+    }
+    run.map_rebuild_s = run.map->Seconds() - run.map_online_s;
   }
   run.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -30,7 +30,7 @@ struct MapBuilder::Impl {
   std::vector<MapListener*> listeners;
   std::function<void(const LidarScan&, const Eigen::Quaterniond&)> scan_tap;
   std::vector<LidarScan> scans;
-  std::vector<Eigen::Quaterniond> attitudes;
+  std::vector<double> added_stamps;  // of every sweep AddScan() was given
   long scans_mapped = 0;
   std::unique_ptr<VoxelMap> cloud;
   double seconds = 0.0;
@@ -210,9 +210,6 @@ void CommitPcl(const std::filesystem::path& temp, const std::filesystem::path& p
 
 MapBuilder::MapBuilder(const RobotCalibration& calibration, const MapSettings& settings)
     : impl_(std::make_unique<Impl>()) {
-  if (!settings.map_while_running && !settings.keep_scans) {
-    throw std::invalid_argument("map settings: a map built only at the end needs keep_scans");
-  }
   impl_->calibration = calibration;
   impl_->beams.emplace(calibration.lidar);
   impl_->settings = settings;
@@ -231,9 +228,9 @@ void MapBuilder::AddScan(const LidarScan& scan, const std::function<Pose3(double
                          const Eigen::Quaterniond* gyro_attitude) {
   if (impl_->scan_tap) impl_->scan_tap(scan, gyro_attitude ? *gyro_attitude : Eigen::Quaterniond::Identity());
   const auto t0 = std::chrono::steady_clock::now();
+  impl_->added_stamps.push_back(scan.stamp_s);
   if (impl_->settings.keep_scans) {
     impl_->scans.push_back(scan);
-    impl_->attitudes.push_back(gyro_attitude ? *gyro_attitude : Eigen::Quaterniond::Identity());
   }
   if (!impl_->settings.map_while_running) {
     impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -253,16 +250,25 @@ void MapBuilder::Rebuild(const std::function<Pose3(double)>& pose_at) {
   impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+void MapBuilder::RebuildFrom(const std::function<void(const std::function<void(const LidarScan&)>&)>& scans,
+                             const std::function<Pose3(double)>& pose_at) {
+  const auto t0 = std::chrono::steady_clock::now();
+  impl_->Reset();
+  // Only the sweeps AddScan() was given (a feed may have passed over some), in their order.
+  std::size_t next = 0;
+  const std::vector<double>& added = impl_->added_stamps;
+  scans([&](const LidarScan& scan) {
+    if (next >= added.size() || scan.stamp_s != added[next]) return;
+    ++next;
+    impl_->Map(scan, pose_at);
+  });
+  impl_->Finish();
+  impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 std::vector<Eigen::Vector3f> MapBuilder::Points() const { return impl_->cloud->Points(); }
 
 const std::vector<LidarScan>& MapBuilder::Scans() const { return impl_->scans; }
-
-std::pair<std::vector<LidarScan>, std::vector<Eigen::Quaterniond>> MapBuilder::TakeScans() {
-  auto out = std::make_pair(std::move(impl_->scans), std::move(impl_->attitudes));
-  impl_->scans.clear();
-  impl_->attitudes.clear();
-  return out;
-}
 
 double MapBuilder::Seconds() const { return impl_->seconds; }
 

@@ -27,9 +27,9 @@ struct MapSettings {
   // Sweeps come every 0.5 m and see ~6 m of pipe each way: every third still observes each
   // cell from about 8 places. 0: no OctoMap.
   int octomap_every_n_scans = 3;
-  bool keep_scans = true;            // needed by Rebuild()
-  // false: AddScan() only keeps the sweep (nothing is published); the map exists once
-  // Rebuild() has run. For a map that is only wanted with the final poses (the baseline's).
+  bool keep_scans = true;            // needed by Rebuild() (RebuildFrom() reads them again)
+  // false: AddScan() maps nothing (nothing is published); the map exists once Rebuild() or
+  // RebuildFrom() has run. For a map that is only wanted with the final poses (the baseline's).
   bool map_while_running = true;
 };
 
@@ -63,14 +63,15 @@ class MapBuilder {
                const Eigen::Quaterniond* gyro_attitude = nullptr);
   // Maps every kept scan again with new poses (publishes nothing).
   void Rebuild(const std::function<Pose3(double)>& pose_at);
+  // The same from sweeps read again in their order (scans calls its argument once per sweep):
+  // a mission's recording, so that its sweeps need not be held in memory.
+  void RebuildFrom(const std::function<void(const std::function<void(const LidarScan&)>&)>& scans,
+                   const std::function<Pose3(double)>& pose_at);
 
   std::vector<Eigen::Vector3f> Points() const;
   MapStats Stats() const;  // walks the OctoMap's leaves
   double Seconds() const;   // wall time spent projecting and inserting so far
   const std::vector<LidarScan>& Scans() const;
-  // Moves the kept scans and their gyro attitudes (one per scan; identity where none was given)
-  // out; Rebuild() has nothing to map after.
-  std::pair<std::vector<LidarScan>, std::vector<Eigen::Quaterniond>> TakeScans();
 
   // Written atomically (temporary file, then renamed). Throws std::runtime_error naming the file.
   void WritePcd(const std::filesystem::path& path) const;

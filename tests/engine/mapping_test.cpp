@@ -356,8 +356,21 @@ TEST(MapBuilder, MapOnlyAtTheEndKeepsTheSweepsAndPublishesNothing) {
   EXPECT_EQ(a.octomap_occupied_leaves, b.octomap_occupied_leaves);
   EXPECT_EQ(a.octomap_free_leaves, b.octomap_free_leaves);
   EXPECT_GT(a.octomap_free_leaves, 100u);
+  // Without the sweeps held, the map is rebuilt from them read again (a recording): the same
+  // map, and only from the sweeps the builder was given (t = 5 was not).
   at_end.keep_scans = false;
-  EXPECT_THROW(MapBuilder(RobotCalibration{}, at_end), std::invalid_argument);
+  MapBuilder streamed(RobotCalibration{}, at_end);
+  for (double t : {0.0, 1.0, 2.0}) streamed.AddScan(FlatSweep(t), still);
+  EXPECT_TRUE(streamed.Scans().empty());
+  EXPECT_THROW(streamed.Rebuild(still), std::logic_error);
+  streamed.RebuildFrom([](const std::function<void(const LidarScan&)>& each) {
+    for (double t : {0.0, 1.0, 2.0, 5.0}) each(FlatSweep(t));
+  }, still);
+  const MapStats c = streamed.Stats();
+  EXPECT_EQ(c.scans, 3);
+  EXPECT_EQ(c.points, b.points);
+  EXPECT_EQ(c.octomap_occupied_leaves, b.octomap_occupied_leaves);
+  EXPECT_EQ(c.octomap_free_leaves, b.octomap_free_leaves);
 }
 
 TEST(MapBuilder, WritesReadableFilesAtomicallyEvenWhenEmpty) {
