@@ -41,7 +41,7 @@ struct OffscreenWindow::Context {
 };
 
 OffscreenWindow::OffscreenWindow(int width, int height)
-    : width_(width), height_(height), context_(std::make_unique<Context>()) {
+    : context_(std::make_unique<Context>()) {
   if (width < 16 || height < 16 || width > 8192 || height > 8192) {
     throw std::runtime_error("image size " + std::to_string(width) + "x" +
                              std::to_string(height) + ": must be 16..8192 pixels each way");

@@ -20,12 +20,9 @@ class OffscreenWindow {
   OffscreenWindow& operator=(const OffscreenWindow&) = delete;
 
   vtkGenericOpenGLRenderWindow* Window() const { return window_; }
-  int Width() const { return width_; }
-  int Height() const { return height_; }
 
  private:
   struct Context;
-  int width_, height_;
   std::unique_ptr<Context> context_;
   vtkSmartPointer<vtkGenericOpenGLRenderWindow> window_;
 };

@@ -81,7 +81,6 @@ class Simulator {
   double Time() const { return time_s_; }
   double Progress() const;  // 0..1 along the route
   const SimulationStats& Stats() const { return stats_; }
-  const ExtensionLimit* Extension() const { return extension_.get(); }
   double TrueSeparation() const;
 
  private:

@@ -13,6 +13,6 @@ add_library(pipeslam_web
 )
 target_include_directories(pipeslam_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pipeslam_web
-  PUBLIC pipeslam_render nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC pipeslam_engine nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE PkgConfig::HTTPLIB SQLite::SQLite3 pipeslam_warnings)
 target_compile_definitions(pipeslam_web PUBLIC PIPESLAM_WEB_DIR="${CMAKE_CURRENT_SOURCE_DIR}/ui")

@@ -38,7 +38,6 @@ class RunStore {
   RunStore(const RunStore&) = delete;
   RunStore& operator=(const RunStore&) = delete;
 
-  const std::filesystem::path& RunsDir() const { return runs_dir_; }
   // Runs left queued or running by a server that died: marked interrupted. Returns how many.
   int MarkInterrupted();
   // Folders with a manifest.json that the index does not know yet. Returns how many.

@@ -106,7 +106,6 @@ class WebServer {
   int Bind();    // returns the port; throws std::runtime_error if it cannot bind
   void Serve();  // blocks until Stop()
   void Stop();
-  RunStore& Store() { return *store_; }
   // The session's CSRF token: state-changing requests carry it as X-CSRF-Token (GET
   // /api/session gives it to the page).
   const std::string& CsrfToken() const { return csrf_; }

@@ -93,7 +93,6 @@ struct StageEvent {
   CreepStage stage = CreepStage::kStartup;
   // The mover of this stage (Leader while extending, Follower while contracting); the other
   // robot is the stationary reference.
-  RobotId Mover() const { return stage == CreepStage::kContract ? RobotId::kFollower : RobotId::kLeader; }
 };
 
 enum class BroadcastKind : std::uint8_t { kPose = 1, kStage = 2, kRange = 3 };

@@ -22,7 +22,6 @@ class VoxelMap {
   bool Insert(const Eigen::Vector3f& p);
   std::vector<Eigen::Vector3f> Points() const;  // one centroid per voxel
   std::size_t Size() const { return size_; }
-  double VoxelSize() const { return voxel_m_; }
 
  private:
   struct Slot {

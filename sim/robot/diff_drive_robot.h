@@ -47,8 +47,6 @@ class DiffDriveRobot {
 
   const RobotState& State() const { return state_; }
   Pose3 TruePose(const RoutePath& path) const;
-  double WheelSpeedLeft() const { return v_left_; }   // wheel surface speed, m/s
-  double WheelSpeedRight() const { return v_right_; }
   bool Moving() const { return std::abs(v_left_) + std::abs(v_right_) > 1e-6; }
   const RobotCalibration& Nominal() const { return nominal_; }
 
