@@ -136,15 +136,22 @@ function planRequest() {
   return body;
 }
 
+// Only the newest request's answer is shown: a world's default plan still on its way must not
+// overwrite what the operator has typed since (its refusal, or its own summary).
+let planGeneration = 0;
+
 async function updatePlan() {
+  const generation = ++planGeneration;
   try {
     const s = await api('/api/plan', {method: 'POST', body: planRequest()});
+    if (generation !== planGeneration) return;
     $('plan-error').textContent = '';
     $('plan-summary').textContent = `route ${s.route}: ${s.length_m.toFixed(1)} m; expected mission ${duration(s.expected_mission_s)} ` +
                                     `(baseline ${duration(s.expected_baseline_s)}) of simulated time`;
     planCanvas.setRoute(s.via);
     $('plan-start').disabled = false;
   } catch (e) {
+    if (generation !== planGeneration) return;
     // The last good plan's summary would read as this one's: it goes with the error.
     $('plan-summary').textContent = 'no route planned: see below';
     planCanvas.setRoute([]);
