@@ -82,7 +82,9 @@ GpsFix ChainFix(double x) {
   return fix;
 }
 
-void DriftingChain(RobotGraph& g, int n, double yaw_bias) {
+// A straight chain along x with the fix at the start (FixAtEnd adds the far one): the gyro off by
+// yaw_bias (rad/s) about the vertical, the wheels reporting wheel_ratio times the true travel.
+void StraightChain(RobotGraph& g, int n, double yaw_bias, double wheel_ratio) {
   const ImuNoise noise;
   const double v = 0.3, dt = 0.05;
   g.AddGps(0, ChainFix(0.0), Eigen::Vector3d(0, 0, 0.04));
@@ -91,9 +93,12 @@ void DriftingChain(RobotGraph& g, int n, double yaw_bias) {
     for (int i = 0; i < static_cast<int>(std::lround(kChainSpacing / v / dt)); ++i) {
       pre->Integrate(Eigen::Vector3d(0, 0, yaw_bias), Eigen::Vector3d(0, 0, kG), dt);
     }
-    g.AddKeyframe(k * kChainSpacing / v, pre, Eigen::Vector3d(kChainSpacing, 0, 0), kChainSpacing, false);
+    g.AddKeyframe(k * kChainSpacing / v, pre, Eigen::Vector3d(wheel_ratio * kChainSpacing, 0, 0),
+                  wheel_ratio * kChainSpacing, false);
   }
 }
+
+void DriftingChain(RobotGraph& g, int n, double yaw_bias) { StraightChain(g, n, yaw_bias, 1.0); }
 
 void FixAtEnd(RobotGraph& g, int n) { g.AddGps(n, ChainFix(n * kChainSpacing), Eigen::Vector3d(0, 0, 0.04)); }
 
@@ -164,20 +169,8 @@ TEST(RobotGraph, SmoothingFindsTheRightBasinFromAKilometreOff) {
   EXPECT_LT(std::abs(g.OdometryScaleError()), 0.01);
 }
 
-// The straight chain without gyro bias, its wheels reporting `ratio` times the true travel, with
-// the fix at the start (FixAtEnd adds the far one).
-void OverReportingChain(RobotGraph& g, int n, double ratio) {
-  const ImuNoise noise;
-  const double v = 0.3, dt = 0.05;
-  g.AddGps(0, ChainFix(0.0), Eigen::Vector3d(0, 0, 0.04));
-  for (int k = 1; k <= n; ++k) {
-    auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
-    for (int i = 0; i < static_cast<int>(std::lround(kChainSpacing / v / dt)); ++i) {
-      pre->Integrate(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, kG), dt);
-    }
-    g.AddKeyframe(k * kChainSpacing / v, pre, Eigen::Vector3d(ratio * kChainSpacing, 0, 0), ratio * kChainSpacing, false);
-  }
-}
+// The straight chain without gyro bias, its wheels reporting `ratio` times the true travel.
+void OverReportingChain(RobotGraph& g, int n, double ratio) { StraightChain(g, n, 0.0, ratio); }
 
 // The wheels over-report by 0.3 % (three times the tyres' tolerance) on a straight 2 km chain
 // with a fix at each end: SolveAll holds the scale on its first pass and frees it on the second,

@@ -13,18 +13,8 @@
 namespace pipeslam {
 namespace {
 
-TEST(LiveFrames, OneFramePerIntervalOfMissionTime) {
-  unsetenv("DISPLAY");
-  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_live_test";
-  std::filesystem::remove_all(dir);
-  LiveFrameSettings settings;
-  settings.interval_s = 10.0;
-  settings.max_wall_share = 1.0;  // never skip here
-  settings.width_px = 320;
-  settings.height_px = 180;
-  LiveFrameWriter writer(dir, settings);
-  const RunScene scene = testing::MakeGoldenScene(true);
-  // One increment per simulated second, the points of 0.5 m of pipe each.
+// One increment per simulated second, the points of 0.5 m of the golden pipe each (46 s).
+std::size_t FeedGoldenPipe(LiveFrameWriter& writer, const RunScene& scene) {
   const std::size_t per = scene.map_points.size() / 46;
   for (int k = 0; k < 46; ++k) {
     MapIncrement inc;
@@ -38,6 +28,21 @@ TEST(LiveFrames, OneFramePerIntervalOfMissionTime) {
     }
     writer.OnMapIncrement(inc);
   }
+  return per;
+}
+
+TEST(LiveFrames, OneFramePerIntervalOfMissionTime) {
+  unsetenv("DISPLAY");
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_live_test";
+  std::filesystem::remove_all(dir);
+  LiveFrameSettings settings;
+  settings.interval_s = 10.0;
+  settings.max_wall_share = 1.0;  // never skip here
+  settings.width_px = 320;
+  settings.height_px = 180;
+  LiveFrameWriter writer(dir, settings);
+  const RunScene scene = testing::MakeGoldenScene(true);
+  const std::size_t per = FeedGoldenPipe(writer, scene);
   // Frames at t = 0, 10, 20, 30, 40.
   EXPECT_EQ(writer.Frames(), 5);
   ASSERT_EQ(writer.Files().size(), 5u);
@@ -69,15 +74,7 @@ TEST(LiveFrames, TheMapAsTheMissionEndedGetsAFrame) {
   settings.height_px = 180;
   LiveFrameWriter writer(dir, settings);
   const RunScene scene = testing::MakeGoldenScene(true);
-  const std::size_t per = scene.map_points.size() / 46;
-  for (int k = 0; k < 46; ++k) {
-    MapIncrement inc;
-    inc.stamp_s = k;
-    inc.scan_index = k;
-    inc.new_points.assign(scene.map_points.begin() + k * per, scene.map_points.begin() + (k + 1) * per);
-    inc.region_min = inc.region_max = inc.new_points.front();
-    writer.OnMapIncrement(inc);
-  }
+  const std::size_t per = FeedGoldenPipe(writer, scene);
   EXPECT_EQ(writer.Frames(), 1);
   EXPECT_GT(writer.Skipped(), 0);
   writer.Finish();

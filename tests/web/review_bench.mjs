@@ -3,29 +3,13 @@
 // picture at the slider's chainage shown; the error plot's data is timed beside them. Two page
 // loads: cold (the server's first look at the run) and warm (the same server again).
 //   [SETTLE=S] [VERBOSE=1] node review_bench.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID
-import {spawn} from 'node:child_process';
-import {join, dirname} from 'node:path';
-import {fileURLToPath} from 'node:url';
-import {createRequire} from 'node:module';
+import {launchChromium, playwrightChromium, startServer} from './harness.mjs';
 
 const [binary, runs, runId] = process.argv.slice(2);
 if (!runId) throw new Error('usage: node review_bench.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID');
-const uiDir = join(dirname(fileURLToPath(import.meta.url)), '../../web/ui');
-const {chromium} = createRequire(join(uiDir, 'package.json'))('playwright-core');
-const server = spawn(binary, ['serve', '--port', '0', '--runs', runs], {stdio: ['ignore', 'pipe', 'inherit']});
-const url = await new Promise((resolve, reject) => {
-  let out = '';
-  server.stdout.on('data', (d) => {
-    out += d;
-    const m = out.match(/http:\/\/127\.0\.0\.1:(\d+)\//);
-    if (m) resolve(m[0]);
-  });
-  server.on('exit', (code) => reject(new Error(`server exited with ${code}: ${out}`)));
-});
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-gpu', '--no-first-run'],
-});
+const chromium = playwrightChromium();
+const {server, url} = await startServer(binary, ['--runs', runs]);
+const browser = await launchChromium(chromium);
 const results = [];
 try {
   // SETTLE=S: the first visit S seconds after the server started (it reads the newest finished

@@ -6,39 +6,18 @@
 // after going to a chainage (fine tiles streamed near it), a reload that keeps the page, and
 // the inspection report printed by chromium.
 //   node ui_long_test.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID ARTIFACTS_DIR
-import {execFileSync, spawn} from 'node:child_process';
+import {execFileSync} from 'node:child_process';
 import {mkdirSync, readFileSync, readdirSync} from 'node:fs';
-import {join, dirname} from 'node:path';
-import {fileURLToPath} from 'node:url';
-import {createRequire} from 'node:module';
+import {join} from 'node:path';
+import {check, launchChromium, playwrightChromium, startServer} from './harness.mjs';
 
 const [binary, runs, runId, artifacts] = process.argv.slice(2);
 if (!artifacts) throw new Error('usage: node ui_long_test.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID ARTIFACTS_DIR');
-const uiDir = join(dirname(fileURLToPath(import.meta.url)), '../../web/ui');
-const {chromium} = createRequire(join(uiDir, 'package.json'))('playwright-core');
+const chromium = playwrightChromium();
 mkdirSync(artifacts, {recursive: true});
 
-function check(condition, what) {
-  if (!condition) throw new Error('check failed: ' + what);
-  console.log('ok:', what);
-}
-
-const server = spawn(binary, ['serve', '--port', '0', '--runs', runs], {stdio: ['ignore', 'pipe', 'inherit']});
-const url = await new Promise((resolve, reject) => {
-  let out = '';
-  const timer = setTimeout(() => reject(new Error('server did not start: ' + out)), 20000);
-  server.stdout.on('data', (d) => {
-    out += d;
-    const m = out.match(/http:\/\/127\.0\.0\.1:(\d+)\//);
-    if (m) { clearTimeout(timer); resolve(m[0]); }
-  });
-  server.on('exit', (code) => reject(new Error(`server exited with ${code}: ${out}`)));
-});
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-gpu',
-         '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-});
+const {server, url} = await startServer(binary, ['--runs', runs]);
+const browser = await launchChromium(chromium);
 
 // Pixels of the 3D view that are neither its background nor the trajectory's red line.
 const pipePixels = () => {

@@ -7,20 +7,12 @@
 import {execFileSync, spawn} from 'node:child_process';
 import {mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, writeFileSync} from 'node:fs';
 import {tmpdir} from 'node:os';
-import {join, dirname} from 'node:path';
-import {fileURLToPath} from 'node:url';
-import {createRequire} from 'node:module';
+import {join} from 'node:path';
+import {check, launchChromium, playwrightChromium, startServer} from './harness.mjs';
 
 const [binary, artifacts] = process.argv.slice(2);
 if (!binary || !artifacts) throw new Error('usage: node ui_test.mjs PIPESLAM_BINARY ARTIFACTS_DIR');
-const uiDir = join(dirname(fileURLToPath(import.meta.url)), '../../web/ui');
-let chromium;
-try {
-  chromium = createRequire(join(uiDir, 'package.json'))('playwright-core').chromium;
-} catch (e) {
-  console.error(`playwright-core is not installed in ${uiDir}/node_modules: run "npm ci" there (setup.sh does)`);
-  process.exit(1);
-}
+const chromium = playwrightChromium();
 mkdirSync(artifacts, {recursive: true});
 const runs = mkdtempSync(join(tmpdir(), 'pipeslam-ui-test-'));
 const worlds = mkdtempSync(join(tmpdir(), 'pipeslam-ui-worlds-'));
@@ -47,29 +39,8 @@ straightPipeStl(stl);
 const junk = join(worlds, 'junk.stl');
 writeFileSync(junk, Buffer.from('this is not a mesh, only words, but long enough to pass for a header of some kind......'));
 
-function check(condition, what) {
-  if (!condition) throw new Error('check failed: ' + what);
-  console.log('ok:', what);
-}
-
-const server = spawn(binary, ['serve', '--port', '0', '--runs', runs, '--worlds', join(worlds, 'imported')],
-                     {stdio: ['ignore', 'pipe', 'inherit']});
-const url = await new Promise((resolve, reject) => {
-  let out = '';
-  const timer = setTimeout(() => reject(new Error('server did not start: ' + out)), 20000);
-  server.stdout.on('data', (d) => {
-    out += d;
-    const m = out.match(/http:\/\/127\.0\.0\.1:(\d+)\//);
-    if (m) { clearTimeout(timer); resolve(m[0]); }
-  });
-  server.on('exit', (code) => reject(new Error(`server exited with ${code}: ${out}`)));
-});
-
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-gpu',
-         '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-});
+const {server, url} = await startServer(binary, ['--runs', runs, '--worlds', join(worlds, 'imported')]);
+const browser = await launchChromium(chromium);
 let failed = false;
 try {
   const page = await browser.newPage({viewport: {width: 1400, height: 1000}});
