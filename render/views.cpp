@@ -425,13 +425,19 @@ void BuildMap(vtkRenderer* renderer, const RunScene& scene, const ViewOptions& o
 
 // The colours of the deviation from the fitted pipe (the interior and the unrolled wall).
 vtkSmartPointer<vtkLookupTable> DeviationLut() {
+  // The tiles' scale (DeviationColour): blue inside the fitted pipe (a deposit), red outside it,
+  // the LiDAR's noise near green, grey where nothing was fitted.
   auto lut = vtkSmartPointer<vtkLookupTable>::New();
-  lut->SetNumberOfTableValues(256);
-  // Blue inside the fitted pipe (a deposit), red outside it; the LiDAR's noise near green.
-  lut->SetHueRange(0.667, 0.0);
+  constexpr int kValues = 256;
+  lut->SetNumberOfTableValues(kValues);
   lut->SetTableRange(-kDeviationColourRangeM, kDeviationColourRangeM);
-  lut->SetNanColor(0.55, 0.55, 0.55, 1.0);
-  lut->Build();
+  for (int i = 0; i < kValues; ++i) {
+    const double deviation = kDeviationColourRangeM * (2.0 * (i + 0.5) / kValues - 1.0);
+    const std::array<std::uint8_t, 3> c = DeviationColour(deviation);
+    lut->SetTableValue(i, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0, 1.0);
+  }
+  const std::array<std::uint8_t, 3> grey = DeviationColour(std::numeric_limits<double>::quiet_NaN());
+  lut->SetNanColor(grey[0] / 255.0, grey[1] / 255.0, grey[2] / 255.0, 1.0);
   return lut;
 }
 
