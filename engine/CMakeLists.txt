@@ -13,6 +13,8 @@ add_library(pipeslam_engine
   estimation/imu_preintegration.cpp
   estimation/pipe_axis_fit.cpp
   estimation/robot_graph.cpp
+  estimation/solve_checked.cpp
+  estimation/joint_window.cpp
   estimation/cooperative_estimator.cpp
 )
 target_include_directories(pipeslam_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,5 +1,7 @@
 #include "estimation/cooperative_estimator.h"
 
+#include "estimation/joint_window.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -108,7 +110,11 @@ void CooperativeEstimator::AttachLine(Robot& f) {
   if (leader == robots_.end()) return;
   const Robot& l = *leader->second;
   if (l.total_travel_m - straight_->leader_travel_at_anchor < settings_.line_after_leader_travel_m) return;
-  f.graph.AddPipeLine(f.graph.Size() - 1, straight_->anchor, l.graph.At(straight_->anchor).Pose(),
+  // In the joint window the line runs through where the Leader stands now (a state of the
+  // window, so the Follower's offset from it is relative); else through the straight's first
+  // sweep, held.
+  const int anchor = settings_.joint_window ? l.graph.Size() - 1 : straight_->anchor;
+  f.graph.AddPipeLine(f.graph.Size() - 1, anchor, l.graph.At(anchor).Pose(),
                       straight_->id, l.graph.StraightFrameOf(straight_->id),
                       l.graph.StraightLine(straight_->id), settings_.line_sigma_across_m,
                       settings_.line_sigma_up_m);
@@ -156,6 +162,7 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
       if (straight_) straight_->last_sweep_in_it = false;
       return;
     }
+    if (straight_ && joint_) joint_->RetireStraight(0, straight_->id);
     straight_ = Straight{k, r.graph.AddStraight(k, axis, point), r.total_travel_m, true};
     ++stats_.axis_straights;
   }
@@ -194,7 +201,7 @@ void CooperativeEstimator::OnWheelTicks(RobotId robot, const WheelTicks& ticks) 
     // motion, and the IMU since that tick (already part of the motion) opens the next interval.
     CloseKeyframe(r, r.last_ticks->stamp_s, true);
     AttachGps(r);
-    Record(r.graph.SolveWindow(), true);
+    Record(SolveWindow(r, false), true);
     r.online.push_back({r.last_ticks->stamp_s, r.graph.Last().Pose()});
     r.NewInterval(settings_.imu);
   }
@@ -328,7 +335,7 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
   }
   const bool gps_added = AttachGps(r);
   const bool sample = settings_.nees_every > 0 && r.graph.Size() % settings_.nees_every == 0;
-  const SolveReport window = r.graph.SolveWindow(sample);
+  const SolveReport window = SolveWindow(r, sample);
   Record(window, true);
   if (window.newest_position_covariance) {
     stats_.covariance_samples.push_back(
@@ -348,7 +355,22 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
     stats_.ranges_inconsistent += robot->graph.RangesGated();
     stats_.marginalisation_fallbacks += robot->graph.MarginalisationFallbacks();
   }
+  if (joint_) stats_.marginalisation_fallbacks += joint_->MarginalisationFallbacks();
   r.NewInterval(settings_.imu);
+}
+
+SolveReport CooperativeEstimator::SolveWindow(Robot& r, bool with_covariance) {
+  const auto leader = robots_.find(RobotId::kLeader);
+  const auto follower = robots_.find(RobotId::kFollower);
+  const bool joint = settings_.cooperative && settings_.joint_window && leader != robots_.end() &&
+                     follower != robots_.end();
+  if (!joint) return r.graph.SolveWindow(with_covariance);
+  if (!joint_) {
+    joint_ = std::make_unique<JointWindow>(
+        std::vector<RobotGraph*>{&leader->second->graph, &follower->second->graph},
+        settings_.graph.window_keyframes, settings_.standing_window_keyframes);
+  }
+  return joint_->Solve(r.id == RobotId::kLeader ? 0 : 1, with_covariance);
 }
 
 void CooperativeEstimator::OnRange(const RangeReading& reading) {

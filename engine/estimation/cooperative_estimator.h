@@ -56,6 +56,11 @@ struct EstimatorSettings {
   // creep's D_max cap plus a margin).
   double line_after_leader_travel_m = 3.5;
   double line_sigma_across_m = 0.05, line_sigma_up_m = 0.01;
+  // The online window over both robots at once (estimation/joint_window.h): the standing
+  // reference a state of the mover's window rather than a constant, the wheels' scale errors
+  // estimated. Off: each robot's own window against the other's broadcast pose.
+  bool joint_window = true;
+  int standing_window_keyframes = 2;  // the standing robot's newest keyframes in it
   int nees_every = 50;  // keyframes per robot between covariance samples (0: none)
 };
 
@@ -99,6 +104,8 @@ struct EstimatorStats {
   RefusedMeasurements refused;        // at the door: NaN, infinity, impossible magnitudes
 };
 
+class JointWindow;
+
 class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
  public:
   CooperativeEstimator(const RobotCalibration& calibration, const EstimatorSettings& settings);
@@ -132,12 +139,15 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   // Needs heard_[r.id]: the mover's range factor against the reference as it was broadcast.
   void AddRangeFactor(Robot& r, int keyframe, double range_m);
   void Record(const SolveReport& report, bool window);
+  // The window after r's new keyframe: the joint window when cooperative (and asked for).
+  SolveReport SolveWindow(Robot& r, bool with_covariance);
   // Full smoothing: both robots jointly when cooperative, else each robot's whole graph.
   void SmoothAll();
 
   RobotCalibration calibration_;
   EstimatorSettings settings_;
   std::map<RobotId, std::unique_ptr<Robot>> robots_;
+  std::unique_ptr<JointWindow> joint_;
   CreepStage stage_ = CreepStage::kStartup;
   long stage_count_ = 0;
   std::optional<RangeReading> last_range_;             // the Leader's own readings

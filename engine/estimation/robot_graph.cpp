@@ -16,6 +16,7 @@
 #include "estimation/factors/range_factor.h"
 #include "estimation/factors/standstill_factor.h"
 #include "estimation/factors/wheel_odometry_factor.h"
+#include "estimation/solve_checked.h"
 
 namespace pipeslam {
 namespace {
@@ -499,124 +500,6 @@ bool RobotGraph::AddToProblem(ceres::Problem& problem, int first, ceres::Manifol
   return true;
 }
 
-namespace {
-
-// Solves, checks the summary, and puts back the previous estimate if the solve failed.
-// graphs: the keyframe lists and the first index the problem may change.
-struct SolveLimits {
-  int max_iterations = 4;
-  // Levenberg-Marquardt's first trust region. Ceres' default (1e4) damps the first steps of
-  // these problems hard: a standstill's 1e-4 m sigma puts 1e8 on the diagonal, and the region
-  // only triples per successful step. A window of four iterations then ended with a 0.13 m/s^2
-  // accelerometer bias barely begun (the room with the `paper` preset: online 0.20 m off, the
-  // Follower steered into circles); kunming's full smoothings took 51 and 20 iterations, 11 and
-  // 10 with this radius (seed 10, the same estimate to 0.2 %). The problems start near their solution (warm started), so Gauss-Newton-like
-  // first steps are the right ones; a step that raises the cost still shrinks the region.
-  double initial_trust_region_radius = 1e10;
-  double function_tolerance = 1e-6;   // Ceres' default
-  double parameter_tolerance = 1e-8;  // Ceres' default
-  double converged_step_m = 0.0;      // 0: Ceres' tolerances only
-  int threads = 1;
-};
-
-// Ends the solve once an accepted step has moved no keyframe's position by more than a bound.
-// Ceres writes each accepted iterate into the parameter blocks (update_state_every_iteration),
-// so the keyframes read here are the current estimate.
-class StepConvergence final : public ceres::IterationCallback {
- public:
-  StepConvergence(const std::vector<std::pair<std::vector<Keyframe>*, int>>& graphs, double bound_m)
-      : graphs_(graphs), bound_m_(bound_m) {
-    Snapshot();
-  }
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
-    if (summary.iteration == 0) return ceres::SOLVER_CONTINUE;
-    // A step refused after one that moved nothing by a centimetre: the quadratic model no
-    // longer predicts the cost at this scale, and shrinking the region only crawls on.
-    if (!summary.step_is_successful) {
-      return last_largest_m_ < 10.0 * bound_m_ ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
-    }
-    double largest = 0.0;
-    std::size_t i = 0;
-    for (const auto& [g, first] : graphs_) {
-      for (auto k = g->begin() + first; k != g->end(); ++k, ++i) {
-        const Eigen::Map<const Eigen::Vector3d> p(k->pose.data());
-        largest = std::max(largest, (p - positions_[i]).norm());
-      }
-    }
-    Snapshot();
-    last_largest_m_ = largest;
-    return largest < bound_m_ ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
-  }
-
- private:
-  void Snapshot() {
-    positions_.clear();
-    for (const auto& [g, first] : graphs_) {
-      for (auto k = g->begin() + first; k != g->end(); ++k) positions_.emplace_back(k->pose[0], k->pose[1], k->pose[2]);
-    }
-  }
-  std::vector<std::pair<std::vector<Keyframe>*, int>> graphs_;
-  double bound_m_;
-  double last_largest_m_ = std::numeric_limits<double>::infinity();
-  std::vector<Eigen::Vector3d> positions_;
-};
-
-SolveReport SolveChecked(ceres::Problem& problem,
-                         const std::vector<std::pair<std::vector<Keyframe>*, int>>& graphs,
-                         const SolveLimits& limits, std::chrono::steady_clock::time_point start) {
-  SolveReport report;
-  std::vector<std::vector<Keyframe>> before;
-  for (const auto& [g, first] : graphs) before.emplace_back(g->begin() + first, g->end());
-  ceres::Solver::Options options;
-  options.max_num_iterations = limits.max_iterations;
-  options.function_tolerance = limits.function_tolerance;
-  options.parameter_tolerance = limits.parameter_tolerance;
-  options.initial_trust_region_radius = limits.initial_trust_region_radius;
-  options.linear_solver_type = problem.NumParameterBlocks() > 100 ? ceres::SPARSE_NORMAL_CHOLESKY
-                                                                  : ceres::DENSE_NORMAL_CHOLESKY;
-  options.num_threads = limits.threads;
-  options.logging_type = ceres::SILENT;
-  std::unique_ptr<StepConvergence> converged;
-  if (limits.converged_step_m > 0.0) {
-    converged = std::make_unique<StepConvergence>(graphs, limits.converged_step_m);
-    options.update_state_every_iteration = true;
-    options.callbacks.push_back(converged.get());
-  }
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
-  report.usable = summary.IsSolutionUsable();
-  report.iterations = static_cast<int>(summary.iterations.size());
-  report.final_cost = summary.final_cost;
-  report.preprocessor_s = summary.preprocessor_time_in_seconds;
-  report.residual_s = summary.residual_evaluation_time_in_seconds;
-  report.jacobian_s = summary.jacobian_evaluation_time_in_seconds;
-  report.linear_solver_s = summary.linear_solver_time_in_seconds;
-  if (!report.usable) report.message = summary.message;
-  bool finite = true;
-  for (const auto& [g, first] : graphs) {
-    for (auto k = g->begin() + first; k != g->end(); ++k) {
-      for (double v : k->pose) finite = finite && std::isfinite(v);
-      for (double v : k->speed_bias) finite = finite && std::isfinite(v);
-    }
-  }
-  if (!report.usable || !finite) {
-    for (std::size_t i = 0; i < graphs.size(); ++i) {
-      std::copy(before[i].begin(), before[i].end(), graphs[i].first->begin() + graphs[i].second);
-    }
-    report.usable = false;
-    if (!finite) report.message = "solution not finite; estimate kept";
-  }
-  for (const auto& [g, first] : graphs) {
-    for (auto k = g->begin() + first; k != g->end(); ++k) {
-      Eigen::Map<Eigen::Quaterniond>(k->pose.data() + 3).normalize();
-    }
-  }
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return report;
-}
-
-}  // namespace
-
 SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool with_covariance) {
   const auto start = std::chrono::steady_clock::now();
   ceres::Problem::Options problem_options;
@@ -637,20 +520,9 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
   const auto lines = StraightLines();
   SolveReport solved = SolveChecked(problem, {{&keyframes_, first}}, limits, start);
   if (!solved.usable) RestoreStraightLines(lines);
-  if (with_covariance && solved.usable) {
-    // The newest pose's covariance at the solution; Ceres gives it in the tangent
-    // [dp, dq], of which the position block is the part the NEES needs.
-    ceres::Covariance::Options options;
-    options.algorithm_type = ceres::DENSE_SVD;
-    options.null_space_rank = -1;
-    ceres::Covariance covariance(options);
-    double* newest = keyframes_.back().pose.data();
-    Eigen::Matrix<double, 6, 6, Eigen::RowMajor> cov;
-    const std::vector<std::pair<const double*, const double*>> blocks = {{newest, newest}};
-    if (covariance.Compute(blocks, &problem) &&
-        covariance.GetCovarianceMatrixInTangentSpace({newest}, cov.data())) {
-      solved.newest_position_covariance = cov.topLeftCorner<3, 3>();
-    }
+  Eigen::Matrix<double, 6, 6> cov;
+  if (with_covariance && solved.usable && PoseCovariance(problem, keyframes_.back().pose.data(), &cov)) {
+    solved.newest_position_covariance = cov.topLeftCorner<3, 3>();  // the tangent is [dp, dq]
   }
   return solved;
 }

@@ -187,6 +187,7 @@ class RobotGraph {
   Eigen::Matrix<double, 15, 15> MarginalInformation() const;
 
  private:
+  friend class JointWindow;  // the cooperative window over both robots' graphs
   struct Link {
     std::shared_ptr<const ImuPreintegration> pre;
     Eigen::Vector3d displacement;

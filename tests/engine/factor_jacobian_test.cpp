@@ -8,6 +8,7 @@
 #include "estimation/factors/attitude_factor.h"
 #include "estimation/factors/gps_factor.h"
 #include "estimation/factors/imu_factor.h"
+#include "estimation/factors/joint_prior_factor.h"
 #include "estimation/factors/marginal_prior_factor.h"
 #include "estimation/factors/pipe_axis_factor.h"
 #include "estimation/factors/standstill_factor.h"
@@ -158,6 +159,56 @@ TEST(FactorJacobians, PriorAndStandstillFactors) {
   std::unique_ptr<ceres::CostFunction> state(
       StatePriorFactor::Create(pose0, sb0, Eigen::Matrix<double, 15, 1>::Constant(3.0)));
   CheckJacobians(*state, {RandomPose(rng), sb}, {pose.get(), nullptr}, 1e-5);
+}
+
+// The joint window's prior over two keyframes, a wheel scale and a line (direction free).
+TEST(FactorJacobians, JointPriorFactor) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n;
+  const std::unique_ptr<ceres::Manifold> pose(NewPoseManifold());
+  ceres::SubsetManifold direction_only(kStraightSize, {0, 1});
+  std::vector<PriorState> states(4);
+  std::vector<Block> x;
+  std::vector<const ceres::Manifold*> manifolds;
+  for (int i : {0, 3}) {
+    const Block p = RandomPose(rng);
+    std::copy(p.begin(), p.end(), states[i].pose.begin());
+    for (auto& v : states[i].speed_bias) v = 0.1 * n(rng);
+    Block sb(9);
+    for (auto& v : sb) v = 0.1 * n(rng);
+    x.push_back(RandomPose(rng));
+    x.push_back(sb);
+    manifolds.push_back(pose.get());
+    manifolds.push_back(nullptr);
+    if (i == 0) {
+      states[1].kind = PriorState::kScale;
+      states[1].scale = 0.001;
+      x.push_back({0.003});
+      manifolds.push_back(nullptr);
+      states[2].kind = PriorState::kLine;
+      states[2].line = {0.0, 0.0, 0.01, -0.02};
+      x.push_back({0.0, 0.0, 0.012, -0.018});
+      manifolds.push_back(&direction_only);
+    }
+  }
+  const int tangent = 15 + 1 + 2 + 15;
+  Eigen::MatrixXd S = Eigen::MatrixXd::Identity(tangent, tangent) * 10.0;
+  for (int i = 0; i + 5 < tangent; ++i) S(i, i + 5) = 0.5 * n(rng);
+  S.conservativeResize(tangent - 2, Eigen::NoChange);  // a prior may lack rows
+  Eigen::VectorXd offset = Eigen::VectorXd::LinSpaced(tangent - 2, -0.5, 0.5);
+  std::unique_ptr<ceres::CostFunction> prior(JointPriorFactor::Create(states, S, offset));
+  ASSERT_EQ(prior->num_residuals(), tangent - 2);
+  CheckJacobians(*prior, x, manifolds, 1e-5);
+  // At its linearisation point the prior's residual is its linear term.
+  std::vector<Block> at_mean = x;
+  at_mean[0].assign(states[0].pose.begin(), states[0].pose.end());
+  at_mean[1].assign(states[0].speed_bias.begin(), states[0].speed_bias.end());
+  at_mean[2] = {states[1].scale};
+  at_mean[3].assign(states[2].line.begin(), states[2].line.end());
+  at_mean[4].assign(states[3].pose.begin(), states[3].pose.end());
+  at_mean[5].assign(states[3].speed_bias.begin(), states[3].speed_bias.end());
+  const auto r = Evaluate(*prior, at_mean);
+  for (int k = 0; k < tangent - 2; ++k) EXPECT_NEAR(r[k], offset[k], 1e-12);
 }
 
 TEST(FactorJacobians, PipeAxisAndLineFactors) {

@@ -1,0 +1,49 @@
+// One solve of a keyframe problem: Levenberg-Marquardt with the limits below, the summary
+// checked, and the previous estimate put back when the solution is not usable (robot_graph.cpp
+// and joint_window.cpp build the problems).
+#pragma once
+
+#include <Eigen/Core>
+#include <chrono>
+#include <utility>
+#include <vector>
+
+#include "estimation/robot_graph.h"
+
+namespace ceres {
+class Problem;
+}
+
+namespace pipeslam {
+
+struct SolveLimits {
+  int max_iterations = 4;
+  // Levenberg-Marquardt's first trust region. Ceres' default (1e4) damps the first steps of
+  // these problems hard: a standstill's 1e-4 m sigma puts 1e8 on the diagonal, and the region
+  // only triples per successful step. A window of four iterations then ended with a 0.13 m/s^2
+  // accelerometer bias barely begun (the room with the `paper` preset: online 0.20 m off, the
+  // Follower steered into circles); kunming's full smoothings took 51 and 20 iterations, 11 and
+  // 10 with this radius (seed 10, the same estimate to 0.2 %). The problems start near their solution (warm started), so Gauss-Newton-like
+  // first steps are the right ones; a step that raises the cost still shrinks the region.
+  double initial_trust_region_radius = 1e10;
+  double function_tolerance = 1e-6;   // Ceres' default
+  double parameter_tolerance = 1e-8;  // Ceres' default
+  double converged_step_m = 0.0;      // 0: Ceres' tolerances only
+  int threads = 1;
+};
+
+// graphs: the keyframe lists and the first index the problem may change.
+SolveReport SolveChecked(ceres::Problem& problem,
+                         const std::vector<std::pair<std::vector<Keyframe>*, int>>& graphs,
+                         const SolveLimits& limits, std::chrono::steady_clock::time_point start);
+
+// The covariance of one pose block at the problem's current estimate, in Ceres' tangent
+// [dp, dq] (dq half the rotation angle): the inverse of J^T J over every free block, by a
+// sparse LDLT of the Jacobi-scaled information. Ceres' own Covariance with DENSE_SVD treats
+// directions whose information is below 1e-14 of the largest as absent and gives them zero
+// variance; in a window whose standstills put 1e8 and more on the diagonal, that is the
+// heading-driven drift across the pipe of a 4 km mission. False if the information is
+// singular.
+bool PoseCovariance(ceres::Problem& problem, const double* pose, Eigen::Matrix<double, 6, 6>* covariance);
+
+}  // namespace pipeslam
