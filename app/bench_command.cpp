@@ -148,6 +148,7 @@ int BenchEstimator(const CliArgs& cli) {
     if (truth == result.truth.end()) continue;
     const ApeResult ape = ComputeApe(truth->second, estimate, Alignment::kNone);
     report["ape_rmse_m"][RobotName(id)] = ape.stats.rmse;
+    report["online_nees"][RobotName(id)] = NeesJson(result.estimator.covariance_samples, id, truth->second);
   }
   if (cli.Flag("json")) {
     std::cout << report.dump(2) << "\n";
@@ -172,6 +173,13 @@ int BenchEstimator(const CliArgs& cli) {
               f["jacobian_s"].get<double>(), f["linear_solver_s"].get<double>());
   for (auto& [robot, rmse] : report["ape_rmse_m"].items()) {
     std::printf("%-9s smoothed APE rmse %.4f m\n", robot.c_str(), rmse.get<double>());
+  }
+  for (auto& [robot, n] : report["online_nees"].items()) {
+    if (!n.contains("mean")) continue;
+    std::printf("%-9s online NEES mean %.2f, median %.2f (%d samples); along %.2f, across %.2f, up %.2f\n",
+                robot.c_str(), n["mean"].get<double>(), n["median"].get<double>(), n["samples"].get<int>(),
+                n["by_direction"]["along"]["nees"].get<double>(), n["by_direction"]["across"]["nees"].get<double>(),
+                n["by_direction"]["up"]["nees"].get<double>());
   }
   return 0;
 }

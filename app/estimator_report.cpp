@@ -1,6 +1,7 @@
 #include "estimator_report.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace pipeslam {
 
@@ -45,6 +46,54 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
           {"problems", stats.problems},
           {"measurements_refused", stats.refused.count},
           {"refusals", stats.refused.first}};
+}
+
+// The online window's normalised estimation error squared, position only: e^T P^-1 e / 3 at
+// each sampled keyframe (1 for a consistent estimator), against the truth nearest in time.
+nlohmann::json NeesJson(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
+                        const std::vector<StampedPose>& truth) {
+  std::vector<double> values;
+  Eigen::Vector3d axis_sum = Eigen::Vector3d::Zero(), error_sq = Eigen::Vector3d::Zero(),
+                  variance = Eigen::Vector3d::Zero();
+  for (const auto& s : samples) {
+    if (s.robot != robot || truth.empty()) continue;
+    const auto it = std::lower_bound(truth.begin(), truth.end(), s.estimate.stamp_s,
+                                     [](const StampedPose& p, double t) { return p.stamp_s < t; });
+    const StampedPose& near = (it == truth.end() || (it != truth.begin() &&
+                                                     std::abs((it - 1)->stamp_s - s.estimate.stamp_s) <
+                                                         std::abs(it->stamp_s - s.estimate.stamp_s)))
+                                  ? *(it - 1)
+                                  : *it;
+    // A standing robot's truth is kept once a second: its pose is the same in between.
+    if (std::abs(near.stamp_s - s.estimate.stamp_s) > 1.0) continue;
+    const Eigen::Vector3d e = s.estimate.pose.world_p_body - near.pose.world_p_body;
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(s.position_covariance);
+    if (ldlt.info() != Eigen::Success) continue;
+    values.push_back(e.dot(ldlt.solve(e)) / 3.0);
+    // Per direction of the robot's body (along, across, up): which one is overconfident.
+    const Eigen::Matrix3d R = s.estimate.pose.world_q_body.toRotationMatrix();
+    const Eigen::Vector3d e_body = R.transpose() * e;
+    const Eigen::Matrix3d P_body = R.transpose() * s.position_covariance * R;
+    for (int i = 0; i < 3; ++i) {
+      axis_sum[i] += e_body[i] * e_body[i] / P_body(i, i);
+      error_sq[i] += e_body[i] * e_body[i];
+      variance[i] += P_body(i, i);
+    }
+  }
+  if (values.empty()) return {{"samples", 0}};
+  std::sort(values.begin(), values.end());
+  double sum = 0.0;
+  for (double v : values) sum += v;
+  nlohmann::json out = {{"samples", values.size()}, {"mean", sum / values.size()},
+                        {"median", values[values.size() / 2]}};
+  const char* names[] = {"along", "across", "up"};
+  const double n = static_cast<double>(values.size());
+  for (int i = 0; i < 3; ++i) {
+    out["by_direction"][names[i]] = {{"nees", axis_sum[i] / n},
+                                     {"rms_error_m", std::sqrt(error_sq[i] / n)},
+                                     {"rms_sigma_m", std::sqrt(variance[i] / n)}};
+  }
+  return out;
 }
 
 }  // namespace pipeslam

@@ -88,9 +88,12 @@ int RunCommand(const std::vector<std::string>& args) {
     const auto& nees = report["missions"]["cooperative"]["online_nees"];
     std::printf("online window NEES (position, 1 = consistent):");
     for (const auto& [robot, n] : nees.items()) {
-      if (n.contains("mean")) std::printf(" %s %.2f (median %.2f, %d samples)", robot.c_str(),
-                                          n["mean"].get<double>(), n["median"].get<double>(),
-                                          n["samples"].get<int>());
+      if (!n.contains("mean")) continue;
+      std::printf(" %s %.2f (median %.2f, %d samples; along %.2f, across %.2f, up %.2f)", robot.c_str(),
+                  n["mean"].get<double>(), n["median"].get<double>(), n["samples"].get<int>(),
+                  n["by_direction"]["along"]["nees"].get<double>(),
+                  n["by_direction"]["across"]["nees"].get<double>(),
+                  n["by_direction"]["up"]["nees"].get<double>());
     }
     std::printf("\n");
   }

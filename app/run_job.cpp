@@ -38,35 +38,6 @@ nlohmann::json MethodJson(const std::vector<StampedPose>& truth,
   return j;
 }
 
-// The online window's normalised estimation error squared, position only: e^T P^-1 e / 3 at
-// each sampled keyframe (1 for a consistent estimator), against the truth nearest in time.
-nlohmann::json NeesJson(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
-                        const std::vector<StampedPose>& truth) {
-  std::vector<double> values;
-  for (const auto& s : samples) {
-    if (s.robot != robot || truth.empty()) continue;
-    const auto it = std::lower_bound(truth.begin(), truth.end(), s.estimate.stamp_s,
-                                     [](const StampedPose& p, double t) { return p.stamp_s < t; });
-    const StampedPose& near = (it == truth.end() || (it != truth.begin() &&
-                                                     std::abs((it - 1)->stamp_s - s.estimate.stamp_s) <
-                                                         std::abs(it->stamp_s - s.estimate.stamp_s)))
-                                  ? *(it - 1)
-                                  : *it;
-    // A standing robot's truth is kept once a second: its pose is the same in between.
-    if (std::abs(near.stamp_s - s.estimate.stamp_s) > 1.0) continue;
-    const Eigen::Vector3d e = s.estimate.pose.world_p_body - near.pose.world_p_body;
-    const Eigen::LDLT<Eigen::Matrix3d> ldlt(s.position_covariance);
-    if (ldlt.info() != Eigen::Success) continue;
-    values.push_back(e.dot(ldlt.solve(e)) / 3.0);
-  }
-  if (values.empty()) return {{"samples", 0}};
-  std::sort(values.begin(), values.end());
-  double sum = 0.0;
-  for (double v : values) sum += v;
-  return {{"samples", values.size()}, {"mean", sum / values.size()},
-          {"median", values[values.size() / 2]}};
-}
-
 // The same cooperative recording through the estimator as the paper has it and with the exit
 // fix; the live run is the third row (with the wall factor when the Leader's LiDAR was on).
 nlohmann::json RunAblation(const std::filesystem::path& recording, const nlohmann::json& methods,

@@ -16,3 +16,4 @@ target_compile_definitions(fuzz_corpus_test PRIVATE PIPESLAM_BINARY="$<TARGET_FI
                            PIPESLAM_FUZZ_CORPUS="${CMAKE_SOURCE_DIR}/tests/fuzz/corpus")
 add_dependencies(fuzz_corpus_test pipeslam)
 pipeslam_test(inspection_report_test inspection_report_test.cpp pipeslam_app)
+pipeslam_test(estimator_report_test estimator_report_test.cpp pipeslam_app)
