@@ -448,6 +448,7 @@ SolveReport JointWindow::Solve(int mover, bool with_covariance) {
   }
   SolveLimits limits;
   limits.max_iterations = graphs_[mover]->settings_.max_iterations_window;
+  limits.sparse = true;
   SolveReport solved = SolveChecked(problem, blocks, limits, start);
   if (!solved.usable) {
     for (int g = 0; g < static_cast<int>(graphs_.size()); ++g) {

@@ -67,7 +67,7 @@ SolveReport SolveChecked(ceres::Problem& problem,
   options.function_tolerance = limits.function_tolerance;
   options.parameter_tolerance = limits.parameter_tolerance;
   options.initial_trust_region_radius = limits.initial_trust_region_radius;
-  options.linear_solver_type = problem.NumParameterBlocks() > 100 ? ceres::SPARSE_NORMAL_CHOLESKY
+  options.linear_solver_type = limits.sparse || problem.NumParameterBlocks() > 100 ? ceres::SPARSE_NORMAL_CHOLESKY
                                                                   : ceres::DENSE_NORMAL_CHOLESKY;
   options.num_threads = limits.threads;
   options.logging_type = ceres::SILENT;

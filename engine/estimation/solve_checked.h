@@ -30,6 +30,10 @@ struct SolveLimits {
   double parameter_tolerance = 1e-8;  // Ceres' default
   double converged_step_m = 0.0;      // 0: Ceres' tolerances only
   int threads = 1;
+  // A sparse Cholesky however small the problem: the joint window's information is a band
+  // (the two chains) plus its prior, and forming the dense J^T J of its ~190 columns was the
+  // larger part of its solve.
+  bool sparse = false;
 };
 
 // graphs: the keyframe lists and the first index the problem may change.
