@@ -22,6 +22,7 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
           {"ranges_gated", stats.ranges_gated},
           {"ranges_inconsistent", stats.ranges_inconsistent},
           {"marginalisation_fallbacks", stats.marginalisation_fallbacks},
+          {"window_factors_dropped", stats.window_factors_dropped},
           {"gps_factors", stats.gps_factors},
           {"gps_fixes_dropped", stats.gps_fixes_dropped},
           {"gate_recoveries", stats.gate_recoveries},

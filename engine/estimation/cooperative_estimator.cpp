@@ -355,7 +355,10 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
     stats_.ranges_inconsistent += robot->graph.RangesGated();
     stats_.marginalisation_fallbacks += robot->graph.MarginalisationFallbacks();
   }
-  if (joint_) stats_.marginalisation_fallbacks += joint_->MarginalisationFallbacks();
+  if (joint_) {
+    stats_.marginalisation_fallbacks += joint_->MarginalisationFallbacks();
+    stats_.window_factors_dropped = joint_->CrossFactorsDropped();
+  }
   r.NewInterval(settings_.imu);
 }
 

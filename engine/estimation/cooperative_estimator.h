@@ -74,6 +74,8 @@ struct EstimatorStats {
   long gate_recoveries = 0;     // the gate re-anchored after an unconfirmed (outlier) anchor
   long ranges_inconsistent = 0; // the two robots' estimates could not explain them
   long marginalisation_fallbacks = 0;
+  // Ranges and pipe lines that reached the joint window after their keyframe had left it.
+  long window_factors_dropped = 0;
   long gps_factors = 0;
   long gps_fixes_dropped = 0;   // taken too far (in travel) from any keyframe
   long attitude_factors = 0;
