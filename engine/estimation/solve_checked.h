@@ -20,18 +20,18 @@ struct SolveLimits {
   int max_iterations = 4;
   // Levenberg-Marquardt's first trust region. Ceres' default (1e4) damps the first steps of
   // these problems hard: a standstill's 1e-4 m sigma puts 1e8 on the diagonal, and the region
-  // only triples per successful step. A window of four iterations then ended with a 0.13 m/s^2
-  // accelerometer bias barely begun (the room with the `paper` preset: online 0.20 m off, the
-  // Follower steered into circles); kunming's full smoothings took 51 and 20 iterations, 11 and
-  // 10 with this radius (seed 10, the same estimate to 0.2 %). The problems start near their solution (warm started), so Gauss-Newton-like
-  // first steps are the right ones; a step that raises the cost still shrinks the region.
+  // only triples per successful step, so a window of four iterations ended with a large
+  // accelerometer bias barely begun and the full smoothings took several times the iterations
+  // (the README has the measurements). The problems start near their solution (warm started),
+  // so Gauss-Newton-like first steps are the right ones; a step that raises the cost still
+  // shrinks the region.
   double initial_trust_region_radius = 1e10;
   double function_tolerance = 1e-6;   // Ceres' default
   double parameter_tolerance = 1e-8;  // Ceres' default
   double converged_step_m = 0.0;      // 0: Ceres' tolerances only
   int threads = 1;
   // A sparse Cholesky however small the problem: the joint window's information is a band
-  // (the two chains) plus its prior, and forming the dense J^T J of its ~190 columns was the
+  // (the two chains) plus its prior, and forming the dense J^T J of all its columns was the
   // larger part of its solve.
   bool sparse = false;
 };
