@@ -62,35 +62,32 @@ bool JointWindow::Active(int graph, int keyframe) const {
 }
 
 void JointWindow::Index() {
+  const auto add = [&](int g, int keyframe, int partner, int partner_keyframe, bool is_line, std::size_t record) {
+    Cross c;
+    c.owner = g;
+    c.owner_keyframe = keyframe;
+    c.partner = partner;
+    c.partner_keyframe = partner_keyframe;
+    c.is_line = is_line;
+    c.record = static_cast<int>(record);
+    c.consumed = !Active(g, keyframe);  // its keyframe already left: nothing to attach it to
+    if (c.consumed) ++dropped_;
+    crosses_.push_back(c);
+  };
   for (int g = 0; g < static_cast<int>(graphs_.size()); ++g) {
     RobotGraph& graph = *graphs_[g];
     const int other = graphs_.size() > 1 ? 1 - g : g;
     for (; ranges_indexed_[g] < graph.ranges_.size(); ++ranges_indexed_[g]) {
       const auto& r = graph.ranges_[ranges_indexed_[g]];
-      Cross c;
-      c.owner = g;
-      c.owner_keyframe = r.keyframe;
-      c.partner = other;
       // The reference's keyframe standing when it broadcast the pose (as the joint smoothing
       // pairs them).
-      c.partner_keyframe = other != g ? graphs_[other]->KeyframeAtOrBefore(r.obs.reference_stamp_s) : -1;
-      c.record = static_cast<int>(ranges_indexed_[g]);
-      c.consumed = !Active(g, r.keyframe);  // its keyframe already left: nothing to attach it to
-      if (c.consumed) ++dropped_;
-      crosses_.push_back(c);
+      add(g, r.keyframe, other, other != g ? graphs_[other]->KeyframeAtOrBefore(r.obs.reference_stamp_s) : -1,
+          false, ranges_indexed_[g]);
     }
     for (; lines_indexed_[g] < graph.lines_.size(); ++lines_indexed_[g]) {
       const auto& l = graph.lines_[lines_indexed_[g]];
-      Cross c;
-      c.owner = g;
-      c.owner_keyframe = l.keyframe;
-      c.partner = other;
-      c.partner_keyframe = other != g && l.anchor < graphs_[other]->Size() ? l.anchor : -1;
-      c.is_line = true;
-      c.record = static_cast<int>(lines_indexed_[g]);
-      c.consumed = !Active(g, l.keyframe);
-      if (c.consumed) ++dropped_;
-      crosses_.push_back(c);
+      add(g, l.keyframe, other, other != g && l.anchor < graphs_[other]->Size() ? l.anchor : -1, true,
+          lines_indexed_[g]);
     }
   }
   // Crosses consumed long ago stay in the list only as long as they may still be read.
@@ -414,8 +411,7 @@ bool JointWindow::BuildWindow(ceres::Problem& problem, ceres::Manifold* manifold
       problem.SetParameterBlockConstant(g.keyframes_[first_[gi]].speed_bias.data());
     }
     for (int k = first_[gi]; k + 1 < g.Size(); ++k) g.AddLink(problem, g.links_[k], g.keyframes_[k], g.keyframes_[k + 1]);
-    if (problem.HasParameterBlock(g.odometry_scale_.data())) AddStatePriors(problem, gi, true);
-    else AddStatePriors(problem, gi, false);
+    AddStatePriors(problem, gi, problem.HasParameterBlock(g.odometry_scale_.data()));
     for (int k = first_[gi]; k < g.Size(); ++k) {
       g.AddUnaryFactors(problem, k, g.keyframes_[k], manifold, false, -1);
     }

@@ -99,6 +99,20 @@ struct Creep {
   }
 };
 
+// Robot r's newest keyframe: the window's covariance against the whole problem's, to 0.1 %.
+// Returns the whole problem's.
+Eigen::Matrix<double, 6, 6> ExpectNewestCovarianceIsTheWholeProblems(JointWindow& window, JointWindow& batch,
+                                                                     Creep& creep, int r) {
+  const int newest = creep.Graph(r).Size() - 1;
+  Eigen::Matrix<double, 6, 6> ours, truth;
+  EXPECT_TRUE(window.KeyframeCovariance(r, newest, &ours));
+  EXPECT_TRUE(batch.KeyframeCovariance(r, newest, &truth));
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_NEAR(ours(i, i), truth(i, i), 1e-3 * truth(i, i)) << "robot " << r << " direction " << i;
+  }
+  return truth;
+}
+
 // Marginalising is exact for a linear problem at its linearisation point: with every
 // measurement exact the estimate stays on the truth, so a window that marginalises the two
 // robots jointly must claim the newest keyframe's uncertainty that the whole problem gives.
@@ -114,13 +128,7 @@ TEST(JointWindow, CovarianceOfTheNewestKeyframeIsTheWholeProblems) {
   EXPECT_GT(window.PriorKeyframes(), 1);  // the prior spans both robots
 
   for (int r = 0; r < 2; ++r) {
-    const int newest = windowed.Graph(r).Size() - 1;
-    Eigen::Matrix<double, 6, 6> ours, truth;
-    ASSERT_TRUE(window.KeyframeCovariance(r, newest, &ours));
-    ASSERT_TRUE(batch.KeyframeCovariance(r, newest, &truth));
-    for (int i = 0; i < 6; ++i) {
-      EXPECT_NEAR(ours(i, i), truth(i, i), 1e-3 * truth(i, i)) << "robot " << r << " direction " << i;
-    }
+    const Eigen::Matrix<double, 6, 6> truth = ExpectNewestCovarianceIsTheWholeProblems(window, batch, windowed, r);
     // Along the pipe the uncertainty has grown over the creep cycles: the robots' chainage is
     // a chain of ranges and wheel travel from the start.
     EXPECT_GT(std::sqrt(truth(0, 0)), 0.011);
@@ -142,13 +150,7 @@ TEST(JointWindow, LinesStayStatesUntilRetiredAndTheCovarianceIsStillTheWholeProb
   // The current straight is in the prior; the retired ones are gone from it.
   EXPECT_EQ(window.PriorLines(), 1);
   for (int r = 0; r < 2; ++r) {
-    const int newest = windowed.Graph(r).Size() - 1;
-    Eigen::Matrix<double, 6, 6> ours, truth;
-    ASSERT_TRUE(window.KeyframeCovariance(r, newest, &ours));
-    ASSERT_TRUE(batch.KeyframeCovariance(r, newest, &truth));
-    for (int i = 0; i < 6; ++i) {
-      EXPECT_NEAR(ours(i, i), truth(i, i), 1e-3 * truth(i, i)) << "robot " << r << " direction " << i;
-    }
+    ExpectNewestCovarianceIsTheWholeProblems(window, batch, windowed, r);
   }
 }
 
