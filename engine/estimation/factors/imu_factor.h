@@ -7,12 +7,22 @@
 // weighted by the square root of the inverse of the propagated 15x15 covariance (computed
 // once). g = (0, 0, -9.80665) in the world frame. Not modelled: Earth rotation; the bias
 // correction is first order, so a large bias change calls for re-integration.
+//
+// Jacobians are analytic (Forster et al., appendix), for a body-frame perturbation
+// R <- R Exp(phi); with E = dR(bg_i)^T R_i^T R_j and Jr^-1 the inverse right Jacobian of SO(3):
+//   d r_R / d phi_i = -Jr^-1(r_R) R_j^T R_i      d r_R / d phi_j = Jr^-1(r_R)
+//   d r_R / d bg_i  = -Jr^-1(r_R) E^T Jr(dR_dbg dbg) dR_dbg
+//   d r_v / d phi_i = [R_i^T (v_j - v_i - g dt)]x
+//   d r_p / d phi_i = [R_i^T (p_j - p_i - v_i dt - 1/2 g dt^2)]x
+// and the linear terms read off the residual. They reach the quaternion's four stored
+// coordinates through phi = 2 R^T vec(dq q^-1), which Ceres' manifold then maps to its tangent.
 #pragma once
 
-#include <ceres/autodiff_cost_function.h>
-#include <ceres/rotation.h>
+#include <ceres/sized_cost_function.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <cmath>
 #include <memory>
 
 #include "estimation/factors/pose_parameters.h"
@@ -20,7 +30,8 @@
 
 namespace pipeslam {
 
-class ImuFactor {
+class ImuFactor final
+    : public ceres::SizedCostFunction<15, kPoseSize, kSpeedBiasSize, kPoseSize, kSpeedBiasSize> {
  public:
   explicit ImuFactor(std::shared_ptr<const ImuPreintegration> pre) : pre_(std::move(pre)) {
     Eigen::Matrix<double, 15, 15> cov = Eigen::Matrix<double, 15, 15>::Zero();
@@ -35,54 +46,125 @@ class ImuFactor {
     dq_ = Eigen::Quaterniond(pre_->DeltaR()).normalized();
   }
 
-  template <typename T>
-  bool operator()(const T* pose_i, const T* speed_bias_i, const T* pose_j, const T* speed_bias_j,
-                  T* residual) const {
-    using Vec3 = Eigen::Matrix<T, 3, 1>;
-    const Eigen::Map<const Vec3> p_i(pose_i), p_j(pose_j);
-    const Eigen::Map<const Eigen::Quaternion<T>> q_i(pose_i + 3), q_j(pose_j + 3);
-    const Eigen::Map<const Vec3> v_i(speed_bias_i), bg_i(speed_bias_i + 3), ba_i(speed_bias_i + 6);
-    const Eigen::Map<const Vec3> v_j(speed_bias_j), bg_j(speed_bias_j + 3), ba_j(speed_bias_j + 6);
-    const Vec3 dbg = bg_i - pre_->GyroBias().cast<T>();
-    const Vec3 dba = ba_i - pre_->AccelBias().cast<T>();
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    using Eigen::Matrix3d;
+    using Eigen::Vector3d;
+    const Eigen::Map<const Vector3d> p_i(parameters[0]), p_j(parameters[2]);
+    const Eigen::Map<const Eigen::Quaterniond> q_i(parameters[0] + 3), q_j(parameters[2] + 3);
+    const Eigen::Map<const Vector3d> v_i(parameters[1]), bg_i(parameters[1] + 3),
+        ba_i(parameters[1] + 6);
+    const Eigen::Map<const Vector3d> v_j(parameters[3]), bg_j(parameters[3] + 3),
+        ba_j(parameters[3] + 6);
+    const Vector3d dbg = bg_i - pre_->GyroBias();
+    const Vector3d dba = ba_i - pre_->AccelBias();
     const double dt = pre_->DeltaTime();
-    const Vec3 g(T(0), T(0), T(-kGravity));
+    const Vector3d g(0.0, 0.0, -kGravity);
 
-    const Vec3 phi = pre_->dR_dbg().cast<T>() * dbg;
-    T correction_wxyz[4];
-    ceres::AngleAxisToQuaternion(phi.data(), correction_wxyz);
-    const Eigen::Quaternion<T> correction(correction_wxyz[0], correction_wxyz[1],
-                                          correction_wxyz[2], correction_wxyz[3]);
-    const Eigen::Quaternion<T> dq = dq_.cast<T>() * correction;
-    const Eigen::Quaternion<T> error = dq.conjugate() * (q_i.conjugate() * q_j);
-    const T error_wxyz[4] = {error.w(), error.x(), error.y(), error.z()};
+    const Vector3d phi = pre_->dR_dbg() * dbg;
+    const Eigen::Quaterniond dq = dq_ * QuaternionExp(phi);
+    const Eigen::Quaterniond error = dq.conjugate() * (q_i.conjugate() * q_j);
+    const Matrix3d Ri_t = q_i.conjugate().toRotationMatrix();
+    const Vector3d dv_world = v_j - v_i - g * dt;
+    const Vector3d dp_world = p_j - p_i - v_i * dt - 0.5 * dt * dt * g;
 
-    Eigen::Matrix<T, 15, 1> r;
-    T rotation_error[3];
-    ceres::QuaternionToAngleAxis(error_wxyz, rotation_error);
-    r.template segment<3>(0) = Vec3(rotation_error[0], rotation_error[1], rotation_error[2]);
-    const Vec3 dv = pre_->DeltaV().cast<T>() + pre_->dv_dbg().cast<T>() * dbg +
-                    pre_->dv_dba().cast<T>() * dba;
-    const Vec3 dp = pre_->DeltaP().cast<T>() + pre_->dp_dbg().cast<T>() * dbg +
-                    pre_->dp_dba().cast<T>() * dba;
-    r.template segment<3>(3) = q_i.conjugate() * (v_j - v_i - g * T(dt)) - dv;
-    r.template segment<3>(6) =
-        q_i.conjugate() * (p_j - p_i - v_i * T(dt) - T(0.5 * dt * dt) * g) - dp;
-    r.template segment<3>(9) = bg_j - bg_i;
-    r.template segment<3>(12) = ba_j - ba_i;
-    Eigen::Map<Eigen::Matrix<T, 15, 1>> out(residual);
-    out = sqrt_information_.cast<T>() * r;
+    Eigen::Matrix<double, 15, 1> r;
+    r.segment<3>(0) = QuaternionLog(error);
+    r.segment<3>(3) = Ri_t * dv_world - (pre_->DeltaV() + pre_->dv_dbg() * dbg + pre_->dv_dba() * dba);
+    r.segment<3>(6) = Ri_t * dp_world - (pre_->DeltaP() + pre_->dp_dbg() * dbg + pre_->dp_dba() * dba);
+    r.segment<3>(9) = bg_j - bg_i;
+    r.segment<3>(12) = ba_j - ba_i;
+    Eigen::Map<Eigen::Matrix<double, 15, 1>> weighted(residuals);
+    weighted = sqrt_information_ * r;
+    if (jacobians == nullptr) return true;
+
+    const Matrix3d Jr_inv = InverseRightJacobian(r.segment<3>(0));
+    const Matrix3d I = Matrix3d::Identity();
+    if (jacobians[0] != nullptr) {
+      // Tangent (p_i, phi_i), then phi_i onto the stored quaternion.
+      Eigen::Matrix<double, 15, 6> J = Eigen::Matrix<double, 15, 6>::Zero();
+      J.block<3, 3>(0, 3) = -Jr_inv * (q_j.conjugate() * q_i).toRotationMatrix();
+      J.block<3, 3>(3, 3) = Skew(Ri_t * dv_world);
+      J.block<3, 3>(6, 0) = -Ri_t;
+      J.block<3, 3>(6, 3) = Skew(Ri_t * dp_world);
+      WritePoseJacobian(J, q_i, jacobians[0]);
+    }
+    if (jacobians[1] != nullptr) {
+      Eigen::Matrix<double, 15, 9> J = Eigen::Matrix<double, 15, 9>::Zero();
+      J.block<3, 3>(0, 3) = -Jr_inv * error.conjugate().toRotationMatrix() *
+                            RightJacobianSO3(phi) * pre_->dR_dbg();
+      J.block<3, 3>(3, 0) = -Ri_t;
+      J.block<3, 3>(3, 3) = -pre_->dv_dbg();
+      J.block<3, 3>(3, 6) = -pre_->dv_dba();
+      J.block<3, 3>(6, 0) = -Ri_t * dt;
+      J.block<3, 3>(6, 3) = -pre_->dp_dbg();
+      J.block<3, 3>(6, 6) = -pre_->dp_dba();
+      J.block<3, 3>(9, 3) = -I;
+      J.block<3, 3>(12, 6) = -I;
+      Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>> out(jacobians[1]);
+      out = sqrt_information_ * J;
+    }
+    if (jacobians[2] != nullptr) {
+      Eigen::Matrix<double, 15, 6> J = Eigen::Matrix<double, 15, 6>::Zero();
+      J.block<3, 3>(0, 3) = Jr_inv;
+      J.block<3, 3>(6, 0) = Ri_t;
+      WritePoseJacobian(J, q_j, jacobians[2]);
+    }
+    if (jacobians[3] != nullptr) {
+      Eigen::Matrix<double, 15, 9> J = Eigen::Matrix<double, 15, 9>::Zero();
+      J.block<3, 3>(3, 0) = Ri_t;
+      J.block<3, 3>(9, 3) = I;
+      J.block<3, 3>(12, 6) = I;
+      Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>> out(jacobians[3]);
+      out = sqrt_information_ * J;
+    }
     return true;
   }
 
   static ceres::CostFunction* Create(std::shared_ptr<const ImuPreintegration> pre) {
-    return new ceres::AutoDiffCostFunction<ImuFactor, 15, kPoseSize, kSpeedBiasSize, kPoseSize,
-                                           kSpeedBiasSize>(new ImuFactor(std::move(pre)));
+    return new ImuFactor(std::move(pre));
   }
 
   static constexpr double kGravity = 9.80665;
 
  private:
+  static Eigen::Quaterniond QuaternionExp(const Eigen::Vector3d& phi) {
+    const double angle = phi.norm();
+    if (angle < 1e-12) return Eigen::Quaterniond(1.0, 0.5 * phi.x(), 0.5 * phi.y(), 0.5 * phi.z());
+    return Eigen::Quaterniond(Eigen::AngleAxisd(angle, phi / angle));
+  }
+
+  // The rotation vector of a unit quaternion, angle in [0, pi].
+  static Eigen::Vector3d QuaternionLog(const Eigen::Quaterniond& q) {
+    const double sign = q.w() < 0.0 ? -1.0 : 1.0;
+    const Eigen::Vector3d v = sign * q.vec();
+    const double s = v.norm();
+    if (s < 1e-12) return 2.0 * v;
+    return 2.0 * std::atan2(s, sign * q.w()) / s * v;
+  }
+
+  static Eigen::Matrix3d InverseRightJacobian(const Eigen::Vector3d& phi) {
+    const double a = phi.norm();
+    const Eigen::Matrix3d K = Skew(phi);
+    if (a < 1e-6) return Eigen::Matrix3d::Identity() + 0.5 * K + K * K / 12.0;
+    return Eigen::Matrix3d::Identity() + 0.5 * K +
+           (1.0 / (a * a) - (1.0 + std::cos(a)) / (2.0 * a * std::sin(a))) * K * K;
+  }
+
+  // J: the residual against (p, phi) of one pose, phi the body-frame rotation perturbation.
+  // phi = 2 vec(q^-1 dq) for a change dq of the stored (x y z w) coordinates.
+  void WritePoseJacobian(const Eigen::Matrix<double, 15, 6>& J, const Eigen::Quaterniond& q,
+                         double* out) const {
+    Eigen::Matrix<double, 3, 4> dphi_dq;
+    dphi_dq.leftCols<3>() = 2.0 * (q.w() * Eigen::Matrix3d::Identity() - Skew(q.vec()));
+    dphi_dq.col(3) = -2.0 * q.vec();
+    Eigen::Matrix<double, 15, 7> ambient;
+    ambient.leftCols<3>() = J.leftCols<3>();
+    ambient.rightCols<4>() = J.rightCols<3>() * dphi_dq;
+    Eigen::Map<Eigen::Matrix<double, 15, 7, Eigen::RowMajor>> jacobian(out);
+    jacobian = sqrt_information_ * ambient;
+  }
+
   std::shared_ptr<const ImuPreintegration> pre_;
   Eigen::Quaterniond dq_;
   Eigen::Matrix<double, 15, 15> sqrt_information_;
