@@ -31,6 +31,9 @@ EstimatorSettings EstimatorSettingsFor(const World& world) {
   }
   e.imu.gyro_random_walk = std::max(e.imu.gyro_random_walk, kGyroFloor);
   e.imu.accel_random_walk = std::max(e.imu.accel_random_walk, kAccelFloor);
+  // The start prior on the pose: the survey's figures (the simulator draws the start from them).
+  e.graph.prior_position_sigma_m = world.sensors.survey.position_sigma_m;
+  e.graph.prior_rotation_sigma_rad = world.sensors.survey.rotation_sigma_rad;
   // The start prior on the biases: the turn-on bias and, for a Gauss-Markov bias, its
   // steady-state part.
   const bool gm = imu.bias_model == BiasModel::kGaussMarkov;

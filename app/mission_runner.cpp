@@ -62,7 +62,7 @@ std::string RecordingMetadata(const MissionRequest& request, const Simulator& si
   j["lidar"] = request.options.lidar && request.world->sensors.lidar.enabled;
   j["imu_rate_hz"] = request.world->sensors.imu.rate_hz;
   nlohmann::json robots = nlohmann::json::object();
-  for (RobotId id : sim.Robots()) robots[RobotName(id)] = PoseJson(sim.InitialPose(id));
+  for (RobotId id : sim.Robots()) robots[RobotName(id)] = PoseJson(sim.SurveyedStart(id));
   j["initial_poses"] = robots;
   return j.dump();
 }
@@ -98,7 +98,7 @@ MissionRun RunMission(const MissionRequest& request) {
   es.cooperative = request.options.kind == MissionKind::kCooperative;
   CooperativeEstimator graph(RobotCalibration{}, es);
   for (RobotId id : run.robots) {
-    run.initial[id] = sim.InitialPose(id);
+    run.initial[id] = sim.SurveyedStart(id);
     dead_reckoning.AddRobot(id, run.initial[id]);
     graph.AddRobot(id, run.initial[id]);
   }

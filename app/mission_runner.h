@@ -37,7 +37,7 @@ struct MissionRun {
   // Both without the rows of a robot standing still (see DropStationaryRepeats).
   std::map<RobotId, std::vector<StampedPose>> truth;
   std::map<RobotId, std::vector<StampedPose>> dead_reckoning;  // the controllers' estimate
-  std::map<RobotId, StampedPose> initial;
+  std::map<RobotId, StampedPose> initial;  // the surveyed start the estimators were given
   // Factor-graph estimator only: online (sliding window) and smoothed keyframe trajectories.
   std::map<RobotId, std::vector<StampedPose>> online;
   std::map<RobotId, std::vector<StampedPose>> smoothed;

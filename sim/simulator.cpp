@@ -149,6 +149,22 @@ StampedPose Simulator::InitialPose(RobotId robot) const {
   throw std::invalid_argument(std::string("robot not in this mission: ") + RobotName(robot));
 }
 
+StampedPose Simulator::SurveyedStart(RobotId robot) const {
+  StampedPose p = InitialPose(robot);
+  const SurveySettings& survey = world_.sensors.survey;
+  RandomStream noise(options_.seed, std::string("survey-") + RobotName(robot));
+  Eigen::Vector3d dp, dr;
+  for (int k = 0; k < 3; ++k) dp[k] = noise.Normal(survey.position_sigma_m);
+  for (int k = 0; k < 3; ++k) dr[k] = noise.Normal(survey.rotation_sigma_rad);
+  p.pose.world_p_body += dp;
+  const double angle = dr.norm();
+  if (angle > 0.0) {
+    p.pose.world_q_body =
+        (p.pose.world_q_body * Eigen::Quaterniond(Eigen::AngleAxisd(angle, dr / angle))).normalized();
+  }
+  return p;
+}
+
 double Simulator::Progress() const {
   // The rear robot finishes last: the Follower D_min behind the end, or the baseline robot.
   const bool pair = robots_.size() > 1;
@@ -271,7 +287,7 @@ void Simulator::Control(const PoseProvider& estimates) {
   if (!leader_est || !follower_est) return;
   // The Leader knows the Follower only from what the link delivered.
   const Pose3 follower_heard = leader_heard_follower_ ? leader_heard_follower_->pose
-                                                      : InitialPose(RobotId::kFollower).pose;
+                                                      : SurveyedStart(RobotId::kFollower).pose;
   double leader_hint = leader.route_hint_s;
   const Pose3 leader_view =
       Coordination(leader_est->pose, leader.start_s + leader.odometer_m, &leader_hint);

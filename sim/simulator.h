@@ -72,9 +72,12 @@ class Simulator {
   Simulator(const World& world, const WorldGeometry& geometry, const SimulationOptions& options);
   ~Simulator();
 
-  // Robots that take part, and where they start (known to the operator: surveyed at the entry).
+  // Robots that take part, where each truly starts, and where the operator's survey at the
+  // entry puts it (the truth perturbed by sensors.survey's sigmas: what the estimators and the
+  // controllers are told).
   std::vector<RobotId> Robots() const;
   StampedPose InitialPose(RobotId robot) const;
+  StampedPose SurveyedStart(RobotId robot) const;
 
   // One tick. Returns false once the mission has ended (completed or given up).
   bool Step(MeasurementSink& sink, const PoseProvider& estimates, const TruthCallback& truth);

@@ -99,6 +99,14 @@ struct LidarSettings {
   double frame_spacing_m = 0.5;            // one sweep per this much Leader travel
 };
 
+// The operator's survey of each robot's start pose at the entry opening (total-station class;
+// figures are our assumption). The simulator draws each robot's surveyed start from these,
+// independently per robot, and the estimator's start prior states the same figures.
+struct SurveySettings {
+  double position_sigma_m = 0.01;          // per axis
+  double rotation_sigma_rad = 0.002;       // per axis (roll, pitch, yaw)
+};
+
 struct SensorSettings {
   ImuSettings imu;
   WheelEncoderSettings encoder;
@@ -106,6 +114,7 @@ struct SensorSettings {
   GpsSettings gps;
   BroadcastSettings broadcast;
   LidarSettings lidar;
+  SurveySettings survey;
 };
 
 }  // namespace pipeslam

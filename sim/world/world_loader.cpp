@@ -184,7 +184,7 @@ Parser::Field Int(int* i) { return {nullptr, nullptr, i, Check::kPositive}; }
 
 void ParseSensors(const Parser& p, const YAML::Node& n, SensorSettings& s) {
   p.ExpectMap(n, "sensors");
-  p.CheckKeys(n, {"imu", "encoder", "ultrasonic", "gps", "broadcast", "lidar"}, "sensors");
+  p.CheckKeys(n, {"imu", "encoder", "ultrasonic", "gps", "broadcast", "lidar", "survey"}, "sensors");
   if (n["imu"]) {
     auto& i = s.imu;
     p.Overrides(n["imu"], {{"rate_hz", Pos(&i.rate_hz, 10000)},
@@ -252,6 +252,12 @@ void ParseSensors(const Parser& p, const YAML::Node& n, SensorSettings& s) {
     if (l.fov_high_deg <= l.fov_low_deg) {
       p.Fail(n["lidar"], "sensors.lidar: fov_high_deg must be above fov_low_deg");
     }
+  }
+  if (n["survey"]) {
+    auto& v = s.survey;
+    p.Overrides(n["survey"], {{"position_sigma_m", Pos(&v.position_sigma_m, 100)},
+                              {"rotation_sigma_rad", Pos(&v.rotation_sigma_rad, 3.2)}},
+                "sensors.survey");
   }
   if (s.ultrasonic.max_range_m <= s.ultrasonic.min_range_m) {
     p.Fail(n, "sensors.ultrasonic: max_range_m must exceed min_range_m");

@@ -38,6 +38,20 @@ TEST(EstimatorSettings, FollowTheNoisePreset) {
   EXPECT_LT(paper.imu.gyro_random_walk, 1e-7);  // Gazebo's bias does not move
 }
 
+// The start prior states what the survey does (the simulator draws the start from the same
+// figures), for the defaults and for a world that overrides them.
+TEST(EstimatorSettings, TheStartPriorIsTheSurveys) {
+  const World room = LoadWorld("room");
+  const EstimatorSettings defaults = EstimatorSettingsFor(room);
+  EXPECT_DOUBLE_EQ(defaults.graph.prior_position_sigma_m, room.sensors.survey.position_sigma_m);
+  EXPECT_DOUBLE_EQ(defaults.graph.prior_rotation_sigma_rad, room.sensors.survey.rotation_sigma_rad);
+  const std::string text = ReadWorldText(room) +
+                           "\nsensors: {survey: {position_sigma_m: 0.05, rotation_sigma_rad: 0.01}}\n";
+  const EstimatorSettings loose = EstimatorSettingsFor(LoadWorldText(text, "room+survey"));
+  EXPECT_DOUBLE_EQ(loose.graph.prior_position_sigma_m, 0.05);
+  EXPECT_DOUBLE_EQ(loose.graph.prior_rotation_sigma_rad, 0.01);
+}
+
 // The wheels' noise follows the encoder and slip models of the preset: `paper` has no slip on
 // straights and nominal tyres, so only the tyres' compliance is left (2e-3 of each 50 Hz
 // sample's 6 mm, the two wheels averaged): 1.1e-4 m/sqrt(m); `datasheet` adds its slip

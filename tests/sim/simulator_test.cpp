@@ -128,6 +128,36 @@ TEST(Simulator, RoomMissionCompletes) {
   EXPECT_GT(m.run.stats.lidar_frames, 20);
 }
 
+// The estimators are told where the survey put each robot, not where it truly stands: the
+// survey's error is drawn per robot with the world's sigmas (the estimator's start prior states
+// the same ones), and the same seed draws the same error.
+TEST(Simulator, TheSurveyedStartIsTheTruthOffByTheSurveysSigmas) {
+  const World world = LoadWorld("simple-pipe");
+  const WorldGeometry geometry = WorldGeometry::Build(world);
+  double position_sq = 0.0, rotation_sq = 0.0;
+  int n = 0;
+  for (std::uint64_t seed = 1; seed <= 200; ++seed) {
+    SimulationOptions options;
+    options.seed = seed;
+    options.lidar = false;
+    const Simulator sim(world, geometry, options);
+    for (RobotId id : sim.Robots()) {
+      const Pose3 truth = sim.InitialPose(id).pose, surveyed = sim.SurveyedStart(id).pose;
+      const Eigen::Vector3d dp = surveyed.world_p_body - truth.world_p_body;
+      const Eigen::AngleAxisd dr(truth.world_q_body.conjugate() * surveyed.world_q_body);
+      position_sq += dp.squaredNorm();
+      rotation_sq += dr.angle() * dr.angle();
+      n += 3;
+      EXPECT_EQ(surveyed.world_p_body, sim.SurveyedStart(id).pose.world_p_body);
+    }
+  }
+  // 1200 draws per quantity: the sample sigma is within 6 % of the true one at 3 sigma.
+  EXPECT_NEAR(std::sqrt(position_sq / n), world.sensors.survey.position_sigma_m,
+              0.06 * world.sensors.survey.position_sigma_m);
+  EXPECT_NEAR(std::sqrt(rotation_sq / n), world.sensors.survey.rotation_sigma_rad,
+              0.06 * world.sensors.survey.rotation_sigma_rad);
+}
+
 std::string Bytes(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(in), {});
