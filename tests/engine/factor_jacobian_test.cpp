@@ -1,5 +1,5 @@
-// Every factor's Jacobian (automatic differentiation) against central differences taken in
-// the tangent space of its parameter manifolds.
+// Every factor's Jacobian (automatic differentiation, or analytic for the IMU and joint prior
+// factors) against central differences taken in the tangent space of its parameter manifolds.
 #include <gtest/gtest.h>
 
 #include <memory>
@@ -159,6 +159,19 @@ TEST(FactorJacobians, PriorAndStandstillFactors) {
   std::unique_ptr<ceres::CostFunction> state(
       StatePriorFactor::Create(pose0, sb0, Eigen::Matrix<double, 15, 1>::Constant(3.0)));
   CheckJacobians(*state, {RandomPose(rng), sb}, {pose.get(), nullptr}, 1e-5);
+}
+
+// A line whose offset is free too (the wall factor with its offset rows): all four coordinates.
+TEST(FactorJacobians, JointPriorFactorOnALineWithItsOffset) {
+  std::vector<PriorState> states(1);
+  states[0].kind = PriorState::kLine;
+  states[0].line_first_free = 0;
+  states[0].line = {0.01, -0.02, 0.003, 0.004};
+  Eigen::MatrixXd S(4, 4);
+  S << 30, 1, -2, 0.5, 0, 20, 3, -1, 0, 0, 40, 2, 0, 0, 0, 25;
+  std::unique_ptr<ceres::CostFunction> prior(
+      JointPriorFactor::Create(states, S, Eigen::Vector4d(0.1, -0.2, 0.3, 0.0)));
+  CheckJacobians(*prior, {{0.02, -0.01, 0.001, 0.006}}, {nullptr}, 1e-5);
 }
 
 // The joint window's prior over two keyframes, a wheel scale and a line (direction free).

@@ -22,10 +22,10 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
-#include <cmath>
 #include <memory>
 
 #include "estimation/factors/pose_parameters.h"
+#include "estimation/factors/rotation_jacobians.h"
 #include "estimation/imu_preintegration.h"
 
 namespace pipeslam {
@@ -78,7 +78,7 @@ class ImuFactor final
     weighted = sqrt_information_ * r;
     if (jacobians == nullptr) return true;
 
-    const Matrix3d Jr_inv = InverseRightJacobian(r.segment<3>(0));
+    const Matrix3d Jr_inv = InverseRightJacobianSO3(r.segment<3>(0));
     const Matrix3d I = Matrix3d::Identity();
     if (jacobians[0] != nullptr) {
       // Tangent (p_i, phi_i), then phi_i onto the stored quaternion.
@@ -128,39 +128,13 @@ class ImuFactor final
   static constexpr double kGravity = 9.80665;
 
  private:
-  static Eigen::Quaterniond QuaternionExp(const Eigen::Vector3d& phi) {
-    const double angle = phi.norm();
-    if (angle < 1e-12) return Eigen::Quaterniond(1.0, 0.5 * phi.x(), 0.5 * phi.y(), 0.5 * phi.z());
-    return Eigen::Quaterniond(Eigen::AngleAxisd(angle, phi / angle));
-  }
-
-  // The rotation vector of a unit quaternion, angle in [0, pi].
-  static Eigen::Vector3d QuaternionLog(const Eigen::Quaterniond& q) {
-    const double sign = q.w() < 0.0 ? -1.0 : 1.0;
-    const Eigen::Vector3d v = sign * q.vec();
-    const double s = v.norm();
-    if (s < 1e-12) return 2.0 * v;
-    return 2.0 * std::atan2(s, sign * q.w()) / s * v;
-  }
-
-  static Eigen::Matrix3d InverseRightJacobian(const Eigen::Vector3d& phi) {
-    const double a = phi.norm();
-    const Eigen::Matrix3d K = Skew(phi);
-    if (a < 1e-6) return Eigen::Matrix3d::Identity() + 0.5 * K + K * K / 12.0;
-    return Eigen::Matrix3d::Identity() + 0.5 * K +
-           (1.0 / (a * a) - (1.0 + std::cos(a)) / (2.0 * a * std::sin(a))) * K * K;
-  }
-
   // J: the residual against (p, phi) of one pose, phi the body-frame rotation perturbation.
   // phi = 2 vec(q^-1 dq) for a change dq of the stored (x y z w) coordinates.
   void WritePoseJacobian(const Eigen::Matrix<double, 15, 6>& J, const Eigen::Quaterniond& q,
                          double* out) const {
-    Eigen::Matrix<double, 3, 4> dphi_dq;
-    dphi_dq.leftCols<3>() = 2.0 * (q.w() * Eigen::Matrix3d::Identity() - Skew(q.vec()));
-    dphi_dq.col(3) = -2.0 * q.vec();
     Eigen::Matrix<double, 15, 7> ambient;
     ambient.leftCols<3>() = J.leftCols<3>();
-    ambient.rightCols<4>() = J.rightCols<3>() * dphi_dq;
+    ambient.rightCols<4>() = J.rightCols<3>() * BodyRotationOfQuaternion(q);
     Eigen::Map<Eigen::Matrix<double, 15, 7, Eigen::RowMajor>> jacobian(out);
     jacobian = sqrt_information_ * ambient;
   }

@@ -11,16 +11,18 @@
 // (the rotation a full-angle vector perturbed on the left, R = Exp(e_R) R0, as in
 // marginal_prior_factor.h). S may have fewer rows than e: directions the marginalised factors
 // said nothing about carry no rows.
+// Jacobians are analytic: d e_R / d theta = Jl^-1(e_R) = Jr^-1(e_R)^T for the left perturbation
+// Exp(theta) R, the identity for every other coordinate.
 #pragma once
 
-#include <ceres/dynamic_autodiff_cost_function.h>
-#include <ceres/rotation.h>
+#include <ceres/cost_function.h>
 
 #include <Eigen/Core>
 #include <array>
 #include <vector>
 
 #include "estimation/factors/pose_parameters.h"
+#include "estimation/factors/rotation_jacobians.h"
 
 namespace pipeslam {
 
@@ -36,66 +38,84 @@ struct PriorState {
   }
 };
 
-class JointPriorFactor {
+// Parameters: for each state in order, a keyframe's pose and speed/bias, a scale, or a line.
+class JointPriorFactor final : public ceres::CostFunction {
  public:
   JointPriorFactor(std::vector<PriorState> states, Eigen::MatrixXd sqrt_information,
                    Eigen::VectorXd offset)
       : states_(std::move(states)), sqrt_information_(std::move(sqrt_information)),
-        offset_(std::move(offset)) {}
+        offset_(std::move(offset)) {
+    for (const PriorState& s : states_) {
+      if (s.kind == PriorState::kScale) {
+        mutable_parameter_block_sizes()->push_back(1);
+      } else if (s.kind == PriorState::kLine) {
+        mutable_parameter_block_sizes()->push_back(4);
+      } else {
+        mutable_parameter_block_sizes()->push_back(kPoseSize);
+        mutable_parameter_block_sizes()->push_back(kSpeedBiasSize);
+      }
+    }
+    set_num_residuals(static_cast<int>(sqrt_information_.rows()));
+  }
 
-  // Parameters: for each state in order, a keyframe's pose and speed/bias, or a scale.
-  template <typename T>
-  bool operator()(T const* const* parameters, T* residual) const {
-    Eigen::Matrix<T, Eigen::Dynamic, 1> e(sqrt_information_.cols());
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const Eigen::Index m = sqrt_information_.rows();
+    Eigen::VectorXd e(sqrt_information_.cols());
     int block = 0;
     Eigen::Index row = 0;
     for (const PriorState& s : states_) {
       if (s.kind == PriorState::kScale) {
-        e[row++] = parameters[block++][0] - T(s.scale);
+        e[row] = parameters[block][0] - s.scale;
+        if (jacobians != nullptr && jacobians[block] != nullptr) {
+          Eigen::Map<Eigen::VectorXd>(jacobians[block], m) = sqrt_information_.col(row);
+        }
+        ++row;
+        ++block;
         continue;
       }
       if (s.kind == PriorState::kLine) {
-        const T* line = parameters[block++];
-        for (int i = s.line_first_free; i < 4; ++i) e[row++] = line[i] - T(s.line[i]);
+        const double* line = parameters[block];
+        const int free = 4 - s.line_first_free;
+        for (int i = s.line_first_free; i < 4; ++i) e[row + i - s.line_first_free] = line[i] - s.line[i];
+        if (jacobians != nullptr && jacobians[block] != nullptr) {
+          Eigen::Map<RowMajor> J(jacobians[block], m, 4);
+          J.leftCols(s.line_first_free).setZero();
+          J.rightCols(free) = sqrt_information_.middleCols(row, free);
+        }
+        row += free;
+        ++block;
         continue;
       }
-      const T* pose = parameters[block++];
-      const T* speed_bias = parameters[block++];
-      const Eigen::Quaternion<T> q(pose[6], pose[3], pose[4], pose[5]);
-      const Eigen::Quaternion<T> q0{T(s.pose[6]), T(s.pose[3]), T(s.pose[4]), T(s.pose[5])};
-      const Eigen::Quaternion<T> d = q * q0.conjugate();
-      const T d_wxyz[4] = {d.w(), d.x(), d.y(), d.z()};
-      T angle_axis[3];
-      ceres::QuaternionToAngleAxis(d_wxyz, angle_axis);
-      for (int k = 0; k < 3; ++k) {
-        e[row + k] = pose[k] - T(s.pose[k]);
-        e[row + 3 + k] = angle_axis[k];
+      const Eigen::Map<const Eigen::Vector3d> p(parameters[block]);
+      const Eigen::Map<const Eigen::Quaterniond> q(parameters[block] + 3);
+      const Eigen::Quaterniond q0(s.pose[6], s.pose[3], s.pose[4], s.pose[5]);
+      const Eigen::Vector3d e_r = QuaternionLog(q * q0.conjugate());
+      for (int k = 0; k < 3; ++k) e[row + k] = p[k] - s.pose[k];
+      e.segment<3>(row + 3) = e_r;
+      for (int k = 0; k < 9; ++k) e[row + 6 + k] = parameters[block + 1][k] - s.speed_bias[k];
+      if (jacobians != nullptr && jacobians[block] != nullptr) {
+        Eigen::Map<RowMajor> J(jacobians[block], m, kPoseSize);
+        J.leftCols<3>() = sqrt_information_.middleCols<3>(row);
+        J.rightCols<4>() = sqrt_information_.middleCols<3>(row + 3) *
+                           InverseRightJacobianSO3(e_r).transpose() * WorldRotationOfQuaternion(q);
       }
-      for (int k = 0; k < 9; ++k) e[row + 6 + k] = speed_bias[k] - T(s.speed_bias[k]);
+      if (jacobians != nullptr && jacobians[block + 1] != nullptr) {
+        Eigen::Map<RowMajor> J(jacobians[block + 1], m, kSpeedBiasSize);
+        J = sqrt_information_.middleCols<9>(row + 6);
+      }
       row += 15;
+      block += 2;
     }
-    Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, 1>> out(residual, offset_.size());
-    out = sqrt_information_.cast<T>() * e + offset_.cast<T>();
+    Eigen::Map<Eigen::VectorXd>(residuals, m) = sqrt_information_ * e + offset_;
     return true;
   }
 
   static ceres::CostFunction* Create(const std::vector<PriorState>& states,
                                      const Eigen::MatrixXd& sqrt_information,
                                      const Eigen::VectorXd& offset) {
-    auto* f = new ceres::DynamicAutoDiffCostFunction<JointPriorFactor, 16>(
-        new JointPriorFactor(states, sqrt_information, offset));
-    for (const PriorState& s : states) {
-      if (s.kind == PriorState::kScale) {
-        f->AddParameterBlock(1);
-      } else if (s.kind == PriorState::kLine) {
-        f->AddParameterBlock(4);
-      } else {
-        f->AddParameterBlock(kPoseSize);
-        f->AddParameterBlock(kSpeedBiasSize);
-      }
-    }
-    f->SetNumResiduals(static_cast<int>(sqrt_information.rows()));
-    return f;
+    return new JointPriorFactor(states, sqrt_information, offset);
   }
 
  private:
