@@ -150,6 +150,7 @@ int RunCommand(const std::vector<std::string>& args) {
     if (t.contains("icp_peer_s")) {
       std::printf("; the ICP peer %.1f s beside the baseline mission", t["icp_peer_s"].get<double>());
     }
+    if (t.contains("process_peak_rss_mb")) std::printf("; peak RSS %.0f MB", t["process_peak_rss_mb"].get<double>());
     std::printf("\n");
   }
   if (report.contains("verdict")) {

@@ -1,5 +1,7 @@
 #include "run_job.h"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -237,6 +239,10 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
   const double run_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
   timing["run"] = {{"wall_time_s", run_wall_s}, {"mapping_s", mapping_s},
                    {"mapping_share", run_wall_s > 0.0 ? mapping_s / run_wall_s : 0.0}};
+  // The process's peak resident memory so far: the run's own when it is the process's first (the
+  // CLI); a server that ran others before reports the largest of them all.
+  rusage usage{};
+  if (getrusage(RUSAGE_SELF, &usage) == 0) timing["run"]["process_peak_rss_mb"] = usage.ru_maxrss / 1024.0;
   if (map.contains("icp_lidar_only") && map["icp_lidar_only"].contains("wall_time_s")) {
     timing["run"]["icp_peer_s"] = map["icp_lidar_only"]["wall_time_s"];
   }

@@ -217,6 +217,8 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   EXPECT_GT(mapping, 0.0);
   EXPECT_LT(mapping, run_timing["wall_time_s"].get<double>());
   EXPECT_NEAR(run_timing["mapping_share"].get<double>(), mapping / run_timing["wall_time_s"].get<double>(), 1e-12);
+  // The CLI process ran this one run: its peak resident memory, more than the executable alone.
+  EXPECT_GT(run_timing["process_peak_rss_mb"].get<double>(), 20.0);
 
   // Snapshots of the finished run, with DISPLAY unset.
   const auto png = out / "snap.png";
