@@ -12,6 +12,7 @@
 #include "estimation/factors/marginal_prior_factor.h"
 #include "estimation/factors/pipe_axis_factor.h"
 #include "estimation/factors/standstill_factor.h"
+#include "estimation/factors/state_prior_factor.h"
 #include "estimation/factors/range_factor.h"
 #include "estimation/factors/wheel_odometry_factor.h"
 

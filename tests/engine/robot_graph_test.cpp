@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "estimation/factors/imu_factor.h"
-#include "estimation/factors/standstill_factor.h"
+#include "estimation/factors/state_prior_factor.h"
 #include "estimation/factors/wheel_odometry_factor.h"
 
 #include "core/robot_calibration.h"
