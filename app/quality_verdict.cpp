@@ -1,5 +1,6 @@
 #include "quality_verdict.h"
 
+#include <cstdio>
 #include <string>
 
 namespace pipeslam {
@@ -51,6 +52,28 @@ nlohmann::json QualityVerdict(const nlohmann::json& report, bool pipe_network) {
     check("failed solves", Find(*coop, {"estimator", "failed_solves"}), 0.0, "", true);
   }
   return {{"pass", failed == 0 && !checks.empty()}, {"failed", failed}, {"checks", checks}};
+}
+
+std::string VerdictLine(const nlohmann::json& verdict) {
+  char buffer[256];
+  std::snprintf(buffer, sizeof(buffer), "quality verdict: %s (%zu checks",
+                verdict["pass"].get<bool>() ? "PASS" : "FAIL", verdict["checks"].size());
+  std::string line = buffer;
+  if (!verdict["pass"].get<bool>()) {
+    line += "; failed:";
+    for (const auto& c : verdict["checks"]) {
+      if (c["pass"].get<bool>()) continue;
+      const std::string name = c["check"].get<std::string>(), unit = c["unit"].get<std::string>();
+      if (unit == "yes/no") {  // a condition, not a figure: say which way it went
+        line += " " + name + ": " + (c["value"].get<double>() != 0.0 ? "yes" : "no") + ";";
+        continue;
+      }
+      std::snprintf(buffer, sizeof(buffer), " %s %.4g%s %s %g%s;", name.c_str(), c["value"].get<double>(),
+                    unit.c_str(), c["at_most"].get<bool>() ? ">" : "<", c["limit"].get<double>(), unit.c_str());
+      line += buffer;
+    }
+  }
+  return line + ")";
 }
 
 }  // namespace pipeslam

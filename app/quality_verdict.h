@@ -8,6 +8,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace pipeslam {
 
@@ -16,5 +17,9 @@ namespace pipeslam {
 // checks whose figure the report lacks (no LiDAR: no map) are left out. The coverage limit is a
 // pipe's (the LiDAR sees all of a bore); in a room much of the walls stays out of sight.
 nlohmann::json QualityVerdict(const nlohmann::json& report, bool pipe_network);
+
+// One line for the terminal: "quality verdict: PASS (10 checks)", or FAIL with each failed
+// check, its figure against its limit ("... 1.2 m > 1 m;"), a yes/no check as "name: no;".
+std::string VerdictLine(const nlohmann::json& verdict);
 
 }  // namespace pipeslam

@@ -12,6 +12,7 @@
 #include "mission_runner.h"
 #include "progress_bar.h"
 #include "mission_setup.h"
+#include "quality_verdict.h"
 #include "run_job.h"
 #include "world/world_loader.h"
 #include "world_info.h"
@@ -153,20 +154,7 @@ int RunCommand(const std::vector<std::string>& args) {
     if (t.contains("process_peak_rss_mb")) std::printf("; peak RSS %.0f MB", t["process_peak_rss_mb"].get<double>());
     std::printf("\n");
   }
-  if (report.contains("verdict")) {
-    const auto& v = report["verdict"];
-    std::printf("quality verdict: %s (%zu checks", v["pass"].get<bool>() ? "PASS" : "FAIL", v["checks"].size());
-    if (!v["pass"].get<bool>()) {
-      std::printf("; failed:");
-      for (const auto& c : v["checks"]) {
-        if (c["pass"].get<bool>()) continue;
-        std::printf(" %s %.4g%s %s %g%s;", c["check"].get<std::string>().c_str(), c["value"].get<double>(),
-                    c["unit"].get<std::string>().c_str(), c["at_most"].get<bool>() ? ">" : "<",
-                    c["limit"].get<double>(), c["unit"].get<std::string>().c_str());
-      }
-    }
-    std::printf(")\n");
-  }
+  if (report.contains("verdict")) std::printf("%s\n", VerdictLine(report["verdict"]).c_str());
   std::printf("run folder: %s\n", out->c_str());
   return ok ? 0 : 3;
 }

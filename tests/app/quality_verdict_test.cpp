@@ -40,6 +40,17 @@ TEST(QualityVerdict, AFailedRunIsFlaggedOnTheFiguresThatFail) {
   EXPECT_EQ(good["checks"].size(), 10u);
 }
 
+// The terminal's line names each failed check with its figure; a yes/no check reads as one.
+TEST(QualityVerdict, TheLineNamesWhatFailed) {
+  EXPECT_EQ(VerdictLine(QualityVerdict(Report(0.228, 0.362, 0.0036, 0.9945), true)),
+            "quality verdict: PASS (10 checks)");
+  nlohmann::json report = Report(1.5, 0.362, 0.0036, 0.9945);
+  report["missions"]["cooperative"]["exit_without_fix"] = true;
+  EXPECT_EQ(VerdictLine(QualityVerdict(report, true)),
+            "quality verdict: FAIL (10 checks; failed: cooperative Leader APE rmse 1.5m > 1m; "
+            "GPS fix at the exit: no;)");
+}
+
 TEST(QualityVerdict, LimitsAreInclusiveAndARoomHasNoCoverageLimit) {
   // On the limits: 1.0 m and 2.0 m pass, 90 % coverage passes; 1 % ghosting passes.
   EXPECT_TRUE(QualityVerdict(Report(1.0, 2.0, 0.01, 0.90), true)["pass"].get<bool>());
