@@ -37,6 +37,21 @@ Pose3 Interpolate(const StampedPose& a, const StampedPose& b, double t) {
   return p;
 }
 
+// The truth off by the survey's sigmas: a position error per axis, a rotation error per body
+// axis.
+StampedPose Survey(StampedPose p, const SurveySettings& survey, RandomStream noise) {
+  Eigen::Vector3d dp, dr;
+  for (int k = 0; k < 3; ++k) dp[k] = noise.Normal(survey.position_sigma_m);
+  for (int k = 0; k < 3; ++k) dr[k] = noise.Normal(survey.rotation_sigma_rad);
+  p.pose.world_p_body += dp;
+  const double angle = dr.norm();
+  if (angle > 0.0) {
+    p.pose.world_q_body =
+        (p.pose.world_q_body * Eigen::Quaterniond(Eigen::AngleAxisd(angle, dr / angle))).normalized();
+  }
+  return p;
+}
+
 }  // namespace
 
 struct Simulator::RobotSim {
@@ -47,6 +62,7 @@ struct Simulator::RobotSim {
   GpsReceiver gps;
   SlipModel slip;
   std::deque<StampedPose> history;  // true poses, newest last, a fraction of a second long
+  StampedPose true_start, surveyed_start;  // where it stands at t = 0, and where the survey says
   std::optional<ImuSample> last_imu;
   double last_ground_travel_m = 0.0;
   double odometer_m = 0.0;          // what the robot's own encoders say it drove
@@ -129,7 +145,9 @@ Simulator::Simulator(const World& world, const WorldGeometry& geometry,
         RandomStream(options.seed, std::string("lidar-") + RobotName(robots_.front()->id)));
   }
   for (auto& r : robots_) {
-    r->history.push_back({0.0, r->robot.TruePose(geometry.path)});
+    r->true_start = {0.0, r->robot.TruePose(geometry.path)};
+    r->history.push_back(r->true_start);
+    r->surveyed_start = Survey(r->true_start, s.survey, RandomStream(options.seed, std::string("survey-") + RobotName(r->id)));
   }
   leader_separation_ = m.d_min_m;
 }
@@ -142,28 +160,16 @@ std::vector<RobotId> Simulator::Robots() const {
   return ids;
 }
 
-StampedPose Simulator::InitialPose(RobotId robot) const {
+const Simulator::RobotSim& Simulator::Robot(RobotId robot) const {
   for (const auto& r : robots_) {
-    if (r->id == robot) return r->history.front();
+    if (r->id == robot) return *r;
   }
   throw std::invalid_argument(std::string("robot not in this mission: ") + RobotName(robot));
 }
 
-StampedPose Simulator::SurveyedStart(RobotId robot) const {
-  StampedPose p = InitialPose(robot);
-  const SurveySettings& survey = world_.sensors.survey;
-  RandomStream noise(options_.seed, std::string("survey-") + RobotName(robot));
-  Eigen::Vector3d dp, dr;
-  for (int k = 0; k < 3; ++k) dp[k] = noise.Normal(survey.position_sigma_m);
-  for (int k = 0; k < 3; ++k) dr[k] = noise.Normal(survey.rotation_sigma_rad);
-  p.pose.world_p_body += dp;
-  const double angle = dr.norm();
-  if (angle > 0.0) {
-    p.pose.world_q_body =
-        (p.pose.world_q_body * Eigen::Quaterniond(Eigen::AngleAxisd(angle, dr / angle))).normalized();
-  }
-  return p;
-}
+StampedPose Simulator::InitialPose(RobotId robot) const { return Robot(robot).true_start; }
+
+StampedPose Simulator::SurveyedStart(RobotId robot) const { return Robot(robot).surveyed_start; }
 
 double Simulator::Progress() const {
   // The rear robot finishes last: the Follower D_min behind the end, or the baseline robot.

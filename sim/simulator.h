@@ -114,6 +114,7 @@ class Simulator {
   double time_s_ = 0.0;
   int encoder_every_, range_every_, gps_every_, broadcast_every_, control_every_, truth_every_;
   std::vector<std::unique_ptr<RobotSim>> robots_;
+  const RobotSim& Robot(RobotId robot) const;  // throws for a robot not in this mission
   std::unique_ptr<ExtensionLimit> extension_;
   std::unique_ptr<PanHead> pan_;
   std::unique_ptr<UltrasonicSensor> ultrasonic_;
