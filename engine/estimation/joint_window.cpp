@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/SparseCore>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -211,42 +212,52 @@ void JointWindow::AddCross(ceres::Problem& problem, ceres::Manifold* manifold, c
                            line, anchor, self);
 }
 
-void JointWindow::Marginalise(int graph) {
+void JointWindow::Marginalise(int graph, int count) {
   RobotGraph& g = *graphs_[graph];
   const int k = first_[graph];
-  if (k + 1 >= g.Size()) return;
+  count = std::min(count, g.Size() - 1 - k);
+  if (count <= 0) return;
+  const int next = k + count;  // the oldest keyframe that stays
   ceres::Problem problem(BorrowingOptions());
   std::unique_ptr<ceres::Manifold> manifold(NewPoseManifold());
-  const StateRef x{Kind::kKeyframe, graph, k};
-  AddState(problem, manifold.get(), x);
-  AddState(problem, manifold.get(), {Kind::kKeyframe, graph, k + 1});
+  std::vector<StateRef> eliminated;
+  for (int j = k; j < next; ++j) {
+    eliminated.push_back({Kind::kKeyframe, graph, j});
+    AddState(problem, manifold.get(), eliminated.back());
+  }
+  AddState(problem, manifold.get(), {Kind::kKeyframe, graph, next});
 
   // What stays: the next keyframe, the prior's states, the other ends of the cross factors,
   // the scale and the lines the factors used.
+  const auto leaving = [&](int graph_index, int keyframe) {
+    return graph_index == graph && keyframe >= k && keyframe < next;
+  };
   std::vector<StateRef> kept;
   const auto keep = [&](const StateRef& s) {
-    if (s == x) return;
+    if (s.kind == Kind::kKeyframe && leaving(s.graph, s.index)) return;
     if (std::find(kept.begin(), kept.end(), s) == kept.end()) kept.push_back(s);
   };
-  keep({Kind::kKeyframe, graph, k + 1});
+  keep({Kind::kKeyframe, graph, next});
   for (const StateRef& s : prior_refs_) keep(s);
-  const RobotGraph::Link& link = g.links_[k];
   const StateRef scale{Kind::kScale, graph, 0};
-  const bool scale_in = !link.stationary || std::find(prior_refs_.begin(), prior_refs_.end(), scale) != prior_refs_.end();
-  if (!link.stationary) keep(scale);
+  bool scale_in = std::find(prior_refs_.begin(), prior_refs_.end(), scale) != prior_refs_.end();
+  for (int j = k; j < next; ++j) scale_in = scale_in || !g.links_[j].stationary;
+  if (scale_in) keep(scale);
 
   AddPrior(problem, manifold.get());
-  g.AddLink(problem, link, g.keyframes_[k], g.keyframes_[k + 1]);
+  for (int j = k; j < next; ++j) g.AddLink(problem, g.links_[j], g.keyframes_[j], g.keyframes_[j + 1]);
   AddStatePriors(problem, graph, scale_in);
-  g.AddUnaryFactors(problem, k, g.keyframes_[k], manifold.get(), false, -1);
-  if (k < static_cast<int>(g.unary_.size())) {
-    for (int i : g.unary_[k].axes) keep({Kind::kLine, graph, g.axes_[i].straight});
+  for (int j = k; j < next; ++j) {
+    g.AddUnaryFactors(problem, j, g.keyframes_[j], manifold.get(), false, -1);
+    if (j < static_cast<int>(g.unary_.size())) {
+      for (int i : g.unary_[j].axes) keep({Kind::kLine, graph, g.axes_[i].straight});
+    }
   }
   std::vector<Cross*> touching;
   for (Cross& c : crosses_) {
     if (c.consumed) continue;
-    const bool owns = c.owner == graph && c.owner_keyframe == k;
-    const bool anchors = c.partner == graph && c.partner_keyframe == k && c.partner != c.owner;
+    const bool owns = c.owner == graph && leaving(graph, c.owner_keyframe);
+    const bool anchors = c.partner == graph && c.partner != c.owner && leaving(graph, c.partner_keyframe);
     if (!owns && !anchors) continue;
     if (anchors && !Active(c.owner, c.owner_keyframe)) continue;
     touching.push_back(&c);
@@ -262,11 +273,11 @@ void JointWindow::Marginalise(int graph) {
   }
   // A cross factor's other end brings its pose only; its speed/bias joins the prior too.
   for (const StateRef& s : kept) AddState(problem, manifold.get(), s);
-  const bool ok = Eliminate(problem, {x}, kept);
+  const bool ok = Eliminate(problem, eliminated, kept);
   for (Cross* c : touching) c->consumed = true;
   if (k == 0) start_prior_left_[graph] = false;
   if (scale_in) scale_prior_left_[graph] = false;
-  first_[graph] = k + 1;
+  first_[graph] = next;
   if (!ok) {
     // Nothing to marginalise with: the window holds the oldest keyframe fixed until a later
     // marginalisation succeeds (the information of what left is lost, and counted).
@@ -310,7 +321,7 @@ bool JointWindow::Eliminate(ceres::Problem& problem, const std::vector<StateRef>
                             const std::vector<StateRef>& kept) {
   ceres::Problem::EvaluateOptions evaluate;
   std::vector<PriorState> states;
-  std::vector<int> rotation_columns;
+  std::vector<int> rotation_columns, eliminated_sizes;
   int columns = 0, m = 0;
   const auto list = [&](const StateRef& s, bool is_kept) {
     const std::vector<double*> b = Blocks(s);
@@ -330,8 +341,12 @@ bool JointWindow::Eliminate(ceres::Problem& problem, const std::vector<StateRef>
       rotation_columns.push_back(columns + 3);
     }
     columns += st.TangentSize();
-    if (is_kept) states.push_back(st);
-    else m += st.TangentSize();
+    if (is_kept) {
+      states.push_back(st);
+    } else {
+      m += st.TangentSize();
+      eliminated_sizes.push_back(st.TangentSize());
+    }
   };
   for (const StateRef& s : eliminated) list(s, false);
   for (const StateRef& s : kept) list(s, true);
@@ -344,28 +359,53 @@ bool JointWindow::Eliminate(ceres::Problem& problem, const std::vector<StateRef>
   std::vector<double> residuals;
   ceres::CRSMatrix crs;
   if (!problem.Evaluate(evaluate, &cost, &residuals, nullptr, &crs) || crs.num_cols != columns) return false;
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
-  for (int row = 0; row < crs.num_rows; ++row) {
-    for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i) J(row, crs.cols[i]) = crs.values[i];
-  }
-  if (!J.allFinite()) return false;
   // Ceres' quaternion tangent is half the rotation vector; the prior's residual uses the full
   // angle.
-  for (int c : rotation_columns) J.middleCols<3>(c) *= 0.5;
+  Eigen::VectorXd column_scale = Eigen::VectorXd::Ones(columns);
+  for (int c : rotation_columns) column_scale.segment<3>(c).setConstant(0.5);
+  std::vector<Eigen::Triplet<double>> entries;
+  entries.reserve(crs.values.size());
+  for (int row = 0; row < crs.num_rows; ++row) {
+    for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i) {
+      if (!std::isfinite(crs.values[i])) return false;
+      entries.emplace_back(row, crs.cols[i], crs.values[i] * column_scale[crs.cols[i]]);
+    }
+  }
+  for (double v : residuals) {
+    if (!std::isfinite(v)) return false;
+  }
+  Eigen::SparseMatrix<double> J(crs.num_rows, columns);
+  J.setFromTriplets(entries.begin(), entries.end());
   const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), static_cast<Eigen::Index>(residuals.size()));
-  const Eigen::MatrixXd H = J.transpose() * J;
-  const Eigen::VectorXd grad = J.transpose() * r;
+  Eigen::MatrixXd H = Eigen::MatrixXd(J.transpose() * J);
+  Eigen::VectorXd grad = J.transpose() * r;
+  // Schur complement onto the kept states, one eliminated state at a time (in the order
+  // given: a chain's oldest keyframe first, so each step touches only what the chain links it
+  // to), with a pseudo-inverse of that state's block (directions nothing observed carry
+  // nothing). Only the rows the state couples to change.
   const Eigen::Index n = columns - m;
-  // Schur complement onto the kept states, with a pseudo-inverse of the eliminated block
-  // (directions nothing observed carry nothing).
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> mm(H.topLeftCorner(m, m));
-  const Eigen::VectorXd inv =
-      (mm.eigenvalues().array() > kInformationFloor).select(mm.eigenvalues().cwiseInverse().array(), 0.0);
-  const Eigen::MatrixXd mm_inv = mm.eigenvectors() * inv.asDiagonal() * mm.eigenvectors().transpose();
-  const Eigen::MatrixXd km = H.bottomLeftCorner(n, m);
-  Eigen::MatrixXd information = H.bottomRightCorner(n, n) - km * mm_inv * km.transpose();
+  Eigen::Index begin = 0;
+  for (const int size : eliminated_sizes) {
+    const Eigen::Index rest = columns - begin - size;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> block(H.block(begin, begin, size, size));
+    const Eigen::VectorXd inv = (block.eigenvalues().array() > kInformationFloor)
+                                    .select(block.eigenvalues().cwiseInverse().array(), 0.0);
+    const Eigen::MatrixXd block_inv = block.eigenvectors() * inv.asDiagonal() * block.eigenvectors().transpose();
+    std::vector<Eigen::Index> coupled;
+    for (Eigen::Index i = begin + size; i < columns; ++i) {
+      if (H.block(i, begin, 1, size).cwiseAbs().maxCoeff() > 0.0) coupled.push_back(i);
+    }
+    if (!coupled.empty() && rest > 0) {
+      const Eigen::MatrixXd cross = H(coupled, Eigen::seqN(begin, size));
+      const Eigen::MatrixXd gain = cross * block_inv;
+      H(coupled, coupled) -= gain * cross.transpose();
+      grad(coupled) -= gain * grad.segment(begin, size);
+    }
+    begin += size;
+  }
+  Eigen::MatrixXd information = H.bottomRightCorner(n, n);
   information = (0.5 * (information + information.transpose())).eval();
-  const Eigen::VectorXd gradient = grad.tail(n) - km * mm_inv * grad.head(m);
+  const Eigen::VectorXd gradient = grad.tail(n);
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> kk(information);
   std::vector<int> rows;
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -427,7 +467,8 @@ SolveReport JointWindow::Solve(int mover, bool with_covariance) {
   Index();
   for (int g = 0; g < static_cast<int>(graphs_.size()); ++g) {
     const int keep = g == mover ? mover_keyframes_ : standing_keyframes_;
-    while (graphs_[g]->Size() - first_[g] > keep) Marginalise(g);
+    const int leaving = graphs_[g]->Size() - first_[g] - keep;
+    if (leaving > 0) Marginalise(g, leaving);
   }
   MarginaliseRetiredLines();
   ceres::Problem problem(BorrowingOptions());

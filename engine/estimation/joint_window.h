@@ -77,7 +77,8 @@ class JointWindow {
   bool Active(int graph, int keyframe) const;
   bool LineGone(int graph, int straight) const;
   bool LineInUse(int graph, int straight) const;  // by a factor of the window
-  void Marginalise(int graph);
+  // The graph's `count` oldest active keyframes leave, in one Schur complement.
+  void Marginalise(int graph, int count);
   void MarginaliseRetiredLines();
   // The prior becomes the Schur complement of the problem's factors onto `kept`, eliminating
   // `eliminated`, linearised at the current estimate. False when the evaluation failed.

@@ -135,6 +135,24 @@ TEST(JointWindow, CovarianceOfTheNewestKeyframeIsTheWholeProblems) {
   }
 }
 
+// When the roles change, the robot that stops keeps only its newest keyframe: the six before
+// it leave the window in one Schur complement (their chain eliminated oldest first), and the
+// claimed uncertainty must still be the whole problem's.
+TEST(JointWindow, KeyframesLeavingTogetherAreMarginalisedExactly) {
+  Creep windowed, whole;
+  windowed.walls = whole.walls = true;
+  JointWindow window({windowed.leader.get(), windowed.follower.get()}, 7, 1);
+  JointWindow batch({whole.leader.get(), whole.follower.get()}, 1000000, 1000000);
+  windowed.Run(5, [&](int r) { ASSERT_TRUE(window.Solve(r).usable); });
+  whole.Run(5, [](int) {});
+  ASSERT_TRUE(batch.Solve(1).usable);
+  ASSERT_GT(window.FirstActive(0), 20);
+  EXPECT_EQ(window.MarginalisationFallbacks(), 0);
+  for (int r = 0; r < 2; ++r) {
+    ExpectNewestCovarianceIsTheWholeProblems(window, batch, windowed, r);
+  }
+}
+
 // The straights' lines are states too: the heading the wall gives is only as good as the line's
 // own estimate, which a window that held old lines constant would forget. Three straights, two
 // of them retired (marginalised out of the prior once no factor in the window uses them).
