@@ -148,6 +148,7 @@ int BenchEstimator(const CliArgs& cli) {
     if (truth == result.truth.end()) continue;
     const ApeResult ape = ComputeApe(truth->second, estimate, Alignment::kNone);
     report["ape_rmse_m"][RobotName(id)] = ape.stats.rmse;
+    report["ape_max_m"][RobotName(id)] = ape.stats.max;
     report["online_nees"][RobotName(id)] = NeesJson(result.estimator.covariance_samples, id, truth->second);
   }
   if (cli.Flag("json")) {
@@ -172,7 +173,8 @@ int BenchEstimator(const CliArgs& cli) {
               f["iterations"].get<int>(), f["preprocessor_s"].get<double>(), f["residual_s"].get<double>(),
               f["jacobian_s"].get<double>(), f["linear_solver_s"].get<double>());
   for (auto& [robot, rmse] : report["ape_rmse_m"].items()) {
-    std::printf("%-9s smoothed APE rmse %.4f m\n", robot.c_str(), rmse.get<double>());
+    std::printf("%-9s smoothed APE rmse %.4f m, max %.3f m\n", robot.c_str(), rmse.get<double>(),
+                report["ape_max_m"][robot].get<double>());
   }
   for (auto& [robot, n] : report["online_nees"].items()) {
     if (!n.contains("mean")) continue;

@@ -125,6 +125,8 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
   // The replayed smoothing's trajectories, written for evaluation.
   const Result bench = Pipeslam("bench estimator " + out.string() + " --out " + (out / "replayed").string());
   ASSERT_EQ(bench.code, 0) << bench.out;
+  EXPECT_NE(bench.out.find("leader    smoothed APE rmse"), std::string::npos) << bench.out;
+  EXPECT_NE(bench.out.find(" m, max "), std::string::npos) << bench.out;  // the acceptance bounds the max too
   for (const char* robot : {"leader", "follower"}) {
     EXPECT_GT(pipeslam::ReadTum(out / "replayed" / (std::string(robot) + ".tum")).size(), 500u) << robot;
   }
