@@ -2,7 +2,8 @@
 # Installs what pipeslam needs on Debian 12 (skipping what is there) and builds it in Release.
 # Idempotent: a second run installs nothing and rebuilds only what changed.
 #   ./setup.sh            set up and build
-#   ./setup.sh test       set up, build, run every test (CTest), then the two libFuzzer targets
+#   ./setup.sh test       set up, build, run every test (CTest), the format check of the C++
+#                         lines changed since tests/format/BASE, then the two libFuzzer targets
 #                         (parsers; CAD through the isolated importer) for a bounded time each
 #                         (PIPESLAM_FUZZ_SECONDS, default 60)
 #   ./setup.sh run        set up, build, run the main job (simulate and estimate the default world,
@@ -14,7 +15,7 @@ PACKAGES=(build-essential cmake pkg-config git
           libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libembree-dev libgtest-dev
           libceres-dev libpcl-dev liboctomap-dev libvtk9-dev libosmesa6-dev libassimp-dev
           libcpp-httplib-dev libsqlite3-dev zlib1g-dev chromium poppler-utils wrk
-          clang libclang-rt-14-dev)
+          clang libclang-rt-14-dev clang-format-14 python3)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -47,6 +48,7 @@ case "${1:-build}" in
   build) ;;
   test)
     ctest --preset "$PRESET" -j"$(nproc)"
+    tests/format/check_changed_lines.sh
     PIPESLAM_CAD_WORKER=build/"$PRESET"/app/pipeslam-cad-worker tests/fuzz/run_fuzzers.sh "${PIPESLAM_FUZZ_SECONDS:-60}"
     ;;
   run)

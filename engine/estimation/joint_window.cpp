@@ -245,7 +245,8 @@ void JointWindow::Marginalise(int graph, int count) {
   if (scale_in) keep(scale);
 
   AddPrior(problem, manifold.get());
-  for (int j = k; j < next; ++j) g.AddLink(problem, g.links_[j], g.keyframes_[j], g.keyframes_[j + 1]);
+  for (int j = k; j < next; ++j)
+    g.AddLink(problem, g.links_[j], g.keyframes_[j], g.keyframes_[j + 1]);
   AddStatePriors(problem, graph, scale_in);
   for (int j = k; j < next; ++j) {
     g.AddUnaryFactors(problem, j, g.keyframes_[j], manifold.get(), false, -1);
@@ -257,7 +258,8 @@ void JointWindow::Marginalise(int graph, int count) {
   for (Cross& c : crosses_) {
     if (c.consumed) continue;
     const bool owns = c.owner == graph && leaving(graph, c.owner_keyframe);
-    const bool anchors = c.partner == graph && c.partner != c.owner && leaving(graph, c.partner_keyframe);
+    const bool anchors =
+        c.partner == graph && c.partner != c.owner && leaving(graph, c.partner_keyframe);
     if (!owns && !anchors) continue;
     if (anchors && !Active(c.owner, c.owner_keyframe)) continue;
     touching.push_back(&c);
@@ -358,7 +360,8 @@ bool JointWindow::Eliminate(ceres::Problem& problem, const std::vector<StateRef>
   double cost = 0.0;
   std::vector<double> residuals;
   ceres::CRSMatrix crs;
-  if (!problem.Evaluate(evaluate, &cost, &residuals, nullptr, &crs) || crs.num_cols != columns) return false;
+  if (!problem.Evaluate(evaluate, &cost, &residuals, nullptr, &crs) || crs.num_cols != columns)
+    return false;
   // Ceres' quaternion tangent is half the rotation vector; the prior's residual uses the full
   // angle.
   Eigen::VectorXd column_scale = Eigen::VectorXd::Ones(columns);
@@ -390,7 +393,8 @@ bool JointWindow::Eliminate(ceres::Problem& problem, const std::vector<StateRef>
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> block(H.block(begin, begin, size, size));
     const Eigen::VectorXd inv = (block.eigenvalues().array() > kInformationFloor)
                                     .select(block.eigenvalues().cwiseInverse().array(), 0.0);
-    const Eigen::MatrixXd block_inv = block.eigenvectors() * inv.asDiagonal() * block.eigenvectors().transpose();
+    const Eigen::MatrixXd block_inv =
+        block.eigenvectors() * inv.asDiagonal() * block.eigenvectors().transpose();
     std::vector<Eigen::Index> coupled;
     for (Eigen::Index i = begin + size; i < columns; ++i) {
       if (H.block(i, begin, 1, size).cwiseAbs().maxCoeff() > 0.0) coupled.push_back(i);

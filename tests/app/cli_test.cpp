@@ -126,7 +126,8 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
   const Result bench = Pipeslam("bench estimator " + out.string() + " --out " + (out / "replayed").string());
   ASSERT_EQ(bench.code, 0) << bench.out;
   EXPECT_NE(bench.out.find("leader    smoothed APE rmse"), std::string::npos) << bench.out;
-  EXPECT_NE(bench.out.find(" m, max "), std::string::npos) << bench.out;  // the acceptance bounds the max too
+  // The max beside the rmse: the accuracy bounds hold it too.
+  EXPECT_NE(bench.out.find(" m, max "), std::string::npos) << bench.out;
   for (const char* robot : {"leader", "follower"}) {
     EXPECT_GT(pipeslam::ReadTum(out / "replayed" / (std::string(robot) + ".tum")).size(), 500u) << robot;
   }

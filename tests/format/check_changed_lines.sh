@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The C++ lines changed since the commit in tests/format/BASE must be as clang-format 14
+# formats them (.clang-format: Google style, 100 columns). Lines older than that commit are
+# left as they are: the check holds the habit for new code, it does not reformat history.
+#   tests/format/check_changed_lines.sh          report the lines to change (exit 1 if any)
+#   tests/format/check_changed_lines.sh --fix    reformat those lines in place
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+base=$(tr -d '[:space:]' < tests/format/BASE)
+diff_tool=$(command -v clang-format-diff-14 || true)
+if [ -z "$diff_tool" ]; then
+  echo "format check: clang-format-diff-14 not found (Debian package clang-format-14)" >&2
+  exit 1
+fi
+if ! git cat-file -e "$base^{commit}" 2>/dev/null; then
+  echo "format check: the base commit $base (tests/format/BASE) is not in this clone's history" >&2
+  exit 1
+fi
+# The working tree against the base: committed and uncommitted changes alike.
+changes=$(git diff -U0 --no-color "$base" -- '*.cpp' '*.h')
+if [ "${1:-}" = "--fix" ]; then
+  [ -n "$changes" ] && printf '%s\n' "$changes" | "$diff_tool" -p1 -i -binary clang-format-14
+  exit 0
+fi
+report=$(printf '%s\n' "$changes" | "$diff_tool" -p1 -binary clang-format-14 || true)
+if [ -n "$report" ]; then
+  printf '%s\n' "$report"
+  echo "format check: the lines above, changed since $base, are not clang-format-14's;" \
+       "tests/format/check_changed_lines.sh --fix reformats them" >&2
+  exit 1
+fi
+echo "format check: every C++ line changed since ${base:0:12} is formatted"
