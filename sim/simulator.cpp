@@ -470,8 +470,7 @@ void Simulator::Sense(MeasurementSink& sink, const TruthCallback& truth) {
     if (tick_ % encoder_every_ == 0) {
       const RobotState& st = r.robot.State();
       const WheelTicks t = r.encoder.Measure(time_s_, st.wheel_left_rad, st.wheel_right_rad);
-      const double metres_per_tick =
-          2.0 * M_PI * calibration_.wheel_radius_m / calibration_.ticks_per_wheel_rev;
+      const double metres_per_tick = calibration_.MetresPerTick();
       r.odometer_m += 0.5 * std::abs(static_cast<double>((t.left_ticks - r.last_ticks.left_ticks) +
                                                          (t.right_ticks - r.last_ticks.right_ticks))) *
                       metres_per_tick;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 
 #include "core/lidar_geometry.h"
 
@@ -23,6 +24,9 @@ struct RobotCalibration {
   Eigen::Vector3d body_p_lidar{0.0, 0.0, 0.075};         // Leader: VLP-16 on top of the body
   Eigen::Vector3d body_p_gps{0.0, 0.0, 0.04};
   LidarIntrinsics lidar;  // the VLP-16's spec sheet
+
+  // One encoder tick's travel at the nominal tyre radius.
+  double MetresPerTick() const { return 2.0 * M_PI * wheel_radius_m / ticks_per_wheel_rev; }
 };
 
 }  // namespace pipeslam

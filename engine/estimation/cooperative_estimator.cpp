@@ -188,8 +188,7 @@ void CooperativeEstimator::OnWheelTicks(RobotId robot, const WheelTicks& ticks) 
     r.last_ticks = ticks;
     return;
   }
-  const double metres_per_tick =
-      2.0 * M_PI * calibration_.wheel_radius_m / calibration_.ticks_per_wheel_rev;
+  const double metres_per_tick = calibration_.MetresPerTick();
   const double d = 0.5 * metres_per_tick *
                    static_cast<double>((ticks.left_ticks - r.last_ticks->left_ticks) +
                                        (ticks.right_ticks - r.last_ticks->right_ticks));

@@ -49,8 +49,7 @@ void DeadReckoning::AddImu(const ImuSample& sample) {
 
 void DeadReckoning::AddWheelTicks(const WheelTicks& ticks) {
   if (last_ticks_) {
-    const double metres_per_tick =
-        2.0 * M_PI * calibration_.wheel_radius_m / calibration_.ticks_per_wheel_rev;
+    const double metres_per_tick = calibration_.MetresPerTick();
     const double left = (ticks.left_ticks - last_ticks_->left_ticks) * metres_per_tick;
     const double right = (ticks.right_ticks - last_ticks_->right_ticks) * metres_per_tick;
     const double forward = 0.5 * (left + right);
