@@ -71,12 +71,15 @@ int KdTree3f::Nearest(const Eigen::Vector3f& q, float max_distance, float* dista
   float best2 = max_distance * max_distance;
   int best = -1;
   // Depth-first, nearer child first; a child is skipped when its side of the split plane is
-  // farther than the best so far.
-  std::uint32_t stack[64];
+  // farther than the best so far, both when it is pushed and when it is taken (the best may
+  // have come closer while it waited).
+  std::pair<std::uint32_t, float> stack[64];
   int top = 0;
-  stack[top++] = 0;
+  stack[top++] = {0, 0.0f};
   while (top > 0) {
-    const Node& n = nodes_[stack[--top]];
+    const auto [id, side2] = stack[--top];
+    if (side2 > best2) continue;
+    const Node& n = nodes_[id];
     if (n.axis < 0) {
       for (std::uint32_t i = n.begin; i < n.end; ++i) {
         const float d2 = (points_[i] - q).squaredNorm();
@@ -90,8 +93,8 @@ int KdTree3f::Nearest(const Eigen::Vector3f& q, float max_distance, float* dista
     const float diff = q[n.axis] - n.split;
     const std::uint32_t near = diff < 0.0f ? n.begin : n.end;
     const std::uint32_t far = diff < 0.0f ? n.end : n.begin;
-    if (diff * diff <= best2) stack[top++] = far;  // pushed first: searched after the near side
-    stack[top++] = near;
+    if (diff * diff <= best2) stack[top++] = {far, diff * diff};  // searched after the near side
+    stack[top++] = {near, 0.0f};
   }
   if (best < 0) return -1;
   if (distance2) *distance2 = best2;
