@@ -19,6 +19,7 @@ add_library(pipeslam_sim
   control/follower_controller.cpp
   control/extension_limit.cpp
   control/separation_tracker.cpp
+  control/creep_coordinator.cpp
   sensors/imu_model.cpp
   sensors/noise_presets.cpp
   sensors/wheel_encoder.cpp

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "control/creep_coordinator.h"
 #include "control/follower_controller.h"
 
 namespace pipeslam {
@@ -11,7 +12,6 @@ namespace {
 constexpr double kGravity = 9.80665;
 constexpr double kStartGap = 0.3;     // the Follower starts this far inside the opening
 constexpr double kEndMargin = 0.5;    // the Leader stops this far before the far opening
-constexpr double kContractTolerance = 0.05;
 constexpr double kLateralLimit = 60.0 * M_PI / 180.0;  // beyond this a robot would tip over
 
 Eigen::Vector3d LogSO3(const Eigen::Quaterniond& q) {
@@ -149,7 +149,7 @@ Simulator::Simulator(const World& world, const WorldGeometry& geometry,
     r->history.push_back(r->true_start);
     r->surveyed_start = Survey(r->true_start, s.survey, RandomStream(options.seed, std::string("survey-") + RobotName(r->id)));
   }
-  leader_separation_ = m.d_min_m;
+  creep_ = std::make_unique<CreepCoordinator>(m);
 }
 
 Simulator::~Simulator() = default;
@@ -186,12 +186,7 @@ double Simulator::TrueSeparation() const {
 }
 
 void Simulator::SetStage(CreepStage stage, MeasurementSink& sink) {
-  if (stage == CreepStage::kExtend && stage_ == CreepStage::kContract) ++stats_.creep_cycles;
-  stage_since_s_ = time_s_;
-  if (stage == CreepStage::kExtend) {
-    leader_tracker_.Reset(leader_separation_, robots_[0]->odometer_m, +1);
-  }
-  stage_ = stage;
+  if (creep_->Enter(stage, time_s_, robots_[0]->odometer_m)) ++stats_.creep_cycles;
   StageEvent e;
   e.stamp_s = time_s_;
   e.stage = stage;
@@ -309,48 +304,30 @@ void Simulator::Control(const PoseProvider& estimates) {
                                  &follower.route_hint_s);
     follower_chainage = follower.route_hint_s;
   } else {
-    follower_chainage = std::max(0.0, leader.route_hint_s - leader_separation_);
+    follower_chainage = std::max(0.0, leader.route_hint_s - creep_->Separation());
     double hint = follower_chainage;
     follower_view = Coordination(
         Pose3{geometry_.path.Floor(follower_chainage, 0.0).point, Eigen::Quaterniond::Identity()},
         follower_chainage, &hint);
   }
+  // The stage machine decides the Leader's move (section 2.2).
+  CreepCoordinator::LeaderInput in;
+  in.time_s = time_s_;
+  in.ranged = ranged;
+  in.odometer_m = leader.odometer_m;
   // Odometer chainage drifts by about a percent of the distance driven (slip, tyre radius).
-  const double uncertainty = 1.0 + 0.01 * leader.odometer_m;
-  double leader_v = 0.0;
-  switch (stage_) {
-    case CreepStage::kStartup:
-      break;
-    case CreepStage::kExtend: {
-      leader_separation_ = leader_tracker_.Update(ranged, leader.odometer_m);
-      // Stop early enough that braking cannot carry the beam past the line-of-sight limit.
-      const double braking = m.mover_speed_m_s * m.mover_speed_m_s / (2.0 * m.max_accel_m_s2) +
-                             m.mover_speed_m_s / m.control_rate_hz + 0.05;
-      const double d_max = std::max(m.d_min_m + 0.1,
-                                    extension_->DMax(follower_chainage, uncertainty) - braking);
-      if (leader_separation_ >= d_max || AtExit(leader)) {
-        pending_stage_ = CreepStage::kContract;
-      } else {
-        leader_v = m.mover_speed_m_s;
-      }
-      break;
-    }
-    case CreepStage::kContract: {
-      if (ranged && *ranged <= leader_separation_ + 0.3) leader_separation_ = *ranged;
-      // The Follower reports when it has closed to D_min (its stage byte reads "extend").
-      const bool arrived = leader_heard_follower_ &&
-                           time_s_ - leader_heard_follower_->sent_s < 0.5 &&
-                           leader_heard_follower_->sent_s > stage_since_s_ + 0.2 &&
-                           static_cast<CreepStage>(leader_heard_follower_->stage) == CreepStage::kExtend;
-      if (arrived) {
-        pending_stage_ = AtExit(leader) ? CreepStage::kDone : CreepStage::kExtend;
-      }
-      break;
-    }
-    case CreepStage::kDone:
-      if (!arrived_at_exit_s_) arrived_at_exit_s_ = time_s_;
-      if (time_s_ >= *arrived_at_exit_s_ + m.startup_still_s) done_ = true;
-      break;
+  in.d_max_m = [&] { return extension_->DMax(follower_chainage, 1.0 + 0.01 * leader.odometer_m); };
+  in.at_exit = [&] { return AtExit(leader); };
+  if (leader_heard_follower_) {
+    in.follower = CreepCoordinator::FollowerReport{
+        leader_heard_follower_->sent_s, static_cast<CreepStage>(leader_heard_follower_->stage)};
+  }
+  const CreepCoordinator::LeaderDecision decision = creep_->Leader(in);
+  if (decision.next) pending_stage_ = decision.next;
+  const double leader_v = decision.speed_m_s;
+  if (creep_->Stage() == CreepStage::kDone) {
+    if (!arrived_at_exit_s_) arrived_at_exit_s_ = time_s_;
+    if (time_s_ >= *arrived_at_exit_s_ + m.startup_still_s) done_ = true;
   }
   leader.robot.Command(leader_v, SteerOnFloor(leader, estimates, leader_v));
 
@@ -360,18 +337,14 @@ void Simulator::Control(const PoseProvider& estimates) {
 
   // The Follower moves only while it has heard the contraction stage (eq. (4)-(5)).
   double follower_v = 0.0, follower_omega = 0.0;
-  const bool contracting = follower_heard_stage_ == CreepStage::kContract && follower_heard_leader_;
-  if (contracting && !follower_contracting_) {
-    // The distance at the stage change: the relayed range, else what the Leader sent with its
-    // pose (its tracked distance).
-    follower_tracker_.Reset(RangedDistance(follower_ranges_).value_or(follower_heard_leader_->range_m),
-                            follower.odometer_m, -1);
-  }
-  follower_contracting_ = contracting;
-  if (!contracting) follower_arrived_ = false;
-  if (contracting) {
-    const double separation = follower_tracker_.Update(RangedDistance(follower_ranges_),
-                                                       follower.odometer_m);
+  CreepCoordinator::FollowerInput heard;
+  heard.heard_contract = follower_heard_stage_ == CreepStage::kContract && follower_heard_leader_;
+  heard.relayed = RangedDistance(follower_ranges_);
+  heard.leader_sent_m = follower_heard_leader_ ? follower_heard_leader_->range_m : 0.0;
+  heard.odometer_m = follower.odometer_m;
+  const CreepCoordinator::FollowerDecision closing = creep_->Follower(heard);
+  if (closing.contracting) {
+    const double separation = closing.separation_m;
     // On a floor: eq. (5) towards the pose the Leader broadcast. In a pipe: towards the point
     // of the route the tracked distance ahead of the Follower's own chainage.
     Pose3 steer_frame = follower_est->pose;
@@ -384,10 +357,9 @@ void Simulator::Control(const PoseProvider& estimates) {
       target = geometry_.path.Floor(own_hint + separation, 0.0).point +
                calibration_.wheel_radius_m * geometry_.path.Floor(own_hint + separation, 0.0).normal;
     }
-    FollowerCommand c =
-        FollowLeader(steer_frame, target, m.d_min_m, m.k_p, m.k_omega, m.mover_speed_m_s);
-    follower_arrived_ = separation <= m.d_min_m + kContractTolerance;
-    c.v_m_s = std::clamp(m.k_p * (separation - m.d_min_m), 0.0, m.mover_speed_m_s);  // eq. (4)
+    // eq. (4) on the distance the Follower tracks, eq. (5) on the bearing to the target.
+    const FollowerCommand c = FollowLeader(steer_frame, target, separation, m.d_min_m, m.k_p,
+                                           m.k_omega, m.mover_speed_m_s);
     follower_v = c.v_m_s;
     follower_omega = c.omega_rad_s;
     if (!geometry_.path.Flat()) {
@@ -413,13 +385,11 @@ void Simulator::Broadcast(MeasurementSink& sink, const PoseProvider& estimates) 
       m.from = r->id;
       m.kind = static_cast<std::uint8_t>(BroadcastKind::kPose);
       m.pose = est->pose;
-      if (r->id == RobotId::kLeader) m.range_m = static_cast<float>(leader_separation_);
+      if (r->id == RobotId::kLeader) m.range_m = static_cast<float>(creep_->Separation());
       // The Leader sends the creep stage it decided; the Follower sends "contract" while it
       // closes in and "extend" once it has arrived at D_min (or is idle).
-      const bool follower_busy = follower_contracting_ && !follower_arrived_;
       m.stage = static_cast<std::uint8_t>(
-          r->id == RobotId::kLeader ? stage_
-                                    : (follower_busy ? CreepStage::kContract : CreepStage::kExtend));
+          r->id == RobotId::kLeader ? creep_->Stage() : creep_->FollowerReportedStage());
       channel_->Send(m, time_s_);
     }
   }
@@ -538,7 +508,7 @@ void Simulator::Sense(MeasurementSink& sink, const TruthCallback& truth) {
       m.from = RobotId::kLeader;
       m.kind = static_cast<std::uint8_t>(BroadcastKind::kRange);
       m.range_m = u.reading->range_m;
-      m.stage = static_cast<std::uint8_t>(stage_);
+      m.stage = static_cast<std::uint8_t>(creep_->Stage());
       channel_->Send(m, time_s_);
     }
   }
@@ -548,7 +518,7 @@ bool Simulator::Step(MeasurementSink& sink, const PoseProvider& estimates,
                      const TruthCallback& truth) {
   if (done_) return false;
   if (tick_ % control_every_ == 0) {
-    if (stage_ == CreepStage::kStartup && options_.kind == MissionKind::kCooperative &&
+    if (creep_->Stage() == CreepStage::kStartup && options_.kind == MissionKind::kCooperative &&
         time_s_ >= world_.mission.startup_still_s) {
       pending_stage_ = CreepStage::kExtend;
     }

@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
+#include "control/creep_coordinator.h"
 #include "control/extension_limit.h"
 #include "control/pan_head.h"
-#include "control/separation_tracker.h"
 #include "core/measurement_sink.h"
 #include "core/pose_provider.h"
 #include "geometry/world_geometry.h"
@@ -120,16 +120,11 @@ class Simulator {
   std::unique_ptr<UltrasonicSensor> ultrasonic_;
   std::unique_ptr<BroadcastChannel> channel_;
   std::unique_ptr<LidarSensor> lidar_;
-  CreepStage stage_ = CreepStage::kStartup;
   CreepStage follower_heard_stage_ = CreepStage::kStartup;
   std::optional<BroadcastMessage> leader_heard_follower_, follower_heard_leader_;
   std::optional<CreepStage> pending_stage_;
   std::deque<std::pair<double, float>> leader_ranges_, follower_ranges_;  // (stamp, range)
-  SeparationTracker leader_tracker_, follower_tracker_;
-  bool follower_contracting_ = false;
-  bool follower_arrived_ = false;
-  double leader_separation_ = 0.0;  // the Leader's tracked centre distance to the Follower
-  double stage_since_s_ = 0.0;
+  std::unique_ptr<CreepCoordinator> creep_;  // the stage machine (section 2.2)
   double end_s_ = 0.0;
   std::optional<double> arrived_at_exit_s_;
   double time_limit_s_ = 0.0;

@@ -6,9 +6,10 @@
 namespace pipeslam {
 
 FollowerCommand FollowLeader(const Pose3& world_T_follower, const Eigen::Vector3d& world_p_leader,
-                             double d_min_m, double k_p, double k_omega, double v_max_m_s) {
+                             double distance_m, double d_min_m, double k_p, double k_omega,
+                             double v_max_m_s) {
   FollowerCommand c;
-  c.distance_m = (world_p_leader - world_T_follower.world_p_body).norm();
+  c.distance_m = distance_m;
   c.v_m_s = std::clamp(k_p * (c.distance_m - d_min_m), 0.0, v_max_m_s);  // eq. (4)
   const Eigen::Vector3d in_body = world_T_follower.ToBody(world_p_leader);
   c.bearing_error_rad = std::atan2(in_body.y(), in_body.x());           // gamma - beta

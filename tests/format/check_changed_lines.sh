@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The C++ lines changed since the commit in tests/format/BASE must be as clang-format 14
 # formats them (.clang-format: Google style, 100 columns). Lines older than that commit are
-# left as they are: the check holds the habit for new code, it does not reformat history.
+# left as they are: the check holds the habit for new code, it does not reformat history. A new
+# file is seen once it is tracked (git add).
 #   tests/format/check_changed_lines.sh          report the lines to change (exit 1 if any)
 #   tests/format/check_changed_lines.sh --fix    reformat those lines in place
 set -euo pipefail

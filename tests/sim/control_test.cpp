@@ -62,15 +62,19 @@ TEST(PanHead, ServoSlewsAtItsRate) {
 TEST(FollowerController, Equations4And5HandComputed) {
   const Pose3 follower = Planar(1, 1, 30 * kDeg);
   const Eigen::Vector3d leader(4, 5, 0);  // 3-4-5 triangle: distance 5, gamma = atan2(4, 3)
-  const FollowerCommand c = FollowLeader(follower, leader, 0.6, 0.5, 2.0, 10.0);
+  const double distance = (leader - follower.world_p_body).norm();
+  const FollowerCommand c = FollowLeader(follower, leader, distance, 0.6, 0.5, 2.0, 10.0);
   EXPECT_NEAR(c.distance_m, 5.0, 1e-12);
   EXPECT_NEAR(c.v_m_s, 0.5 * (5.0 - 0.6), 1e-12);
   const double gamma = std::atan2(4.0, 3.0);
   EXPECT_NEAR(c.bearing_error_rad, gamma - 30 * kDeg, 1e-12);
   EXPECT_NEAR(c.omega_rad_s, 2.0 * (gamma - 30 * kDeg), 1e-12);
   // Inside the following domain: no motion; speed saturates far away.
-  EXPECT_DOUBLE_EQ(FollowLeader(follower, {1.3, 1.2, 0}, 0.6, 0.5, 2.0, 10.0).v_m_s, 0.0);
-  EXPECT_DOUBLE_EQ(FollowLeader(follower, {100, 1, 0}, 0.6, 0.5, 2.0, 0.4).v_m_s, 0.4);
+  EXPECT_DOUBLE_EQ(FollowLeader(follower, {1.3, 1.2, 0}, 0.36, 0.6, 0.5, 2.0, 10.0).v_m_s, 0.0);
+  EXPECT_DOUBLE_EQ(FollowLeader(follower, {100, 1, 0}, 99.0, 0.6, 0.5, 2.0, 0.4).v_m_s, 0.4);
+  // The speed follows the distance the Follower keeps, not the estimated pose's: eq. (4) once.
+  EXPECT_NEAR(FollowLeader(follower, leader, 2.0, 0.6, 0.5, 2.0, 10.0).v_m_s, 0.5 * (2.0 - 0.6),
+              1e-12);
   const Eigen::Vector2d w = WheelSpeeds(0.3, 1.0, 0.12);
   EXPECT_NEAR(w.x(), 0.24, 1e-12);
   EXPECT_NEAR(w.y(), 0.36, 1e-12);
