@@ -347,39 +347,106 @@ void DouglasPeucker(const std::vector<Eigen::Vector3d>& p, int i, int j, double 
   DouglasPeucker(p, at, j, tol, keep);
 }
 
-}  // namespace
+// What the stages of the extraction share: the mesh with its open ends capped and its
+// triangles' normals, the ray casters over it, the bore's size and the voxel grid.
+struct Extraction {
+  Extraction(const TriangleMesh& m, const ExtractionSettings& s, ExtractedNetwork& o)
+      : mesh(m), settings(s), out(o) {}
+  const TriangleMesh& mesh;
+  const ExtractionSettings& settings;
+  ExtractedNetwork& out;
+  Eigen::Vector3d lo, hi;
+  double extent = 0.0;
+  std::vector<bool> two_sided;
+  Caps open_ends;
+  TriangleMesh capped;
+  std::vector<bool> capped_two_sided;
+  std::vector<double> area;  // the wall's triangles only: samples come from them
+  std::vector<Eigen::Vector3d> normal;
+  std::optional<RayCaster> bore_caster;  // the capped mesh
+  std::optional<WallRays> caster;        // the same, hits on the wall only
+  bool inward = true;                    // the bore lies along the normals
+  double bore = 0.0, h = 0.0;
+  Grid g;
+  std::vector<std::uint8_t> fg;  // bore voxels, then the skeleton
+  std::vector<float> dist;       // each bore voxel's distance to the wall
+};
 
-ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSettings& settings) {
-  ExtractedNetwork out;
-  Eigen::Vector3d lo = mesh.vertices[0], hi = lo;
-  for (const auto& v : mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
-  const double extent = (hi - lo).norm();
+struct Branch {
+  int a, b;
+  std::vector<Eigen::Vector3d> points;
+};
 
+// The skeleton's graph: junction voxels (degree >= 3) in clusters, every other non-2 voxel an
+// end, and the branches between them.
+struct Skeleton {
+  std::vector<std::vector<std::size_t>> clusters;
+  std::vector<Branch> branches;
+};
+
+struct Refined {
+  int a, b;
+  std::vector<Eigen::Vector3d> p;
+  std::vector<CrossSection> s;
+};
+
+double PolylineLength(const std::vector<Eigen::Vector3d>& p) {
+  double s = 0.0;
+  for (std::size_t i = 1; i < p.size(); ++i) s += (p[i] - p[i - 1]).norm();
+  return s;
+}
+
+int Degree(const std::vector<Branch>& branches, int node) {
+  int d = 0;
+  for (const Branch& b : branches) d += (b.a == node) + (b.b == node);
+  return d;
+}
+
+// The mesh's two-sided faces, its open ends capped, its normals and the ray casters.
+void PrepareSurfaces(Extraction& x) {
+  const TriangleMesh& mesh = x.mesh;
+  ExtractedNetwork& out = x.out;
+  x.lo = mesh.vertices[0];
+  x.hi = x.lo;
+  for (const auto& v : mesh.vertices) x.lo = x.lo.cwiseMin(v), x.hi = x.hi.cwiseMax(v);
+  x.extent = (x.hi - x.lo).norm();
+  const double extent = x.extent;
   // Two-sided surfaces (SketchUp and other exporters write every face twice, once per side):
   // either copy may be the one a ray meets, so such a face tells no inside from outside.
   const double weld_m = 1e-6 * std::max(1.0, extent);  // corners closer than this are one
-  const std::vector<bool> two_sided = TwoSidedTriangles(mesh, weld_m);
-  out.two_sided_triangles = static_cast<std::size_t>(std::count(two_sided.begin(), two_sided.end(), true));
+  x.two_sided = TwoSidedTriangles(mesh, weld_m);
+  out.two_sided_triangles =
+      static_cast<std::size_t>(std::count(x.two_sided.begin(), x.two_sided.end(), true));
   // One ray caster over the mesh with its open ends capped (caps face both ways): the bore
   // test sees the caps, everything else sees the wall only.
-  TriangleMesh capped = mesh;
-  std::vector<bool> capped_two_sided = two_sided;
-  const Caps open_ends = CapOpenEnds(mesh, two_sided, weld_m);
-  out.capped_ends_triangles = open_ends.mesh.triangles.size();
-  capped.Append(open_ends.mesh);
-  capped_two_sided.resize(capped.triangles.size(), true);
-  std::vector<double> area(mesh.triangles.size());  // the wall's only: samples come from it
-  std::vector<Eigen::Vector3d> normal(capped.triangles.size());
-  for (std::size_t i = 0; i < capped.triangles.size(); ++i) {
-    const auto& t = capped.triangles[i];
-    const Eigen::Vector3d n = (capped.vertices[t[1]] - capped.vertices[t[0]]).cross(capped.vertices[t[2]] - capped.vertices[t[0]]);
-    if (i < area.size()) area[i] = 0.5 * n.norm();
-    normal[i] = n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
+  x.capped = mesh;
+  x.capped_two_sided = x.two_sided;
+  x.open_ends = CapOpenEnds(mesh, x.two_sided, weld_m);
+  out.capped_ends_triangles = x.open_ends.mesh.triangles.size();
+  x.capped.Append(x.open_ends.mesh);
+  x.capped_two_sided.resize(x.capped.triangles.size(), true);
+  x.area.assign(mesh.triangles.size(), 0.0);
+  x.normal.assign(x.capped.triangles.size(), Eigen::Vector3d::Zero());
+  for (std::size_t i = 0; i < x.capped.triangles.size(); ++i) {
+    const auto& t = x.capped.triangles[i];
+    const Eigen::Vector3d n = (x.capped.vertices[t[1]] - x.capped.vertices[t[0]])
+                                  .cross(x.capped.vertices[t[2]] - x.capped.vertices[t[0]]);
+    if (i < x.area.size()) x.area[i] = 0.5 * n.norm();
+    x.normal[i] = n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
   }
-  const RayCaster bore_caster(capped);
-  const WallRays caster{bore_caster, mesh.triangles.size()};
-  // 1. Bore size: across the bore along the normals (or against them if the mesh is wound
-  // the other way).
+  x.bore_caster.emplace(x.capped);
+  x.caster.emplace(WallRays{*x.bore_caster, mesh.triangles.size()});
+}
+
+// Stage 1, the bore's size: rays across it along the normals (or against them if the mesh is
+// wound the other way).
+void MeasureBore(Extraction& x) {
+  const TriangleMesh& mesh = x.mesh;
+  const double extent = x.extent;
+  const std::vector<bool>& two_sided = x.two_sided;
+  const std::vector<Eigen::Vector3d>& normal = x.normal;
+  const WallRays& caster = *x.caster;
+  const std::vector<double>& area = x.area;
   std::mt19937 rng(1);
   std::discrete_distribution<std::size_t> pick(area.begin(), area.end());
   std::vector<double> along, against;
@@ -407,18 +474,29 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
   // find a far wall through an opening). A modelled wall: against the normals the ray crosses
   // the wall (thin); along them it crosses the bore from the inner surface, or escapes from
   // the outer one.
-  const bool inward = against.size() * 4 < along.size()   ? true
-                      : along.size() * 4 < against.size() ? false
-                                                          : Median(along) >= Median(against);
-  const std::vector<double>& across = inward ? along : against;
+  x.inward = against.size() * 4 < along.size()   ? true
+             : along.size() * 4 < against.size() ? false
+                                                 : Median(along) >= Median(against);
+  const std::vector<double>& across = x.inward ? along : against;
   if (across.size() < 100) throw std::runtime_error("no bore: rays across the surface find no opposite wall");
-  out.bore_diameter_m = Median(across);
-  const double bore = out.bore_diameter_m;
-  const double h = std::max(0.004, bore / settings.cells_across_bore);
-  out.cell_m = h;
+  x.out.bore_diameter_m = Median(across);
+  x.bore = x.out.bore_diameter_m;
+  x.h = std::max(0.004, x.bore / x.settings.cells_across_bore);
+  x.out.cell_m = x.h;
+}
 
-  // 2. Bore voxels.
-  Grid g;
+// Stage 2, the bore as voxels: near the wall, and seeing the wall's inside in (nearly) every
+// direction.
+void BoreVoxels(Extraction& x) {
+  const TriangleMesh& mesh = x.mesh;
+  const ExtractionSettings& settings = x.settings;
+  const double bore = x.bore, h = x.h, extent = x.extent;
+  const Eigen::Vector3d lo = x.lo, hi = x.hi;
+  const RayCaster& bore_caster = *x.bore_caster;
+  const std::vector<Eigen::Vector3d>& normal = x.normal;
+  const std::vector<bool>& capped_two_sided = x.capped_two_sided;
+  const bool inward = x.inward;
+  Grid& g = x.g;
   g.h = h;
   g.origin = lo - Eigen::Vector3d::Constant(h);
   const Eigen::Vector3d size = hi - lo + Eigen::Vector3d::Constant(2 * h);
@@ -439,8 +517,10 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     const auto all = SphereDirections();
     for (std::size_t i = 0; i < all.size() / 2; ++i) dirs.push_back(all[i]), dirs.push_back(all[all.size() - 1 - i]);
   }
-  std::vector<std::uint8_t> fg(static_cast<std::size_t>(cells), 0);
-  std::vector<float> dist(fg.size(), 0.0f);
+  std::vector<std::uint8_t>& fg = x.fg;
+  std::vector<float>& dist = x.dist;
+  fg.assign(static_cast<std::size_t>(cells), 0);
+  dist.assign(fg.size(), 0.0f);
   // Only voxels within a bore of the wall can be bore: the wall sampled at half a voxel,
   // dilated by a bore (the bore estimate is at least a profile's width).
   {
@@ -521,10 +601,15 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     for (auto& t : pool) t.join();
   }
   const long front = std::accumulate(fronts.begin(), fronts.end(), 0L);
-  out.bore_cells = static_cast<std::size_t>(front);
+  x.out.bore_cells = static_cast<std::size_t>(front);
   if (front == 0) throw std::runtime_error("no bore: no voxel is enclosed by the wall");
+}
 
-  // 3. Thinning, thinnest first.
+// Stage 3, thinning, thinnest first, to a one-voxel skeleton (ends kept).
+void Thin(Extraction& x) {
+  const Grid& g = x.g;
+  std::vector<std::uint8_t>& fg = x.fg;
+  const std::vector<float>& dist = x.dist;
   auto neighbourhood = [&](int x, int y, int z) {
     std::array<bool, 27> n{};
     for (int dz = -1; dz <= 1; ++dz)
@@ -558,8 +643,13 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       changed = true;
     }
   }
+}
 
-  // 4. The skeleton as a graph.
+// Stage 4, the skeleton as a graph.
+Skeleton SkeletonGraph(Extraction& x) {
+  const Grid& g = x.g;
+  const std::vector<std::uint8_t>& fg = x.fg;
+  Skeleton skeleton;
   std::map<std::size_t, std::vector<std::size_t>> adjacent;
   for (std::size_t i = 0; i < fg.size(); ++i) {
     if (!fg[i]) continue;
@@ -573,12 +663,12 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
           if (g.Inside(xx, yy, zz) && fg[g.Index(xx, yy, zz)]) list.push_back(g.Index(xx, yy, zz));
         }
   }
-  out.skeleton_cells = adjacent.size();
+  x.out.skeleton_cells = adjacent.size();
 
   auto centre_of = [&](std::size_t i) { return g.Centre(i); };
   // Junction voxels (degree >= 3) in clusters; every other non-2 voxel is an end.
   std::map<std::size_t, int> node_of;
-  std::vector<std::vector<std::size_t>> clusters;
+  std::vector<std::vector<std::size_t>>& clusters = skeleton.clusters;
   for (const auto& [i, list] : adjacent) {
     if (list.size() == 2 || node_of.count(i)) continue;
     const bool junction = list.size() >= 3;
@@ -594,11 +684,7 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     }
     clusters.push_back(cluster);
   }
-  struct Branch {
-    int a, b;
-    std::vector<Eigen::Vector3d> points;
-  };
-  std::vector<Branch> branches;
+  std::vector<Branch>& branches = skeleton.branches;
   std::map<std::pair<std::size_t, std::size_t>, bool> walked;
   for (const auto& [start, node] : node_of) {
     for (std::size_t next : adjacent[start]) {
@@ -620,16 +706,20 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     }
   }
   if (branches.empty()) throw std::runtime_error("no centreline: the bore thinned to nothing (a closed cavity?)");
-  auto degree = [&](int node) {
-    int d = 0;
-    for (const Branch& b : branches) d += (b.a == node) + (b.b == node);
-    return d;
-  };
-  auto length = [](const std::vector<Eigen::Vector3d>& p) {
-    double s = 0.0;
-    for (std::size_t i = 1; i < p.size(); ++i) s += (p[i] - p[i - 1]).norm();
-    return s;
-  };
+  return skeleton;
+}
+
+// The skeleton's noise taken out: forks whose spurs were pruned joined through, a capped end's
+// twin forks and short spurs dropped, a junction's knot of branches merged into one node, and
+// the part of each branch inside a junction cut.
+void PruneSkeleton(const Extraction& x, Skeleton& skeleton) {
+  const double bore = x.bore;
+  const ExtractionSettings& settings = x.settings;
+  const Caps& open_ends = x.open_ends;
+  std::vector<Branch>& branches = skeleton.branches;
+  std::vector<std::vector<std::size_t>>& clusters = skeleton.clusters;
+  auto degree = [&](int node) { return Degree(branches, node); };
+  auto length = [](const std::vector<Eigen::Vector3d>& p) { return PolylineLength(p); };
   // A fork whose spurs were pruned joins just two branches: one branch through it (a tall
   // profile's skeleton grows a comb of spurs off a stair-stepped wall). A short loop from a
   // junction back to itself is a knot of its skeleton, not a pipe. One change per call.
@@ -739,19 +829,13 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       if (side == 1) std::reverse(p.begin(), p.end());
     }
   }
+}
 
-  // 5. Re-centre every branch on its cross-sections; walk the ends out.
-  std::vector<Eigen::Vector3d> node_p(clusters.size());
-  for (std::size_t c = 0; c < clusters.size(); ++c) {
-    Eigen::Vector3d s = Eigen::Vector3d::Zero();
-    for (std::size_t i : clusters[c]) s += centre_of(i);
-    node_p[c] = s / static_cast<double>(clusters[c].size());
-  }
-  struct Refined {
-    int a, b;
-    std::vector<Eigen::Vector3d> p;
-    std::vector<CrossSection> s;
-  };
+// Stage 5, every branch re-centred on its cross-sections.
+std::vector<Refined> RecentreBranches(const Extraction& x, const Skeleton& skeleton) {
+  const double bore = x.bore, h = x.h;
+  const WallRays& caster = *x.caster;
+  const std::vector<Branch>& branches = skeleton.branches;
   std::vector<Refined> refined;
   // The axis direction at point i of a polyline: the chord over about half a bore each side
   // (the voxel skeleton wanders by a cell or two, more in a tall profile).
@@ -789,58 +873,201 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     refined.push_back(std::move(r));
   }
   if (refined.empty()) throw std::runtime_error("no centreline: no cross-section of the bore closes");
-  // Ends walk out along the axis while the wall still surrounds them, re-centred on every
-  // section (a thinned skeleton stops short of an open end, its last cells hooked).
-  struct Walk {
-    std::vector<Eigen::Vector3d> p;
-    std::vector<CrossSection> s;
+  return refined;
+}
+
+struct Walk {
+  std::vector<Eigen::Vector3d> p;
+  std::vector<CrossSection> s;
+};
+
+// Ends walk out along the axis while the wall still surrounds them, re-centred on every
+// section (a thinned skeleton stops short of an open end, its last cells hooked).
+Walk WalkOut(const Extraction& x, Eigen::Vector3d p, Eigen::Vector3d dir) {
+  const double bore = x.bore, h = x.h;
+  const WallRays& caster = *x.caster;
+  Walk w;
+  Eigen::Vector3d last = p;
+  bool open = false;
+  const std::size_t per_bore = static_cast<std::size_t>(std::ceil(bore / (0.5 * h)));
+  for (int k = 0; k < 4000; ++k) {
+    // The direction from the re-centred walk itself once it is a bore long (the skeleton's
+    // direction is off by a degree or two in a tall profile, enough to cut the end short).
+    if (w.p.size() >= per_bore && w.s.back().closed) {
+      const std::vector<Eigen::Vector3d> recent(
+          w.p.end() - static_cast<long>(std::min(w.p.size(), 2 * per_bore)), w.p.end());
+      const Eigen::Vector3d fitted = FitLine(recent).direction;
+      dir = fitted.dot(dir) >= 0 ? fitted : Eigen::Vector3d(-fitted);
+    }
+    const Eigen::Vector3d next = last + 0.5 * h * dir;
+    const CrossSection s = Section(caster, next, dir, 2.0 * bore);
+    if (!s.ok) {
+      p = next;
+      open = true;
+      break;
+    }
+    // Re-centre across the axis only, so that the walk keeps moving; not from a section
+    // that reaches past the open end (its centroid is pulled to the side still walled).
+    const Eigen::Vector3d c =
+        s.closed ? Eigen::Vector3d(s.centre - (s.centre - next).dot(dir) * dir) : next;
+    w.p.push_back(c);
+    w.s.push_back(s);
+    last = c;
+  }
+  if (!open) return w;
+  // Where the wall ends, to a millimetre or so: bisect between the last closed section and
+  // the first open one.
+  Eigen::Vector3d a = last, b = p;
+  for (int k = 0; k < 10; ++k) {
+    const Eigen::Vector3d m = 0.5 * (a + b);
+    (Section(caster, m, dir, 2.0 * bore).ok ? a : b) = m;
+  }
+  if ((a - last).norm() > 1e-9) {
+    w.p.push_back(a);
+    w.s.push_back(w.s.empty() ? CrossSection{} : w.s.back());
+  }
+  return w;
+}
+
+// Each end of r that is an opening (one branch there) walked out to where the bore opens.
+void WalkOutEnds(const Extraction& x, const std::map<int, int>& ends, Refined& r) {
+  const double bore = x.bore;
+  for (int side = 0; side < 2; ++side) {
+    const int cluster = side == 0 ? r.a : r.b;
+    if (ends.at(cluster) != 1) continue;
+    if (side == 0) std::reverse(r.p.begin(), r.p.end()), std::reverse(r.s.begin(), r.s.end());
+    // Drop the skeleton's hooked tip (half a bore), take the direction of the bore before
+    // it, and walk out from there.
+    double cut = 0.0;
+    while (r.p.size() > 6 && cut < 0.5 * bore) {
+      cut += (r.p[r.p.size() - 1] - r.p[r.p.size() - 2]).norm();
+      r.p.pop_back();
+      r.s.pop_back();
+    }
+    std::vector<Eigen::Vector3d> tail;
+    double back = 0.0;
+    for (std::size_t i = r.p.size(); i-- > 0 && (tail.size() < 3 || back < bore);) {
+      if (!tail.empty()) back += (r.p[i] - tail.back()).norm();
+      tail.push_back(r.p[i]);
+    }
+    std::reverse(tail.begin(), tail.end());
+    const Line axis = FitLine(tail);
+    Walk w = WalkOut(x, r.p.back(), axis.direction);
+    if (!w.s.empty() && !w.s.back().ok) w.s.back() = r.s.back();
+    for (std::size_t i = 0; i < w.p.size(); ++i) {
+      r.p.push_back(w.p[i]);
+      r.s.push_back(w.s[i].ok ? w.s[i] : r.s.back());
+    }
+    if (side == 0) std::reverse(r.p.begin(), r.p.end()), std::reverse(r.s.begin(), r.s.end());
+  }
+}
+
+// r's centreline as straights and the point ranges of the bends between them: simplified by
+// Douglas-Peucker, segments long enough are straights, runs of short ones one bend.
+void SplitStraights(const Extraction& x, const Refined& r, std::vector<Line>* straights,
+                    std::vector<std::pair<int, int>>* curves) {
+  const double bore = x.bore;
+  const ExtractionSettings& settings = x.settings;
+  std::vector<int> keep = {0};
+  DouglasPeucker(r.p, 0, static_cast<int>(r.p.size()) - 1, settings.simplify_factor * bore, keep);
+  keep.push_back(static_cast<int>(r.p.size()) - 1);
+  std::sort(keep.begin(), keep.end());
+  // Segments long enough are straights; runs of short ones between two straights are one
+  // bend (Douglas-Peucker cuts an arc into several chords).
+  struct Segment {
+    int i0, i1;
+    bool straight;
   };
-  auto walk_out = [&](Eigen::Vector3d p, Eigen::Vector3d dir) {
-    Walk w;
-    Eigen::Vector3d last = p;
-    bool open = false;
-    const std::size_t per_bore = static_cast<std::size_t>(std::ceil(bore / (0.5 * h)));
-    for (int k = 0; k < 4000; ++k) {
-      // The direction from the re-centred walk itself once it is a bore long (the skeleton's
-      // direction is off by a degree or two in a tall profile, enough to cut the end short).
-      if (w.p.size() >= per_bore && w.s.back().closed) {
-        const std::vector<Eigen::Vector3d> recent(w.p.end() - static_cast<long>(std::min(w.p.size(), 2 * per_bore)), w.p.end());
-        const Eigen::Vector3d fitted = FitLine(recent).direction;
-        dir = fitted.dot(dir) >= 0 ? fitted : Eigen::Vector3d(-fitted);
-      }
-      const Eigen::Vector3d next = last + 0.5 * h * dir;
-      const CrossSection s = Section(caster, next, dir, 2.0 * bore);
-      if (!s.ok) {
-        p = next;
-        open = true;
-        break;
-      }
-      // Re-centre across the axis only, so that the walk keeps moving; not from a section
-      // that reaches past the open end (its centroid is pulled to the side still walled).
-      const Eigen::Vector3d c = s.closed ? Eigen::Vector3d(s.centre - (s.centre - next).dot(dir) * dir) : next;
-      w.p.push_back(c);
-      w.s.push_back(s);
-      last = c;
+  std::vector<Segment> segments;
+  for (std::size_t k = 0; k + 1 < keep.size(); ++k) {
+    const double len =
+        (r.p[static_cast<std::size_t>(keep[k + 1])] - r.p[static_cast<std::size_t>(keep[k])])
+            .norm();
+    segments.push_back({keep[k], keep[k + 1], len >= 1.5 * bore});
+  }
+  segments.front().straight = segments.back().straight = true;
+  // Merge neighbouring straights (a slight kink is not a bend) and neighbouring curve chords.
+  std::vector<Segment> merged;
+  for (const Segment& seg : segments) {
+    if (!merged.empty() && merged.back().straight == seg.straight && !seg.straight) {
+      merged.back().i1 = seg.i1;
+    } else {
+      merged.push_back(seg);
     }
-    if (!open) return w;
-    // Where the wall ends, to a millimetre or so: bisect between the last closed section and
-    // the first open one.
-    Eigen::Vector3d a = last, b = p;
-    for (int k = 0; k < 10; ++k) {
-      const Eigen::Vector3d m = 0.5 * (a + b);
-      (Section(caster, m, dir, 2.0 * bore).ok ? a : b) = m;
+  }
+  auto fit = [&](const Segment& seg, bool trim_start, bool trim_end) {
+    std::vector<Eigen::Vector3d> run;
+    const int margin = (seg.i1 - seg.i0) / 6;
+    for (int i = seg.i0 + (trim_start ? margin : 0); i <= seg.i1 - (trim_end ? margin : 0); ++i) {
+      run.push_back(r.p[static_cast<std::size_t>(i)]);
     }
-    if ((a - last).norm() > 1e-9) {
-      w.p.push_back(a);
-      w.s.push_back(w.s.empty() ? CrossSection{} : w.s.back());
-    }
-    return w;
+    if (run.size() < 2)
+      run = {r.p[static_cast<std::size_t>(seg.i0)], r.p[static_cast<std::size_t>(seg.i1)]};
+    return FitLine(run);
   };
+  for (std::size_t k = 0; k < merged.size(); ++k) {
+    if (!merged[k].straight) {
+      curves->push_back({merged[k].i0, merged[k].i1});
+      continue;
+    }
+    if (k > 0 && merged[k - 1].straight) curves->push_back({merged[k].i0, merged[k].i0});
+    straights->push_back(fit(merged[k], k > 0, k + 1 < merged.size()));
+  }
+}
+
+// The radius of the bend between straights l0 and l1 (meeting at corner, turning by turn):
+// from the arc's offset to the corner, refined by a circle fitted to the arc.
+double BendRadius(const Refined& r, const Line& l0, const Line& l1,
+                  const std::pair<int, int>& curve, const Eigen::Vector3d& corner, double turn) {
+  double offset = 1e9;
+  for (int i = curve.first; i <= curve.second; ++i) {
+    offset = std::min(offset, (r.p[static_cast<std::size_t>(i)] - corner).norm());
+  }
+  double radius = offset / (1.0 / std::cos(turn / 2.0) - 1.0);
+  // Refine with a circle fitted to the arc: the points nearer the corner than the tangent
+  // points (R tan(turn / 2)), in the plane of the two straights.
+  const Eigen::Vector3d axis = l0.direction.cross(l1.direction).normalized();
+  const Eigen::Vector3d e1 = l0.direction, e2 = axis.cross(e1).normalized();
+  for (int pass = 0; pass < 2; ++pass) {
+    const double tangent = radius * std::tan(turn / 2.0);
+    Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    int used = 0;
+    for (const auto& q : r.p) {
+      if ((q - corner).norm() > tangent) continue;
+      const double x = (q - corner).dot(e1), y = (q - corner).dot(e2);
+      // Kasa fit: x^2 + y^2 + D x + E y + F = 0.
+      const Eigen::Vector3d row(x, y, 1.0);
+      a += row * row.transpose();
+      rhs -= row * (x * x + y * y);
+      ++used;
+    }
+    if (used < 8) break;
+    const Eigen::Vector3d def = a.ldlt().solve(rhs);
+    const double fitted =
+        std::sqrt(std::max(0.0, 0.25 * (def[0] * def[0] + def[1] * def[1]) - def[2]));
+    if (!(fitted > 0.0) || fitted > 10.0 * radius) break;
+    radius = fitted;
+  }
+  return radius;
+}
+
+// Stage 6, straights and bends per branch (each end walked out to where the bore opens), the
+// junctions where their straights meet.
+void StraightsAndBends(const Extraction& x, const Skeleton& skeleton,
+                       std::vector<Refined>& refined) {
+  const ExtractionSettings& settings = x.settings;
+  ExtractedNetwork& out = x.out;
+  std::vector<Eigen::Vector3d> node_p(skeleton.clusters.size());
+  for (std::size_t c = 0; c < skeleton.clusters.size(); ++c) {
+    Eigen::Vector3d s = Eigen::Vector3d::Zero();
+    for (std::size_t i : skeleton.clusters[c]) s += x.g.Centre(i);
+    node_p[c] = s / static_cast<double>(skeleton.clusters[c].size());
+  }
   std::map<int, std::vector<Line>> lines_at;  // the straights meeting at each node
   std::map<int, int> ends;
   for (const Refined& r : refined) ++ends[r.a], ++ends[r.b];
 
-  // 6. Straights and bends per branch.
   std::vector<ExtractedNode>& nodes = out.nodes;
   std::map<int, int> world_node;  // cluster -> node index
   auto node_for = [&](int cluster, const std::string& type) {
@@ -850,78 +1077,10 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
     return world_node[cluster];
   };
   for (Refined& r : refined) {
-    for (int side = 0; side < 2; ++side) {
-      const int cluster = side == 0 ? r.a : r.b;
-      if (ends[cluster] != 1) continue;
-      if (side == 0) std::reverse(r.p.begin(), r.p.end()), std::reverse(r.s.begin(), r.s.end());
-      // Drop the skeleton's hooked tip (half a bore), take the direction of the bore before
-      // it, and walk out from there.
-      double cut = 0.0;
-      while (r.p.size() > 6 && cut < 0.5 * bore) {
-        cut += (r.p[r.p.size() - 1] - r.p[r.p.size() - 2]).norm();
-        r.p.pop_back();
-        r.s.pop_back();
-      }
-      std::vector<Eigen::Vector3d> tail;
-      double back = 0.0;
-      for (std::size_t i = r.p.size(); i-- > 0 && (tail.size() < 3 || back < bore);) {
-        if (!tail.empty()) back += (r.p[i] - tail.back()).norm();
-        tail.push_back(r.p[i]);
-      }
-      std::reverse(tail.begin(), tail.end());
-      const Line axis = FitLine(tail);
-      Walk w = walk_out(r.p.back(), axis.direction);
-      if (!w.s.empty() && !w.s.back().ok) w.s.back() = r.s.back();
-      for (std::size_t i = 0; i < w.p.size(); ++i) {
-        r.p.push_back(w.p[i]);
-        r.s.push_back(w.s[i].ok ? w.s[i] : r.s.back());
-      }
-      if (side == 0) std::reverse(r.p.begin(), r.p.end()), std::reverse(r.s.begin(), r.s.end());
-    }
-    std::vector<int> keep = {0};
-    DouglasPeucker(r.p, 0, static_cast<int>(r.p.size()) - 1, settings.simplify_factor * bore, keep);
-    keep.push_back(static_cast<int>(r.p.size()) - 1);
-    std::sort(keep.begin(), keep.end());
-    // Segments long enough are straights; runs of short ones between two straights are one
-    // bend (Douglas-Peucker cuts an arc into several chords).
-    struct Segment {
-      int i0, i1;
-      bool straight;
-    };
-    std::vector<Segment> segments;
-    for (std::size_t k = 0; k + 1 < keep.size(); ++k) {
-      const double len = (r.p[static_cast<std::size_t>(keep[k + 1])] - r.p[static_cast<std::size_t>(keep[k])]).norm();
-      segments.push_back({keep[k], keep[k + 1], len >= 1.5 * bore});
-    }
-    segments.front().straight = segments.back().straight = true;
-    // Merge neighbouring straights (a slight kink is not a bend) and neighbouring curve chords.
-    std::vector<Segment> merged;
-    for (const Segment& seg : segments) {
-      if (!merged.empty() && merged.back().straight == seg.straight && !seg.straight) {
-        merged.back().i1 = seg.i1;
-      } else {
-        merged.push_back(seg);
-      }
-    }
-    auto fit = [&](const Segment& seg, bool trim_start, bool trim_end) {
-      std::vector<Eigen::Vector3d> run;
-      const int margin = (seg.i1 - seg.i0) / 6;
-      for (int i = seg.i0 + (trim_start ? margin : 0); i <= seg.i1 - (trim_end ? margin : 0); ++i) {
-        run.push_back(r.p[static_cast<std::size_t>(i)]);
-      }
-      if (run.size() < 2) run = {r.p[static_cast<std::size_t>(seg.i0)], r.p[static_cast<std::size_t>(seg.i1)]};
-      return FitLine(run);
-    };
+    WalkOutEnds(x, ends, r);
     std::vector<Line> straights;
     std::vector<std::pair<int, int>> curves;  // point ranges of the bends, between straights
-    for (std::size_t k = 0; k < merged.size(); ++k) {
-      if (!merged[k].straight) {
-        curves.push_back({merged[k].i0, merged[k].i1});
-        continue;
-      }
-      if (k > 0 && merged[k - 1].straight) curves.push_back({merged[k].i0, merged[k].i0});
-      straights.push_back(fit(merged[k], k > 0, k + 1 < merged.size()));
-    }
+    SplitStraights(x, r, &straights, &curves);
     const int a = node_for(r.a, ends[r.a] == 1 ? "opening" : "junction");
     const int b = node_for(r.b, ends[r.b] == 1 ? "opening" : "junction");
     if (ends[r.a] == 1) nodes[static_cast<std::size_t>(a)].world_p = r.p.front();
@@ -935,35 +1094,7 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
       const Eigen::Vector3d corner = NearestToLines({l0, l1});
       const double turn = std::acos(std::clamp(l0.direction.dot(l1.direction), -1.0, 1.0));
       if (turn < 2.0 * M_PI / 180.0) continue;  // not a bend
-      double offset = 1e9;
-      for (int i = curves[k].first; i <= curves[k].second; ++i) {
-        offset = std::min(offset, (r.p[static_cast<std::size_t>(i)] - corner).norm());
-      }
-      double radius = offset / (1.0 / std::cos(turn / 2.0) - 1.0);
-      // Refine with a circle fitted to the arc: the points nearer the corner than the tangent
-      // points (R tan(turn / 2)), in the plane of the two straights.
-      const Eigen::Vector3d axis = l0.direction.cross(l1.direction).normalized();
-      const Eigen::Vector3d e1 = l0.direction, e2 = axis.cross(e1).normalized();
-      for (int pass = 0; pass < 2; ++pass) {
-        const double tangent = radius * std::tan(turn / 2.0);
-        Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-        Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
-        int used = 0;
-        for (const auto& q : r.p) {
-          if ((q - corner).norm() > tangent) continue;
-          const double x = (q - corner).dot(e1), y = (q - corner).dot(e2);
-          // Kasa fit: x^2 + y^2 + D x + E y + F = 0.
-          const Eigen::Vector3d row(x, y, 1.0);
-          a += row * row.transpose();
-          rhs -= row * (x * x + y * y);
-          ++used;
-        }
-        if (used < 8) break;
-        const Eigen::Vector3d def = a.ldlt().solve(rhs);
-        const double fitted = std::sqrt(std::max(0.0, 0.25 * (def[0] * def[0] + def[1] * def[1]) - def[2]));
-        if (!(fitted > 0.0) || fitted > 10.0 * radius) break;
-        radius = fitted;
-      }
+      const double radius = BendRadius(r, l0, l1, curves[k], corner, turn);
       nodes.push_back({"bend", corner, radius});
       chain.push_back(static_cast<int>(nodes.size()) - 1);
     }
@@ -1000,6 +1131,21 @@ ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSe
   for (const ExtractedPipe& p : out.pipes) {
     out.centreline_length_m += (nodes[static_cast<std::size_t>(p.to)].world_p - nodes[static_cast<std::size_t>(p.from)].world_p).norm();
   }
+}
+
+}  // namespace
+
+ExtractedNetwork ExtractPipeNetwork(const TriangleMesh& mesh, const ExtractionSettings& settings) {
+  ExtractedNetwork out;
+  Extraction x(mesh, settings, out);
+  PrepareSurfaces(x);
+  MeasureBore(x);
+  BoreVoxels(x);
+  Thin(x);
+  Skeleton skeleton = SkeletonGraph(x);
+  PruneSkeleton(x, skeleton);
+  std::vector<Refined> refined = RecentreBranches(x, skeleton);
+  StraightsAndBends(x, skeleton, refined);
   return out;
 }
 

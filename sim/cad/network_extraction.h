@@ -1,15 +1,19 @@
-// The drivable network of a pipe mesh from its geometry alone (CAD files ship no centreline):
-//  1. bore size from rays cast across the wall along the triangles' normals;
-//  2. the bore as voxels whose rays (26 directions) nearly all meet the wall from the inside:
-//     the material between a modelled wall's two surfaces sees back faces, the outside sees
-//     the sky;
-//  3. distance-ordered homotopic thinning of those voxels to a one-voxel skeleton (simple-point
-//     test, 26/6 connectivity), ends kept, short spurs pruned;
-//  4. the skeleton as a graph (ends, junctions by degree), each branch re-centred on the
-//     cross-section (in-plane rays: centroid of the wall hits, width, height), the ends walked
-//     out to where the bore opens;
-//  5. branches simplified to straights with bends (radius from the arc's offset to the corner
-//     of the fitted straights).
+// The drivable network of a pipe mesh from its geometry alone (CAD files ship no centreline).
+// The stages, each a function in network_extraction.cpp:
+//  1. MeasureBore: the bore's size from rays cast across the wall along the triangles' normals
+//     (the open ends capped first, faces written twice marked two-sided: PrepareSurfaces);
+//  2. BoreVoxels: the bore as voxels whose rays (26 directions) nearly all meet the wall from
+//     the inside: the material between a modelled wall's two surfaces sees back faces, the
+//     outside sees the sky;
+//  3. Thin: distance-ordered homotopic thinning of those voxels to a one-voxel skeleton
+//     (simple-point test, 26/6 connectivity), ends kept;
+//  4. SkeletonGraph, PruneSkeleton: the skeleton as a graph (ends, junctions by degree), spurs,
+//     twin ends and junction knots taken out;
+//  5. RecentreBranches: each branch re-centred on its cross-sections (in-plane rays: centroid
+//     of the wall hits, width, height);
+//  6. StraightsAndBends: the ends walked out to where the bore opens, each branch simplified to
+//     straights with bends (radius from the arc's offset to the corner of the fitted straights,
+//     refined by a circle fit), junctions where their straights meet.
 #pragma once
 
 #include <Eigen/Core>
