@@ -296,6 +296,126 @@ struct WebServer::Impl {
   std::atomic<bool> stop_requested{false};
 };
 
+namespace {
+
+// A request's run (matches[1]): 400 for an id that is no run id, 404 for an unknown run.
+std::optional<RunRecord> FindRun(RunStore& store, const httplib::Request& req,
+                                 httplib::Response& res) {
+  const std::string id = req.matches[1];
+  if (!SafeId(id)) {
+    Error(res, 400, "run id '" + id + "': letters, digits, '.', '_' and '-' only");
+    return std::nullopt;
+  }
+  auto r = store.Get(id);
+  if (!r) Error(res, 404, "no run '" + id + "'");
+  return r;
+}
+
+// What every request is checked against before its route (WebServer::GuardRequests).
+struct Guard {
+  std::string token, csrf;
+  bool loopback = true;
+  std::size_t max_body = 0, max_upload = 0;
+  RequestsPerAddress* per_address = nullptr;
+};
+
+httplib::Server::HandlerResponse GuardRequest(const Guard& guard, const httplib::Request& req,
+                                              httplib::Response& res) {
+  const std::string& token = guard.token;
+  const std::string& csrf = guard.csrf;
+  const bool loopback = guard.loopback;
+  const std::size_t max_body = guard.max_body, max_upload = guard.max_upload;
+  RequestsPerAddress* per_address = guard.per_address;
+  using Handler = httplib::Server::HandlerResponse;
+  if (!per_address->Admit(req.remote_addr)) {
+    res.set_header("Retry-After", "2");
+    Error(res, 429,
+          req.remote_addr + " has " + std::to_string(per_address->Cap()) +
+              " requests in progress already; retry in a few seconds");
+    return Handler::Handled;
+  }
+  const std::string host = req.get_header_value("Host");
+  if (loopback && !host.empty() && !IsLoopback(HostName(host))) {
+    Error(
+        res, 403,
+        "Host '" + host.substr(0, 100) + "': this server answers to 127.0.0.1 and localhost only");
+    return Handler::Handled;
+  }
+  if (!token.empty()) {
+    const std::string bearer = req.get_header_value("Authorization");
+    const bool by_param = req.has_param("token") && SameSecret(req.get_param_value("token"), token);
+    const bool ok = SameSecret(bearer, "Bearer " + token) || by_param ||
+                    SameSecret(CookieValue(req, "pipeslam_token"), token);
+    if (!ok) {
+      Error(res, 401, "missing or wrong token (Authorization: Bearer TOKEN, or ?token=TOKEN once)");
+      return Handler::Handled;
+    }
+    // The page's own scripts and images are fetched without the parameter: a cookie carries it.
+    if (by_param)
+      res.set_header("Set-Cookie",
+                     "pipeslam_token=" + token + "; Path=/; HttpOnly; SameSite=Strict");
+  }
+  const std::string& method = req.method;
+  if (method == "PUT" || method == "PATCH") {
+    res.set_header("Allow", "GET, POST, DELETE");
+    Error(res, 405, method + " " + req.path + ": not allowed (GET, POST and DELETE are)");
+    return Handler::Handled;
+  }
+  if (method == "GET" || method == "HEAD" || method == "OPTIONS") return Handler::Unhandled;
+  const std::string origin = req.get_header_value("Origin");
+  if (!origin.empty() && origin != "http://" + host) {
+    Error(res, 403,
+          "Origin '" + origin.substr(0, 100) +
+              "' is not this server's: cross-origin requests are refused");
+    return Handler::Handled;
+  }
+  if (!SameSecret(req.get_header_value("X-CSRF-Token"), csrf)) {
+    Error(res, 403, "missing or wrong X-CSRF-Token header (GET /api/session gives this server's)");
+    return Handler::Handled;
+  }
+  const std::string type = req.get_header_value("Content-Type");
+  const std::string length = req.get_header_value("Content-Length");
+  const bool has_body = (!length.empty() && length != "0") || req.has_header("Transfer-Encoding");
+  const bool upload = method == "POST" && req.path == "/api/worlds";
+  // Sizes before any byte of a body is read: a JSON request far over its limit, an upload over
+  // its own, a JSON body of unstated length (httplib would buffer it up to the upload limit).
+  if (!length.empty()) {
+    char* end = nullptr;
+    const unsigned long long declared = std::strtoull(length.c_str(), &end, 10);
+    if (*end != '\0' || length.size() > 19) {
+      Error(res, 400, "Content-Length '" + length.substr(0, 40) + "' is not a number of bytes");
+      return Handler::Handled;
+    }
+    // A JSON body a little over its limit is read (at most 4 MB, then refused by its handler
+    // with a reply the client sees); anything larger is refused unread.
+    const unsigned long long json_read_limit = std::max<unsigned long long>(max_body, 4ull << 20);
+    if (declared > (upload ? max_upload : json_read_limit)) {
+      // The body is never read: the client is told the connection closes after the reply.
+      res.set_header("Connection", "close");
+      Error(res, 413,
+            upload
+                ? "model too large (at most " + std::to_string(max_upload) + " bytes)"
+                : "body too large (JSON requests: at most " + std::to_string(max_body) + " bytes)");
+      return Handler::Handled;
+    }
+  } else if (has_body && !upload) {
+    res.set_header("Connection", "close");
+    Error(res, 411, "a JSON request needs a Content-Length");
+    return Handler::Handled;
+  }
+  if (has_body) {
+    const std::string wanted = upload ? "application/octet-stream" : "application/json";
+    if (type.rfind(wanted, 0) != 0) {
+      Error(res, 415,
+            "Content-Type '" + type.substr(0, 100) + "': this request's body must be " + wanted);
+      return Handler::Handled;
+    }
+  }
+  return Handler::Unhandled;
+}
+
+}  // namespace
+
 WebServer::WebServer(ServerConfig config, ServerServices services)
     : config_(std::move(config)), services_(std::move(services)), impl_(std::make_unique<Impl>(config_.max_requests_per_address)) {
   if (!IsLoopback(config_.host) && config_.token.empty()) {
@@ -324,6 +444,18 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     }
   }
 
+  ConfigureTransport();
+  GuardRequests();
+  AddWorldRoutes();
+  AddPlanRoutes();
+  AddRunRoutes();
+  AddFileRoutes();
+  AddAnnotationRoutes();
+  ServeUi();
+}
+
+// Threads, limits, timeouts and the listening socket's options.
+void WebServer::ConfigureTransport() {
   httplib::Server& http = impl_->http;
   const int threads = config_.http_threads;
   RequestsPerAddress* per_address = &impl_->per_address;
@@ -350,93 +482,25 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<char*>(&yes), sizeof(yes));
     impl->listen_socket = sock;
   });
+}
+
+void WebServer::GuardRequests() {
+  httplib::Server& http = impl_->http;
   // Every request passes, in order: the Host check (a page on another name that resolves to
   // this machine, DNS rebinding, is refused), the token (header, ?token= or the cookie the
   // first ?token= visit sets), and for a request that changes state the Origin, the session's
   // CSRF header and the body's content type. A page of another origin can neither read the
   // CSRF token (no CORS headers are ever sent) nor send a custom header without a preflight
   // this server does not answer.
-  const std::string token = config_.token;
-  const std::string csrf = csrf_ = RandomHex(16);
-  const bool loopback = IsLoopback(config_.host);
-  const std::size_t max_body = config_.max_body_bytes, max_upload = config_.max_upload_bytes;
-  http.set_pre_routing_handler([token, csrf, loopback, max_body, max_upload, per_address](const httplib::Request& req, httplib::Response& res) {
-    using Handler = httplib::Server::HandlerResponse;
-    if (!per_address->Admit(req.remote_addr)) {
-      res.set_header("Retry-After", "2");
-      Error(res, 429, req.remote_addr + " has " + std::to_string(per_address->Cap()) +
-                          " requests in progress already; retry in a few seconds");
-      return Handler::Handled;
-    }
-    const std::string host = req.get_header_value("Host");
-    if (loopback && !host.empty() && !IsLoopback(HostName(host))) {
-      Error(res, 403, "Host '" + host.substr(0, 100) + "': this server answers to 127.0.0.1 and localhost only");
-      return Handler::Handled;
-    }
-    if (!token.empty()) {
-      const std::string bearer = req.get_header_value("Authorization");
-      const bool by_param = req.has_param("token") && SameSecret(req.get_param_value("token"), token);
-      const bool ok = SameSecret(bearer, "Bearer " + token) || by_param ||
-                      SameSecret(CookieValue(req, "pipeslam_token"), token);
-      if (!ok) {
-        Error(res, 401, "missing or wrong token (Authorization: Bearer TOKEN, or ?token=TOKEN once)");
-        return Handler::Handled;
-      }
-      // The page's own scripts and images are fetched without the parameter: a cookie carries it.
-      if (by_param) res.set_header("Set-Cookie", "pipeslam_token=" + token + "; Path=/; HttpOnly; SameSite=Strict");
-    }
-    const std::string& method = req.method;
-    if (method == "PUT" || method == "PATCH") {
-      res.set_header("Allow", "GET, POST, DELETE");
-      Error(res, 405, method + " " + req.path + ": not allowed (GET, POST and DELETE are)");
-      return Handler::Handled;
-    }
-    if (method == "GET" || method == "HEAD" || method == "OPTIONS") return Handler::Unhandled;
-    const std::string origin = req.get_header_value("Origin");
-    if (!origin.empty() && origin != "http://" + host) {
-      Error(res, 403, "Origin '" + origin.substr(0, 100) + "' is not this server's: cross-origin requests are refused");
-      return Handler::Handled;
-    }
-    if (!SameSecret(req.get_header_value("X-CSRF-Token"), csrf)) {
-      Error(res, 403, "missing or wrong X-CSRF-Token header (GET /api/session gives this server's)");
-      return Handler::Handled;
-    }
-    const std::string type = req.get_header_value("Content-Type");
-    const std::string length = req.get_header_value("Content-Length");
-    const bool has_body = (!length.empty() && length != "0") || req.has_header("Transfer-Encoding");
-    const bool upload = method == "POST" && req.path == "/api/worlds";
-    // Sizes before any byte of a body is read: a JSON request far over its limit, an upload over
-    // its own, a JSON body of unstated length (httplib would buffer it up to the upload limit).
-    if (!length.empty()) {
-      char* end = nullptr;
-      const unsigned long long declared = std::strtoull(length.c_str(), &end, 10);
-      if (*end != '\0' || length.size() > 19) {
-        Error(res, 400, "Content-Length '" + length.substr(0, 40) + "' is not a number of bytes");
-        return Handler::Handled;
-      }
-      // A JSON body a little over its limit is read (at most 4 MB, then refused by its handler
-      // with a reply the client sees); anything larger is refused unread.
-      const unsigned long long json_read_limit = std::max<unsigned long long>(max_body, 4ull << 20);
-      if (declared > (upload ? max_upload : json_read_limit)) {
-        // The body is never read: the client is told the connection closes after the reply.
-        res.set_header("Connection", "close");
-        Error(res, 413, upload ? "model too large (at most " + std::to_string(max_upload) + " bytes)"
-                               : "body too large (JSON requests: at most " + std::to_string(max_body) + " bytes)");
-        return Handler::Handled;
-      }
-    } else if (has_body && !upload) {
-      res.set_header("Connection", "close");
-      Error(res, 411, "a JSON request needs a Content-Length");
-      return Handler::Handled;
-    }
-    if (has_body) {
-      const std::string wanted = upload ? "application/octet-stream" : "application/json";
-      if (type.rfind(wanted, 0) != 0) {
-        Error(res, 415, "Content-Type '" + type.substr(0, 100) + "': this request's body must be " + wanted);
-        return Handler::Handled;
-      }
-    }
-    return Handler::Unhandled;
+  Guard guard;
+  guard.token = config_.token;
+  guard.csrf = csrf_ = RandomHex(16);
+  guard.loopback = IsLoopback(config_.host);
+  guard.max_body = config_.max_body_bytes;
+  guard.max_upload = config_.max_upload_bytes;
+  guard.per_address = &impl_->per_address;
+  http.set_pre_routing_handler([guard](const httplib::Request& req, httplib::Response& res) {
+    return GuardRequest(guard, req, res);
   });
   http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
     if (!res.body.empty()) return;
@@ -455,12 +519,14 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
       Error(res, 500, e.what());
     }
   });
+}
 
-  RunStore& store = *store_;
-  RunManager& manager = *manager_;
+// The session and the worlds: list, one world, a CAD model imported as a new world.
+void WebServer::AddWorldRoutes() {
+  httplib::Server& http = impl_->http;
   const ServerServices& svc = services_;
-  const std::filesystem::path runs_dir = config_.runs_dir;
-
+  const std::string csrf = csrf_;
+  const std::size_t max_upload = config_.max_upload_bytes;
   // The session's CSRF token, for the header every state-changing request carries.
   http.Get("/api/session", [csrf](const httplib::Request&, httplib::Response& res) {
     res.set_header("Cache-Control", "no-store");
@@ -527,17 +593,39 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     res.set_header("Location", "/api/worlds/" + upload.name);
     Reply(res, 201, summary);
   });
+}
+
+void WebServer::AddPlanRoutes() {
+  httplib::Server& http = impl_->http;
+  const ServerServices& svc = services_;
+  const std::size_t max_body = config_.max_body_bytes;
   // Route length and expected duration of a plan, without starting anything.
   http.Post("/api/plan", [&svc, max_body](const httplib::Request& req, httplib::Response& res) {
     const nlohmann::json request = ValidateRunRequest(JsonBody(req, max_body));
     Reply(res, 200, svc.plan(request)["summary"]);
   });
+}
+
+// Runs: list, start, one run, cancel, delete, its live events.
+void WebServer::AddRunRoutes() {
+  httplib::Server& http = impl_->http;
+  RunStore& store = *store_;
+  RunManager& manager = *manager_;
+  const ServerServices& svc = services_;
+  const std::filesystem::path runs_dir = config_.runs_dir;
+  const std::size_t max_body = config_.max_body_bytes;
+  const auto find_run = [&store](const httplib::Request& req, httplib::Response& res) {
+    return FindRun(store, req, res);
+  };
+  std::atomic<int>* streams = &impl_->event_streams;
+  const int max_streams = config_.max_event_streams;
   http.Get("/api/runs", [&store](const httplib::Request&, httplib::Response& res) {
     nlohmann::json runs = nlohmann::json::array();
     for (const RunRecord& r : store.List()) runs.push_back(r.Json());
     Reply(res, 200, runs);
   });
-  http.Post("/api/runs", [&svc, &store, &manager, runs_dir, max_body](const httplib::Request& req, httplib::Response& res) {
+  http.Post("/api/runs", [&svc, &store, &manager, runs_dir, max_body](const httplib::Request& req,
+                                                                      httplib::Response& res) {
     const nlohmann::json request = ValidateRunRequest(JsonBody(req, max_body));
     const nlohmann::json planned = svc.plan(request);
     RunRecord r;
@@ -559,16 +647,6 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     res.set_header("Location", "/api/runs/" + r.id);
     Reply(res, 201, store.Get(r.id)->Json());
   });
-  auto find_run = [&store](const httplib::Request& req, httplib::Response& res) -> std::optional<RunRecord> {
-    const std::string id = req.matches[1];
-    if (!SafeId(id)) {
-      Error(res, 400, "run id '" + id + "': letters, digits, '.', '_' and '-' only");
-      return std::nullopt;
-    }
-    auto r = store.Get(id);
-    if (!r) Error(res, 404, "no run '" + id + "'");
-    return r;
-  };
   http.Get(R"(/api/runs/([^/]+))", [find_run, runs_dir](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
@@ -592,10 +670,12 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     if (!manager.Cancel(r->id)) return Error(res, 409, "run '" + r->id + "' is " + r->status + ", not queued or running");
     Reply(res, 202, {{"id", r->id}, {"cancelling", true}});
   });
-  http.Delete(R"(/api/runs/([^/]+))", [find_run, &manager, &store, runs_dir](const httplib::Request& req, httplib::Response& res) {
+  http.Delete(R"(/api/runs/([^/]+))", [find_run, &manager, &store, runs_dir](
+                                          const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
-    if (manager.Active(r->id)) return Error(res, 409, "run '" + r->id + "' is " + r->status + "; cancel it first");
+    if (manager.Active(r->id))
+      return Error(res, 409, "run '" + r->id + "' is " + r->status + "; cancel it first");
     std::error_code ec;
     std::filesystem::remove_all(runs_dir / r->id, ec);
     if (ec) return Error(res, 500, "cannot delete the run folder: " + ec.message());
@@ -603,8 +683,6 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     manager.Forget(r->id);
     res.status = 204;
   });
-  std::atomic<int>* streams = &impl_->event_streams;
-  const int max_streams = config_.max_event_streams;
   http.Get(R"(/api/runs/([^/]+)/events)", [find_run, &manager, streams, max_streams](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
@@ -641,6 +719,17 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
       return true;
     }, [streams](bool) { streams->fetch_sub(1); });
   });
+}
+
+// What a run wrote: its files, rendered views, the error series, the inspection report.
+void WebServer::AddFileRoutes() {
+  httplib::Server& http = impl_->http;
+  RunStore& store = *store_;
+  const ServerServices& svc = services_;
+  const std::filesystem::path runs_dir = config_.runs_dir;
+  const auto find_run = [&store](const httplib::Request& req, httplib::Response& res) {
+    return FindRun(store, req, res);
+  };
   http.Get(R"(/api/runs/([^/]+)/files/(.+))", [find_run, runs_dir](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
@@ -710,6 +799,17 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
       res.set_content(body, "text/html; charset=utf-8");
     }
   });
+}
+
+// The operator's annotations of a run: list, add, remove.
+void WebServer::AddAnnotationRoutes() {
+  httplib::Server& http = impl_->http;
+  RunStore& store = *store_;
+  const std::filesystem::path runs_dir = config_.runs_dir;
+  const std::size_t max_body = config_.max_body_bytes;
+  const auto find_run = [&store](const httplib::Request& req, httplib::Response& res) {
+    return FindRun(store, req, res);
+  };
   http.Get(R"(/api/runs/([^/]+)/annotations)", [find_run, &store](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
@@ -759,6 +859,11 @@ WebServer::WebServer(ServerConfig config, ServerServices services)
     }
     res.status = 204;
   });
+}
+
+// Any other /api path is a 404; the rest is the browser UI's files.
+void WebServer::ServeUi() {
+  httplib::Server& http = impl_->http;
   http.Get(R"(/api/.*)", [](const httplib::Request& req, httplib::Response& res) {
     Error(res, 404, "no such route: " + req.path);
   });

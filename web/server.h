@@ -112,6 +112,16 @@ class WebServer {
 
  private:
   struct Impl;
+  // The constructor's steps: the transport, the checks every request passes, then the routes
+  // by resource (registered in this order: httplib takes the first route that matches).
+  void ConfigureTransport();
+  void GuardRequests();
+  void AddWorldRoutes();
+  void AddPlanRoutes();
+  void AddRunRoutes();
+  void AddFileRoutes();
+  void AddAnnotationRoutes();
+  void ServeUi();
   ServerConfig config_;
   std::string csrf_;
   ServerServices services_;
