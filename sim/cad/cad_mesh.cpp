@@ -177,6 +177,228 @@ std::optional<UpAxis> ParseUpAxis(const std::string& name) {
   return std::nullopt;
 }
 
+namespace {
+
+// A binary STL states its triangle count: a shorter file is truncated, which assimp would
+// otherwise read as a smaller mesh. True for a binary STL (its size checked), false for an
+// ASCII one.
+bool CheckBinaryStl(const std::filesystem::path& file, std::uintmax_t bytes,
+                    const std::string& where) {
+  bool binary_stl = false;
+  if (bytes < 84) return false;
+  std::ifstream in(file, std::ios::binary);
+  char header[84];
+  in.read(header, 84);
+  const bool ascii =
+      std::string(header, 5) == "solid" && std::string(header, 84).find('\0') == std::string::npos;
+  if (!ascii) {
+    binary_stl = true;
+    std::uint32_t count = 0;
+    std::memcpy(&count, header + 80, 4);
+    if (84ull + 50ull * count != bytes) {
+      throw std::runtime_error(where + "binary STL says " + std::to_string(count) + " triangles (" +
+                               std::to_string(84ull + 50ull * count) + " bytes) but the file has " +
+                               std::to_string(bytes) + " bytes: truncated or not an STL");
+    }
+  }
+  return binary_stl;
+}
+
+// assimp 5.2's PLY reader hangs on a header without end_header and aborts the process on one
+// whose vertices lack x, y or z (both found by the fuzz target, tests/fuzz): check the header
+// first.
+void CheckPlyFile(const std::filesystem::path& file, const std::string& where) {
+  std::ifstream in(file, std::ios::binary);
+  std::string head(65536, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  if (head.rfind("ply", 0) != 0)
+    throw std::runtime_error(where + "not a PLY file (no 'ply' magic)");
+  const auto end = head.find("\nend_header");
+  if (end == std::string::npos)
+    throw std::runtime_error(where + "PLY header has no end_header line in its first 64 KB");
+  std::istringstream lines(head.substr(0, end));
+  std::string line, element, format;
+  std::set<std::string> vertex_properties;
+  std::vector<PlyElement> elements;
+  bool has_vertex = false;
+  while (std::getline(lines, line)) {
+    std::istringstream words(line);
+    std::string key;
+    words >> key;
+    if (key == "format") {
+      words >> format;
+    } else if (key == "element") {
+      PlyElement e;
+      words >> e.name >> e.count;
+      if (!words) throw std::runtime_error(where + "PLY element line '" + line + "' has no count");
+      element = e.name;
+      elements.push_back(e);
+      has_vertex = has_vertex || element == "vertex";
+    } else if (key == "property" && !elements.empty()) {
+      PlyProperty p;
+      words >> p.type;
+      if (p.type == "list") words >> p.count_type >> p.type;
+      words >> p.name;
+      if (element == "vertex") {
+        if (!p.count_type.empty())
+          throw std::runtime_error(where + "PLY vertex element has a list property");
+        vertex_properties.insert(p.name);
+      }
+      elements.back().properties.push_back(p);
+    }
+  }
+  if (!has_vertex || !vertex_properties.count("x") || !vertex_properties.count("y") ||
+      !vertex_properties.count("z")) {
+    throw std::runtime_error(where + "PLY header declares no vertex element with x, y and z");
+  }
+  std::ifstream whole(file, std::ios::binary);
+  const std::string data((std::istreambuf_iterator<char>(whole)), std::istreambuf_iterator<char>());
+  const std::size_t body = data.find('\n', end + 1);
+  CheckPlyBody(where, data, body == std::string::npos ? data.size() : body + 1, format, elements);
+}
+
+// Sizes a file declares are bounded by its real size before assimp allocates for them: a
+// 22-byte GLB declaring a 4 GB chunk took 4.3 GB and 11-19 s before it was refused.
+void CheckGlbChunks(const std::filesystem::path& file, std::uintmax_t bytes,
+                    const std::string& where) {
+  std::ifstream in(file, std::ios::binary);
+  std::uint32_t header[3] = {0, 0, 0};
+  in.read(reinterpret_cast<char*>(header), sizeof(header));
+  if (in.gcount() != sizeof(header) || header[0] != 0x46546C67u)
+    throw std::runtime_error(where + "not a GLB file (no 'glTF' magic)");
+  if (header[2] != bytes) {
+    throw std::runtime_error(where + "GLB header says " + std::to_string(header[2]) +
+                             " bytes but the file has " + std::to_string(bytes));
+  }
+  std::uint64_t at = 12;
+  while (at + 8 <= bytes) {
+    std::uint32_t chunk[2] = {0, 0};
+    in.seekg(static_cast<std::streamoff>(at));
+    in.read(reinterpret_cast<char*>(chunk), sizeof(chunk));
+    if (in.gcount() != sizeof(chunk)) break;
+    if (chunk[0] > bytes - at - 8) {
+      throw std::runtime_error(where + "GLB chunk at byte " + std::to_string(at) + " declares " +
+                               std::to_string(chunk[0]) + " bytes, more than the file holds");
+    }
+    at += 8ull + chunk[0];
+  }
+}
+
+// An OBJ face is a polygon: 10^6 corners in one took assimp 67 s. No pipe model has faces of
+// more than a few hundred.
+void CheckObjFaces(const std::filesystem::path& file, const std::string& where) {
+  std::ifstream in(file, std::ios::binary);
+  std::string line;
+  long line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.size() < 2 || line[0] != 'f' || (line[1] != ' ' && line[1] != '\t')) continue;
+    long corners = 0;
+    bool in_word = false;
+    for (const char c : line) {
+      const bool space = c == ' ' || c == '\t' || c == '\r';
+      corners += !space && !in_word;
+      in_word = !space;
+    }
+    if (corners - 1 > 1000) {
+      throw std::runtime_error(where + "line " + std::to_string(line_no) + ": a face of " +
+                               std::to_string(corners - 1) + " corners (at most 1000)");
+    }
+  }
+}
+
+// Our own reader for binary STL, the big models' format: assimp's takes 5 s and a gigabyte for
+// 2 M triangles. Corners with identical coordinates (the same float bits) are one vertex.
+void ReadBinaryStl(const std::filesystem::path& file, std::uintmax_t bytes,
+                   const std::string& where, std::vector<Eigen::Vector3d>& raw,
+                   std::vector<Eigen::Vector3i>& faces) {
+  std::ifstream in(file, std::ios::binary);
+  in.seekg(84);
+  const std::size_t count = (bytes - 84) / 50;
+  struct Bits {
+    std::size_t operator()(const std::array<std::uint32_t, 3>& b) const {
+      return (static_cast<std::size_t>(b[0]) * 0x9E3779B97F4A7C15ull) ^
+             (static_cast<std::size_t>(b[1]) * 0xC2B2AE3D27D4EB4Full) ^ b[2];
+    }
+  };
+  std::unordered_map<std::array<std::uint32_t, 3>, int, Bits> index_of;
+  std::vector<std::array<float, 3>> corners;
+  index_of.reserve(count);
+  std::vector<char> block(50 * 4096);
+  for (std::size_t done = 0; done < count;) {
+    const std::size_t n = std::min<std::size_t>(4096, count - done);
+    in.read(block.data(), static_cast<std::streamsize>(50 * n));
+    if (!in) throw std::runtime_error(where + "read failed at triangle " + std::to_string(done));
+    for (std::size_t k = 0; k < n; ++k) {
+      int index[3];
+      for (int v = 0; v < 3; ++v) {
+        std::array<std::uint32_t, 3> bits;
+        std::memcpy(bits.data(), block.data() + 50 * k + 12 + 12 * v, 12);
+        const auto [it, fresh] = index_of.try_emplace(bits, static_cast<int>(corners.size()));
+        if (fresh) {
+          std::array<float, 3> c;
+          std::memcpy(c.data(), bits.data(), 12);
+          corners.push_back(c);
+        }
+        index[v] = it->second;
+      }
+      if (index[0] != index[1] && index[1] != index[2] && index[0] != index[2])
+        faces.emplace_back(index[0], index[1], index[2]);
+    }
+    done += n;
+  }
+  raw.reserve(corners.size());
+  for (const auto& c : corners) raw.emplace_back(c[0], c[1], c[2]);
+}
+
+// Any other format through assimp: triangulated, identical vertices joined, the scene's
+// transforms applied. Sets the mesh count, and the file's own scale where it states one.
+void ReadWithAssimp(const std::filesystem::path& file, const std::string& ext,
+                    const std::string& where, std::vector<Eigen::Vector3d>& raw,
+                    std::vector<Eigen::Vector3i>& faces, CadMesh& out, double& file_scale) {
+  Assimp::Importer importer;
+  {
+    std::error_code ec;
+    importer.SetIOHandler(new ConfinedIOSystem(std::filesystem::absolute(file, ec).parent_path()));
+  }
+  // Points and lines are not surfaces; degenerate triangles are dropped.
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* scene =
+      importer.ReadFile(file.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                           aiProcess_PreTransformVertices | aiProcess_SortByPType |
+                                           aiProcess_FindDegenerates);
+  if (!scene)
+    throw std::runtime_error(where + "not a readable mesh (" + importer.GetErrorString() + ")");
+  // Units: assimp applies Collada's <unit>; FBX states a scale factor in centimetres.
+  if (ext == ".dae") out.unit_source = "file metadata (Collada unit, applied by the reader)";
+  if (scene->mMetaData) {
+    double factor = 0.0;
+    if (scene->mMetaData->Get("UnitScaleFactor", factor) && factor > 0.0 && ext == ".fbx") {
+      file_scale = factor / 100.0;
+      out.unit_source = "file metadata (UnitScaleFactor)";
+    }
+  }
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* mesh = scene->mMeshes[m];
+    if (!(mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    ++out.source_meshes;
+    const int base = static_cast<int>(raw.size());
+    for (unsigned i = 0; i < mesh->mNumVertices; ++i)
+      raw.emplace_back(mesh->mVertices[i].x, mesh->mVertices[i].y, mesh->mVertices[i].z);
+    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+      const aiFace& face = mesh->mFaces[f];
+      if (face.mNumIndices != 3) continue;
+      faces.emplace_back(base + static_cast<int>(face.mIndices[0]),
+                         base + static_cast<int>(face.mIndices[1]),
+                         base + static_cast<int>(face.mIndices[2]));
+    }
+  }
+}
+
+}  // namespace
+
 CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& options) {
   const std::string where = file.string() + ": ";
   std::error_code ec;
@@ -184,122 +406,13 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
   const auto bytes = std::filesystem::file_size(file, ec);
   if (ec || bytes == 0) throw std::runtime_error(where + "empty file");
   std::string ext = file.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  // A binary STL states its triangle count: a shorter file is truncated, which assimp would
-  // otherwise read as a smaller mesh.
-  bool binary_stl = false;
-  if (ext == ".stl" && bytes >= 84) {
-    std::ifstream in(file, std::ios::binary);
-    char header[84];
-    in.read(header, 84);
-    const bool ascii = std::string(header, 5) == "solid" &&
-                       std::string(header, 84).find('\0') == std::string::npos;
-    if (!ascii) {
-      binary_stl = true;
-      std::uint32_t count = 0;
-      std::memcpy(&count, header + 80, 4);
-      if (84ull + 50ull * count != bytes) {
-        throw std::runtime_error(where + "binary STL says " + std::to_string(count) + " triangles (" +
-                                 std::to_string(84ull + 50ull * count) + " bytes) but the file has " +
-                                 std::to_string(bytes) + " bytes: truncated or not an STL");
-      }
-    }
-  }
-  // assimp 5.2's PLY reader hangs on a header without end_header and aborts the process on one
-  // whose vertices lack x, y or z (both found by the fuzz target, tests/fuzz): check the header
-  // first.
-  if (ext == ".ply") {
-    std::ifstream in(file, std::ios::binary);
-    std::string head(65536, '\0');
-    in.read(head.data(), static_cast<std::streamsize>(head.size()));
-    head.resize(static_cast<std::size_t>(in.gcount()));
-    if (head.rfind("ply", 0) != 0) throw std::runtime_error(where + "not a PLY file (no 'ply' magic)");
-    const auto end = head.find("\nend_header");
-    if (end == std::string::npos) throw std::runtime_error(where + "PLY header has no end_header line in its first 64 KB");
-    std::istringstream lines(head.substr(0, end));
-    std::string line, element, format;
-    std::set<std::string> vertex_properties;
-    std::vector<PlyElement> elements;
-    bool has_vertex = false;
-    while (std::getline(lines, line)) {
-      std::istringstream words(line);
-      std::string key;
-      words >> key;
-      if (key == "format") {
-        words >> format;
-      } else if (key == "element") {
-        PlyElement e;
-        words >> e.name >> e.count;
-        if (!words) throw std::runtime_error(where + "PLY element line '" + line + "' has no count");
-        element = e.name;
-        elements.push_back(e);
-        has_vertex = has_vertex || element == "vertex";
-      } else if (key == "property" && !elements.empty()) {
-        PlyProperty p;
-        words >> p.type;
-        if (p.type == "list") words >> p.count_type >> p.type;
-        words >> p.name;
-        if (element == "vertex") {
-          if (!p.count_type.empty()) throw std::runtime_error(where + "PLY vertex element has a list property");
-          vertex_properties.insert(p.name);
-        }
-        elements.back().properties.push_back(p);
-      }
-    }
-    if (!has_vertex || !vertex_properties.count("x") || !vertex_properties.count("y") || !vertex_properties.count("z")) {
-      throw std::runtime_error(where + "PLY header declares no vertex element with x, y and z");
-    }
-    std::ifstream whole(file, std::ios::binary);
-    const std::string data((std::istreambuf_iterator<char>(whole)), std::istreambuf_iterator<char>());
-    const std::size_t body = data.find('\n', end + 1);
-    CheckPlyBody(where, data, body == std::string::npos ? data.size() : body + 1, format, elements);
-  }
-  // Sizes a file declares are bounded by its real size before assimp allocates for them: a
-  // 22-byte GLB declaring a 4 GB chunk took 4.3 GB and 11-19 s before it was refused.
-  if (ext == ".glb") {
-    std::ifstream in(file, std::ios::binary);
-    std::uint32_t header[3] = {0, 0, 0};
-    in.read(reinterpret_cast<char*>(header), sizeof(header));
-    if (in.gcount() != sizeof(header) || header[0] != 0x46546C67u) throw std::runtime_error(where + "not a GLB file (no 'glTF' magic)");
-    if (header[2] != bytes) {
-      throw std::runtime_error(where + "GLB header says " + std::to_string(header[2]) + " bytes but the file has " +
-                               std::to_string(bytes));
-    }
-    std::uint64_t at = 12;
-    while (at + 8 <= bytes) {
-      std::uint32_t chunk[2] = {0, 0};
-      in.seekg(static_cast<std::streamoff>(at));
-      in.read(reinterpret_cast<char*>(chunk), sizeof(chunk));
-      if (in.gcount() != sizeof(chunk)) break;
-      if (chunk[0] > bytes - at - 8) {
-        throw std::runtime_error(where + "GLB chunk at byte " + std::to_string(at) + " declares " +
-                                 std::to_string(chunk[0]) + " bytes, more than the file holds");
-      }
-      at += 8ull + chunk[0];
-    }
-  }
-  // An OBJ face is a polygon: 10^6 corners in one took assimp 67 s. No pipe model has faces of
-  // more than a few hundred.
-  if (ext == ".obj") {
-    std::ifstream in(file, std::ios::binary);
-    std::string line;
-    long line_no = 0;
-    while (std::getline(in, line)) {
-      ++line_no;
-      if (line.size() < 2 || line[0] != 'f' || (line[1] != ' ' && line[1] != '\t')) continue;
-      long corners = 0;
-      bool in_word = false;
-      for (const char c : line) {
-        const bool space = c == ' ' || c == '\t' || c == '\r';
-        corners += !space && !in_word;
-        in_word = !space;
-      }
-      if (corners - 1 > 1000) {
-        throw std::runtime_error(where + "line " + std::to_string(line_no) + ": a face of " + std::to_string(corners - 1) +
-                                 " corners (at most 1000)");
-      }
-    }
-  }
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  // What assimp would misread, hang on or allocate for is refused first.
+  const bool binary_stl = ext == ".stl" && CheckBinaryStl(file, bytes, where);
+  if (ext == ".ply") CheckPlyFile(file, where);
+  if (ext == ".glb") CheckGlbChunks(file, bytes, where);
+  if (ext == ".obj") CheckObjFaces(file, where);
   // The mesh in the file's units and axes.
   std::vector<Eigen::Vector3d> raw;
   std::vector<Eigen::Vector3i> faces;
@@ -307,79 +420,10 @@ CadMesh LoadCadMesh(const std::filesystem::path& file, const CadImportOptions& o
   double file_scale = 1.0;
   out.unit_source = "format default (metres)";
   if (binary_stl) {
-    // Our own reader for binary STL, the big models' format: assimp's takes 5 s and a
-    // gigabyte for 2 M triangles. Corners with identical coordinates (the same float bits) are
-    // one vertex.
-    std::ifstream in(file, std::ios::binary);
-    in.seekg(84);
-    const std::size_t count = (bytes - 84) / 50;
-    struct Bits {
-      std::size_t operator()(const std::array<std::uint32_t, 3>& b) const {
-        return (static_cast<std::size_t>(b[0]) * 0x9E3779B97F4A7C15ull) ^ (static_cast<std::size_t>(b[1]) * 0xC2B2AE3D27D4EB4Full) ^ b[2];
-      }
-    };
-    std::unordered_map<std::array<std::uint32_t, 3>, int, Bits> index_of;
-    std::vector<std::array<float, 3>> corners;
-    index_of.reserve(count);
-    std::vector<char> block(50 * 4096);
-    for (std::size_t done = 0; done < count;) {
-      const std::size_t n = std::min<std::size_t>(4096, count - done);
-      in.read(block.data(), static_cast<std::streamsize>(50 * n));
-      if (!in) throw std::runtime_error(where + "read failed at triangle " + std::to_string(done));
-      for (std::size_t k = 0; k < n; ++k) {
-        int index[3];
-        for (int v = 0; v < 3; ++v) {
-          std::array<std::uint32_t, 3> bits;
-          std::memcpy(bits.data(), block.data() + 50 * k + 12 + 12 * v, 12);
-          const auto [it, fresh] = index_of.try_emplace(bits, static_cast<int>(corners.size()));
-          if (fresh) {
-            std::array<float, 3> c;
-            std::memcpy(c.data(), bits.data(), 12);
-            corners.push_back(c);
-          }
-          index[v] = it->second;
-        }
-        if (index[0] != index[1] && index[1] != index[2] && index[0] != index[2]) faces.emplace_back(index[0], index[1], index[2]);
-      }
-      done += n;
-    }
-    raw.reserve(corners.size());
-    for (const auto& c : corners) raw.emplace_back(c[0], c[1], c[2]);
+    ReadBinaryStl(file, bytes, where, raw, faces);
     out.source_meshes = 1;
   } else {
-    Assimp::Importer importer;
-    {
-      std::error_code ec;
-      importer.SetIOHandler(new ConfinedIOSystem(std::filesystem::absolute(file, ec).parent_path()));
-    }
-    // Points and lines are not surfaces; degenerate triangles are dropped.
-    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-    const aiScene* scene = importer.ReadFile(
-        file.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
-                           aiProcess_SortByPType | aiProcess_FindDegenerates);
-    if (!scene) throw std::runtime_error(where + "not a readable mesh (" + importer.GetErrorString() + ")");
-    // Units: assimp applies Collada's <unit>; FBX states a scale factor in centimetres.
-    if (ext == ".dae") out.unit_source = "file metadata (Collada unit, applied by the reader)";
-    if (scene->mMetaData) {
-      double factor = 0.0;
-      if (scene->mMetaData->Get("UnitScaleFactor", factor) && factor > 0.0 && ext == ".fbx") {
-        file_scale = factor / 100.0;
-        out.unit_source = "file metadata (UnitScaleFactor)";
-      }
-    }
-    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-      const aiMesh* mesh = scene->mMeshes[m];
-      if (!(mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
-      ++out.source_meshes;
-      const int base = static_cast<int>(raw.size());
-      for (unsigned i = 0; i < mesh->mNumVertices; ++i) raw.emplace_back(mesh->mVertices[i].x, mesh->mVertices[i].y, mesh->mVertices[i].z);
-      for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
-        const aiFace& face = mesh->mFaces[f];
-        if (face.mNumIndices != 3) continue;
-        faces.emplace_back(base + static_cast<int>(face.mIndices[0]), base + static_cast<int>(face.mIndices[1]),
-                           base + static_cast<int>(face.mIndices[2]));
-      }
-    }
+    ReadWithAssimp(file, ext, where, raw, faces, out, file_scale);
   }
   out.metres_per_unit = file_scale;
   if (options.metres_per_unit) {
