@@ -70,164 +70,213 @@ nlohmann::json RunAblation(const std::filesystem::path& recording, const nlohman
 
 namespace {
 
-RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup* setup,
-                       std::chrono::steady_clock::time_point run_start) {
-  const World& world = setup->world;
-  RunFolder& folder = *setup->folder;
-  RunOutcome outcome;
+// The caller's hooks, called one at a time (the two missions run on two threads).
+RunHooks SerialHooks(const RunHooks& hooks, std::mutex& m) {
+  RunHooks serial;
+  if (hooks.progress)
+    serial.progress = [&](const std::string& l, double f, double t) {
+      const std::lock_guard g(m);
+      hooks.progress(l, f, t);
+    };
+  if (hooks.observer)
+    serial.observer = [&](const std::string& l, const MissionSnapshot& s) {
+      const std::lock_guard g(m);
+      return hooks.observer(l, s);
+    };
+  if (hooks.live_frame)
+    serial.live_frame = [&](const std::string& f) {
+      const std::lock_guard g(m);
+      hooks.live_frame(f);
+    };
+  if (hooks.phase)
+    serial.phase = [&](const std::string& p) {
+      const std::lock_guard g(m);
+      hooks.phase(p);
+    };
+  return serial;
+}
 
+// What the two missions of a run share while they run side by side: each writes its own files;
+// their figures are merged under `results`.
+struct Missions {
+  Missions(const RunSpec& s, MissionSetup* m, const RunHooks& hooks)
+      : spec(s), setup(*m), folder(*m->folder), serial(SerialHooks(hooks, hook_mutex)) {
+    if (setup.lidar) map_evaluation = std::make_unique<MapEvaluation>(*setup.geometry);
+  }
+  const RunSpec& spec;
+  MissionSetup& setup;
+  RunFolder& folder;
+  std::mutex results, hook_mutex;
+  RunHooks serial;
+  std::atomic<bool> cancelled{false};
+  std::unique_ptr<MapEvaluation> map_evaluation;
+  // The LiDAR-only peer registers the cooperative mission's sweeps on a third thread while
+  // that mission runs.
+  std::unique_ptr<IcpPeerWorker> icp_peer;
+  std::vector<StampedPose> icp_truth;
   nlohmann::json methods = nlohmann::json::object();
   nlohmann::json timing = nlohmann::json::object();
   nlohmann::json missions = nlohmann::json::object();
   nlohmann::json map = nlohmann::json::object();
-  std::unique_ptr<MapEvaluation> map_evaluation;
-  if (setup->lidar) map_evaluation = std::make_unique<MapEvaluation>(*setup->geometry);
-  // The two missions run side by side (2 cores), each writing its own files; their figures are
-  // merged under `results`, and the hooks are called one at a time. The LiDAR-only peer
-  // registers the cooperative mission's sweeps on a third thread while that mission runs.
-  std::mutex results, hook_mutex;
-  RunHooks serial;
-  if (hooks.progress) serial.progress = [&](const std::string& l, double f, double t) { const std::lock_guard g(hook_mutex); hooks.progress(l, f, t); };
-  if (hooks.observer) serial.observer = [&](const std::string& l, const MissionSnapshot& m) { const std::lock_guard g(hook_mutex); return hooks.observer(l, m); };
-  if (hooks.live_frame) serial.live_frame = [&](const std::string& f) { const std::lock_guard g(hook_mutex); hooks.live_frame(f); };
-  if (hooks.phase) serial.phase = [&](const std::string& p) { const std::lock_guard g(hook_mutex); hooks.phase(p); };
-  std::atomic<bool> cancelled{false};
-  std::unique_ptr<IcpPeerWorker> icp_peer;
-  std::vector<StampedPose> icp_truth;
-  auto mission = [&](MissionKind kind, const std::string& label) {
-    MissionRequest request = setup->Request(kind, label);
-    request.estimator = EstimatorKind::kFactorGraph;
-    if (setup->lidar) {
-      request.map = MapSettings{};
-      // The baseline's map is only evaluated (its points against the true surface), with its
-      // final poses: mapped once, at the end, and without an OctoMap (nothing reads one).
-      if (kind == MissionKind::kBaseline) {
-        request.map->map_while_running = false;
-        request.map->octomap_every_n_scans = 0;
-      }
+};
+
+// The request for one mission: the factor graph, the map with LiDAR, the live frames.
+MissionRequest RequestFor(Missions& m, MissionKind kind, const std::string& label,
+                          std::unique_ptr<LiveFrameWriter>& live) {
+  const MissionSetup* setup = &m.setup;
+  const RunSpec& spec = m.spec;
+  const World& world = m.setup.world;
+  RunFolder& folder = m.folder;
+  RunHooks& serial = m.serial;
+  std::atomic<bool>& cancelled = m.cancelled;
+  MissionRequest request = setup->Request(kind, label);
+  request.estimator = EstimatorKind::kFactorGraph;
+  if (setup->lidar) {
+    request.map = MapSettings{};
+    // The baseline's map is only evaluated (its points against the true surface), with its
+    // final poses: mapped once, at the end, and without an OctoMap (nothing reads one).
+    if (kind == MissionKind::kBaseline) {
+      request.map->map_while_running = false;
+      request.map->octomap_every_n_scans = 0;
     }
-    request.icp_peer = setup->lidar && kind == MissionKind::kCooperative;
-    // Live frames of the cooperative map for the web stream.
-    std::unique_ptr<LiveFrameWriter> live;
-    if (setup->lidar && kind == MissionKind::kCooperative && spec.images) {
-      LiveFrameSettings live_settings;
-      live_settings.title = world.name + " live";
-      live = std::make_unique<LiveFrameWriter>(folder.Path("live"), live_settings);
-      if (serial.live_frame) live->OnFrame([&](const std::string& f) { serial.live_frame("live/" + f); });
-      request.map_listeners.push_back(live.get());
-    }
-    const std::string recording = "recording/" + label + ".psrec";
-    if (serial.progress) {
-      request.progress = [&](double fraction, const Simulator& sim) {
-        serial.progress(label, fraction, sim.Time());
-      };
-    }
-    // Either mission stops at its next snapshot once the other failed or the run was cancelled.
-    request.observer = [&](const MissionSnapshot& s) {
-      return !cancelled && (!serial.observer || serial.observer(label, s));
+  }
+  request.icp_peer = setup->lidar && kind == MissionKind::kCooperative;
+  // Live frames of the cooperative map for the web stream.
+  if (setup->lidar && kind == MissionKind::kCooperative && spec.images) {
+    LiveFrameSettings live_settings;
+    live_settings.title = world.name + " live";
+    live = std::make_unique<LiveFrameWriter>(folder.Path("live"), live_settings);
+    if (serial.live_frame)
+      live->OnFrame([&](const std::string& f) { serial.live_frame("live/" + f); });
+    request.map_listeners.push_back(live.get());
+  }
+  if (serial.progress) {
+    request.progress = [&](double fraction, const Simulator& sim) {
+      serial.progress(label, fraction, sim.Time());
     };
-    MissionRun run = RunMission(request);
-    folder.Register(recording, "recording");
-    if (live && run.stats.status != "cancelled") live->Finish();
-    nlohmann::json my_methods = nlohmann::json::object(), my_timing = nlohmann::json::object();
-    nlohmann::json my_missions = nlohmann::json::object(), my_map = nlohmann::json::object();
-    if (live) {
-      for (const std::string& frame : live->Files()) folder.Register("live/" + frame, "image/live");
-      if (live->Frames() > 0) folder.Register("live/latest.json", "live");
-      my_timing[label + "_live_frames"] = {{"frames", live->Frames()}, {"skipped", live->Skipped()},
-                                           {"render_s", live->RenderSeconds()}};
-    }
-    nlohmann::json fixes = nlohmann::json::object();
-    for (RobotId id : run.robots) {
-      fixes[RobotName(id)] = {{"entry", run.stats.gps_fixes_at_entry[static_cast<int>(id)]},
-                              {"exit", run.stats.gps_fixes_at_exit[static_cast<int>(id)]}};
-    }
-    my_missions[label] = {{"status", run.stats.status}, {"estimator", EstimatorStatsJson(run.estimator)},
-                          {"creep_cycles", run.stats.creep_cycles}, {"gps_fixes_at_openings", fixes},
-                          {"exit_without_fix", run.stats.exit_without_fix}, {"noise", world.noise_preset}};
-    my_timing[label] = {{"mission_time_s", run.stats.mission_time_s}, {"wall_time_s", run.wall_time_s}};
-    const bool completed = run.stats.status == "completed";
-    if (run.stats.status == "cancelled") cancelled = true;
-    if (run.stats.status != "cancelled") {
-      for (RobotId id : run.robots) {
-        const std::string name = RobotName(id);
-        WriteTum(folder.Path("truth/" + name + ".tum"), run.truth.at(id), "ground truth, " + name);
-        folder.Register("truth/" + name + ".tum", "trajectory/truth");
-        const std::string dir = kind == MissionKind::kCooperative ? "cooperative/" : "baseline/";
-        const std::string file = kind == MissionKind::kCooperative ? name : "robot";
-        WriteTum(folder.Path(dir + file + ".tum"), run.smoothed.at(id), "smoothed, " + name);
-        folder.Register(dir + file + ".tum", "trajectory/smoothed");
-        WriteTum(folder.Path(dir + file + "_online.tum"), run.online.at(id), "online window, " + name);
-        folder.Register(dir + file + "_online.tum", "trajectory/online");
-        my_methods[kind == MissionKind::kCooperative ? "cooperative_" + name : "baseline"] =
-            MethodJson(run.truth.at(id), run.smoothed.at(id));
-        my_methods[kind == MissionKind::kCooperative ? "cooperative_" + name + "_online"
-                                                     : "baseline_online"] =
-            MethodJson(run.truth.at(id), run.online.at(id));
-        my_missions[label]["online_nees"][name] = NeesJson(run.estimator.covariance_samples, id, run.truth.at(id));
-      }
-      if (map_evaluation && run.map) {
-        if (serial.phase) serial.phase(label + " map");
-        // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
-        const bool cooperative = kind == MissionKind::kCooperative;
-        my_map[label] = map_evaluation->Evaluate(run, cooperative ? &folder : nullptr);
-        my_timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
-        my_timing[label]["mapping_online_s"] = run.map_online_s;
-        my_timing[label]["mapping_rebuild_s"] = run.map_rebuild_s;
-        if (my_map[label].contains("mesh")) my_timing[label]["mapping_mesh_s"] = my_map[label]["mesh"]["seconds"];
-      }
-    }
-    const std::lock_guard lock(results);
-    if (run.icp_peer && run.stats.status != "cancelled") {
-      icp_peer = std::move(run.icp_peer);  // may still be registering the last sweeps
-      icp_truth = run.truth.at(run.mapped_robot);
-    }
-    methods.update(my_methods);
-    timing.update(my_timing);
-    missions.update(my_missions);
-    map.update(my_map);
-    return completed;
+  }
+  // Either mission stops at its next snapshot once the other failed or the run was cancelled.
+  request.observer = [&](const MissionSnapshot& s) {
+    return !cancelled && (!serial.observer || serial.observer(label, s));
   };
-  if (serial.phase) serial.phase("missions");
-  // The baseline on a thread of its own; an exception there is carried back and rethrown.
+  return request;
+}
+
+// Each robot's trajectories (truth, smoothed, online) written and evaluated.
+void RecordTrajectories(RunFolder& folder, const MissionRun& run, MissionKind kind,
+                        nlohmann::json& my_methods, nlohmann::json& mission) {
+  for (RobotId id : run.robots) {
+    const std::string name = RobotName(id);
+    WriteTum(folder.Path("truth/" + name + ".tum"), run.truth.at(id), "ground truth, " + name);
+    folder.Register("truth/" + name + ".tum", "trajectory/truth");
+    const std::string dir = kind == MissionKind::kCooperative ? "cooperative/" : "baseline/";
+    const std::string file = kind == MissionKind::kCooperative ? name : "robot";
+    WriteTum(folder.Path(dir + file + ".tum"), run.smoothed.at(id), "smoothed, " + name);
+    folder.Register(dir + file + ".tum", "trajectory/smoothed");
+    WriteTum(folder.Path(dir + file + "_online.tum"), run.online.at(id), "online window, " + name);
+    folder.Register(dir + file + "_online.tum", "trajectory/online");
+    my_methods[kind == MissionKind::kCooperative ? "cooperative_" + name : "baseline"] =
+        MethodJson(run.truth.at(id), run.smoothed.at(id));
+    my_methods[kind == MissionKind::kCooperative ? "cooperative_" + name + "_online"
+                                                 : "baseline_online"] =
+        MethodJson(run.truth.at(id), run.online.at(id));
+    mission["online_nees"][name] = NeesJson(run.estimator.covariance_samples, id, run.truth.at(id));
+  }
+}
+
+// One mission run to its end, its files written and its figures merged. False when it did not
+// complete.
+bool RunOne(Missions& m, MissionKind kind, const std::string& label) {
+  const World& world = m.setup.world;
+  RunFolder& folder = m.folder;
+  RunHooks& serial = m.serial;
+  std::atomic<bool>& cancelled = m.cancelled;
+  std::unique_ptr<LiveFrameWriter> live;
+  const MissionRequest request = RequestFor(m, kind, label, live);
+  const std::string recording = "recording/" + label + ".psrec";
+  MissionRun run = RunMission(request);
+  folder.Register(recording, "recording");
+  if (live && run.stats.status != "cancelled") live->Finish();
+  nlohmann::json my_methods = nlohmann::json::object(), my_timing = nlohmann::json::object();
+  nlohmann::json my_missions = nlohmann::json::object(), my_map = nlohmann::json::object();
+  if (live) {
+    for (const std::string& frame : live->Files()) folder.Register("live/" + frame, "image/live");
+    if (live->Frames() > 0) folder.Register("live/latest.json", "live");
+    my_timing[label + "_live_frames"] = {{"frames", live->Frames()},
+                                         {"skipped", live->Skipped()},
+                                         {"render_s", live->RenderSeconds()}};
+  }
+  nlohmann::json fixes = nlohmann::json::object();
+  for (RobotId id : run.robots) {
+    fixes[RobotName(id)] = {{"entry", run.stats.gps_fixes_at_entry[static_cast<int>(id)]},
+                            {"exit", run.stats.gps_fixes_at_exit[static_cast<int>(id)]}};
+  }
+  my_missions[label] = {{"status", run.stats.status},
+                        {"estimator", EstimatorStatsJson(run.estimator)},
+                        {"creep_cycles", run.stats.creep_cycles},
+                        {"gps_fixes_at_openings", fixes},
+                        {"exit_without_fix", run.stats.exit_without_fix},
+                        {"noise", world.noise_preset}};
+  my_timing[label] = {{"mission_time_s", run.stats.mission_time_s},
+                      {"wall_time_s", run.wall_time_s}};
+  const bool completed = run.stats.status == "completed";
+  if (run.stats.status == "cancelled") cancelled = true;
+  if (run.stats.status != "cancelled") {
+    RecordTrajectories(folder, run, kind, my_methods, my_missions[label]);
+    if (m.map_evaluation && run.map) {
+      if (serial.phase) serial.phase(label + " map");
+      // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
+      const bool cooperative = kind == MissionKind::kCooperative;
+      my_map[label] = m.map_evaluation->Evaluate(run, cooperative ? &folder : nullptr);
+      my_timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
+      my_timing[label]["mapping_online_s"] = run.map_online_s;
+      my_timing[label]["mapping_rebuild_s"] = run.map_rebuild_s;
+      if (my_map[label].contains("mesh"))
+        my_timing[label]["mapping_mesh_s"] = my_map[label]["mesh"]["seconds"];
+    }
+  }
+  const std::lock_guard lock(m.results);
+  if (run.icp_peer && run.stats.status != "cancelled") {
+    m.icp_peer = std::move(run.icp_peer);  // may still be registering the last sweeps
+    m.icp_truth = run.truth.at(run.mapped_robot);
+  }
+  m.methods.update(my_methods);
+  m.timing.update(my_timing);
+  m.missions.update(my_missions);
+  m.map.update(my_map);
+  return completed;
+}
+
+// The baseline on a thread of its own beside the cooperative mission; an exception there is
+// carried back and rethrown. True when both completed.
+bool RunBoth(Missions& m) {
   bool baseline_ok = false;
   std::exception_ptr baseline_error;
   std::thread baseline([&] {
     try {
-      baseline_ok = mission(MissionKind::kBaseline, "baseline");
+      baseline_ok = RunOne(m, MissionKind::kBaseline, "baseline");
     } catch (...) {
       baseline_error = std::current_exception();
-      cancelled = true;  // the cooperative mission stops at its next snapshot
+      m.cancelled = true;  // the cooperative mission stops at its next snapshot
     }
   });
   bool ok = false;
   try {
-    ok = mission(MissionKind::kCooperative, "cooperative");
+    ok = RunOne(m, MissionKind::kCooperative, "cooperative");
   } catch (...) {
-    cancelled = true;
+    m.cancelled = true;
     baseline.join();
     throw;
   }
   baseline.join();
   if (baseline_error) std::rethrow_exception(baseline_error);
-  ok = ok && baseline_ok;
-  outcome.cancelled = cancelled;
-  if (icp_peer) {
-    if (outcome.cancelled) {
-      icp_peer->Cancel();
-    } else {
-      if (serial.phase) serial.phase("LiDAR-only peer");
-      const IcpOdometry& icp = icp_peer->Finish();
-      map["icp_lidar_only"] = map_evaluation->IcpPeerReport(icp, icp_truth, folder, icp_peer->BusySeconds());
-    }
-  }
-  nlohmann::json ablation;
-  if (spec.ablation && !outcome.cancelled && methods.contains("cooperative_leader")) {
-    if (serial.phase) serial.phase("ablation");
-    ablation = RunAblation(folder.Path("recording/cooperative.psrec"), methods, spec.lidar);
-  }
-  // The paper's Leader row is the cooperative method.
-  if (methods.contains("cooperative_leader")) methods["cooperative"] = methods["cooperative_leader"];
+  return ok && baseline_ok;
+}
+
+// The run's own timing: its wall time up to the report, the mapping's share of it, the peak
+// memory and the ICP peer's time.
+nlohmann::json RunTiming(const nlohmann::json& timing, const nlohmann::json& map,
+                         std::chrono::steady_clock::time_point run_start) {
   // The mapping's share of the run: building the maps while the missions ran, rebuilding them
   // with the smoothed poses, and the surface mesh, against the whole run up to the report (the
   // pictures come after). The quality evaluation and the ICP peer are not mapping.
@@ -237,17 +286,53 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
     mapping_s += timing[label].value("mapping_s", 0.0) + timing[label].value("mapping_mesh_s", 0.0);
   }
   const double run_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
-  timing["run"] = {{"wall_time_s", run_wall_s}, {"mapping_s", mapping_s},
-                   {"mapping_share", run_wall_s > 0.0 ? mapping_s / run_wall_s : 0.0}};
+  nlohmann::json run = {{"wall_time_s", run_wall_s},
+                        {"mapping_s", mapping_s},
+                        {"mapping_share", run_wall_s > 0.0 ? mapping_s / run_wall_s : 0.0}};
   // The process's peak resident memory so far: the run's own when it is the process's first (the
   // CLI); a server that ran others before reports the largest of them all.
   rusage usage{};
-  if (getrusage(RUSAGE_SELF, &usage) == 0) timing["run"]["process_peak_rss_mb"] = usage.ru_maxrss / 1024.0;
+  if (getrusage(RUSAGE_SELF, &usage) == 0) run["process_peak_rss_mb"] = usage.ru_maxrss / 1024.0;
   if (map.contains("icp_lidar_only") && map["icp_lidar_only"].contains("wall_time_s")) {
-    timing["run"]["icp_peer_s"] = map["icp_lidar_only"]["wall_time_s"];
+    run["icp_peer_s"] = map["icp_lidar_only"]["wall_time_s"];
   }
-  nlohmann::json report = {{"world", world.name}, {"seed", spec.seed}, {"methods", methods},
-                           {"missions", missions}, {"map", map}, {"timing", timing}};
+  return run;
+}
+
+RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup* setup,
+                       std::chrono::steady_clock::time_point run_start) {
+  const World& world = setup->world;
+  RunFolder& folder = *setup->folder;
+  RunOutcome outcome;
+  Missions m(spec, setup, hooks);
+  nlohmann::json& methods = m.methods;
+  nlohmann::json& timing = m.timing;
+  nlohmann::json& map = m.map;
+  const RunHooks& serial = m.serial;
+  if (serial.phase) serial.phase("missions");
+  const bool ok = RunBoth(m);
+  outcome.cancelled = m.cancelled;
+  if (m.icp_peer) {
+    if (outcome.cancelled) {
+      m.icp_peer->Cancel();
+    } else {
+      if (serial.phase) serial.phase("LiDAR-only peer");
+      const IcpOdometry& icp = m.icp_peer->Finish();
+      map["icp_lidar_only"] =
+          m.map_evaluation->IcpPeerReport(icp, m.icp_truth, folder, m.icp_peer->BusySeconds());
+    }
+  }
+  nlohmann::json ablation;
+  if (spec.ablation && !outcome.cancelled && methods.contains("cooperative_leader")) {
+    if (serial.phase) serial.phase("ablation");
+    ablation = RunAblation(folder.Path("recording/cooperative.psrec"), methods, spec.lidar);
+  }
+  // The paper's Leader row is the cooperative method.
+  if (methods.contains("cooperative_leader"))
+    methods["cooperative"] = methods["cooperative_leader"];
+  timing["run"] = RunTiming(timing, map, run_start);
+  nlohmann::json report = {{"world", world.name},    {"seed", spec.seed}, {"methods", methods},
+                           {"missions", m.missions}, {"map", map},        {"timing", timing}};
   if (outcome.cancelled) report["status"] = "cancelled";
   if (!ablation.is_null()) report["ablation"] = ablation;
   report["verdict"] = QualityVerdict(report, world.kind == World::Kind::kPipes);
