@@ -21,60 +21,11 @@ namespace pipeslam {
 
 nlohmann::json StatisticsJson(const ErrorStatistics& s);
 
+namespace {
 
-int RunCommand(const std::vector<std::string>& args) {
-  const CliArgs cli("run", args, {"world", "out", "seed"},
-                    {"no-lidar", "no-images", "ablation", "force", "quiet", "json"});
-  if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
-  const auto out = cli.Value("out");
-  if (!out) cli.Fail("--out DIR is required (the run folder to write)");
-  const World loaded = LoadWorld(cli.Value("world", "kunming"));
-  const std::string setup_world_yaml = ReadWorldText(loaded);
-  const std::string world_source = loaded.source_path;
-
-  RunSpec spec;
-  spec.world_yaml = setup_world_yaml;
-  spec.world_source = world_source;
-  spec.out = *out;
-  spec.seed = cli.UnsignedValue("seed", 1);
-  spec.lidar = !cli.Flag("no-lidar");
-  spec.images = !cli.Flag("no-images");
-  spec.ablation = cli.Flag("ablation");
-  spec.overwrite = cli.Flag("force");
-  const bool quiet = cli.Flag("quiet") || cli.Flag("json");
-  // The two missions run side by side: one bar for both (their mean fraction), each named.
-  std::unique_ptr<ProgressBar> bar;
-  std::map<std::string, std::pair<double, double>> missions;  // label -> fraction, mission time
-  RunHooks hooks;
-  hooks.progress = [&](const std::string& label, double fraction, double mission_s) {
-    missions[label] = {fraction, mission_s};
-    if (!bar) bar = std::make_unique<ProgressBar>("missions", quiet);
-    double sum = 0.0;
-    std::string detail;
-    for (const auto& [name, m] : missions) {
-      sum += m.first;
-      char part[96];
-      std::snprintf(part, sizeof(part), "%s%s %.0f s", detail.empty() ? "" : ", ", name.c_str(), m.second);
-      detail += part;
-    }
-    bar->Update(sum / 2.0, detail);
-  };
-  hooks.phase = [&](const std::string& phase) {
-    // A mission's map evaluation while the other may still run keeps the bar.
-    if (phase == "missions" || (phase.size() > 4 && phase.compare(phase.size() - 4, 4, " map") == 0)) return;
-    if (bar) bar->Finish("done");
-    bar.reset();
-    if (!quiet && phase == "rendering") std::fprintf(stderr, "rendering images and mesh tiles...\n");
-  };
-  const RunOutcome outcome = ExecuteRun(spec, hooks);
-  const nlohmann::json& report = outcome.report;
+// The APE table (every method, the ablation, the paper's table 2) and the online NEES.
+void PrintApeTable(const nlohmann::json& report) {
   const nlohmann::json& methods = report["methods"];
-  const nlohmann::json& map = report["map"];
-  const bool ok = outcome.completed;
-  if (cli.Flag("json")) {
-    std::cout << report.dump(2) << "\n";
-    return ok ? 0 : 3;
-  }
   std::printf("\n%-30s %8s %8s %8s %8s %8s %8s\n", "method (APE, m)", "rmse", "mean", "median",
               "std", "min", "max");
   for (const char* m : {"baseline", "cooperative_leader", "cooperative_follower", "baseline_online",
@@ -114,6 +65,10 @@ int RunCommand(const std::vector<std::string>& args) {
               0.1199, 0.0718, 0.1355, 0.0011, 1.5434);
   std::printf("%-30s %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f\n", "paper: cooperative (Leader)", 0.0681,
               0.0472, 0.0391, 0.049, 0.0008, 0.7131);
+}
+
+// The maps against the true surface, globally and tile by tile, and the LiDAR-only peer.
+void PrintMapTable(const nlohmann::json& map) {
   if (map.contains("cooperative")) {
     std::printf("\n%-30s %9s %8s %8s %8s %9s %9s\n", "map (vs true surface, m)", "points", "rmse",
                 "mean", "p95", "ghosting", "coverage");
@@ -143,6 +98,10 @@ int RunCommand(const std::vector<std::string>& args) {
                   icp["straight_information_along_axis_median"].get<double>());
     }
   }
+}
+
+// The run's wall time, the mapping's share, the ICP peer, the peak memory; the verdict.
+void PrintRunLine(const nlohmann::json& report) {
   if (report["timing"].contains("run")) {
     const auto& t = report["timing"]["run"];
     std::printf("run %.1f s wall; mapping %.1f s of it (%.1f %%: maps while running, rebuilt, meshed)",
@@ -155,6 +114,68 @@ int RunCommand(const std::vector<std::string>& args) {
     std::printf("\n");
   }
   if (report.contains("verdict")) std::printf("%s\n", VerdictLine(report["verdict"]).c_str());
+}
+
+}  // namespace
+
+int RunCommand(const std::vector<std::string>& args) {
+  const CliArgs cli("run", args, {"world", "out", "seed"},
+                    {"no-lidar", "no-images", "ablation", "force", "quiet", "json"});
+  if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
+  const auto out = cli.Value("out");
+  if (!out) cli.Fail("--out DIR is required (the run folder to write)");
+  const World loaded = LoadWorld(cli.Value("world", "kunming"));
+  const std::string setup_world_yaml = ReadWorldText(loaded);
+  const std::string world_source = loaded.source_path;
+
+  RunSpec spec;
+  spec.world_yaml = setup_world_yaml;
+  spec.world_source = world_source;
+  spec.out = *out;
+  spec.seed = cli.UnsignedValue("seed", 1);
+  spec.lidar = !cli.Flag("no-lidar");
+  spec.images = !cli.Flag("no-images");
+  spec.ablation = cli.Flag("ablation");
+  spec.overwrite = cli.Flag("force");
+  const bool quiet = cli.Flag("quiet") || cli.Flag("json");
+  // The two missions run side by side: one bar for both (their mean fraction), each named.
+  std::unique_ptr<ProgressBar> bar;
+  std::map<std::string, std::pair<double, double>> missions;  // label -> fraction, mission time
+  RunHooks hooks;
+  hooks.progress = [&](const std::string& label, double fraction, double mission_s) {
+    missions[label] = {fraction, mission_s};
+    if (!bar) bar = std::make_unique<ProgressBar>("missions", quiet);
+    double sum = 0.0;
+    std::string detail;
+    for (const auto& [name, m] : missions) {
+      sum += m.first;
+      char part[96];
+      std::snprintf(part, sizeof(part), "%s%s %.0f s", detail.empty() ? "" : ", ", name.c_str(),
+                    m.second);
+      detail += part;
+    }
+    bar->Update(sum / 2.0, detail);
+  };
+  hooks.phase = [&](const std::string& phase) {
+    // A mission's map evaluation while the other may still run keeps the bar.
+    if (phase == "missions" ||
+        (phase.size() > 4 && phase.compare(phase.size() - 4, 4, " map") == 0))
+      return;
+    if (bar) bar->Finish("done");
+    bar.reset();
+    if (!quiet && phase == "rendering")
+      std::fprintf(stderr, "rendering images and mesh tiles...\n");
+  };
+  const RunOutcome outcome = ExecuteRun(spec, hooks);
+  const nlohmann::json& report = outcome.report;
+  const bool ok = outcome.completed;
+  if (cli.Flag("json")) {
+    std::cout << report.dump(2) << "\n";
+    return ok ? 0 : 3;
+  }
+  PrintApeTable(report);
+  PrintMapTable(report["map"]);
+  PrintRunLine(report);
   std::printf("run folder: %s\n", out->c_str());
   return ok ? 0 : 3;
 }
