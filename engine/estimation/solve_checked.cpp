@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <unordered_set>
 
 namespace pipeslam {
 namespace {
@@ -111,8 +112,27 @@ SolveReport SolveChecked(ceres::Problem& problem,
 }
 
 bool PoseCovariance(ceres::Problem& problem, const double* pose, Eigen::Matrix<double, 6, 6>* covariance) {
+  // The blocks in the order the residuals first use them (the order they were added):
+  // Problem::GetParameterBlocks lists them by address, which changes from run to run and with
+  // it the summation order (the NEES differed in its twelfth digit between identical runs).
   std::vector<double*> all, free;
-  problem.GetParameterBlocks(&all);
+  {
+    std::vector<ceres::ResidualBlockId> residuals;
+    problem.GetResidualBlocks(&residuals);
+    std::unordered_set<const double*> seen;
+    std::vector<double*> blocks;
+    for (const ceres::ResidualBlockId r : residuals) {
+      problem.GetParameterBlocksForResidualBlock(r, &blocks);
+      for (double* b : blocks) {
+        if (seen.insert(b).second) all.push_back(b);
+      }
+    }
+    std::vector<double*> listed;
+    problem.GetParameterBlocks(&listed);
+    for (double* b : listed) {
+      if (seen.insert(b).second) all.push_back(b);  // no residual uses it
+    }
+  }
   int column = -1, columns = 0;
   for (double* b : all) {
     if (problem.IsParameterBlockConstant(b)) continue;

@@ -257,6 +257,37 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
 }
 
 // A CAD file of a known network, imported into a world, simulated in the imported mesh.
+// What a run's figures are, apart from how long they took: every number but the timings.
+nlohmann::json WithoutTimings(nlohmann::json j) {
+  if (!j.is_object()) return j;
+  nlohmann::json out = nlohmann::json::object();
+  for (auto& [key, value] : j.items()) {
+    const auto ends = [&](const std::string& tail) {
+      return key.size() >= tail.size() &&
+             key.compare(key.size() - tail.size(), tail.size(), tail) == 0;
+    };
+    if (key == "timing" || key == "seconds" || ends("_s") || ends("_ms")) continue;
+    out[key] = WithoutTimings(value);
+  }
+  return out;
+}
+
+// The same run twice gives the same report, to the last digit (the covariance behind the NEES
+// once summed its blocks in the order of their addresses, which changes from run to run).
+TEST(Cli, TheSameRunReportsTheSameFiguresTwice) {
+  nlohmann::json reports[2];
+  for (int k = 0; k < 2; ++k) {
+    const auto out = Temp("run_twice_" + std::to_string(k));
+    const Result r =
+        Pipeslam("run --world room --seed 2 --no-images --quiet --json --out " + out.string());
+    ASSERT_EQ(r.code, 0) << r.out;
+    reports[k] = WithoutTimings(nlohmann::json::parse(r.out));
+    std::filesystem::remove_all(out);
+  }
+  ASSERT_TRUE(reports[0]["missions"]["cooperative"].contains("online_nees"));
+  EXPECT_EQ(reports[0].dump(), reports[1].dump());
+}
+
 TEST(Cli, ImportedCadWorldIsSimulated) {
   const auto dir = Temp("import");
   std::filesystem::create_directories(dir);
