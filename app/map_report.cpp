@@ -36,8 +36,7 @@ struct MapEvaluation::Impl {
 
 MapEvaluation::MapEvaluation(const WorldGeometry& geometry) : impl_(std::make_unique<Impl>()) {
   impl_->geometry = &geometry;
-  SurfaceMesh mesh{geometry.mesh.vertices, geometry.mesh.triangles};
-  impl_->truth = std::make_unique<SurfaceDistance>(mesh);
+  impl_->truth = std::make_unique<SurfaceDistance>(geometry.mesh);
   impl_->wall = SampleRouteWall(geometry, 0.1);
 }
 

@@ -159,7 +159,7 @@ RunScene LoadRunScene(const std::filesystem::path& run_dir, const SceneRequest& 
       built = std::make_unique<WorldGeometry>(WorldGeometry::Build(world));
       geometry = built.get();
     }
-    const SurfaceDistance truth(SurfaceMesh{geometry->mesh.vertices, geometry->mesh.triangles});
+    const SurfaceDistance truth(geometry->mesh);
     scene.map_surface_distance_m.reserve(scene.map_points.size());
     for (const Eigen::Vector3f& p : scene.map_points) {
       scene.map_surface_distance_m.push_back(static_cast<float>(truth.Distance(p.cast<double>())));

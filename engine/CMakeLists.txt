@@ -4,6 +4,7 @@ add_library(pipeslam_engine
   core/measurement_checks.cpp
   core/atomic_file.cpp
   core/lidar_geometry.cpp
+  core/triangle_mesh.cpp
   odometry/dead_reckoning.cpp
   odometry/dead_reckoning_estimator.cpp
   eval/tum_io.cpp

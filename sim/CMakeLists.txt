@@ -5,7 +5,6 @@ add_library(pipeslam_sim
   world/network_validation.cpp
   geometry/junction_cut.cpp
   geometry/network_summary.cpp
-  geometry/triangle_mesh.cpp
   geometry/pipe_mesh.cpp
   geometry/room_mesh.cpp
   geometry/route_path.cpp

@@ -76,7 +76,7 @@ struct SurfaceDistance::Impl {
   }
 };
 
-SurfaceDistance::SurfaceDistance(const SurfaceMesh& mesh) : impl_(std::make_unique<Impl>()) {
+SurfaceDistance::SurfaceDistance(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
   if (mesh.triangles.empty()) throw std::invalid_argument("the true surface has no triangles");
   Eigen::Vector3d lo = mesh.vertices.front(), hi = lo;
   for (const auto& v : mesh.vertices) {

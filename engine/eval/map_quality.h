@@ -12,18 +12,15 @@
 #include <memory>
 #include <vector>
 
-namespace pipeslam {
+#include "core/triangle_mesh.h"
 
-struct SurfaceMesh {
-  std::vector<Eigen::Vector3d> vertices;
-  std::vector<Eigen::Vector3i> triangles;
-};
+namespace pipeslam {
 
 // Exact point-to-mesh distance with an Embree BVH point query; coordinates are shifted to the
 // mesh's centre first so that float precision holds over kilometres.
 class SurfaceDistance {
  public:
-  explicit SurfaceDistance(const SurfaceMesh& mesh);
+  explicit SurfaceDistance(const TriangleMesh& mesh);
   ~SurfaceDistance();
   SurfaceDistance(const SurfaceDistance&) = delete;
   SurfaceDistance& operator=(const SurfaceDistance&) = delete;

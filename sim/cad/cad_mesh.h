@@ -7,7 +7,7 @@
 #include <optional>
 #include <string>
 
-#include "geometry/triangle_mesh.h"
+#include "core/triangle_mesh.h"
 
 namespace pipeslam {
 

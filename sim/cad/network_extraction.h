@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "geometry/triangle_mesh.h"
+#include "core/triangle_mesh.h"
 
 namespace pipeslam {
 

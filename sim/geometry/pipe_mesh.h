@@ -5,7 +5,7 @@
 // every seam, so the mesh is watertight by construction; tests check it edge by edge.
 #pragma once
 
-#include "geometry/triangle_mesh.h"
+#include "core/triangle_mesh.h"
 #include "world/world.h"
 
 namespace pipeslam {

@@ -8,7 +8,7 @@
 #include <optional>
 #include <vector>
 
-#include "geometry/triangle_mesh.h"
+#include "core/triangle_mesh.h"
 
 namespace pipeslam {
 

@@ -2,7 +2,7 @@
 // closed surface with normals facing out. Every piece is closed on its own.
 #pragma once
 
-#include "geometry/triangle_mesh.h"
+#include "core/triangle_mesh.h"
 #include "world/world.h"
 
 namespace pipeslam {

@@ -5,9 +5,9 @@
 #include <memory>
 #include <vector>
 
+#include "core/triangle_mesh.h"
 #include "geometry/ray_caster.h"
 #include "geometry/route_path.h"
-#include "geometry/triangle_mesh.h"
 #include "world/world.h"
 
 namespace pipeslam {

@@ -33,7 +33,7 @@ Pose3 OnFloor(const WorldGeometry& g, double s) {
   return PoseOnFloor(g.path.Floor(s, 0.0), RobotCalibration{}.wheel_radius_m);
 }
 
-SurfaceMesh Truth(const WorldGeometry& g) { return {g.mesh.vertices, g.mesh.triangles}; }
+const TriangleMesh& Truth(const WorldGeometry& g) { return g.mesh; }
 
 TEST(Mapping, BeamTableIsTheBeamDirection) {
   const LidarIntrinsics lidar;

@@ -149,8 +149,8 @@ TEST(PoseInterpolation, LinearInPositionSlerpInRotationClampedOutside) {
 }
 
 // The plane z = 0 as two big triangles.
-SurfaceMesh Floor() {
-  SurfaceMesh m;
+TriangleMesh Floor() {
+  TriangleMesh m;
   m.vertices = {{-10, -10, 0}, {10, -10, 0}, {10, 10, 0}, {-10, 10, 0}};
   m.triangles = {{0, 1, 2}, {0, 2, 3}};
   return m;
@@ -163,13 +163,13 @@ TEST(SurfaceDistance, ExactToFacesEdgesAndVertices) {
   EXPECT_NEAR(d.Distance({13.0, 0.0, 4.0}), 5.0, 1e-5);     // beyond an edge
   EXPECT_NEAR(d.Distance({13.0, 14.0, 0.0}), 5.0, 1e-5);    // beyond a corner
   EXPECT_NEAR(d.Distance({0.0, 0.0, 250.0}), 250.0, 1e-3);  // far away
-  EXPECT_THROW(SurfaceDistance(SurfaceMesh{}), std::invalid_argument);
+  EXPECT_THROW(SurfaceDistance(TriangleMesh{}), std::invalid_argument);
 }
 
 // The queries start with a small sphere and widen it: against the analytic distance to a cube's
 // surface (12 triangles) from points outside it, from a millimetre to a kilometre away.
 TEST(SurfaceDistance, WideningSearchMatchesTheAnalyticDistanceNearAndFar) {
-  SurfaceMesh cube;
+  TriangleMesh cube;
   for (int i = 0; i < 8; ++i) cube.vertices.push_back({i & 1 ? 1.0 : -1.0, i & 2 ? 1.0 : -1.0, i & 4 ? 1.0 : -1.0});
   cube.triangles = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
                     {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
@@ -217,8 +217,8 @@ TEST(MapQuality, EmptyMapHasNoCoverage) {
 
 // A straight pipe along x, 40 m long, radius 0.5 m, its axis at y = z = 5 (inside one row of
 // 10 m tiles), as a triangle mesh (64 facets round: sag 0.6 mm) and as points on its wall.
-SurfaceMesh StraightPipe() {
-  SurfaceMesh m;
+TriangleMesh StraightPipe() {
+  TriangleMesh m;
   const int around = 64, rings = 81;
   for (int r = 0; r < rings; ++r) {
     for (int a = 0; a < around; ++a) {

@@ -20,7 +20,7 @@ find_package(ZLIB REQUIRED)
 set(SIM ${CMAKE_CURRENT_SOURCE_DIR}/../../sim)
 add_executable(cad_import_fuzzer cad_import_fuzzer.cpp
   ${SIM}/cad/cad_mesh.cpp ${SIM}/cad/network_extraction.cpp
-  ${SIM}/geometry/ray_caster.cpp ${SIM}/geometry/triangle_mesh.cpp)
+  ${SIM}/geometry/ray_caster.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../../engine/core/triangle_mesh.cpp)
 target_include_directories(cad_import_fuzzer PRIVATE ${SIM} ${CMAKE_CURRENT_SOURCE_DIR}/../../engine)
 target_compile_options(cad_import_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 target_link_options(cad_import_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
@@ -42,7 +42,7 @@ target_link_libraries(input_fuzzer PRIVATE Eigen3::Eigen yaml-cpp ZLIB::ZLIB)
 set(APP ${CMAKE_CURRENT_SOURCE_DIR}/../../app)
 add_executable(cad_worker_fuzzer cad_worker_fuzzer.cpp ${APP}/cad_worker.cpp ${ENGINE}/core/atomic_file.cpp
   ${SIM}/cad/cad_mesh.cpp ${SIM}/cad/network_extraction.cpp
-  ${SIM}/geometry/ray_caster.cpp ${SIM}/geometry/triangle_mesh.cpp)
+  ${SIM}/geometry/ray_caster.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../../engine/core/triangle_mesh.cpp)
 target_include_directories(cad_worker_fuzzer PRIVATE ${SIM} ${ENGINE} ${APP})
 target_compile_options(cad_worker_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 target_link_options(cad_worker_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)

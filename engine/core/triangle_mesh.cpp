@@ -1,4 +1,4 @@
-#include "geometry/triangle_mesh.h"
+#include "core/triangle_mesh.h"
 
 #include <unordered_map>
 
