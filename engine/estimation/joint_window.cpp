@@ -10,7 +10,6 @@
 
 #include "estimation/factors/joint_prior_factor.h"
 #include "estimation/factors/pipe_axis_factor.h"
-#include "estimation/factors/range_factor.h"
 #include "estimation/factors/wheel_odometry_factor.h"
 #include "estimation/solve_checked.h"
 
@@ -185,9 +184,7 @@ void JointWindow::AddCross(ceres::Problem& problem, ceres::Manifold* manifold, c
       problem.AddParameterBlock(other, kPoseSize, manifold);
       problem.SetParameterBlockConstant(other);
     }
-    problem.AddResidualBlock(RangeFactor::Create(r.obs.range_m, r.target, r.pivot, sigma),
-                             new ceres::CauchyLoss(owner.settings_.range_loss_scale),
-                             r.obs.this_is_leader ? self : other, r.obs.this_is_leader ? other : self);
+    r.AddTo(problem, self, other, sigma, owner.settings_.range_loss_scale);
     return;
   }
   auto& l = owner.lines_[c.record];

@@ -206,10 +206,7 @@ void RobotGraph::AddUnaryFactors(ceres::Problem& problem, int k, Keyframe& kf,
       double* ref = r.reference_block.data();
       problem.AddParameterBlock(ref, kPoseSize, manifold);
       problem.SetParameterBlockConstant(ref);
-      problem.AddResidualBlock(RangeFactor::Create(r.obs.range_m, r.target, r.pivot, sigma),
-                               new ceres::CauchyLoss(settings_.range_loss_scale),
-                               r.obs.this_is_leader ? kf.pose.data() : ref,
-                               r.obs.this_is_leader ? ref : kf.pose.data());
+      r.AddTo(problem, kf.pose.data(), ref, sigma, settings_.range_loss_scale);
     }
   }
   for (int i : u.gps) {
@@ -545,10 +542,7 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
       if (ref < 0) continue;
       double* self = mover->keyframes_[r.keyframe].pose.data();
       double* other = reference.keyframes_[ref].pose.data();
-      problem.AddResidualBlock(RangeFactor::Create(r.obs.range_m, r.target, r.pivot, sigma),
-                               new ceres::CauchyLoss(leader.settings_.range_loss_scale),
-                               r.obs.this_is_leader ? self : other,
-                               r.obs.this_is_leader ? other : self);
+      r.AddTo(problem, self, other, sigma, leader.settings_.range_loss_scale);
     }
   }
   leader.HoldOrEstimateOdometryScale(problem, true);
@@ -602,6 +596,13 @@ std::vector<std::array<double, 4>> RobotGraph::StraightLines() const {
 
 void RobotGraph::RestoreStraightLines(const std::vector<std::array<double, 4>>& lines) {
   for (std::size_t i = 0; i < lines.size() && i < straights_.size(); ++i) straights_[i].line = lines[i];
+}
+
+void RobotGraph::RangeRecord::AddTo(ceres::Problem& problem, double* self, double* other,
+                                    double sigma_m, double loss_scale) const {
+  problem.AddResidualBlock(RangeFactor::Create(obs.range_m, target, pivot, sigma_m),
+                           new ceres::CauchyLoss(loss_scale), obs.this_is_leader ? self : other,
+                           obs.this_is_leader ? other : self);
 }
 
 }  // namespace pipeslam

@@ -200,6 +200,11 @@ class RobotGraph {
     Eigen::Vector3d pivot;
     RangeTarget target;
     std::array<double, 7> reference_block;
+    // Its range factor (robust: Cauchy) between the measuring robot's pose `self` and the
+    // reference's `other`, in the factor's (Leader, Follower) order. Either block may be held
+    // constant by the caller.
+    void AddTo(ceres::Problem& problem, double* self, double* other, double sigma_m,
+               double loss_scale) const;
   };
   struct GpsRecord {
     int keyframe;
