@@ -386,7 +386,6 @@ bool JointWindow::Eliminate(ceres::Problem& problem, const std::vector<StateRef>
   const Eigen::Index n = columns - m;
   Eigen::Index begin = 0;
   for (const int size : eliminated_sizes) {
-    const Eigen::Index rest = columns - begin - size;
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> block(H.block(begin, begin, size, size));
     const Eigen::VectorXd inv = (block.eigenvalues().array() > kInformationFloor)
                                     .select(block.eigenvalues().cwiseInverse().array(), 0.0);
@@ -396,7 +395,7 @@ bool JointWindow::Eliminate(ceres::Problem& problem, const std::vector<StateRef>
     for (Eigen::Index i = begin + size; i < columns; ++i) {
       if (H.block(i, begin, 1, size).cwiseAbs().maxCoeff() > 0.0) coupled.push_back(i);
     }
-    if (!coupled.empty() && rest > 0) {
+    if (!coupled.empty()) {
       const Eigen::MatrixXd cross = H(coupled, Eigen::seqN(begin, size));
       const Eigen::MatrixXd gain = cross * block_inv;
       H(coupled, coupled) -= gain * cross.transpose();

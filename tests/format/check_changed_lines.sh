@@ -13,6 +13,10 @@ if [ -z "$diff_tool" ]; then
   echo "format check: clang-format-diff-14 not found (Debian package clang-format-14)" >&2
   exit 1
 fi
+if ! git cat-file -e "$base^{commit}" 2>/dev/null &&
+   [ "$(git rev-parse --is-shallow-repository 2>/dev/null)" = "true" ]; then
+  git fetch --quiet --unshallow 2>/dev/null || true  # a shallow clone: try for the history
+fi
 if ! git cat-file -e "$base^{commit}" 2>/dev/null; then
   echo "format check: the base commit $base (tests/format/BASE) is not in this clone's history" >&2
   exit 1
@@ -23,7 +27,8 @@ if [ "${1:-}" = "--fix" ]; then
   [ -n "$changes" ] && printf '%s\n' "$changes" | "$diff_tool" -p1 -i -binary clang-format-14
   exit 0
 fi
-report=$(printf '%s\n' "$changes" | "$diff_tool" -p1 -binary clang-format-14 || true)
+# clang-format-diff exits 0 with the differences on stdout; non-zero only when it failed.
+report=$(printf '%s\n' "$changes" | "$diff_tool" -p1 -binary clang-format-14)
 if [ -n "$report" ]; then
   printf '%s\n' "$report"
   echo "format check: the lines above, changed since $base, are not clang-format-14's;" \
