@@ -26,6 +26,7 @@ add_subdirectory(engine)
 add_subdirectory(sim)
 add_subdirectory(render)
 add_subdirectory(web)
+add_subdirectory(mission)
 add_subdirectory(app)
 
 if(PIPESLAM_BUILD_TESTS)

@@ -4,15 +4,11 @@
 
 #include "cli_args.h"
 #include "commands.h"
+#include "estimator_report.h"
 #include "eval/trajectory_metrics.h"
 #include "eval/tum_io.h"
 
 namespace pipeslam {
-
-nlohmann::json StatisticsJson(const ErrorStatistics& s) {
-  return {{"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median}, {"std", s.std},
-          {"min", s.min},   {"max", s.max},   {"sse", s.sse},       {"count", s.count}};
-}
 
 int EvalCommand(const std::vector<std::string>& args) {
   const CliArgs cli("eval", args, {"delta", "max-diff"}, {"align", "scale", "json"});

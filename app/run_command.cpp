@@ -19,8 +19,6 @@
 
 namespace pipeslam {
 
-nlohmann::json StatisticsJson(const ErrorStatistics& s);
-
 namespace {
 
 // The APE table (every method, the ablation, the paper's table 2) and the online NEES.

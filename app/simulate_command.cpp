@@ -64,12 +64,26 @@ nlohmann::json StatsJson(const MissionRun& run) {
   return j;
 }
 
+// Reads --world, --out, --seed, --no-lidar, --force, --quiet, --json. World and seed are
+// checked before the folder exists: bad input leaves nothing behind.
+std::unique_ptr<MissionSetup> MissionSetupFromCli(const CliArgs& cli) {
+  if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
+  const auto out = cli.Value("out");
+  if (!out) cli.Fail("--out DIR is required (the run folder to write)");
+  const World world = LoadWorld(cli.Value("world", "kunming"));
+  const std::uint64_t seed = cli.UnsignedValue("seed", 1);
+  auto setup = MissionSetup::Create(ReadWorldText(world), world.source_path, *out, seed,
+                                    !cli.Flag("no-lidar"), cli.Flag("force"));
+  setup->quiet = cli.Flag("quiet") || cli.Flag("json");
+  return setup;
+}
+
 }  // namespace
 
 int SimulateCommand(const std::vector<std::string>& args) {
   const CliArgs cli("simulate", args, {"world", "out", "seed"},
                     {"no-lidar", "no-baseline", "force", "quiet", "json"});
-  const auto setup = MissionSetup::FromCli(cli);
+  const auto setup = MissionSetupFromCli(cli);
   const World& world = setup->world;
   const WorldGeometry& geometry = *setup->geometry;
   const std::uint64_t seed = setup->seed;

@@ -21,8 +21,10 @@ if ! git cat-file -e "$base^{commit}" 2>/dev/null; then
   echo "format check: the base commit $base (tests/format/BASE) is not in this clone's history" >&2
   exit 1
 fi
-# The working tree against the base: committed and uncommitted changes alike.
-changes=$(git diff -U0 --no-color "$base" -- '*.cpp' '*.h')
+# The working tree against the base: committed and uncommitted changes alike. A file moved or
+# split off since the base keeps its old lines' history: renames and copies are followed even
+# when the file has since changed by more than git's default half (-M30% -C30%).
+changes=$(git diff -M30% -C30% -U0 --no-color "$base" -- '*.cpp' '*.h')
 if [ "${1:-}" = "--fix" ]; then
   [ -n "$changes" ] && printf '%s\n' "$changes" | "$diff_tool" -p1 -i -binary clang-format-14
   exit 0

@@ -14,7 +14,7 @@ set_tests_properties(Web.BrowserPlanLiveReviewAnnotate PROPERTIES TIMEOUT 900 EN
 # run; its 1.2 GB recording deleted, the review does not read it) given a synthetic map, then
 # the browser over it.
 add_executable(long_review_fixture long_review_fixture.cpp)
-target_link_libraries(long_review_fixture PRIVATE pipeslam_app pipeslam_warnings)
+target_link_libraries(long_review_fixture PRIVATE pipeslam_mission pipeslam_warnings)
 set(PIPESLAM_LONG_RUNS ${PROJECT_BINARY_DIR}/test-fixtures/long-review)
 add_test(NAME Web.LongReviewFixture
          COMMAND sh -c "\"$0\" run --world kunming --seed 1 --no-lidar --no-images --quiet --force --out \"$2\" >/dev/null && rm -rf \"$2/recording\" && \"$1\" \"$2\" && \"$0\" render \"$2\" >/dev/null"

@@ -22,8 +22,6 @@
 
 namespace pipeslam {
 
-nlohmann::json StatisticsJson(const ErrorStatistics& s);
-
 namespace {
 
 nlohmann::json MethodJson(const std::vector<StampedPose>& truth,

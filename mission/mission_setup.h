@@ -6,7 +6,6 @@
 #include <memory>
 #include <string>
 
-#include "cli_args.h"
 #include "mission_runner.h"
 #include "run_folder.h"
 
@@ -21,8 +20,6 @@ struct MissionSetup {
   std::unique_ptr<RunFolder> folder;
   std::unique_ptr<WorldGeometry> geometry;
 
-  // Reads --world, --out, --seed, --no-lidar, --force, --quiet, --json.
-  static std::unique_ptr<MissionSetup> FromCli(const CliArgs& cli);
   // world_yaml: the world file's text (as planned); source_name names it in messages.
   static std::unique_ptr<MissionSetup> Create(const std::string& world_yaml,
                                               const std::string& source_name,

@@ -4,9 +4,12 @@
 #include <nlohmann/json.hpp>
 
 #include "estimation/cooperative_estimator.h"
+#include "eval/trajectory_metrics.h"
 
 namespace pipeslam {
 
+// An error statistic as report.json, `eval --json` and the benchmark write it (evo's keys).
+nlohmann::json StatisticsJson(const ErrorStatistics& s);
 nlohmann::json EstimatorStatsJson(const EstimatorStats& stats);
 // The online window's NEES for one robot against its truth (report.json's "online_nees").
 nlohmann::json NeesJson(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,

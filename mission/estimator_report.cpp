@@ -5,6 +5,11 @@
 
 namespace pipeslam {
 
+nlohmann::json StatisticsJson(const ErrorStatistics& s) {
+  return {{"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median}, {"std", s.std},
+          {"min", s.min},   {"max", s.max},   {"sse", s.sse},       {"count", s.count}};
+}
+
 nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
   std::vector<double> ms = stats.window_solve_ms;
   std::sort(ms.begin(), ms.end());

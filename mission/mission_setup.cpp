@@ -1,22 +1,8 @@
 #include "mission_setup.h"
 
 #include "world/world_loader.h"
-#include "world_info.h"
 
 namespace pipeslam {
-
-std::unique_ptr<MissionSetup> MissionSetup::FromCli(const CliArgs& cli) {
-  if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
-  const auto out = cli.Value("out");
-  if (!out) cli.Fail("--out DIR is required (the run folder to write)");
-  // World and seed are checked before the folder exists: bad input leaves nothing behind.
-  const World world = LoadWorld(cli.Value("world", "kunming"));
-  const std::uint64_t seed = cli.UnsignedValue("seed", 1);
-  auto setup = Create(ReadWorldText(world), world.source_path, *out, seed, !cli.Flag("no-lidar"),
-                      cli.Flag("force"));
-  setup->quiet = cli.Flag("quiet") || cli.Flag("json");
-  return setup;
-}
 
 std::unique_ptr<MissionSetup> MissionSetup::Create(const std::string& world_yaml,
                                                   const std::string& source_name,
