@@ -15,7 +15,7 @@ namespace pipeslam {
 
 // The estimator's IMU noise model. The bias between keyframes moves as a random walk of these
 // densities: for a Gauss-Markov bias (sigma, tau) that is its short-term density
-// sigma * sqrt(2 / tau) (app/estimator_settings.cpp derives it from the preset).
+// sigma * sqrt(2 / tau) (mission/estimator_settings.cpp derives it from the preset).
 struct ImuNoise {
   double gyro_noise_density = 1.6968e-4;   // rad/s/sqrt(Hz)
   double accel_noise_density = 2.0e-3;     // m/s^2/sqrt(Hz)

@@ -33,7 +33,7 @@ struct GraphSettings {
   double prior_velocity_sigma_m_s = 0.01;
   double prior_gyro_bias_sigma = 1e-3;
   double prior_accel_bias_sigma = 1e-2;
-  // The wheels' noise (app/estimator_settings.cpp derives it from the encoder and slip models).
+  // The wheels' noise (mission/estimator_settings.cpp derives it from the encoder and slip models).
   // Along the body axis: a density on a straight; on a bend (the link turns more than
   // odometry_turn_rad_per_m per metre of travel) the outer wheel slips and the sigma grows by
   // odometry_turn_sigma_ratio of the link's travel.

@@ -1,6 +1,6 @@
 // Named noise conditions for a mission. A world picks one with `noise: NAME` (default
 // `datasheet`); its `sensors:` and `slip:` keys then override single figures. The estimator's
-// noise model is derived from the same settings (app/estimator_settings.h), so a preset moves
+// noise model is derived from the same settings (mission/estimator_settings.h), so a preset moves
 // the simulator and the estimator together. Each preset is derived from its source below and
 // is never tuned to make a result come out.
 //

@@ -338,7 +338,7 @@ function mapTable(report) {
   return html;
 }
 
-// The run's quality verdict (report.json "verdict", app/quality_verdict.h): each figure beside
+// The run's quality verdict (report.json "verdict", mission/quality_verdict.h): each figure beside
 // its limit, the failed ones first.
 function verdictHtml(report) {
   const v = report.verdict;
