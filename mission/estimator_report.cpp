@@ -10,6 +10,20 @@ nlohmann::json StatisticsJson(const ErrorStatistics& s) {
           {"min", s.min},   {"max", s.max},   {"sse", s.sse},       {"count", s.count}};
 }
 
+nlohmann::json TrajectoryErrorJson(const std::vector<StampedPose>& truth,
+                                   const std::vector<StampedPose>& estimate) {
+  nlohmann::json j;
+  try {
+    const ApeResult ape = ComputeApe(truth, estimate, Alignment::kNone);
+    j["ape"] = StatisticsJson(ape.stats);
+    j["rpe"] = StatisticsJson(ComputeRpe(truth, estimate, 1.0).stats);
+    j["rpe"]["delta_m"] = 1.0;
+  } catch (const std::invalid_argument& e) {
+    j["error"] = e.what();
+  }
+  return j;
+}
+
 nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
   std::vector<double> ms = stats.window_solve_ms;
   std::sort(ms.begin(), ms.end());

@@ -10,6 +10,10 @@ namespace pipeslam {
 
 // An error statistic as report.json, `eval --json` and the benchmark write it (evo's keys).
 nlohmann::json StatisticsJson(const ErrorStatistics& s);
+// An estimate against its truth, as report.json's "methods" hold it: APE (no alignment) and RPE
+// over 1 m, or "error" when the two cannot be compared (no common stamps).
+nlohmann::json TrajectoryErrorJson(const std::vector<StampedPose>& truth,
+                                   const std::vector<StampedPose>& estimate);
 nlohmann::json EstimatorStatsJson(const EstimatorStats& stats);
 // The online window's NEES for one robot against its truth (report.json's "online_nees").
 nlohmann::json NeesJson(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,

@@ -62,7 +62,8 @@ nlohmann::json MapEvaluation::LocalJson(const std::vector<Eigen::Vector3f>& poin
 }
 
 nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) const {
-  if (!run.map) return {{"error", "no map (LiDAR off)"}};
+  if (!run.map)
+    throw std::invalid_argument("MapEvaluation::Evaluate: the run has no map (LiDAR off)");
   const auto t0 = std::chrono::steady_clock::now();
   const MapStats stats = run.map->Stats();
   const std::vector<Eigen::Vector3f> points = run.map->Points();
@@ -127,7 +128,7 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
 
 nlohmann::json MapEvaluation::IcpPeerReport(const IcpOdometry& icp, const std::vector<StampedPose>& truth,
                                             RunFolder& folder, double busy_s) const {
-  if (icp.Frames().empty() || truth.empty()) return {{"error", "no LiDAR sweeps"}};
+  if (icp.Frames().empty() || truth.empty()) return nullptr;
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<StampedPose> estimate = icp.Trajectory();
   // The truth at the sweeps' own stamps, so that association is exact.

@@ -26,7 +26,7 @@ class MapEvaluation {
   explicit MapEvaluation(const WorldGeometry& geometry);
   ~MapEvaluation();
   // Quality of run.map against the truth (and, with files, writes map/cloud.pcd, cloud.ply,
-  // octomap.bt into the folder).
+  // octomap.bt into the folder). Throws std::invalid_argument for a run without a map.
   nlohmann::json Evaluate(const MissionRun& run, RunFolder* files) const;
   // The quality figures alone, of any set of map points.
   MapQuality Quality(const std::vector<Eigen::Vector3f>& points) const;
@@ -35,7 +35,8 @@ class MapEvaluation {
   nlohmann::json LocalJson(const std::vector<Eigen::Vector3f>& points) const;
   // The LiDAR-only peer's report, once it has registered the mapped robot's sweeps
   // (IcpPeerWorker, fed while the mission ran): its trajectory (written as icp/leader.tum), APE
-  // against the robot's truth, degeneracy figures. busy_s: the registration's own time.
+  // against the robot's truth, degeneracy figures. busy_s: the registration's own time. Null
+  // when there is nothing to report (no sweeps registered, or no truth).
   nlohmann::json IcpPeerReport(const IcpOdometry& icp, const std::vector<StampedPose>& truth,
                                RunFolder& folder, double busy_s) const;
 

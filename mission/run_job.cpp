@@ -24,20 +24,6 @@ namespace pipeslam {
 
 namespace {
 
-nlohmann::json MethodJson(const std::vector<StampedPose>& truth,
-                          const std::vector<StampedPose>& estimate) {
-  nlohmann::json j;
-  try {
-    const ApeResult ape = ComputeApe(truth, estimate, Alignment::kNone);
-    j["ape"] = StatisticsJson(ape.stats);
-    j["rpe"] = StatisticsJson(ComputeRpe(truth, estimate, 1.0).stats);
-    j["rpe"]["delta_m"] = 1.0;
-  } catch (const std::invalid_argument& e) {
-    j["error"] = e.what();
-  }
-  return j;
-}
-
 // The same cooperative recording through the estimator as the paper has it and with the exit
 // fix; the live run is the third row (with the wall factor when the Leader's LiDAR was on).
 nlohmann::json RunAblation(const std::filesystem::path& recording, const nlohmann::json& methods,
@@ -53,7 +39,8 @@ nlohmann::json RunAblation(const std::filesystem::path& recording, const nlohman
     const ReplayResult r = ReplayIntoFactorGraph(recording, adjust);
     for (RobotId id : {RobotId::kLeader, RobotId::kFollower}) {
       if (!r.estimates.count(id) || !r.truth.count(id)) continue;
-      out[name][RobotName(id)] = MethodJson(DropStationaryRepeats(r.truth.at(id)), r.estimates.at(id));
+      out[name][RobotName(id)] =
+          TrajectoryErrorJson(DropStationaryRepeats(r.truth.at(id)), r.estimates.at(id));
     }
   }
   if (lidar) {
@@ -174,10 +161,10 @@ void RecordTrajectories(RunFolder& folder, const MissionRun& run, MissionKind ki
     WriteTum(folder.Path(dir + file + "_online.tum"), run.online.at(id), "online window, " + name);
     folder.Register(dir + file + "_online.tum", "trajectory/online");
     my_methods[kind == MissionKind::kCooperative ? "cooperative_" + name : "baseline"] =
-        MethodJson(run.truth.at(id), run.smoothed.at(id));
+        TrajectoryErrorJson(run.truth.at(id), run.smoothed.at(id));
     my_methods[kind == MissionKind::kCooperative ? "cooperative_" + name + "_online"
                                                  : "baseline_online"] =
-        MethodJson(run.truth.at(id), run.online.at(id));
+        TrajectoryErrorJson(run.truth.at(id), run.online.at(id));
     mission["online_nees"][name] = NeesJson(run.estimator.covariance_samples, id, run.truth.at(id));
   }
 }
@@ -316,8 +303,9 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
     } else {
       if (serial.phase) serial.phase("LiDAR-only peer");
       const IcpOdometry& icp = m.icp_peer->Finish();
-      map["icp_lidar_only"] =
+      nlohmann::json peer =
           m.map_evaluation->IcpPeerReport(icp, m.icp_truth, folder, m.icp_peer->BusySeconds());
+      if (!peer.is_null()) map["icp_lidar_only"] = std::move(peer);
     }
   }
   nlohmann::json ablation;

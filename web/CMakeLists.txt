@@ -7,6 +7,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(SQLite3 REQUIRED)
 
 add_library(pipeslam_web
+  json_schema.cpp
   run_store.cpp
   run_manager.cpp
   server.cpp

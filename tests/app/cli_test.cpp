@@ -4,16 +4,17 @@
 
 #include <array>
 #include <cstdio>
-#include <filesystem>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "cad/cad_mesh.h"
 #include "eval/tum_io.h"
-#include "image.h"
 #include "geometry/world_geometry.h"
+#include "image.h"
+#include "json_schema.h"
 #include "world/world_loader.h"
 
 namespace {
@@ -144,6 +145,13 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   const Result r = Pipeslam("run --world room --quiet --json --out " + out.string(), true);
   ASSERT_EQ(r.code, 0) << r.out;
   const auto report = nlohmann::json::parse(r.out);
+  // What --json prints is report.json, and it fits the report's schema.
+  std::ifstream written_in(out / "report.json"),
+      schema_in(std::string(PIPESLAM_WEB_DIR) + "/report.schema.json");
+  EXPECT_EQ(nlohmann::json::parse(written_in), report);
+  pipeslam::SchemaCheck fits;
+  pipeslam::CheckAgainstSchema(nlohmann::json::parse(schema_in), report, fits);
+  for (const std::string& e : fits.errors) ADD_FAILURE() << "report.json" << e;
   for (const char* m : {"cooperative", "cooperative_leader", "cooperative_follower", "baseline",
                         "cooperative_leader_online", "baseline_online"}) {
     ASSERT_TRUE(report["methods"][m].contains("ape")) << m;

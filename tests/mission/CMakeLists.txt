@@ -4,3 +4,4 @@ pipeslam_test(estimator_settings_test estimator_settings_test.cpp pipeslam_missi
 pipeslam_test(quality_verdict_test quality_verdict_test.cpp pipeslam_mission)
 pipeslam_test(inspection_report_test inspection_report_test.cpp pipeslam_mission)
 pipeslam_test(estimator_report_test estimator_report_test.cpp pipeslam_mission)
+pipeslam_test(report_schema_test report_schema_test.cpp pipeslam_mission)

@@ -2,6 +2,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB_CLIENT REQUIRED IMPORTED_TARGET cpp-httplib)
 
 pipeslam_test(server_test server_test.cpp pipeslam_web PkgConfig::HTTPLIB_CLIENT)
+pipeslam_test(json_schema_test json_schema_test.cpp pipeslam_web)
 
 # The UI in Debian's chromium (playwright-core from web/ui/node_modules; setup.sh runs npm ci).
 find_program(NODE_EXECUTABLE node REQUIRED)

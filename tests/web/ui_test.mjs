@@ -155,6 +155,20 @@ try {
   await page.click('#live-review');
   await page.waitForFunction(() => document.querySelector('#review-ape').textContent.includes('cooperative Leader'));
   check(true, 'the APE table lists the cooperative Leader beside the paper');
+  // The UI checked the run's report against the schema the server serves; the test checks it
+  // again with the same checker, so a report that does not fit fails here by name.
+  const fit = await page.evaluate(async () => {
+    const {checkAgainstSchema} = await import('/report_schema.js');
+    const schema = await (await fetch('/report.schema.json')).json();
+    const run = await (await fetch(location.pathname.replace(/[^/]*$/, '') + 'api/runs/' +
+                                   encodeURIComponent(document.querySelector('#review-run').textContent.split(' ')[0]))).json();
+    return {problems: checkAgainstSchema(schema, run.report), notice: !document.querySelector('#review-schema').hidden,
+            followerOnline: document.querySelector('#review-ape').textContent.includes('cooperative Follower, online')};
+  });
+  check(fit.problems.length === 0 && !fit.notice,
+        `the run's report fits report.schema.json (served) and the review shows no notice` +
+        (fit.problems.length ? `: ${fit.problems.slice(0, 3).join('; ')}` : '') + (fit.notice ? ': notice shown' : ''));
+  check(fit.followerOnline, "the APE table has every method the schema declares (the Follower's online row too)");
   const verdict = await page.textContent('#review-verdict');
   check(/Quality verdict: (PASS \(\d+ checks\)|FAIL \(\d+ of \d+ checks failed\))/.test(verdict) &&
         verdict.includes('cooperative Leader APE rmse'), `the review shows the run's quality verdict (${verdict.slice(0, 60)})`);

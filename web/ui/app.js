@@ -2,6 +2,7 @@
 import {api, events, fileUrl, parseTum, withToken, uploadWorld} from './api.js';
 import {NetworkCanvas} from './network_canvas.js';
 import {ApePlot} from './ape_plot.js';
+import {checkAgainstSchema} from './report_schema.js';
 
 const $ = (id) => document.getElementById(id);
 const state = {runs: [], selected: null, world: null, source: null, map3d: null, liveEvents: 0};
@@ -292,16 +293,30 @@ async function watch(id) {
 
 // --- review ---------------------------------------------------------------------------------
 
-function apeTable(report) {
-  const rows = [['baseline', 'baseline (IMU + odometry)'], ['cooperative_leader', 'cooperative Leader'],
-                ['cooperative_follower', 'cooperative Follower'], ['baseline_online', 'baseline, online'],
-                ['cooperative_leader_online', 'cooperative Leader, online']];
+// report.json's schema (web/ui/report.schema.json), fetched once: the review checks each report
+// against it and takes the APE table's rows and labels from it.
+let reportSchemaPromise = null;
+function reportSchema() {
+  if (!reportSchemaPromise) {
+    reportSchemaPromise = fetch('report.schema.json').then(r => {
+      if (!r.ok) throw new Error(`report.schema.json: HTTP ${r.status}`);
+      return r.json();
+    });
+    reportSchemaPromise.catch(() => { reportSchemaPromise = null; });  // tried again next time
+  }
+  return reportSchemaPromise;
+}
+
+function apeTable(report, schema) {
+  // Every method the schema declares, in its order; "cooperative" repeats the Leader's row (the
+  // paper's table names the Leader the method) and is left out here.
+  const methods = Object.entries(schema.properties.methods.properties).filter(([key]) => key !== 'cooperative');
   let html = '<tr><th>method (APE, m)</th><th>rmse</th><th>mean</th><th>median</th><th>std</th><th>min</th><th>max</th></tr>';
-  for (const [key, label] of rows) {
+  for (const [key, {title}] of methods) {
     const m = report.methods && report.methods[key];
     if (!m || !m.ape) continue;
     const a = m.ape;
-    html += `<tr><td>${label}</td><td>${fmt(a.rmse)}</td><td>${fmt(a.mean)}</td><td>${fmt(a.median)}</td><td>${fmt(a.std)}</td><td>${fmt(a.min)}</td><td>${fmt(a.max)}</td></tr>`;
+    html += `<tr><td>${title}</td><td>${fmt(a.rmse)}</td><td>${fmt(a.mean)}</td><td>${fmt(a.median)}</td><td>${fmt(a.std)}</td><td>${fmt(a.min)}</td><td>${fmt(a.max)}</td></tr>`;
   }
   html += '<tr><td><i>paper: IMU fusion Odom</i></td><td>0.1810</td><td>0.1199</td><td>0.0718</td><td>0.1355</td><td>0.0011</td><td>1.5434</td></tr>';
   html += '<tr><td><i>paper: cooperative (Leader)</i></td><td>0.0681</td><td>0.0472</td><td>0.0391</td><td>0.0490</td><td>0.0008</td><td>0.7131</td></tr>';
@@ -369,7 +384,20 @@ async function openReview(id) {
     $(link).href = withToken(`/api/runs/${encodeURIComponent(id)}/${path}`);
   }
   $('review-verdict').innerHTML = verdictHtml(report);
-  $('review-ape').innerHTML = apeTable(report);
+  let schema = null, problems = [];
+  try {
+    schema = await reportSchema();
+    if (finished) problems = checkAgainstSchema(schema, report);
+  } catch (e) {
+    problems = [String(e.message || e)];
+  }
+  if (state.selected !== id) return;  // another run was picked meanwhile
+  $('review-schema').hidden = problems.length === 0;
+  $('review-schema').textContent = problems.length === 0 ? '' :
+    !schema ? `The report's schema could not be read (${problems[0]}): the APE table is not shown.` :
+    `This report does not fit report.schema.json (${problems.length} problem${problems.length > 1 ? 's' : ''}; ` +
+    `made by another version?): ${problems.slice(0, 3).join('; ')}. Figures it lacks are left out.`;
+  $('review-ape').innerHTML = schema ? apeTable(report, schema) : '';
   $('review-map').innerHTML = mapTable(report);
   const files = run.files || [];
   // Downloads sorted by path; the mesh tiles and live frames (hundreds on a long network) as
