@@ -1,27 +1,28 @@
+#include <unistd.h>
+
+#include <atomic>
 #include <cctype>
 #include <csignal>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <functional>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <mutex>
-#include <thread>
-
-#include <atomic>
-#include <fstream>
 #include <set>
-#include <unistd.h>
+#include <thread>
 
 #include "cad_world.h"
 #include "cli_args.h"
-#include "core/atomic_file.h"
 #include "commands.h"
+#include "core/atomic_file.h"
 #include "inspection_report.h"
 #include "mission_plan.h"
 #include "run_job.h"
 #include "run_scene_loader.h"
+#include "run_store.h"
 #include "serve_services.h"
 #include "server.h"
 #include "views.h"
@@ -189,10 +190,7 @@ JobResult RunJobInBackground(const RunJob& job, JobContext& context) {
   hooks.phase = [&](const std::string& phase) { context.Publish("phase", {{"phase", phase}}); };
   const RunOutcome outcome = ExecuteRun(spec, hooks);
   JobResult result;
-  for (const char* m : {"cooperative", "baseline"}) {
-    const auto& methods = outcome.report["methods"];
-    if (methods.contains(m) && methods[m].contains("ape")) result.figures[m] = methods[m]["ape"]["rmse"];
-  }
+  result.figures = HeadlineFigures(outcome.report);
   if (outcome.cancelled) {
     result.status = "cancelled";
     result.message = "cancelled by the operator";

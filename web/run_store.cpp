@@ -11,6 +11,19 @@
 
 namespace pipeslam {
 
+nlohmann::json HeadlineFigures(const nlohmann::json& report) {
+  nlohmann::json figures = nlohmann::json::object();
+  if (!report.is_object() || !report.contains("methods") || !report["methods"].is_object())
+    return figures;
+  for (const char* m : {"cooperative", "baseline"}) {
+    const nlohmann::json& methods = report["methods"];
+    if (methods.contains(m) && methods[m].contains("ape") && methods[m]["ape"].contains("rmse")) {
+      figures[m] = methods[m]["ape"]["rmse"];
+    }
+  }
+  return figures;
+}
+
 namespace {
 
 // A prepared statement that finalises itself.
@@ -172,13 +185,7 @@ int RunStore::ImportFolders() {
     r.created_at = r.finished_at = UtcNow();
     if (std::ifstream report(entry.path() / "report.json"); report) {
       const auto j = ParseOr(std::string(std::istreambuf_iterator<char>(report), {}), nullptr);
-      if (j.is_object() && j.contains("methods")) {
-        for (const char* m : {"cooperative", "baseline"}) {
-          if (j["methods"].contains(m) && j["methods"][m].contains("ape")) {
-            r.figures[m] = j["methods"][m]["ape"]["rmse"];
-          }
-        }
-      }
+      r.figures = HeadlineFigures(j);
     }
     Add(r);
     ++added;

@@ -23,6 +23,10 @@ struct RunRecord {
   nlohmann::json Json() const;
 };
 
+// A report's headline figures for the run index: each method's APE rmse ("cooperative",
+// "baseline"), the methods that have one.
+nlohmann::json HeadlineFigures(const nlohmann::json& report);
+
 struct Annotation {
   long id = 0;
   std::string run_id, note, created_at;
