@@ -130,7 +130,7 @@ RunScene LoadRunScene(const std::filesystem::path& run_dir, const SceneRequest& 
   }
 
   if (request.map && std::filesystem::exists(run_dir / "map/cloud.ply")) {
-    PlyMesh cloud = ReadPly(run_dir / "map/cloud.ply");
+    FloatMesh cloud = ReadPly(run_dir / "map/cloud.ply");
     const std::size_t stride = std::max<std::size_t>(
         1, (cloud.vertices.size() + request.max_map_points - 1) / std::max<std::size_t>(1, request.max_map_points));
     for (std::size_t i = 0; i < cloud.vertices.size(); i += stride) scene.map_points.push_back(cloud.vertices[i]);
@@ -149,8 +149,10 @@ RunScene LoadRunScene(const std::filesystem::path& run_dir, const SceneRequest& 
         throw std::runtime_error((run_dir / "map/mesh/tiles.json").string() + ": tile file '" +
                                  file.string() + "' is outside the run folder");
       }
-      PlyMesh mesh = ReadPly(run_dir / file);
-      scene.mesh_tiles.push_back({file.stem().string(), std::move(mesh.vertices), std::move(mesh.triangles), {}});
+      SceneMesh mesh;
+      static_cast<FloatMesh&>(mesh) = ReadPly(run_dir / file);
+      mesh.name = file.stem().string();
+      scene.mesh_tiles.push_back(std::move(mesh));
     }
   }
   if (request.surface_distance && !scene.map_points.empty()) {

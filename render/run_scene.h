@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "core/triangle_mesh.h"
+
 namespace pipeslam {
 
 struct SceneLabel {
@@ -38,10 +40,8 @@ struct SceneRouteSample {
   double radius_m = 0.0;  // 0 on a flat floor (room)
 };
 
-struct SceneMesh {
+struct SceneMesh : FloatMesh {
   std::string name;  // e.g. "tile_-26_0_-1" (the surface tile's grid coordinates)
-  std::vector<Eigen::Vector3f> vertices;
-  std::vector<std::array<std::uint32_t, 3>> triangles;
   // Per vertex: off the pipe fitted to the map (pipe_fit.h), NaN where none; may be empty.
   std::vector<float> deviation_m;
 };

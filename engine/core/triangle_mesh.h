@@ -3,10 +3,19 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <vector>
 
 namespace pipeslam {
+
+// The same in single precision with 32-bit indices: what the PLY files hold, the map's surface
+// tiles are and the renderer draws (a map's vertices are centimetres apart, kilometres from the
+// origin: float's 0.5 mm at 4 km is enough).
+struct FloatMesh {
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+};
 
 struct TriangleMesh {
   std::vector<Eigen::Vector3d> vertices;

@@ -37,7 +37,7 @@ struct Element {
 
 }  // namespace
 
-PlyMesh ReadPly(const std::filesystem::path& path) {
+FloatMesh ReadPly(const std::filesystem::path& path) {
   const std::string where = path.string() + ": ";
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(where + "cannot open");
@@ -74,7 +74,7 @@ PlyMesh ReadPly(const std::filesystem::path& path) {
     }
   }
   if (!binary_le) throw std::runtime_error(where + "header has no format line or no end_header");
-  PlyMesh mesh;
+  FloatMesh mesh;
   std::vector<char> record;
   for (const Element& e : elements) {
     const bool vertex = e.name == "vertex";

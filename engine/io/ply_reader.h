@@ -3,20 +3,13 @@
 // vertex indices. ASCII and big-endian PLY are refused with a message, not misread.
 #pragma once
 
-#include <Eigen/Core>
-#include <array>
-#include <cstdint>
 #include <filesystem>
-#include <vector>
+
+#include "core/triangle_mesh.h"
 
 namespace pipeslam {
 
-struct PlyMesh {
-  std::vector<Eigen::Vector3f> vertices;
-  std::vector<std::array<std::uint32_t, 3>> triangles;  // polygons fanned into triangles
-};
-
-// Throws std::runtime_error("<path>: <what is wrong>").
-PlyMesh ReadPly(const std::filesystem::path& path);
+// Polygons are fanned into triangles. Throws std::runtime_error("<path>: <what is wrong>").
+FloatMesh ReadPly(const std::filesystem::path& path);
 
 }  // namespace pipeslam

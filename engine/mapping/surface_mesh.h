@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <vector>
 
+#include "core/triangle_mesh.h"
+
 namespace pipeslam {
 
 struct SurfaceMeshSettings {
@@ -26,11 +28,9 @@ struct SurfaceMeshSettings {
   unsigned threads = 2;         // normals and tiles are shared out (the result does not depend on it)
 };
 
-struct SurfaceTile {
+struct SurfaceTile : FloatMesh {
   std::array<int, 3> index{};   // tile coordinates (floor(x / tile_m), ...)
   Eigen::Vector3f min = Eigen::Vector3f::Zero(), max = Eigen::Vector3f::Zero();  // of its vertices
-  std::vector<Eigen::Vector3f> vertices;
-  std::vector<std::array<std::uint32_t, 3>> triangles;
   double Area() const;
 };
 
