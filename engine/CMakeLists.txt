@@ -10,6 +10,7 @@ add_library(pipeslam_engine
   eval/tum_io.cpp
   eval/trajectory_metrics.cpp
   io/recording.cpp
+  io/ply_header.cpp
   io/ply_reader.cpp
   estimation/imu_preintegration.cpp
   estimation/pipe_axis_fit.cpp

@@ -2,23 +2,14 @@
 
 #include <cstring>
 #include <fstream>
-#include <map>
-#include <sstream>
 #include <stdexcept>
 #include <string>
+
+#include "io/ply_header.h"
 
 namespace pipeslam {
 
 namespace {
-
-int TypeSize(const std::string& type) {
-  static const std::map<std::string, int> sizes = {
-      {"char", 1}, {"uchar", 1}, {"int8", 1}, {"uint8", 1}, {"short", 2}, {"ushort", 2},
-      {"int16", 2}, {"uint16", 2}, {"int", 4}, {"uint", 4}, {"int32", 4}, {"uint32", 4},
-      {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
-  const auto it = sizes.find(type);
-  return it == sizes.end() ? 0 : it->second;
-}
 
 std::uint64_t ReadUnsigned(const char* p, int size) {
   std::uint64_t v = 0;
@@ -26,62 +17,30 @@ std::uint64_t ReadUnsigned(const char* p, int size) {
   return v;
 }
 
-struct Property {
-  std::string name, type, count_type;  // count_type set for lists
-};
-struct Element {
-  std::string name;
-  std::uint64_t count = 0;
-  std::vector<Property> properties;
-};
-
 }  // namespace
 
 FloatMesh ReadPly(const std::filesystem::path& path) {
   const std::string where = path.string() + ": ";
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(where + "cannot open");
-  std::string line;
-  if (!std::getline(in, line) || line != "ply") throw std::runtime_error(where + "not a PLY file");
-  std::vector<Element> elements;
-  bool binary_le = false;
-  while (std::getline(in, line)) {
-    std::istringstream words(line);
-    std::string word;
-    words >> word;
-    if (word == "format") {
-      std::string format;
-      words >> format;
-      binary_le = format == "binary_little_endian";
-      if (!binary_le) throw std::runtime_error(where + "format '" + format + "' is not supported (binary_little_endian only)");
-    } else if (word == "element") {
-      Element e;
-      words >> e.name >> e.count;
-      if (!words) throw std::runtime_error(where + "malformed element line '" + line + "'");
-      elements.push_back(e);
-    } else if (word == "property") {
-      if (elements.empty()) throw std::runtime_error(where + "property before any element");
-      Property p;
-      words >> p.type;
-      if (p.type == "list") words >> p.count_type >> p.type;
-      words >> p.name;
-      if (!words || TypeSize(p.type) == 0 || (!p.count_type.empty() && TypeSize(p.count_type) == 0)) {
-        throw std::runtime_error(where + "malformed property line '" + line + "'");
-      }
-      elements.back().properties.push_back(p);
-    } else if (word == "end_header") {
-      break;
-    }
+  std::string head(kPlyHeaderLimit, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const PlyHeader header = ParsePlyHeader(head, where);
+  if (header.format != "binary_little_endian") {
+    throw std::runtime_error(where + "format '" + header.format +
+                             "' is not supported (binary_little_endian only)");
   }
-  if (!binary_le) throw std::runtime_error(where + "header has no format line or no end_header");
+  in.clear();
+  in.seekg(static_cast<std::streamoff>(header.body_offset));
   FloatMesh mesh;
   std::vector<char> record;
-  for (const Element& e : elements) {
+  for (const PlyElement& e : header.elements) {
     const bool vertex = e.name == "vertex";
     const bool face = e.name == "face";
     int x_at = -1, y_at = -1, z_at = -1, offset = 0;
     bool fixed = true;
-    for (const Property& p : e.properties) {
+    for (const PlyProperty& p : e.properties) {
       if (!p.count_type.empty()) {
         fixed = false;
         continue;
@@ -91,7 +50,7 @@ FloatMesh ReadPly(const std::filesystem::path& path) {
         if (p.name == "y") y_at = offset;
         if (p.name == "z") z_at = offset;
       }
-      offset += TypeSize(p.type);
+      offset += PlyTypeSize(p.type);
     }
     if (vertex && (x_at < 0 || y_at < 0 || z_at < 0 || !fixed)) {
       throw std::runtime_error(where + "vertices need float x, y, z and no list properties");
@@ -113,15 +72,15 @@ FloatMesh ReadPly(const std::filesystem::path& path) {
       continue;
     }
     for (std::uint64_t i = 0; i < e.count; ++i) {
-      for (const Property& p : e.properties) {
-        const int size = TypeSize(p.type);
+      for (const PlyProperty& p : e.properties) {
+        const int size = PlyTypeSize(p.type);
         if (p.count_type.empty()) {
           char skip[8];
           if (!in.read(skip, size)) throw std::runtime_error(where + "truncated in element '" + e.name + "'");
           continue;
         }
         char count_bytes[8];
-        const int count_size = TypeSize(p.count_type);
+        const int count_size = PlyTypeSize(p.count_type);
         if (!in.read(count_bytes, count_size)) throw std::runtime_error(where + "truncated in element '" + e.name + "'");
         const std::uint64_t n = ReadUnsigned(count_bytes, count_size);
         record.resize(static_cast<std::size_t>(n * size));

@@ -1,16 +1,14 @@
 #include "cad/cad_mesh.h"
 
-#include <atomic>
-
 #include <assimp/DefaultIOSystem.h>
-#include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
-#include <Eigen/Geometry>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
-#include <unordered_map>
+#include <assimp/Importer.hpp>
+#include <atomic>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
@@ -20,7 +18,10 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <unordered_map>
 #include <vector>
+
+#include "io/ply_header.h"
 
 namespace pipeslam {
 namespace {
@@ -30,23 +31,6 @@ namespace {
 // indices. Every face must list 3 to kMaxPlyFaceVertices indices, each naming a vertex, and the
 // body must hold what the header declares. Elements other than vertex and face are walked over.
 constexpr int kMaxPlyFaceVertices = 64;
-
-struct PlyProperty {
-  std::string name, type, count_type;  // count_type non-empty: a list
-};
-struct PlyElement {
-  std::string name;
-  std::uint64_t count = 0;
-  std::vector<PlyProperty> properties;
-};
-
-int PlyTypeSize(const std::string& t) {
-  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
-  if (t == "double" || t == "float64") return 8;
-  return 0;
-}
 
 // One binary scalar as a double (integers exactly up to 2^53).
 double PlyBinaryValue(const char* at, const std::string& type, bool big_endian) {
@@ -71,11 +55,6 @@ void CheckPlyBody(const std::string& where, const std::string& data, std::size_t
   std::uint64_t vertices = 0;
   for (const PlyElement& e : elements) {
     if (e.name == "vertex") vertices = e.count;
-    for (const PlyProperty& p : e.properties) {
-      if (PlyTypeSize(p.type) == 0 || (!p.count_type.empty() && PlyTypeSize(p.count_type) == 0)) {
-        throw std::runtime_error(where + "PLY property '" + p.name + "' of element '" + e.name + "' has an unknown type");
-      }
-    }
   }
   const bool ascii = format == "ascii";
   const bool big_endian = format == "binary_big_endian";
@@ -209,53 +188,31 @@ bool CheckBinaryStl(const std::filesystem::path& file, std::uintmax_t bytes,
 // first.
 void CheckPlyFile(const std::filesystem::path& file, const std::string& where) {
   std::ifstream in(file, std::ios::binary);
-  std::string head(65536, '\0');
+  std::string head(kPlyHeaderLimit, '\0');
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
   head.resize(static_cast<std::size_t>(in.gcount()));
-  if (head.rfind("ply", 0) != 0)
-    throw std::runtime_error(where + "not a PLY file (no 'ply' magic)");
-  const auto end = head.find("\nend_header");
-  if (end == std::string::npos)
-    throw std::runtime_error(where + "PLY header has no end_header line in its first 64 KB");
-  std::istringstream lines(head.substr(0, end));
-  std::string line, element, format;
+  const PlyHeader header = ParsePlyHeader(head, where);
+  const PlyElement* vertex = nullptr;
+  for (const PlyElement& e : header.elements) {
+    if (e.name == "vertex" && !vertex) vertex = &e;
+  }
   std::set<std::string> vertex_properties;
-  std::vector<PlyElement> elements;
-  bool has_vertex = false;
-  while (std::getline(lines, line)) {
-    std::istringstream words(line);
-    std::string key;
-    words >> key;
-    if (key == "format") {
-      words >> format;
-    } else if (key == "element") {
-      PlyElement e;
-      words >> e.name >> e.count;
-      if (!words) throw std::runtime_error(where + "PLY element line '" + line + "' has no count");
-      element = e.name;
-      elements.push_back(e);
-      has_vertex = has_vertex || element == "vertex";
-    } else if (key == "property" && !elements.empty()) {
-      PlyProperty p;
-      words >> p.type;
-      if (p.type == "list") words >> p.count_type >> p.type;
-      words >> p.name;
-      if (element == "vertex") {
-        if (!p.count_type.empty())
-          throw std::runtime_error(where + "PLY vertex element has a list property");
-        vertex_properties.insert(p.name);
-      }
-      elements.back().properties.push_back(p);
+  for (const PlyElement& e : header.elements) {
+    if (e.name != "vertex") continue;
+    for (const PlyProperty& p : e.properties) {
+      if (!p.count_type.empty())
+        throw std::runtime_error(where + "PLY vertex element has a list property");
+      vertex_properties.insert(p.name);
     }
   }
-  if (!has_vertex || !vertex_properties.count("x") || !vertex_properties.count("y") ||
+  if (!vertex || !vertex_properties.count("x") || !vertex_properties.count("y") ||
       !vertex_properties.count("z")) {
     throw std::runtime_error(where + "PLY header declares no vertex element with x, y and z");
   }
   std::ifstream whole(file, std::ios::binary);
   const std::string data((std::istreambuf_iterator<char>(whole)), std::istreambuf_iterator<char>());
-  const std::size_t body = data.find('\n', end + 1);
-  CheckPlyBody(where, data, body == std::string::npos ? data.size() : body + 1, format, elements);
+  CheckPlyBody(where, data, std::min(header.body_offset, data.size()), header.format,
+               header.elements);
 }
 
 // Sizes a file declares are bounded by its real size before assimp allocates for them: a

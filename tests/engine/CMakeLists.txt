@@ -1,5 +1,6 @@
 pipeslam_test(tum_io_test tum_io_test.cpp pipeslam_engine)
 pipeslam_test(recording_test recording_test.cpp pipeslam_engine)
+pipeslam_test(ply_header_test ply_header_test.cpp pipeslam_engine)
 pipeslam_test(dead_reckoning_test dead_reckoning_test.cpp pipeslam_engine)
 pipeslam_test(trajectory_metrics_test trajectory_metrics_test.cpp pipeslam_engine)
 pipeslam_test(imu_preintegration_test imu_preintegration_test.cpp pipeslam_engine)
