@@ -518,10 +518,7 @@ bool Simulator::Step(MeasurementSink& sink, const PoseProvider& estimates,
                      const TruthCallback& truth) {
   if (done_) return false;
   if (tick_ % control_every_ == 0) {
-    if (creep_->Stage() == CreepStage::kStartup && options_.kind == MissionKind::kCooperative &&
-        time_s_ >= world_.mission.startup_still_s) {
-      pending_stage_ = CreepStage::kExtend;
-    }
+    if (options_.kind == MissionKind::kCooperative) pending_stage_ = creep_->StartupEnds(time_s_);
     Control(estimates);
     if (pending_stage_) {
       SetStage(*pending_stage_, sink);

@@ -7,6 +7,11 @@ namespace pipeslam {
 CreepCoordinator::CreepCoordinator(const MissionSettings& mission)
     : mission_(mission), separation_(mission.d_min_m) {}
 
+std::optional<CreepStage> CreepCoordinator::StartupEnds(double time_s) const {
+  if (stage_ != CreepStage::kStartup || time_s < mission_.startup_still_s) return std::nullopt;
+  return CreepStage::kExtend;
+}
+
 bool CreepCoordinator::Enter(CreepStage stage, double time_s, double leader_odometer_m) {
   const bool cycle = stage == CreepStage::kExtend && stage_ == CreepStage::kContract;
   stage_since_s_ = time_s;

@@ -28,6 +28,11 @@ class CreepCoordinator {
   // The Leader's tracked centre distance to the Follower (what it sends with its pose).
   double Separation() const { return separation_; }
 
+  // The stage to enter at time_s while the robots stand at the start: the first extension, once
+  // they have stood still for startup_still_s (the IMUs at rest, the entry's GPS heard). Nothing
+  // before that or after the start.
+  std::optional<CreepStage> StartupEnds(double time_s) const;
+
   // The stage changes at time_s. An extension re-anchors the Leader's tracker at its odometer.
   // True when this completes a creep cycle (a contraction followed by an extension).
   bool Enter(CreepStage stage, double time_s, double leader_odometer_m);

@@ -24,6 +24,20 @@ CreepCoordinator::LeaderInput Tick(double time_s, double odometer_m, double d_ma
 
 // One extension by hand: the Leader drives while the distance it carries by odometry from D_min
 // stays under D_max less braking, then announces the contraction.
+TEST(CreepCoordinator, TheFirstExtensionFollowsTheStandAtTheStartAndOnlyThen) {
+  MissionSettings m;
+  m.startup_still_s = 3.0;
+  CreepCoordinator creep(m);
+  EXPECT_FALSE(creep.StartupEnds(0.0));
+  EXPECT_FALSE(creep.StartupEnds(2.99));
+  ASSERT_TRUE(creep.StartupEnds(3.0));
+  EXPECT_EQ(*creep.StartupEnds(3.0), CreepStage::kExtend);
+  creep.Enter(CreepStage::kExtend, 3.0, 0.0);
+  EXPECT_FALSE(creep.StartupEnds(10.0));  // started: the rule is spent
+  creep.Enter(CreepStage::kContract, 20.0, 1.0);
+  EXPECT_FALSE(creep.StartupEnds(30.0));
+}
+
 TEST(CreepCoordinator, TheLeaderExtendsToDMaxLessBrakingThenAnnouncesTheContraction) {
   const MissionSettings m;
   CreepCoordinator creep(m);
