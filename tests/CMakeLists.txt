@@ -17,3 +17,8 @@ add_subdirectory(render)
 add_subdirectory(web)
 add_subdirectory(mission)
 add_subdirectory(app)
+
+# The source folders' layering from their includes (app -> mission -> web, render, sim -> engine).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME Layers.EveryIncludeStaysInItsFolderOrGoesDown
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.py)
