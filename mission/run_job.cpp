@@ -152,7 +152,10 @@ void RecordTrajectories(RunFolder& folder, const MissionRun& run, MissionKind ki
                         nlohmann::json& my_methods, nlohmann::json& mission) {
   for (RobotId id : run.robots) {
     const std::string name = RobotName(id);
-    WriteTum(folder.Path("truth/" + name + ".tum"), run.truth.at(id), "ground truth, " + name);
+    // The truth at the estimates' stamps and 1 Hz: what `pipeslam eval` and the review need.
+    WriteTum(folder.Path("truth/" + name + ".tum"),
+             ThinTruth(run.truth.at(id), {&run.smoothed.at(id), &run.online.at(id)}),
+             "ground truth, " + name + " (at the estimates' stamps and 1 Hz)");
     folder.Register("truth/" + name + ".tum", "trajectory/truth");
     const std::string dir = kind == MissionKind::kCooperative ? "cooperative/" : "baseline/";
     const std::string file = kind == MissionKind::kCooperative ? name : "robot";

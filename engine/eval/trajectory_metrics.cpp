@@ -97,6 +97,43 @@ std::optional<Similarity> Umeyama(const std::vector<Eigen::Vector3d>& estimate,
   return t;
 }
 
+std::vector<StampedPose> ThinTruth(const std::vector<StampedPose>& truth,
+                                   const std::vector<const std::vector<StampedPose>*>& estimates,
+                                   double every_s, double max_diff_s) {
+  const auto earlier = [](const StampedPose& a, const StampedPose& b) {
+    return a.stamp_s < b.stamp_s;
+  };
+  if (!std::is_sorted(truth.begin(), truth.end(), earlier)) return truth;  // kept whole
+  std::vector<bool> keep(truth.size(), false);
+  std::vector<double> stamps(truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) stamps[i] = truth[i].stamp_s;
+  double next_s = -1e300;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (stamps[i] >= next_s || i + 1 == truth.size()) {
+      keep[i] = true;
+      next_s = stamps[i] + every_s;
+    }
+  }
+  // The nearest truth pose of each estimate pose, as Associate finds it (ties to the earlier).
+  for (const std::vector<StampedPose>* estimate : estimates) {
+    for (const StampedPose& p : *estimate) {
+      if (stamps.empty()) break;
+      const auto it = std::lower_bound(stamps.begin(), stamps.end(), p.stamp_s);
+      std::size_t best = std::min(static_cast<std::size_t>(it - stamps.begin()), stamps.size() - 1);
+      if (best > 0 &&
+          std::abs(stamps[best - 1] - p.stamp_s) <= std::abs(stamps[best] - p.stamp_s)) {
+        --best;
+      }
+      if (std::abs(stamps[best] - p.stamp_s) <= max_diff_s) keep[best] = true;
+    }
+  }
+  std::vector<StampedPose> out;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (keep[i]) out.push_back(truth[i]);
+  }
+  return out;
+}
+
 ApeResult ComputeApe(const std::vector<StampedPose>& reference,
                      const std::vector<StampedPose>& estimate, Alignment alignment,
                      double max_diff_s) {

@@ -29,6 +29,16 @@ struct Association {
 Association Associate(const std::vector<StampedPose>& reference,
                       const std::vector<StampedPose>& estimate, double max_diff_s = 0.01);
 
+// The poses of a time-sorted `truth` that evaluation needs: for each pose of each estimate the
+// one Associate pairs it with, and one at least every `every_s` (the first and last included) for
+// drawing the true path. Evaluated against the result, an estimate gives the same APE and RPE as
+// against the whole truth, as long as the result stays the longer of the two (the 1 Hz grid sees
+// to that for keyframe-rate estimates). The truth is sampled at the simulator's rate, a hundred
+// and more poses per second of motion; written whole it was most of a run's trajectory files.
+std::vector<StampedPose> ThinTruth(const std::vector<StampedPose>& truth,
+                                   const std::vector<const std::vector<StampedPose>*>& estimates,
+                                   double every_s = 1.0, double max_diff_s = 0.01);
+
 struct Similarity {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();

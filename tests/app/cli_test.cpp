@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "cad/cad_mesh.h"
 #include "eval/tum_io.h"
@@ -152,6 +153,27 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   pipeslam::SchemaCheck fits;
   pipeslam::CheckAgainstSchema(nlohmann::json::parse(schema_in), report, fits);
   for (const std::string& e : fits.errors) ADD_FAILURE() << "report.json" << e;
+  // The truth is written thinned (the estimates' stamps and 1 Hz), and evaluating the written
+  // files pairs the same poses and gives the report's figures (to the files' micrometres).
+  for (const auto& [truth, estimate, method] :
+       {std::tuple{"truth/leader.tum", "cooperative/leader.tum", "cooperative_leader"},
+        std::tuple{"truth/follower.tum", "cooperative/follower_online.tum",
+                   "cooperative_follower_online"},
+        std::tuple{"truth/baseline.tum", "baseline/robot.tum", "baseline"}}) {
+    const Result e =
+        Pipeslam("eval --json " + (out / truth).string() + " " + (out / estimate).string());
+    ASSERT_EQ(e.code, 0) << e.out;
+    const auto figures = nlohmann::json::parse(e.out);
+    const auto& written = report["methods"][method];
+    EXPECT_EQ(figures["ape"]["count"], written["ape"]["count"]) << estimate;
+    EXPECT_EQ(figures["rpe"]["count"], written["rpe"]["count"]) << estimate;
+    for (const char* k : {"rmse", "mean", "max"}) {
+      EXPECT_NEAR(figures["ape"][k].get<double>(), written["ape"][k].get<double>(), 3e-6)
+          << estimate << " " << k;
+    }
+    EXPECT_NEAR(figures["rpe"]["rmse"].get<double>(), written["rpe"]["rmse"].get<double>(), 3e-6)
+        << estimate;
+  }
   for (const char* m : {"cooperative", "cooperative_leader", "cooperative_follower", "baseline",
                         "cooperative_leader_online", "baseline_online"}) {
     ASSERT_TRUE(report["methods"][m].contains("ape")) << m;

@@ -92,3 +92,45 @@ TEST(Rpe, PairsPosesDeltaMetresApartAlongTheReference) {
 
 }  // namespace
 }  // namespace pipeslam
+
+namespace pipeslam {
+namespace {
+
+// A truth at 200 Hz and two estimates at keyframe stamps off the truth's by up to 4 ms: the
+// thinned truth is a small part of it and gives the same APE and RPE, to the last bit.
+TEST(ThinTruth, KeepsWhatEvaluationAssociatesAndOneASecond) {
+  std::vector<StampedPose> truth;
+  for (int i = 0; i <= 200 * 600; ++i) {
+    const double t = i / 200.0;
+    truth.push_back(At(t, 0.1 * t, std::sin(0.01 * t), 0.001 * t));
+  }
+  std::vector<StampedPose> smoothed, online;
+  for (int k = 0; k < 900; ++k) {
+    const double t = 0.3 + 0.66 * k + 0.004 * std::sin(7.0 * k);
+    smoothed.push_back(At(t, 0.1 * t + 0.01 * std::cos(0.1 * k), std::sin(0.01 * t), 0.001 * t));
+    online.push_back(At(t + 0.002, 0.1 * t + 0.05, std::sin(0.01 * t) - 0.02, 0.001 * t));
+  }
+  const std::vector<StampedPose> thin = ThinTruth(truth, {&smoothed, &online});
+  EXPECT_LT(thin.size(), truth.size() / 40);
+  EXPECT_GT(thin.size(), smoothed.size());
+  EXPECT_EQ(thin.front().stamp_s, truth.front().stamp_s);
+  EXPECT_EQ(thin.back().stamp_s, truth.back().stamp_s);
+  for (std::size_t i = 1; i < thin.size(); ++i)
+    EXPECT_LE(thin[i].stamp_s - thin[i - 1].stamp_s, 1.0 + 1e-9);
+  for (const auto* estimate : {&smoothed, &online}) {
+    const ApeResult full = ComputeApe(truth, *estimate, Alignment::kNone);
+    const ApeResult part = ComputeApe(thin, *estimate, Alignment::kNone);
+    EXPECT_EQ(full.stats.count, part.stats.count);
+    EXPECT_EQ(full.stats.rmse, part.stats.rmse);
+    EXPECT_EQ(full.stats.max, part.stats.max);
+    EXPECT_EQ(full.errors_m, part.errors_m);
+    EXPECT_EQ(ComputeRpe(truth, *estimate, 1.0).stats.rmse,
+              ComputeRpe(thin, *estimate, 1.0).stats.rmse);
+  }
+  // Out of order, nothing is dropped (the association's shortcut needs sorted stamps).
+  std::vector<StampedPose> shuffled = {truth[5], truth[1], truth[9]};
+  EXPECT_EQ(ThinTruth(shuffled, {&smoothed}).size(), 3u);
+}
+
+}  // namespace
+}  // namespace pipeslam
