@@ -118,7 +118,7 @@ void PrintRunLine(const nlohmann::json& report) {
 
 int RunCommand(const std::vector<std::string>& args) {
   const CliArgs cli("run", args, {"world", "out", "seed"},
-                    {"no-lidar", "no-images", "ablation", "force", "quiet", "json"});
+                    {"no-lidar", "no-images", "ablation", "pcd", "force", "quiet", "json"});
   if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
   const auto out = cli.Value("out");
   if (!out) cli.Fail("--out DIR is required (the run folder to write)");
@@ -134,6 +134,7 @@ int RunCommand(const std::vector<std::string>& args) {
   spec.lidar = !cli.Flag("no-lidar");
   spec.images = !cli.Flag("no-images");
   spec.ablation = cli.Flag("ablation");
+  spec.pcd = cli.Flag("pcd");
   spec.overwrite = cli.Flag("force");
   const bool quiet = cli.Flag("quiet") || cli.Flag("json");
   // The two missions run side by side: one bar for both (their mean fraction), each named.

@@ -61,7 +61,8 @@ nlohmann::json MapEvaluation::LocalJson(const std::vector<Eigen::Vector3f>& poin
           {"tile_correction_max_m", q.correction_max_m}};
 }
 
-nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) const {
+nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files,
+                                       bool with_pcd) const {
   if (!run.map)
     throw std::invalid_argument("MapEvaluation::Evaluate: the run has no map (LiDAR off)");
   const auto t0 = std::chrono::steady_clock::now();
@@ -115,8 +116,10 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files) 
                  {"area_m2", area},
                  {"vertex_rmse_m", vertices ? std::sqrt(sum2 / vertices) : 0.0},
                  {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - mesh_t0).count()}};
-    run.map->WritePcd(files->Path("map/cloud.pcd"));
-    files->Register("map/cloud.pcd", "map/cloud");
+    if (with_pcd) {
+      run.map->WritePcd(files->Path("map/cloud.pcd"));
+      files->Register("map/cloud.pcd", "map/cloud");
+    }
     run.map->WritePly(files->Path("map/cloud.ply"));
     files->Register("map/cloud.ply", "map/cloud");
     run.map->WriteOctomap(files->Path("map/octomap.bt"));

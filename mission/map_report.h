@@ -25,9 +25,11 @@ class MapEvaluation {
  public:
   explicit MapEvaluation(const WorldGeometry& geometry);
   ~MapEvaluation();
-  // Quality of run.map against the truth (and, with files, writes map/cloud.pcd, cloud.ply,
-  // octomap.bt into the folder). Throws std::invalid_argument for a run without a map.
-  nlohmann::json Evaluate(const MissionRun& run, RunFolder* files) const;
+  // Quality of run.map against the truth (and, with files, writes map/cloud.ply, octomap.bt and
+  // the surface mesh into the folder; map/cloud.pcd too when asked: the PLY holds the same
+  // points and nothing of pipeslam reads the PCD). Throws std::invalid_argument for a run
+  // without a map.
+  nlohmann::json Evaluate(const MissionRun& run, RunFolder* files, bool with_pcd = false) const;
   // The quality figures alone, of any set of map points.
   MapQuality Quality(const std::vector<Eigen::Vector3f>& points) const;
   // The same figures after each 10 m tile is rigidly aligned to the truth (report.json

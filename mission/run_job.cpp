@@ -215,7 +215,7 @@ bool RunOne(Missions& m, MissionKind kind, const std::string& label) {
       if (serial.phase) serial.phase(label + " map");
       // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
       const bool cooperative = kind == MissionKind::kCooperative;
-      my_map[label] = m.map_evaluation->Evaluate(run, cooperative ? &folder : nullptr);
+      my_map[label] = m.map_evaluation->Evaluate(run, cooperative ? &folder : nullptr, m.spec.pcd);
       my_timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
       my_timing[label]["mapping_online_s"] = run.map_online_s;
       my_timing[label]["mapping_rebuild_s"] = run.map_rebuild_s;

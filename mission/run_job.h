@@ -24,6 +24,8 @@ struct RunSpec {
   // Replay the cooperative recording with the estimator as the paper has it (no wall factor,
   // the entry's fixes only) and with the exit fix (no wall factor): report.json "ablation".
   bool ablation = false;
+  bool pcd =
+      false;  // also write the map as map/cloud.pcd (PCL's format; cloud.ply is always written)
   nlohmann::json parameters = nlohmann::json::object();  // recorded in the manifest
 };
 

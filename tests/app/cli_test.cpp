@@ -143,7 +143,7 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
 TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   const auto out = Temp("run_room");
   // No display: the pictures are rendered offscreen (OSMesa).
-  const Result r = Pipeslam("run --world room --quiet --json --out " + out.string(), true);
+  const Result r = Pipeslam("run --world room --quiet --json --pcd --out " + out.string(), true);
   ASSERT_EQ(r.code, 0) << r.out;
   const auto report = nlohmann::json::parse(r.out);
   // What --json prints is report.json, and it fits the report's schema.
@@ -311,6 +311,9 @@ TEST(Cli, TheSameRunReportsTheSameFiguresTwice) {
     const Result r =
         Pipeslam("run --world room --seed 2 --no-images --quiet --json --out " + out.string());
     ASSERT_EQ(r.code, 0) << r.out;
+    // Without --pcd the map is written once, as PLY.
+    EXPECT_TRUE(std::filesystem::exists(out / "map/cloud.ply"));
+    EXPECT_FALSE(std::filesystem::exists(out / "map/cloud.pcd"));
     reports[k] = WithoutTimings(nlohmann::json::parse(r.out));
     std::filesystem::remove_all(out);
   }
