@@ -10,6 +10,7 @@ add_library(pipeslam_engine
   eval/tum_io.cpp
   eval/trajectory_metrics.cpp
   io/recording.cpp
+  io/recording_blocks.cpp
   io/ply_header.cpp
   io/ply_reader.cpp
   estimation/imu_preintegration.cpp
@@ -21,9 +22,12 @@ add_library(pipeslam_engine
 )
 target_include_directories(pipeslam_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # Ceres appears only in estimation/ headers; core types stay free of it.
-# zlib: the recording's block checksums (CRC-32).
+# zlib: the recording's block checksums (CRC-32); zstd: its packed blocks (Debian libzstd-dev).
 find_package(ZLIB REQUIRED)
-target_link_libraries(pipeslam_engine PUBLIC Eigen3::Eigen Ceres::ceres PRIVATE ZLIB::ZLIB pipeslam_warnings)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+target_link_libraries(pipeslam_engine PUBLIC Eigen3::Eigen Ceres::ceres
+                      PRIVATE ZLIB::ZLIB PkgConfig::ZSTD pipeslam_warnings)
 
 # Mapping and map evaluation: the only engine code that needs PCL, OctoMap and Embree. PCL's
 # config drags all of VTK into the link line, so it stays private to this one target and out of

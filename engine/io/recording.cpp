@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "io/recording_blocks.h"
+
 namespace pipeslam {
 namespace {
 
@@ -114,9 +116,9 @@ std::string Header(RecordingFile& f, std::uint32_t* version_out) {
     throw std::runtime_error(f.Name() + ": not a pipeslam recording (bad magic)");
   }
   const auto version = f.Get<std::uint32_t>("version");
-  if (version != 1 && version != kRecordingVersion) {
+  if (version < 1 || version > kRecordingVersion) {
     throw std::runtime_error(f.Name() + ": recording version " + std::to_string(version) +
-                             " is not supported (this build reads versions 1 and " +
+                             " is not supported (this build reads versions 1 to " +
                              std::to_string(kRecordingVersion) + ")");
   }
   const std::uint64_t at = f.Pos();
@@ -163,11 +165,12 @@ void RecordingWriter::Begin(RecordType type, RobotId robot, std::uint32_t payloa
 
 void RecordingWriter::WriteBlock() {
   if (buffer_.empty()) return;
+  const std::string stored = PackRecordBlock(buffer_);
   std::string frame;
-  Put(frame, static_cast<std::uint32_t>(buffer_.size()));
-  Put(frame, Crc32(buffer_.data(), buffer_.size()));
+  Put(frame, static_cast<std::uint32_t>(stored.size()));
+  Put(frame, Crc32(stored.data(), stored.size()));
   file_.Write(frame.data(), frame.size());
-  file_.Write(buffer_.data(), buffer_.size());
+  file_.Write(stored.data(), stored.size());
   buffer_.clear();
 }
 
@@ -375,7 +378,8 @@ ReplaySummary ReplayRecording(const std::filesystem::path& path, MeasurementSink
     ParseRecords(rest.data(), rest.size(), at, f.Name(), sink, truth, summary);
     return summary;
   }
-  // Version 2: blocks of whole records, each with its length and CRC-32, read one at a time.
+  // Versions 2 and 3: blocks of whole records, each with its length and CRC-32, read one at a
+  // time; version 3's are packed (recording_blocks.h).
   std::string block;
   while (f.Left() > 0) {
     const std::uint64_t at = f.Pos();
@@ -385,7 +389,15 @@ ReplaySummary ReplayRecording(const std::filesystem::path& path, MeasurementSink
     block.resize(bytes);
     f.Read(block.data(), bytes, "block");
     if (Crc32(block.data(), block.size()) != crc) f.Fail("block checksum mismatch (the file is damaged)", at);
-    ParseRecords(block.data(), block.size(), at + 8, f.Name(), sink, truth, summary);
+    if (version >= 3) {
+      // Offsets in messages are then the block's own (its records unpacked).
+      const std::string records = UnpackRecordBlock(
+          block.data(), block.size(), f.Name() + ": block at byte " + std::to_string(at) + ": ");
+      ParseRecords(records.data(), records.size(), 0,
+                   f.Name() + " (block at byte " + std::to_string(at) + ")", sink, truth, summary);
+    } else {
+      ParseRecords(block.data(), block.size(), at + 8, f.Name(), sink, truth, summary);
+    }
   }
   return summary;
 }

@@ -5,11 +5,10 @@
 // answer 5xx. (The libFuzzer target in tests/fuzz grows the CAD corpus; this runs on every build.)
 #include <gtest/gtest.h>
 
-#include <optional>
-
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <thread>
 
 #include "cad/cad_mesh.h"
@@ -17,6 +16,7 @@
 #include "cad_worker.h"
 #include "eval/tum_io.h"
 #include "io/recording.h"
+#include "io/recording_blocks.h"
 #include "serve_services.h"
 #include "server.h"
 #include "world/world_loader.h"
@@ -77,6 +77,23 @@ TEST(FuzzCorpus, Recordings) {
     try {
       ReplayRecording(f, sink);
       EXPECT_EQ(f.filename(), "valid.psrec") << "accepted";
+    } catch (const std::exception& e) {
+      ExpectNamed(e, f.filename().string());
+    }
+  }
+}
+
+// Packed blocks (version 3's, as they sit behind their checksum): each unpacks, or is refused
+// with a message naming it; the valid one gives back whole records.
+TEST(FuzzCorpus, PackedRecordingBlocks) {
+  for (const auto& f : Files("block")) {
+    std::ifstream in(f, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    try {
+      const std::string records =
+          UnpackRecordBlock(bytes.data(), bytes.size(), f.filename().string() + ": ");
+      EXPECT_EQ(f.filename(), "mixed.block") << "accepted";
+      EXPECT_EQ(PackRecordBlock(records), bytes) << f;
     } catch (const std::exception& e) {
       ExpectNamed(e, f.filename().string());
     }

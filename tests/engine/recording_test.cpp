@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <iterator>
+#include <random>
+
+#include "io/recording_blocks.h"
 
 namespace pipeslam {
 namespace {
@@ -157,6 +161,100 @@ TEST(Recording, EveryFlippedByteIsReported) {
     }
   }
   EXPECT_EQ(refused, static_cast<int>(bytes.size() - 12));
+  std::filesystem::remove(path);
+}
+
+// A block of every kind of record, some of them many times (IMU at 200 Hz, sweeps of noisy
+// ranges, stamps that are not round), packed and unpacked: the very same bytes, and far fewer.
+TEST(RecordingBlocks, PackAndUnpackGiveTheSameBytes) {
+  std::mt19937 rng(4);
+  std::normal_distribution<float> noise(0.0f, 0.01f);
+  std::string records;
+  const auto record = [&](std::uint8_t type, std::uint8_t robot, double stamp,
+                          const std::string& payload) {
+    records.push_back(static_cast<char>(type));
+    records.push_back(static_cast<char>(robot));
+    const auto n = static_cast<std::uint32_t>(payload.size());
+    records.append(reinterpret_cast<const char*>(&n), 4);
+    records.append(reinterpret_cast<const char*>(&stamp), 8);
+    records += payload;
+  };
+  for (int i = 0; i < 4000; ++i) {
+    const double t = 0.005 * i + 1e-7 * (i % 3);
+    float imu[6] = {noise(rng), noise(rng), 0.02f + noise(rng),
+                    noise(rng), noise(rng), 9.81f + noise(rng)};
+    record(2, static_cast<std::uint8_t>(i % 2), t,
+           std::string(reinterpret_cast<const char*>(imu), sizeof(imu)));
+    if (i % 4 == 0) {
+      const std::int64_t ticks[2] = {i * 3, -i * 3 + 1};
+      record(3, 0, t, std::string(reinterpret_cast<const char*>(ticks), sizeof(ticks)));
+    }
+    if (i % 20 == 0) {
+      std::string scan(12, '\0');
+      for (int c = 0; c < 900; ++c) {
+        const auto r =
+            static_cast<std::uint16_t>(250 + 40 * std::sin(0.007 * c) + noise(rng) * 100);
+        scan.append(reinterpret_cast<const char*>(&r), 2);
+      }
+      record(6, 0, t, scan);
+    }
+    if (i % 1000 == 0) record(8, 0, t, std::string(1, static_cast<char>(i / 1000)));
+  }
+  record(4, 1, 99.0, std::string(8, 'x'));  // a group of one, last
+  const std::string packed = PackRecordBlock(records);
+  EXPECT_EQ(UnpackRecordBlock(packed.data(), packed.size(), ""), records);
+  EXPECT_LT(packed.size(), records.size() / 2) << records.size() << " bytes";
+  EXPECT_EQ(UnpackRecordBlock(PackRecordBlock("").data(), PackRecordBlock("").size(), ""), "");
+}
+
+// A block whose checksum was made to fit but whose contents are not a packed block.
+TEST(RecordingBlocks, ABlockThatDoesNotUnpackIsRefusedByName) {
+  const auto reason = [](const std::string& stored) {
+    try {
+      UnpackRecordBlock(stored.data(), stored.size(), "r.psrec: block at byte 40: ");
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(reason("garbage that is not zstd"),
+            "r.psrec: block at byte 40: damaged block (not a zstd frame with its size)");
+  std::string packed =
+      PackRecordBlock(std::string("\x02\x00\x04\x00\x00\x00", 6) + std::string(8, '\0') + "abcd");
+  EXPECT_EQ(reason(packed.substr(0, packed.size() - 2))
+                .rfind("r.psrec: block at byte 40: damaged block (zstd", 0),
+            0u);
+}
+
+// A version-2 recording (blocks as they are), written here byte by byte, still replays.
+TEST(Recording, VersionTwoIsStillRead) {
+  std::string records;
+  const double stamp = 0.25;
+  const std::int64_t ticks[2] = {10, 12};
+  records += std::string("\x03\x00", 2);
+  const std::uint32_t n = sizeof(ticks);
+  records.append(reinterpret_cast<const char*>(&n), 4);
+  records.append(reinterpret_cast<const char*>(&stamp), 8);
+  records.append(reinterpret_cast<const char*>(ticks), sizeof(ticks));
+  const std::string meta = "{}";
+  std::string file = "PSLMREC\n";
+  const auto put = [&](std::uint32_t v) { file.append(reinterpret_cast<const char*>(&v), 4); };
+  put(2);
+  put(static_cast<std::uint32_t>(meta.size()));
+  file += meta;
+  put(Crc32(meta.data(), meta.size()));
+  put(static_cast<std::uint32_t>(records.size()));
+  put(Crc32(records.data(), records.size()));
+  file += records;
+  const auto path = Temp("v2.psrec");
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(file.data(), static_cast<std::streamsize>(file.size()));
+  }
+  Collect c;
+  EXPECT_EQ(ReplayRecording(path, c).records, 1);
+  ASSERT_EQ(c.ticks.size(), 1u);
+  EXPECT_EQ(c.ticks[0].right_ticks, 12);
   std::filesystem::remove(path);
 }
 

@@ -2,17 +2,20 @@
 //   0: a world file (YAML, with every bound the loader checks)
 //   1: a TUM trajectory
 //   2: a recording (metadata, block checksums, every record into a sink that drops them)
+//   3: a packed recording block (version 3's, behind its checksum: unpacked directly)
 // Whatever the bytes, a parser returns or throws a std::exception with a message; a crash, a
 // sanitizer report or a hang is a finding. Run by `./setup.sh test` for a bounded time.
+#include <unistd.h>
+
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
 #include <string>
-#include <unistd.h>
 
 #include "eval/tum_io.h"
 #include "io/recording.h"
+#include "io/recording_blocks.h"
 #include "world/world_loader.h"
 
 namespace {
@@ -29,7 +32,7 @@ std::filesystem::path Written(const std::uint8_t* data, std::size_t size, const 
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
-  const int parser = data[0] % 3;
+  const int parser = data[0] % 4;
   ++data;
   --size;
   try {
@@ -42,6 +45,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       } catch (const std::exception&) {
       }
       std::filesystem::remove(path);
+    } else if (parser == 3) {
+      pipeslam::UnpackRecordBlock(reinterpret_cast<const char*>(data), size, "fuzz block: ");
     } else {
       const auto path = Written(data, size, ".psrec");
       pipeslam::IgnoringSink sink;

@@ -37,7 +37,7 @@ fresh() {
 }
 fresh input
 prefix=0
-for parser in world tum recording; do
+for parser in world tum recording block; do
   seed build/fuzz/input_seeds "$prefix" tests/fuzz/corpus/"$parser"/*
   prefix=$((prefix + 1))
 done
