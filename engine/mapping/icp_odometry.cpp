@@ -100,11 +100,13 @@ const IcpFrame& IcpOdometry::AddScan(const LidarScan& scan,
     const KdTree3f tree(map_points);
     const auto max_distance = static_cast<float>(m.settings.max_correspondence_m);
     Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    double previous_cost = -1.0;
     for (int it = 0; it < m.settings.max_iterations; ++it) {
       const Eigen::Matrix3d R = m.pose.world_q_body.toRotationMatrix();
       H.setZero();
       Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
       int n = 0;
+      double cost = 0.0;
       for (const auto& p : cloud) {
         const Eigen::Vector3d w = R * p.cast<double>() + m.pose.world_p_body;
         const int j = tree.Nearest(w.cast<float>(), max_distance);
@@ -116,11 +118,25 @@ const IcpFrame& IcpOdometry::AddScan(const LidarScan& scan,
         J << w.cross(qn), qn;
         H += J * J.transpose();
         g += J * r;
+        cost += r * r;
         ++n;
       }
       frame.correspondences = n;
       frame.iterations = it + 1;
       if (n < 10) break;
+      // A degenerate sweep (a pipe's straight: nothing holds the axis) has converged once an
+      // iteration no longer lowers the mean squared residual: its steps slide along the axis
+      // without changing it, and the step test below alone ran nearly every such sweep to
+      // max_iterations. A well-constrained sweep keeps the step test.
+      cost /= n;
+      const double translation_min = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(
+                                         H.bottomRightCorner<3, 3>() / n, Eigen::EigenvaluesOnly)
+                                         .eigenvalues()[0];
+      if (translation_min < kDegenerateBelow && previous_cost >= 0.0 &&
+          previous_cost - cost <= m.settings.relative_cost_change * previous_cost) {
+        break;
+      }
+      previous_cost = cost;
       // Levenberg damping keeps an unconstrained direction where it is instead of jumping.
       Eigen::Matrix<double, 6, 6> A = H;
       A.diagonal().array() += 1e-6 * H.diagonal().maxCoeff() + 1e-9;

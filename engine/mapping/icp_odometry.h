@@ -25,6 +25,9 @@ struct IcpSettings {
   double map_voxel_m = 0.15;
   int map_scans = 10;             // the local map: the last registered sweeps
   int max_iterations = 20;
+  // A degenerate sweep stops once an iteration lowers the mean squared residual by less than
+  // this share of it.
+  double relative_cost_change = 1e-3;
   double max_correspondence_m = 0.6;
   int normal_neighbours = 10;
   double max_range_m = 20.0;
