@@ -584,6 +584,7 @@ async function renderCompare() {
   const generation = ++compareGeneration;
   const ids = [$('compare-a').value, $('compare-b').value].filter(Boolean);
   const runs = await Promise.all(ids.map(id => api(`/api/runs/${encodeURIComponent(id)}`)));
+  const schema = await reportSchema().catch(() => null);
   if (generation !== compareGeneration) return;
   $('compare-diff').innerHTML = compareTable(runs);
   const body = $('compare-body');
@@ -592,7 +593,7 @@ async function renderCompare() {
     const id = run.id;
     const div = document.createElement('div');
     div.innerHTML = `<h3>${run.world} seed ${run.seed}</h3><small>${run.id}</small>` +
-                    `<table>${apeTable(run.report || {})}</table><table>${mapTable(run.report || {})}</table>` +
+                    `<table>${schema ? apeTable(run.report || {}, schema) : ''}</table><table>${mapTable(run.report || {})}</table>` +
                     ((run.files || []).some(f => f.path === 'images/overview.png') ? `<img class="compare" src="${fileUrl(id, 'images/overview.png')}" width="480">` : '');
     body.appendChild(div);
   }
