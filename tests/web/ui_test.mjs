@@ -235,7 +235,13 @@ try {
 
   // The error plot: data from the server, the Leader's curve drawn, hover tells a point's
   // figures, a click moves the review's chainage there.
-  await page.waitForFunction(() => window.pipeslam.apeSeries && window.pipeslam.apeSeries.length > 0, null, {timeout: 30000});
+  // The viewport was just 800 px wide and is wide again: the plot must have been redrawn at its
+  // present width (its ResizeObserver), or the points read here are the narrow layout's.
+  await page.waitForFunction(() => {
+    const c = document.querySelector('#review-ape-plot');
+    return window.pipeslam.apeSeries && window.pipeslam.apeSeries.length > 0 &&
+           c.width === Math.round(c.clientWidth * (window.devicePixelRatio || 1));
+  }, null, {timeout: 30000});
   const plot = await page.evaluate(() => {
     const leader = window.pipeslam.apeSeries.find(s => s.name === 'cooperative Leader');
     const c = document.querySelector('#review-ape-plot');
