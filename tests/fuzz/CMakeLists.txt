@@ -20,7 +20,8 @@ find_package(ZLIB REQUIRED)
 set(SIM ${CMAKE_CURRENT_SOURCE_DIR}/../../sim)
 add_executable(cad_import_fuzzer cad_import_fuzzer.cpp
   ${SIM}/cad/cad_mesh.cpp ${SIM}/cad/network_extraction.cpp
-  ${SIM}/geometry/ray_caster.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../../engine/core/triangle_mesh.cpp)
+  ${SIM}/geometry/ray_caster.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../../engine/core/triangle_mesh.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/../../engine/io/ply_header.cpp)
 target_include_directories(cad_import_fuzzer PRIVATE ${SIM} ${CMAKE_CURRENT_SOURCE_DIR}/../../engine)
 target_compile_options(cad_import_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 target_link_options(cad_import_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
@@ -30,19 +31,23 @@ set(ENGINE ${CMAKE_CURRENT_SOURCE_DIR}/../../engine)
 add_executable(input_fuzzer input_fuzzer.cpp
   ${SIM}/world/world.cpp ${SIM}/world/world_loader.cpp ${SIM}/world/network_validation.cpp ${SIM}/sensors/noise_presets.cpp
   ${SIM}/geometry/junction_cut.cpp
-  ${ENGINE}/eval/tum_io.cpp ${ENGINE}/core/atomic_file.cpp ${ENGINE}/io/recording.cpp)
+  ${ENGINE}/eval/tum_io.cpp ${ENGINE}/core/atomic_file.cpp ${ENGINE}/io/recording.cpp
+  ${ENGINE}/io/recording_blocks.cpp)
 target_include_directories(input_fuzzer PRIVATE ${SIM} ${ENGINE})
 target_compile_definitions(input_fuzzer PRIVATE PIPESLAM_SOURCE_ASSETS="${CMAKE_CURRENT_SOURCE_DIR}/../../assets")
 target_compile_options(input_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 target_link_options(input_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
-target_link_libraries(input_fuzzer PRIVATE Eigen3::Eigen yaml-cpp ZLIB::ZLIB)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+target_link_libraries(input_fuzzer PRIVATE Eigen3::Eigen yaml-cpp ZLIB::ZLIB PkgConfig::ZSTD)
 
 # CAD models through the isolated importer: the child is the release build's pipeslam-cad-worker
 # (PIPESLAM_CAD_WORKER), this side (decoding its answer, the network extraction) is sanitized.
 set(APP ${CMAKE_CURRENT_SOURCE_DIR}/../../app)
 add_executable(cad_worker_fuzzer cad_worker_fuzzer.cpp ${APP}/cad_worker.cpp ${ENGINE}/core/atomic_file.cpp
   ${SIM}/cad/cad_mesh.cpp ${SIM}/cad/network_extraction.cpp
-  ${SIM}/geometry/ray_caster.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../../engine/core/triangle_mesh.cpp)
+  ${SIM}/geometry/ray_caster.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../../engine/core/triangle_mesh.cpp
+  ${ENGINE}/io/ply_header.cpp)
 target_include_directories(cad_worker_fuzzer PRIVATE ${SIM} ${ENGINE} ${APP})
 target_compile_options(cad_worker_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 target_link_options(cad_worker_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
