@@ -15,6 +15,7 @@
 
 namespace {
 
+// clang-format off: one source line per line of the help text.
 const char* kUsage =
     "usage: pipeslam <command> [options]\n"
     "\n"
@@ -83,10 +84,11 @@ const char* kUsage =
     "W is a built-in world (room, simple-pipe, kunming) or a path to a world YAML file.\n"
     "`run` also writes images/, live/ and tiles/ (skip with --no-images); --ablation replays the\n"
     "cooperative recording without the wall factor, with and without the exit's GPS fixes;\n"
-    "--pcd also writes the map as map/cloud.pcd (map/cloud.ply, always written, has the same "
-    "points).\n"
+    "--pcd also writes the map as map/cloud.pcd (map/cloud.ply, always written,\n"
+    "has the same points).\n"
     "Noise: a world file's `noise:` key picks datasheet (default), paper or stress.\n"
     "Not built yet: import of tall non-circular profiles is unreliable.\n";
+// clang-format on
 
 }  // namespace
 

@@ -26,15 +26,14 @@ bool HasType(const nlohmann::json& v, const std::string& type) {
   return false;
 }
 
-// The schema a "$ref" names, with its location.
-std::pair<const nlohmann::json*, std::string> Resolve(const nlohmann::json& root,
-                                                      const std::string& ref) {
-  if (ref == "#") return {&root, ref};
+// The schema a "$ref" names (its location is the ref itself); null when there is none.
+const nlohmann::json* Resolve(const nlohmann::json& root, const std::string& ref) {
+  if (ref == "#") return &root;
   const std::string prefix = "#/$defs/";
-  if (ref.rfind(prefix, 0) != 0) return {nullptr, ref};
+  if (ref.rfind(prefix, 0) != 0) return nullptr;
   const std::string name = ref.substr(prefix.size());
-  if (!root.contains("$defs") || !root["$defs"].contains(name)) return {nullptr, ref};
-  return {&root["$defs"][name], ref};
+  if (!root.contains("$defs") || !root["$defs"].contains(name)) return nullptr;
+  return &root["$defs"][name];
 }
 
 class Checker {
@@ -51,10 +50,10 @@ class Checker {
     }
     if (schema.contains("$ref")) {
       const std::string ref = schema["$ref"].get<std::string>();
-      const auto [target, location] = Resolve(root_, ref);
+      const nlohmann::json* target = Resolve(root_, ref);
       if (!target)
         return Fail(where, "the schema at " + at + " refers to " + ref + ", which does not exist");
-      Check(*target, location, v, where);
+      Check(*target, ref, v, where);
     }
     if (schema.contains("type")) {
       const nlohmann::json& t = schema["type"];
@@ -136,12 +135,12 @@ void CollectProperties(const nlohmann::json& schema, const std::string& at,
 
 void CheckAgainstSchema(const nlohmann::json& root_schema, const nlohmann::json& value,
                         SchemaCheck& check, const std::string& schema_ref) {
-  const auto [schema, location] = Resolve(root_schema, schema_ref);
+  const nlohmann::json* schema = Resolve(root_schema, schema_ref);
   if (!schema) {
     check.errors.push_back("/: the schema has no " + schema_ref);
     return;
   }
-  Checker(root_schema, check).Check(*schema, location, value, "");
+  Checker(root_schema, check).Check(*schema, schema_ref, value, "");
 }
 
 std::set<std::string> SchemaProperties(const nlohmann::json& root_schema) {

@@ -27,6 +27,18 @@ ErrorStatistics ComputeStatistics(std::vector<double> errors) {
   return s;
 }
 
+namespace {
+
+// The index of the stamp nearest t in sorted stamps (ties to the earlier); stamps non-empty.
+std::size_t NearestSorted(const std::vector<double>& stamps, double t) {
+  const auto it = std::lower_bound(stamps.begin(), stamps.end(), t);
+  std::size_t best = std::min(static_cast<std::size_t>(it - stamps.begin()), stamps.size() - 1);
+  if (best > 0 && std::abs(stamps[best - 1] - t) <= std::abs(stamps[best] - t)) --best;
+  return best;
+}
+
+}  // namespace
+
 Association Associate(const std::vector<StampedPose>& reference,
                       const std::vector<StampedPose>& estimate, double max_diff_s) {
   Association a;
@@ -39,11 +51,7 @@ Association Associate(const std::vector<StampedPose>& reference,
   for (const StampedPose& p : shorter) {
     std::size_t best = 0;
     if (sorted && !stamps.empty()) {
-      const auto it = std::lower_bound(stamps.begin(), stamps.end(), p.stamp_s);
-      best = std::min(static_cast<std::size_t>(it - stamps.begin()), stamps.size() - 1);
-      if (best > 0 && std::abs(stamps[best - 1] - p.stamp_s) <= std::abs(stamps[best] - p.stamp_s)) {
-        --best;
-      }
+      best = NearestSorted(stamps, p.stamp_s);
     } else {
       double d = 1e300;
       for (std::size_t i = 0; i < stamps.size(); ++i) {
@@ -114,16 +122,11 @@ std::vector<StampedPose> ThinTruth(const std::vector<StampedPose>& truth,
       next_s = stamps[i] + every_s;
     }
   }
-  // The nearest truth pose of each estimate pose, as Associate finds it (ties to the earlier).
+  // The nearest truth pose of each estimate pose, as Associate finds it.
   for (const std::vector<StampedPose>* estimate : estimates) {
     for (const StampedPose& p : *estimate) {
       if (stamps.empty()) break;
-      const auto it = std::lower_bound(stamps.begin(), stamps.end(), p.stamp_s);
-      std::size_t best = std::min(static_cast<std::size_t>(it - stamps.begin()), stamps.size() - 1);
-      if (best > 0 &&
-          std::abs(stamps[best - 1] - p.stamp_s) <= std::abs(stamps[best] - p.stamp_s)) {
-        --best;
-      }
+      const std::size_t best = NearestSorted(stamps, p.stamp_s);
       if (std::abs(stamps[best] - p.stamp_s) <= max_diff_s) keep[best] = true;
     }
   }

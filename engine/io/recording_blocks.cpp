@@ -24,19 +24,24 @@ struct Record {
   std::size_t payload_at = 0;  // in the unpacked block
 };
 
-using GroupKey = std::pair<std::uint8_t, std::uint32_t>;
+// The records of one (type, payload size), in block order.
+struct Group {
+  std::uint8_t type = 0;
+  std::uint32_t size = 0;
+  std::vector<std::size_t> members;  // indices into the block's records
+};
 
-// Each record's group (type, payload size), numbered in order of first appearance.
-std::vector<std::size_t> Groups(const std::vector<Record>& records, std::vector<GroupKey>* keys) {
-  std::map<GroupKey, std::size_t> index;
-  std::vector<std::size_t> group(records.size());
+// The groups in order of first appearance.
+std::vector<Group> Groups(const std::vector<Record>& records) {
+  std::map<std::pair<std::uint8_t, std::uint32_t>, std::size_t> index;
+  std::vector<Group> groups;
   for (std::size_t i = 0; i < records.size(); ++i) {
-    const GroupKey key{records[i].type, records[i].payload};
-    const auto [it, added] = index.emplace(key, keys->size());
-    if (added) keys->push_back(key);
-    group[i] = it->second;
+    const auto [it, added] =
+        index.emplace(std::pair{records[i].type, records[i].payload}, groups.size());
+    if (added) groups.push_back({records[i].type, records[i].payload, {}});
+    groups[it->second].members.push_back(i);
   }
-  return group;
+  return groups;
 }
 
 template <typename T>
@@ -79,7 +84,10 @@ class Cursor {
 
 std::string PackRecordBlock(const std::string& records) {
   std::vector<Record> list;
-  for (std::size_t at = 0; at + kHeaderBytes <= records.size();) {
+  for (std::size_t at = 0; at < records.size();) {
+    if (records.size() - at < kHeaderBytes) {
+      throw std::logic_error("PackRecordBlock: a partial record header ends the block");
+    }
     Record r;
     r.type = static_cast<std::uint8_t>(records[at]);
     r.robot = static_cast<std::uint8_t>(records[at + 1]);
@@ -109,14 +117,12 @@ std::string PackRecordBlock(const std::string& records) {
   PutPlanes(out, robots);
   PutPlanes(out, sizes);
   PutPlanes(out, stamps);
-  std::vector<GroupKey> keys;
-  const std::vector<std::size_t> group = Groups(list, &keys);
-  for (std::size_t g = 0; g < keys.size(); ++g) {
-    const auto [type, size] = keys[g];
+  for (const Group& group : Groups(list)) {
+    const std::uint8_t type = group.type;
+    const std::uint32_t size = group.size;
     std::vector<const char*> members;
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      if (group[i] == g) members.push_back(records.data() + list[i].payload_at);
-    }
+    for (const std::size_t i : group.members)
+      members.push_back(records.data() + list[i].payload_at);
     if (size <= kPlanesUpTo) {
       for (std::uint32_t b = 0; b < size; ++b) {
         for (const char* m : members) out.push_back(m[b]);
@@ -193,14 +199,11 @@ std::string UnpackRecordBlock(const char* stored, std::size_t size, const std::s
     r.payload_at = at + kHeaderBytes;
     at = r.payload_at + r.payload;
   }
-  std::vector<GroupKey> keys;
-  const std::vector<std::size_t> group = Groups(list, &keys);
-  for (std::size_t g = 0; g < keys.size(); ++g) {
-    const auto [type, size] = keys[g];
+  for (const Group& group : Groups(list)) {
+    const std::uint8_t type = group.type;
+    const std::uint32_t size = group.size;
     std::vector<char*> members;
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      if (group[i] == g) members.push_back(&records[list[i].payload_at]);
-    }
+    for (const std::size_t i : group.members) members.push_back(&records[list[i].payload_at]);
     if (size <= kPlanesUpTo) {
       for (std::uint32_t b = 0; b < size; ++b) {
         const char* plane = c.Take(members.size());

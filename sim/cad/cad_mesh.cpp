@@ -188,31 +188,24 @@ bool CheckBinaryStl(const std::filesystem::path& file, std::uintmax_t bytes,
 // first.
 void CheckPlyFile(const std::filesystem::path& file, const std::string& where) {
   std::ifstream in(file, std::ios::binary);
-  std::string head(kPlyHeaderLimit, '\0');
-  in.read(head.data(), static_cast<std::streamsize>(head.size()));
-  head.resize(static_cast<std::size_t>(in.gcount()));
-  const PlyHeader header = ParsePlyHeader(head, where);
-  const PlyElement* vertex = nullptr;
-  for (const PlyElement& e : header.elements) {
-    if (e.name == "vertex" && !vertex) vertex = &e;
-  }
+  const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const PlyHeader header = ParsePlyHeader(data.substr(0, kPlyHeaderLimit), where);
+  bool has_vertex = false;
   std::set<std::string> vertex_properties;
   for (const PlyElement& e : header.elements) {
     if (e.name != "vertex") continue;
+    has_vertex = true;
     for (const PlyProperty& p : e.properties) {
       if (!p.count_type.empty())
         throw std::runtime_error(where + "PLY vertex element has a list property");
       vertex_properties.insert(p.name);
     }
   }
-  if (!vertex || !vertex_properties.count("x") || !vertex_properties.count("y") ||
+  if (!has_vertex || !vertex_properties.count("x") || !vertex_properties.count("y") ||
       !vertex_properties.count("z")) {
     throw std::runtime_error(where + "PLY header declares no vertex element with x, y and z");
   }
-  std::ifstream whole(file, std::ios::binary);
-  const std::string data((std::istreambuf_iterator<char>(whole)), std::istreambuf_iterator<char>());
-  CheckPlyBody(where, data, std::min(header.body_offset, data.size()), header.format,
-               header.elements);
+  CheckPlyBody(where, data, header.body_offset, header.format, header.elements);
 }
 
 // Sizes a file declares are bounded by its real size before assimp allocates for them: a
