@@ -22,7 +22,8 @@ struct Mission {
 };
 
 Mission RunWorld(const std::string& name, MissionKind kind, bool lidar, std::uint64_t seed = 1,
-            std::optional<std::filesystem::path> recording = std::nullopt) {
+                 std::optional<std::filesystem::path> recording = std::nullopt,
+                 EstimatorKind estimator = EstimatorKind::kDeadReckoning) {
   Mission m;
   m.world = LoadWorld(name);
   m.geometry = std::make_unique<WorldGeometry>(WorldGeometry::Build(m.world));
@@ -34,6 +35,7 @@ Mission RunWorld(const std::string& name, MissionKind kind, bool lidar, std::uin
   r.options.kind = kind;
   r.options.lidar = lidar;
   r.recording = recording;
+  r.estimator = estimator;
   m.run = RunMission(r);
   return m;
 }
@@ -192,17 +194,9 @@ TEST(Simulator, SameSeedSameBytesAndReplayMatchesLive) {
 TEST(Simulator, FactorGraphReplayGivesTheLiveEstimate) {
   const auto dir = std::filesystem::temp_directory_path() / "pipeslam_graph_replay";
   std::filesystem::remove_all(dir);
-  Mission m;
-  m.world = LoadWorld("simple-pipe");
-  m.geometry = std::make_unique<WorldGeometry>(WorldGeometry::Build(m.world));
-  MissionRequest r;
-  r.world = &m.world;
-  r.world_yaml = ReadWorldText(m.world);
-  r.geometry = m.geometry.get();
-  r.options.lidar = false;
-  r.estimator = EstimatorKind::kFactorGraph;
-  r.recording = dir / "live.psrec";
-  const MissionRun live = RunMission(r);
+  const Mission m = RunWorld("simple-pipe", MissionKind::kCooperative, false, 1, dir / "live.psrec",
+                             EstimatorKind::kFactorGraph);
+  const MissionRun& live = m.run;
   EXPECT_EQ(live.stats.status, "completed");
   EXPECT_EQ(live.estimator.failed_solves, 0);
   EXPECT_GT(live.estimator.range_factors, 100);
