@@ -143,45 +143,45 @@ int BenchEstimator(const CliArgs& cli) {
       WriteTum(out / (std::string(RobotName(id)) + ".tum"), estimate);
     }
   }
+  std::map<RobotId, ErrorStatistics> ape;
+  std::map<RobotId, NeesSummary> nees;
   for (const auto& [id, estimate] : result.estimates) {
     const auto truth = result.truth.find(id);
     if (truth == result.truth.end()) continue;
-    const ApeResult ape = ComputeApe(truth->second, estimate, Alignment::kNone);
-    report["ape_rmse_m"][RobotName(id)] = ape.stats.rmse;
-    report["ape_max_m"][RobotName(id)] = ape.stats.max;
-    report["online_nees"][RobotName(id)] = NeesJson(result.estimator.covariance_samples, id, truth->second);
+    ape[id] = ComputeApe(truth->second, estimate, Alignment::kNone).stats;
+    report["ape_rmse_m"][RobotName(id)] = ape[id].rmse;
+    report["ape_max_m"][RobotName(id)] = ape[id].max;
+    nees[id] = OnlineNees(result.estimator.covariance_samples, id, truth->second);
+    report["online_nees"][RobotName(id)] = ToJson(nees[id]);
   }
   if (cli.Flag("json")) {
     std::cout << report.dump(2) << "\n";
     return 0;
   }
-  const auto& e = report["estimator"];
-  std::printf("%ld records in %.1f s: %ld keyframes, %ld range factors (%ld gated by travel, %ld "
-              "inconsistent with the estimates), %ld failed solves\n",
-              result.records, wall, e["keyframes"].get<long>(), e["range_factors"].get<long>(),
-              e["ranges_gated"].get<long>(), e["ranges_inconsistent"].get<long>(),
-              e["failed_solves"].get<long>());
+  const EstimatorStats& e = result.estimator;
+  std::printf(
+      "%ld records in %.1f s: %ld keyframes, %ld range factors (%ld gated by travel, %ld "
+      "inconsistent with the estimates), %ld failed solves\n",
+      result.records, wall, e.keyframes, e.range_factors, e.ranges_gated, e.ranges_inconsistent,
+      e.failed_solves);
+  const SolveTimes solve = WindowSolveTimes(e);
   std::printf("online window per keyframe: median %.2f ms, p99 %.2f ms, max %.1f ms\n",
-              e["window_solve_ms"]["median"].get<double>(), e["window_solve_ms"]["p99"].get<double>(),
-              e["window_solve_ms"]["max"].get<double>());
+              solve.median, solve.p99, solve.max);
   std::printf("full smoothing: %ld solves, %.2f s in all, %.2f s of it at mission end\n",
-              e["full_smoothings"].get<long>(), e["full_smoothing_s"].get<double>(),
-              e["final_smoothing_s"].get<double>());
-  const auto& f = e["final_smoothing"];
-  std::printf("mission-end smoothing: %d iterations; preprocessor %.2f s, residuals %.2f s, "
-              "Jacobians %.2f s, linear solves %.2f s\n",
-              f["iterations"].get<int>(), f["preprocessor_s"].get<double>(), f["residual_s"].get<double>(),
-              f["jacobian_s"].get<double>(), f["linear_solver_s"].get<double>());
-  for (auto& [robot, rmse] : report["ape_rmse_m"].items()) {
-    std::printf("%-9s smoothed APE rmse %.4f m, max %.3f m\n", robot.c_str(), rmse.get<double>(),
-                report["ape_max_m"][robot].get<double>());
+              e.full_smoothings, e.full_smoothing_s, e.final_smoothing_s);
+  const auto& f = e.final_smoothing;
+  std::printf(
+      "mission-end smoothing: %d iterations; preprocessor %.2f s, residuals %.2f s, "
+      "Jacobians %.2f s, linear solves %.2f s\n",
+      f.iterations, f.preprocessor_s, f.residual_s, f.jacobian_s, f.linear_solver_s);
+  for (const auto& [id, a] : ape) {
+    std::printf("%-9s smoothed APE rmse %.4f m, max %.3f m\n", RobotName(id), a.rmse, a.max);
   }
-  for (auto& [robot, n] : report["online_nees"].items()) {
-    if (!n.contains("mean")) continue;
-    std::printf("%-9s online NEES mean %.2f, median %.2f (%d samples); along %.2f, across %.2f, up %.2f\n",
-                robot.c_str(), n["mean"].get<double>(), n["median"].get<double>(), n["samples"].get<int>(),
-                n["by_direction"]["along"]["nees"].get<double>(), n["by_direction"]["across"]["nees"].get<double>(),
-                n["by_direction"]["up"]["nees"].get<double>());
+  for (const auto& [id, n] : nees) {
+    if (n.samples == 0) continue;
+    std::printf(
+        "%-9s online NEES mean %.2f, median %.2f (%zu samples); along %.2f, across %.2f, up %.2f\n",
+        RobotName(id), n.mean, n.median, n.samples, n.along.nees, n.across.nees, n.up.nees);
   }
   return 0;
 }
@@ -380,16 +380,14 @@ int BenchMap(const CliArgs& cli) {
   const MapQuality quality = evaluation.Quality(points);
   const double quality_s = seconds(t);
   t = std::chrono::steady_clock::now();
-  const nlohmann::json local = evaluation.LocalJson(points);
+  const LocalMapQuality local = evaluation.Local(points);
   const double local_s = seconds(t);
   // What the run itself recorded (all of its mapping, both missions, against its wall time).
-  nlohmann::json recorded = nlohmann::json::object();
+  std::optional<RunTimingFigures> recorded;
   if (std::filesystem::exists(root / "report.json")) {
     std::ifstream in(root / "report.json");
     const auto run_report = nlohmann::json::parse(in, nullptr, false);
-    if (!run_report.is_discarded() && run_report.contains("timing") && run_report["timing"].contains("run")) {
-      recorded = run_report["timing"]["run"];
-    }
+    if (!run_report.is_discarded()) recorded = ReadReportFigures(run_report).run_timing;
   }
   const double online_s = live.seconds;
   const double mapping_s = online_s + rebuild_s + mesh_s;
@@ -403,15 +401,30 @@ int BenchMap(const CliArgs& cli) {
   rebuild_only.voxel_s -= live.voxel_s;
   rebuild_only.octomap_s -= live.octomap_s;
   const nlohmann::json report = {
-      {"run", root.string()}, {"scans", live.scans}, {"replay_s", replay_s},
-      {"online_s", online_s}, {"online", stages(live)}, {"online_points", live.points},
-      {"rebuild_s", rebuild_s}, {"rebuild", stages(rebuild_only)}, {"points", rebuilt.points},
-      {"octomap_occupied_leaves", rebuilt.octomap_occupied_leaves}, {"octomap_free_leaves", rebuilt.octomap_free_leaves},
-      {"mesh_s", mesh_s}, {"mesh_tiles", tiles.size()}, {"mesh_triangles", triangles},
-      {"mapping_s", mapping_s}, {"run_recorded", recorded},
-      {"evaluation", {{"truth_setup_s", truth_s}, {"quality_s", quality_s}, {"surface_rmse_m", quality.rmse_m},
-                      {"ghosting", quality.ghosting}, {"coverage", quality.coverage},
-                      {"local_s", local_s}, {"local", local}}},
+      {"run", root.string()},
+      {"scans", live.scans},
+      {"replay_s", replay_s},
+      {"online_s", online_s},
+      {"online", stages(live)},
+      {"online_points", live.points},
+      {"rebuild_s", rebuild_s},
+      {"rebuild", stages(rebuild_only)},
+      {"points", rebuilt.points},
+      {"octomap_occupied_leaves", rebuilt.octomap_occupied_leaves},
+      {"octomap_free_leaves", rebuilt.octomap_free_leaves},
+      {"mesh_s", mesh_s},
+      {"mesh_tiles", tiles.size()},
+      {"mesh_triangles", triangles},
+      {"mapping_s", mapping_s},
+      {"run_recorded", recorded ? ToJson(*recorded) : nlohmann::json::object()},
+      {"evaluation",
+       {{"truth_setup_s", truth_s},
+        {"quality_s", quality_s},
+        {"surface_rmse_m", quality.rmse_m},
+        {"ghosting", quality.ghosting},
+        {"coverage", quality.coverage},
+        {"local_s", local_s},
+        {"local", ToJson(local)}}},
       {"peak_rss_mb", usage.ru_maxrss / 1024.0}};
   if (cli.Flag("json")) {
     std::cout << report.dump(2) << "\n";
@@ -427,20 +440,20 @@ int BenchMap(const CliArgs& cli) {
               rebuilt.octomap_occupied_leaves, rebuilt.octomap_free_leaves);
   std::printf("surface mesh: %.1f s, %zu tiles, %zu triangles\n", mesh_s, tiles.size(), triangles);
   std::printf("the cooperative map: %.1f s in all (online + rebuild + mesh)\n", mapping_s);
-  if (recorded.contains("mapping_share")) {
-    std::printf("the run recorded: %.1f s wall, mapping %.1f s of it (both missions) = %.1f %% (target 20 %%)\n",
-                recorded["wall_time_s"].get<double>(), recorded["mapping_s"].get<double>(),
-                100.0 * recorded["mapping_share"].get<double>());
+  if (recorded) {
+    std::printf(
+        "the run recorded: %.1f s wall, mapping %.1f s of it (both missions) = %.1f %% "
+        "(target 20 %%)\n",
+        recorded->wall_time_s, recorded->mapping_s, 100.0 * recorded->mapping_share);
   }
   std::printf("map quality against the true surface: %.1f s (truth set up in %.1f s): surface rmse %.3f m, ghosting %.1f %%, "
               "coverage %.1f %%\n",
               quality_s, truth_s, quality.rmse_m, 100.0 * quality.ghosting, 100.0 * quality.coverage);
-  std::printf("locally (each %.0f m tile aligned to the truth, %zu tiles): %.1f s: surface rmse %.3f m, ghosting %.1f %%, "
-              "coverage %.1f %%; tile corrections median %.3f m, max %.3f m\n",
-              local["tile_m"].get<double>(), local["tiles"].get<std::size_t>(), local_s,
-              local["surface_rmse_m"].get<double>(), 100.0 * local["ghosting"].get<double>(),
-              100.0 * local["coverage"].get<double>(), local["tile_correction_median_m"].get<double>(),
-              local["tile_correction_max_m"].get<double>());
+  std::printf(
+      "locally (each %.0f m tile aligned to the truth, %zu tiles): %.1f s: surface rmse %.3f m, "
+      "ghosting %.1f %%, coverage %.1f %%; tile corrections median %.3f m, max %.3f m\n",
+      local.tile_m, local.tiles, local_s, local.rmse_m, 100.0 * local.ghosting,
+      100.0 * local.coverage, local.correction_median_m, local.correction_max_m);
   std::printf("peak RSS %.0f MB\n", usage.ru_maxrss / 1024.0);
   return 0;
 }

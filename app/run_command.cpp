@@ -5,14 +5,15 @@
 #include "cli_args.h"
 #include "commands.h"
 #include "estimator_report.h"
-#include "map_report.h"
 #include "eval/trajectory_metrics.h"
 #include "eval/tum_io.h"
 #include "geometry/world_geometry.h"
+#include "map_report.h"
 #include "mission_runner.h"
-#include "progress_bar.h"
 #include "mission_setup.h"
+#include "progress_bar.h"
 #include "quality_verdict.h"
+#include "report_sections.h"
 #include "run_job.h"
 #include "world/world_loader.h"
 #include "world_info.h"
@@ -21,97 +22,74 @@ namespace pipeslam {
 
 namespace {
 
+void PrintApeRow(const std::string& label, const ErrorStatistics& a) {
+  std::printf("%-30s %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f\n", label.c_str(), a.rmse, a.mean,
+              a.median, a.std, a.min, a.max);
+}
+
 // The APE table (every method, the ablation, the paper's table 2) and the online NEES.
-void PrintApeTable(const nlohmann::json& report) {
-  const nlohmann::json& methods = report["methods"];
+void PrintApeTable(const ReportFigures& report) {
   std::printf("\n%-30s %8s %8s %8s %8s %8s %8s\n", "method (APE, m)", "rmse", "mean", "median",
               "std", "min", "max");
   for (const char* m : {"baseline", "cooperative_leader", "cooperative_follower", "baseline_online",
                         "cooperative_leader_online", "cooperative_follower_online"}) {
-    if (!methods.contains(m) || !methods[m].contains("ape")) continue;
-    const auto& a = methods[m]["ape"];
-    std::printf("%-30s %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f\n", m, a["rmse"].get<double>(),
-                a["mean"].get<double>(), a["median"].get<double>(), a["std"].get<double>(),
-                a["min"].get<double>(), a["max"].get<double>());
+    if (const auto it = report.ape.find(m); it != report.ape.end()) PrintApeRow(m, it->second);
   }
-  if (report["missions"].contains("cooperative") && report["missions"]["cooperative"].contains("online_nees")) {
-    const auto& nees = report["missions"]["cooperative"]["online_nees"];
+  if (!report.online_nees.empty()) {
     std::printf("online window NEES (position, 1 = consistent):");
-    for (const auto& [robot, n] : nees.items()) {
-      if (!n.contains("mean")) continue;
-      std::printf(" %s %.2f (median %.2f, %d samples; along %.2f, across %.2f, up %.2f)", robot.c_str(),
-                  n["mean"].get<double>(), n["median"].get<double>(), n["samples"].get<int>(),
-                  n["by_direction"]["along"]["nees"].get<double>(),
-                  n["by_direction"]["across"]["nees"].get<double>(),
-                  n["by_direction"]["up"]["nees"].get<double>());
+    for (const auto& [robot, n] : report.online_nees) {
+      if (n.samples == 0) continue;
+      std::printf(" %s %.2f (median %.2f, %zu samples; along %.2f, across %.2f, up %.2f)",
+                  robot.c_str(), n.mean, n.median, n.samples, n.along.nees, n.across.nees,
+                  n.up.nees);
     }
     std::printf("\n");
   }
-  if (report.contains("ablation")) {
-    for (const auto& [variant, robots] : report["ablation"].items()) {
-      for (const auto& [robot, m] : robots.items()) {
-        if (!m.contains("ape")) continue;
-        const auto& a = m["ape"];
-        const std::string label = "ablation " + variant + " " + robot;
-        std::printf("%-30s %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f\n", label.c_str(), a["rmse"].get<double>(),
-                    a["mean"].get<double>(), a["median"].get<double>(), a["std"].get<double>(),
-                    a["min"].get<double>(), a["max"].get<double>());
-      }
-    }
+  for (const auto& [variant, robots] : report.ablation) {
+    for (const auto& [robot, a] : robots) PrintApeRow("ablation " + variant + " " + robot, a);
   }
-  std::printf("%-30s %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f\n", "paper: IMU fusion Odom", 0.1810,
-              0.1199, 0.0718, 0.1355, 0.0011, 1.5434);
-  std::printf("%-30s %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f\n", "paper: cooperative (Leader)", 0.0681,
-              0.0472, 0.0391, 0.049, 0.0008, 0.7131);
+  PrintApeRow("paper: IMU fusion Odom", {0.1810, 0.1199, 0.0718, 0.1355, 0.0011, 1.5434});
+  PrintApeRow("paper: cooperative (Leader)", {0.0681, 0.0472, 0.0391, 0.049, 0.0008, 0.7131});
 }
 
 // The maps against the true surface, globally and tile by tile, and the LiDAR-only peer.
-void PrintMapTable(const nlohmann::json& map) {
-  if (map.contains("cooperative")) {
-    std::printf("\n%-30s %9s %8s %8s %8s %9s %9s\n", "map (vs true surface, m)", "points", "rmse",
-                "mean", "p95", "ghosting", "coverage");
-    for (const char* m : {"cooperative", "baseline"}) {
-      if (!map.contains(m) || !map[m].contains("points")) continue;
-      const auto& q = map[m];
-      std::printf("%-30s %9zu %8.4f %8.4f %8.4f %8.2f%% %8.2f%%\n", m, q["points"].get<std::size_t>(),
-                  q["surface_rmse_m"].get<double>(), q["surface_mean_m"].get<double>(),
-                  q["surface_p95_m"].get<double>(), 100.0 * q["ghosting"].get<double>(),
-                  100.0 * q["coverage"].get<double>());
-      if (q.contains("local")) {
-        const auto& l = q["local"];
-        const std::string label =
-            "  local (" + std::to_string(l["tiles"].get<std::size_t>()) + " tiles aligned)";
-        std::printf("%-30s %9zu %8.4f %8s %8.4f %8.2f%% %8.2f%%\n", label.c_str(),
-                    l["measured_points"].get<std::size_t>(), l["surface_rmse_m"].get<double>(), "",
-                    l["surface_p95_m"].get<double>(), 100.0 * l["ghosting"].get<double>(),
-                    100.0 * l["coverage"].get<double>());
-      }
+void PrintMapTable(const ReportFigures& report) {
+  if (!report.maps.count("cooperative")) return;
+  std::printf("\n%-30s %9s %8s %8s %8s %9s %9s\n", "map (vs true surface, m)", "points", "rmse",
+              "mean", "p95", "ghosting", "coverage");
+  for (const char* m : {"cooperative", "baseline"}) {
+    const auto it = report.maps.find(m);
+    if (it == report.maps.end()) continue;
+    const MapQuality& q = it->second.global;
+    std::printf("%-30s %9zu %8.4f %8.4f %8.4f %8.2f%% %8.2f%%\n", m, it->second.points, q.rmse_m,
+                q.mean_m, q.p95_m, 100.0 * q.ghosting, 100.0 * q.coverage);
+    if (const auto& l = it->second.local) {
+      const std::string label = "  local (" + std::to_string(l->tiles) + " tiles aligned)";
+      std::printf("%-30s %9zu %8.4f %8s %8.4f %8.2f%% %8.2f%%\n", label.c_str(), l->measured_points,
+                  l->rmse_m, "", l->p95_m, 100.0 * l->ghosting, 100.0 * l->coverage);
     }
-    if (map.contains("icp_lidar_only") && map["icp_lidar_only"].contains("ape")) {
-      const auto& icp = map["icp_lidar_only"];
-      std::printf("LiDAR-only ICP (Leader): APE rmse %.3f m, max %.3f m; %ld of %zu sweeps "
-                  "degenerate; information along the axis on straights %.4f (median)\n",
-                  icp["ape"]["rmse"].get<double>(), icp["ape"]["max"].get<double>(),
-                  icp["degenerate_frames"].get<long>(), icp["frames"].get<std::size_t>(),
-                  icp["straight_information_along_axis_median"].get<double>());
-    }
+  }
+  if (const auto& icp = report.icp_peer) {
+    std::printf(
+        "LiDAR-only ICP (Leader): APE rmse %.3f m, max %.3f m; %ld of %zu sweeps "
+        "degenerate; information along the axis on straights %.4f (median)\n",
+        icp->ape.rmse, icp->ape.max, icp->degenerate_frames, icp->frames,
+        icp->straight_information_along_axis_median);
   }
 }
 
 // The run's wall time, the mapping's share, the ICP peer, the peak memory; the verdict.
-void PrintRunLine(const nlohmann::json& report) {
-  if (report["timing"].contains("run")) {
-    const auto& t = report["timing"]["run"];
-    std::printf("run %.1f s wall; mapping %.1f s of it (%.1f %%: maps while running, rebuilt, meshed)",
-                t["wall_time_s"].get<double>(), t["mapping_s"].get<double>(),
-                100.0 * t["mapping_share"].get<double>());
-    if (t.contains("icp_peer_s")) {
-      std::printf("; the ICP peer %.1f s beside the baseline mission", t["icp_peer_s"].get<double>());
-    }
-    if (t.contains("process_peak_rss_mb")) std::printf("; peak RSS %.0f MB", t["process_peak_rss_mb"].get<double>());
+void PrintRunLine(const ReportFigures& report) {
+  if (const auto& t = report.run_timing) {
+    std::printf(
+        "run %.1f s wall; mapping %.1f s of it (%.1f %%: maps while running, rebuilt, meshed)",
+        t->wall_time_s, t->mapping_s, 100.0 * t->mapping_share);
+    if (t->icp_peer_s)
+      std::printf("; the ICP peer %.1f s beside the baseline mission", *t->icp_peer_s);
+    if (t->process_peak_rss_mb) std::printf("; peak RSS %.0f MB", *t->process_peak_rss_mb);
     std::printf("\n");
   }
-  if (report.contains("verdict")) std::printf("%s\n", VerdictLine(report["verdict"]).c_str());
+  if (report.verdict) std::printf("%s\n", VerdictLine(*report.verdict).c_str());
 }
 
 }  // namespace
@@ -172,9 +150,10 @@ int RunCommand(const std::vector<std::string>& args) {
     std::cout << report.dump(2) << "\n";
     return ok ? 0 : 3;
   }
-  PrintApeTable(report);
-  PrintMapTable(report["map"]);
-  PrintRunLine(report);
+  const ReportFigures figures = ReadReportFigures(report);
+  PrintApeTable(figures);
+  PrintMapTable(figures);
+  PrintRunLine(figures);
   std::printf("run folder: %s\n", out->c_str());
   return ok ? 0 : 3;
 }

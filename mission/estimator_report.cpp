@@ -5,11 +5,6 @@
 
 namespace pipeslam {
 
-nlohmann::json StatisticsJson(const ErrorStatistics& s) {
-  return {{"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median}, {"std", s.std},
-          {"min", s.min},   {"max", s.max},   {"sse", s.sse},       {"count", s.count}};
-}
-
 nlohmann::json TrajectoryErrorJson(const std::vector<StampedPose>& truth,
                                    const std::vector<StampedPose>& estimate) {
   nlohmann::json j;
@@ -24,12 +19,18 @@ nlohmann::json TrajectoryErrorJson(const std::vector<StampedPose>& truth,
   return j;
 }
 
-nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
+SolveTimes WindowSolveTimes(const EstimatorStats& stats) {
   std::vector<double> ms = stats.window_solve_ms;
+  if (ms.empty()) return {};
   std::sort(ms.begin(), ms.end());
   const auto pct = [&](double p) {
-    return ms.empty() ? 0.0 : ms[std::min(ms.size() - 1, static_cast<std::size_t>(p * ms.size()))];
+    return ms[std::min(ms.size() - 1, static_cast<std::size_t>(p * ms.size()))];
   };
+  return {pct(0.5), pct(0.99), ms.back()};
+}
+
+nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
+  const SolveTimes solve = WindowSolveTimes(stats);
   nlohmann::json scale = nlohmann::json::object();
   for (const auto& [id, k] : stats.odometry_scale_error) scale[RobotName(id)] = k;
   return {{"keyframes", stats.keyframes},
@@ -47,13 +48,15 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
           {"gate_recoveries", stats.gate_recoveries},
           {"attitude_factors", stats.attitude_factors},
           {"wall",
-           {{"sweeps", stats.axis_sweeps}, {"refused", stats.axis_refused},
-            {"axis_factors", stats.axis_factors}, {"straights", stats.axis_straights},
-            {"follower_line_factors", stats.line_factors}, {"refusals", stats.axis_refusals}}},
+           {{"sweeps", stats.axis_sweeps},
+            {"refused", stats.axis_refused},
+            {"axis_factors", stats.axis_factors},
+            {"straights", stats.axis_straights},
+            {"follower_line_factors", stats.line_factors},
+            {"refusals", stats.axis_refusals}}},
           {"standstill_links", stats.standstill_links},
           {"standstill_rotation_rms_rad", stats.standstill_rotation_rms_rad},
-          {"window_solve_ms",
-           {{"median", pct(0.5)}, {"p99", pct(0.99)}, {"max", ms.empty() ? 0.0 : ms.back()}}},
+          {"window_solve_ms", {{"median", solve.median}, {"p99", solve.p99}, {"max", solve.max}}},
           {"full_smoothings", stats.full_smoothings},
           {"full_smoothing_s", stats.full_smoothing_s},
           {"final_smoothing_s", stats.final_smoothing_s},
@@ -70,8 +73,8 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
 
 // The online window's normalised estimation error squared, position only: e^T P^-1 e / 3 at
 // each sampled keyframe (1 for a consistent estimator), against the truth nearest in time.
-nlohmann::json NeesJson(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
-                        const std::vector<StampedPose>& truth) {
+NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
+                       const std::vector<StampedPose>& truth) {
   std::vector<double> values;
   Eigen::Vector3d axis_sum = Eigen::Vector3d::Zero(), error_sq = Eigen::Vector3d::Zero(),
                   variance = Eigen::Vector3d::Zero();
@@ -100,18 +103,18 @@ nlohmann::json NeesJson(const std::vector<EstimatorStats::CovarianceSample>& sam
       variance[i] += P_body(i, i);
     }
   }
-  if (values.empty()) return {{"samples", 0}};
+  NeesSummary out;
+  if (values.empty()) return out;
   std::sort(values.begin(), values.end());
   double sum = 0.0;
   for (double v : values) sum += v;
-  nlohmann::json out = {{"samples", values.size()}, {"mean", sum / values.size()},
-                        {"median", values[values.size() / 2]}};
-  const char* names[] = {"along", "across", "up"};
+  out.samples = values.size();
+  out.mean = sum / values.size();
+  out.median = values[values.size() / 2];
+  NeesSummary::Direction* directions[] = {&out.along, &out.across, &out.up};
   const double n = static_cast<double>(values.size());
   for (int i = 0; i < 3; ++i) {
-    out["by_direction"][names[i]] = {{"nees", axis_sum[i] / n},
-                                     {"rms_error_m", std::sqrt(error_sq[i] / n)},
-                                     {"rms_sigma_m", std::sqrt(variance[i] / n)}};
+    *directions[i] = {axis_sum[i] / n, std::sqrt(error_sq[i] / n), std::sqrt(variance[i] / n)};
   }
   return out;
 }

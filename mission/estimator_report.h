@@ -5,18 +5,22 @@
 
 #include "estimation/cooperative_estimator.h"
 #include "eval/trajectory_metrics.h"
+#include "report_sections.h"
 
 namespace pipeslam {
 
-// An error statistic as report.json, `eval --json` and the benchmark write it (evo's keys).
-nlohmann::json StatisticsJson(const ErrorStatistics& s);
 // An estimate against its truth, as report.json's "methods" hold it: APE (no alignment) and RPE
 // over 1 m, or "error" when the two cannot be compared (no common stamps).
 nlohmann::json TrajectoryErrorJson(const std::vector<StampedPose>& truth,
                                    const std::vector<StampedPose>& estimate);
 nlohmann::json EstimatorStatsJson(const EstimatorStats& stats);
+// The online window's solve time per keyframe ("window_solve_ms"), ms; 0 without solves.
+struct SolveTimes {
+  double median = 0.0, p99 = 0.0, max = 0.0;
+};
+SolveTimes WindowSolveTimes(const EstimatorStats& stats);
 // The online window's NEES for one robot against its truth (report.json's "online_nees").
-nlohmann::json NeesJson(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
-                        const std::vector<StampedPose>& truth);
+NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
+                       const std::vector<StampedPose>& truth);
 
 }  // namespace pipeslam

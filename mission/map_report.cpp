@@ -13,6 +13,7 @@
 #include "mapping/pose_interpolation.h"
 #include "mapping/surface_mesh.h"
 #include "mapping/voxel_map.h"
+#include "report_sections.h"
 
 namespace pipeslam {
 
@@ -46,19 +47,9 @@ MapQuality MapEvaluation::Quality(const std::vector<Eigen::Vector3f>& points) co
   return EvaluateMap(points, *impl_->truth, impl_->wall, MapQualitySettings{});
 }
 
-nlohmann::json MapEvaluation::LocalJson(const std::vector<Eigen::Vector3f>& points) const {
-  const LocalMapSettings settings;
-  const LocalMapQuality q = EvaluateMapLocal(points, *impl_->truth, impl_->wall, MapQualitySettings{}, settings);
-  return {{"tile_m", settings.tile_m},
-          {"tiles", q.tiles},
-          {"aligned_tiles", q.aligned_tiles},
-          {"measured_points", q.measured_points},
-          {"surface_rmse_m", q.rmse_m},
-          {"surface_p95_m", q.p95_m},
-          {"ghosting", q.ghosting},
-          {"coverage", q.coverage},
-          {"tile_correction_median_m", q.correction_median_m},
-          {"tile_correction_max_m", q.correction_max_m}};
+LocalMapQuality MapEvaluation::Local(const std::vector<Eigen::Vector3f>& points) const {
+  return EvaluateMapLocal(points, *impl_->truth, impl_->wall, MapQualitySettings{},
+                          LocalMapSettings{});
 }
 
 nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files,
@@ -69,22 +60,15 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files,
   const MapStats stats = run.map->Stats();
   const std::vector<Eigen::Vector3f> points = run.map->Points();
   const MapQuality q = Quality(points);
-  nlohmann::json j = {{"scans", stats.scans},
-                      {"points", stats.points},
-                      {"octomap", stats.octomap_occupied_leaves + stats.octomap_free_leaves > 0},
-                      {"octomap_occupied_leaves", stats.octomap_occupied_leaves},
-                      {"octomap_free_leaves", stats.octomap_free_leaves},
-                      {"surface_rmse_m", q.rmse_m},
-                      {"surface_mean_m", q.mean_m},
-                      {"surface_p95_m", q.p95_m},
-                      {"surface_max_m", q.max_m},
-                      {"ghost_threshold_m", q.ghost_threshold_m},
-                      {"ghosting", q.ghosting},
-                      {"wall_samples", q.wall_samples},
-                      {"coverage", q.coverage},
-                      {"local", LocalJson(points)},
-                      {"mapping_online_s", run.map_online_s},
-                      {"mapping_rebuild_s", run.map_rebuild_s}};
+  nlohmann::json j = ToJson(q);
+  j.update({{"scans", stats.scans},
+            {"points", stats.points},
+            {"octomap", stats.octomap_occupied_leaves + stats.octomap_free_leaves > 0},
+            {"octomap_occupied_leaves", stats.octomap_occupied_leaves},
+            {"octomap_free_leaves", stats.octomap_free_leaves},
+            {"local", ToJson(Local(points))},
+            {"mapping_online_s", run.map_online_s},
+            {"mapping_rebuild_s", run.map_rebuild_s}});
   if (files) {
     // The surface mesh, tile by tile, with an index of the tiles' bounds.
     const auto mesh_t0 = std::chrono::steady_clock::now();
@@ -161,20 +145,19 @@ nlohmann::json MapEvaluation::IcpPeerReport(const IcpOdometry& icp, const std::v
     std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
     return v[v.size() / 2];
   };
-  const nlohmann::json stats = {{"rmse", ape.stats.rmse}, {"mean", ape.stats.mean},
-                                {"median", ape.stats.median}, {"std", ape.stats.std},
-                                {"min", ape.stats.min}, {"max", ape.stats.max},
-                                {"sse", ape.stats.sse}};
-  return {{"frames", icp.Frames().size()},
-          {"ape", stats},
-          {"degenerate_frames", degenerate},
-          {"iterations_mean", icp.Frames().size() > 1 ? static_cast<double>(iterations) / (icp.Frames().size() - 1) : 0.0},
-          {"degenerate_threshold", IcpOdometry::kDegenerateBelow},
-          {"translation_eigen_min_median", median(all_eig)},
-          {"straight_frames", straight_eig.size()},
-          {"straight_translation_eigen_min_median", median(straight_eig)},
-          {"straight_information_along_axis_median", median(straight_axis)},
-          {"wall_time_s", busy_s + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+  IcpPeerFigures f;
+  f.frames = icp.Frames().size();
+  f.ape = ape.stats;
+  f.degenerate_frames = degenerate;
+  f.iterations_mean = f.frames > 1 ? static_cast<double>(iterations) / (f.frames - 1) : 0.0;
+  f.degenerate_threshold = IcpOdometry::kDegenerateBelow;
+  f.translation_eigen_min_median = median(all_eig);
+  f.straight_frames = straight_eig.size();
+  f.straight_translation_eigen_min_median = median(straight_eig);
+  f.straight_information_along_axis_median = median(straight_axis);
+  f.wall_time_s =
+      busy_s + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return ToJson(f);
 }
 
 }  // namespace pipeslam

@@ -34,7 +34,7 @@ class MapEvaluation {
   MapQuality Quality(const std::vector<Eigen::Vector3f>& points) const;
   // The same figures after each 10 m tile is rigidly aligned to the truth (report.json
   // "map.*.local").
-  nlohmann::json LocalJson(const std::vector<Eigen::Vector3f>& points) const;
+  LocalMapQuality Local(const std::vector<Eigen::Vector3f>& points) const;
   // The LiDAR-only peer's report, once it has registered the mapped robot's sweeps
   // (IcpPeerWorker, fed while the mission ran): its trajectory (written as icp/leader.tum), APE
   // against the robot's truth, degeneracy figures. busy_s: the registration's own time. Null

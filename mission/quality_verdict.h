@@ -7,19 +7,19 @@
 // surface, the mission at the exit with GPS fixes there, no failed solve.
 #pragma once
 
-#include <nlohmann/json.hpp>
 #include <string>
+
+#include "report_sections.h"
 
 namespace pipeslam {
 
-// {"pass": bool, "failed": n, "checks": [{"check", "value", "limit", "unit", "at_most", "pass"}]};
-// unit "yes/no": value 1 is yes; "": a count.
-// checks whose figure the report lacks (no LiDAR: no map) are left out. The coverage limit is a
+// The verdict on a report's figures (ReadReportFigures); "pass" needs at least one check.
+// Checks whose figure the report lacks (no LiDAR: no map) are left out. The coverage limit is a
 // pipe's (the LiDAR sees all of a bore); in a room much of the walls stays out of sight.
-nlohmann::json QualityVerdict(const nlohmann::json& report, bool pipe_network);
+Verdict QualityVerdict(const ReportFigures& report, bool pipe_network);
 
 // One line for the terminal: "quality verdict: PASS (10 checks)", or FAIL with each failed
 // check, its figure against its limit ("... 1.2 m > 1 m;"), a yes/no check as "name: no;".
-std::string VerdictLine(const nlohmann::json& verdict);
+std::string VerdictLine(const Verdict& verdict);
 
 }  // namespace pipeslam

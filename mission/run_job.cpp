@@ -168,7 +168,8 @@ void RecordTrajectories(RunFolder& folder, const MissionRun& run, MissionKind ki
     my_methods[kind == MissionKind::kCooperative ? "cooperative_" + name + "_online"
                                                  : "baseline_online"] =
         TrajectoryErrorJson(run.truth.at(id), run.online.at(id));
-    mission["online_nees"][name] = NeesJson(run.estimator.covariance_samples, id, run.truth.at(id));
+    mission["online_nees"][name] =
+        ToJson(OnlineNees(run.estimator.covariance_samples, id, run.truth.at(id)));
   }
 }
 
@@ -273,18 +274,19 @@ nlohmann::json RunTiming(const nlohmann::json& timing, const nlohmann::json& map
     if (!timing.contains(label)) continue;
     mapping_s += timing[label].value("mapping_s", 0.0) + timing[label].value("mapping_mesh_s", 0.0);
   }
-  const double run_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
-  nlohmann::json run = {{"wall_time_s", run_wall_s},
-                        {"mapping_s", mapping_s},
-                        {"mapping_share", run_wall_s > 0.0 ? mapping_s / run_wall_s : 0.0}};
+  RunTimingFigures run;
+  run.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+  run.mapping_s = mapping_s;
+  run.mapping_share = run.wall_time_s > 0.0 ? mapping_s / run.wall_time_s : 0.0;
   // The process's peak resident memory so far: the run's own when it is the process's first (the
   // CLI); a server that ran others before reports the largest of them all.
   rusage usage{};
-  if (getrusage(RUSAGE_SELF, &usage) == 0) run["process_peak_rss_mb"] = usage.ru_maxrss / 1024.0;
+  if (getrusage(RUSAGE_SELF, &usage) == 0) run.process_peak_rss_mb = usage.ru_maxrss / 1024.0;
   if (map.contains("icp_lidar_only") && map["icp_lidar_only"].contains("wall_time_s")) {
-    run["icp_peer_s"] = map["icp_lidar_only"]["wall_time_s"];
+    run.icp_peer_s = map["icp_lidar_only"]["wall_time_s"].get<double>();
   }
-  return run;
+  return ToJson(run);
 }
 
 RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup* setup,
@@ -324,7 +326,8 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
                            {"missions", m.missions}, {"map", map},        {"timing", timing}};
   if (outcome.cancelled) report["status"] = "cancelled";
   if (!ablation.is_null()) report["ablation"] = ablation;
-  report["verdict"] = QualityVerdict(report, world.kind == World::Kind::kPipes);
+  report["verdict"] =
+      ToJson(QualityVerdict(ReadReportFigures(report), world.kind == World::Kind::kPipes));
   folder.WriteText("report.json", "report", report.dump(2) + "\n");
   if (spec.images && !outcome.cancelled) {
     // The pictures read the files just written, as `pipeslam render` would.

@@ -8,6 +8,7 @@ find_package(SQLite3 REQUIRED)
 
 add_library(pipeslam_web
   json_schema.cpp
+  report_sections.cpp
   run_store.cpp
   run_manager.cpp
   server.cpp

@@ -1,7 +1,5 @@
 #include "run_store.h"
 
-#include "core/atomic_file.h"
-
 #include <sqlite3.h>
 
 #include <chrono>
@@ -9,17 +7,20 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "core/atomic_file.h"
+#include "report_sections.h"
+
 namespace pipeslam {
 
 nlohmann::json HeadlineFigures(const nlohmann::json& report) {
   nlohmann::json figures = nlohmann::json::object();
-  if (!report.is_object() || !report.contains("methods") || !report["methods"].is_object())
-    return figures;
-  for (const char* m : {"cooperative", "baseline"}) {
-    const nlohmann::json& methods = report["methods"];
-    if (methods.contains(m) && methods[m].contains("ape") && methods[m]["ape"].contains("rmse")) {
-      figures[m] = methods[m]["ape"]["rmse"];
+  try {
+    const ReportFigures read = ReadReportFigures(report);
+    for (const char* m : {"cooperative", "baseline"}) {
+      if (const auto it = read.ape.find(m); it != read.ape.end()) figures[m] = it->second.rmse;
     }
+  } catch (const std::invalid_argument&) {
+    // A folder whose report does not hold its figures is listed without them.
   }
   return figures;
 }

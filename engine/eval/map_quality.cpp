@@ -312,6 +312,7 @@ LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
                                  const std::vector<Eigen::Vector3d>& wall_samples,
                                  const MapQualitySettings& settings, const LocalMapSettings& local) {
   LocalMapQuality q;
+  q.tile_m = local.tile_m;
   if (map_points.empty() || !(local.tile_m > 0.0)) return q;
   const double tile = local.tile_m;
   std::unordered_map<CellKey, std::vector<std::size_t>, CellHash> point_cells, wall_cells;

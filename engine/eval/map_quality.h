@@ -59,6 +59,7 @@ struct LocalMapSettings {
 };
 
 struct LocalMapQuality {
+  double tile_m = 0.0;  // the settings' tile size
   std::size_t tiles = 0, aligned_tiles = 0;
   std::size_t measured_points = 0;
   double rmse_m = 0.0, p95_m = 0.0;

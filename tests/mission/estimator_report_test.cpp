@@ -24,17 +24,17 @@ TEST(EstimatorReport, NeesIsReportedPerDirectionOfTheBody) {
   s.position_covariance = R * body * R.transpose();
   EstimatorStats::CovarianceSample other = s;
   other.robot = RobotId::kFollower;  // not this robot's
-  const nlohmann::json j = NeesJson({s, other}, RobotId::kLeader, truth);
-  ASSERT_EQ(j["samples"].get<int>(), 1);
-  EXPECT_NEAR(j["mean"].get<double>(), 5.0 / 3.0, 1e-9);
-  EXPECT_NEAR(j["by_direction"]["along"]["nees"].get<double>(), 1.0, 1e-9);
-  EXPECT_NEAR(j["by_direction"]["across"]["nees"].get<double>(), 4.0, 1e-9);
-  EXPECT_NEAR(j["by_direction"]["up"]["nees"].get<double>(), 0.0, 1e-9);
-  EXPECT_NEAR(j["by_direction"]["across"]["rms_error_m"].get<double>(), 2.0, 1e-9);
-  EXPECT_NEAR(j["by_direction"]["across"]["rms_sigma_m"].get<double>(), 1.0, 1e-9);
+  const NeesSummary n = OnlineNees({s, other}, RobotId::kLeader, truth);
+  ASSERT_EQ(n.samples, 1u);
+  EXPECT_NEAR(n.mean, 5.0 / 3.0, 1e-9);
+  EXPECT_NEAR(n.along.nees, 1.0, 1e-9);
+  EXPECT_NEAR(n.across.nees, 4.0, 1e-9);
+  EXPECT_NEAR(n.up.nees, 0.0, 1e-9);
+  EXPECT_NEAR(n.across.rms_error_m, 2.0, 1e-9);
+  EXPECT_NEAR(n.across.rms_sigma_m, 1.0, 1e-9);
   // No truth near the sample in time: nothing to compare.
   s.estimate.stamp_s = 10.0;
-  EXPECT_EQ(NeesJson({s}, RobotId::kLeader, truth)["samples"].get<int>(), 0);
+  EXPECT_EQ(OnlineNees({s}, RobotId::kLeader, truth).samples, 0u);
 }
 
 }  // namespace

@@ -11,41 +11,47 @@
 namespace pipeslam {
 namespace {
 
-nlohmann::json Report(double leader_rmse, double leader_max, double ghosting, double coverage) {
-  return {{"methods",
-           {{"cooperative_leader", {{"ape", {{"rmse", leader_rmse}, {"max", leader_max}}}}},
-            {"cooperative_follower", {{"ape", {{"rmse", 0.9 * leader_rmse}, {"max", leader_max}}}}}}},
-          {"map", {{"cooperative", {{"surface_rmse_m", 0.12}, {"local", {{"ghosting", ghosting}, {"coverage", coverage}}}}}}},
-          {"missions", {{"cooperative", {{"status", "completed"}, {"exit_without_fix", false},
-                                         {"estimator", {{"failed_solves", 0}}}}}}}};
+ReportFigures Report(double leader_rmse, double leader_max, double ghosting, double coverage) {
+  ReportFigures r;
+  r.ape["cooperative_leader"].rmse = leader_rmse;
+  r.ape["cooperative_leader"].max = leader_max;
+  r.ape["cooperative_follower"].rmse = 0.9 * leader_rmse;
+  r.ape["cooperative_follower"].max = leader_max;
+  MapFigures& map = r.maps["cooperative"];
+  map.global.rmse_m = 0.12;
+  map.local = LocalMapQuality{};
+  map.local->ghosting = ghosting;
+  map.local->coverage = coverage;
+  r.missions["cooperative"] = {"completed", false, 0};
+  return r;
 }
 
-std::set<std::string> Failed(const nlohmann::json& verdict) {
+std::set<std::string> Failed(const Verdict& verdict) {
   std::set<std::string> out;
-  for (const auto& c : verdict["checks"]) {
-    if (!c["pass"].get<bool>()) out.insert(c["check"].get<std::string>());
+  for (const QualityCheck& c : verdict.checks) {
+    if (!c.pass) out.insert(c.check);
   }
   return out;
 }
 
 TEST(QualityVerdict, AFailedRunIsFlaggedOnTheFiguresThatFail) {
-  const nlohmann::json bad = QualityVerdict(Report(32.07, 66.5, 0.966, 0.026), true);
-  EXPECT_FALSE(bad["pass"].get<bool>());
+  const Verdict bad = QualityVerdict(Report(32.07, 66.5, 0.966, 0.026), true);
+  EXPECT_FALSE(bad.pass);
   EXPECT_EQ(Failed(bad), (std::set<std::string>{"cooperative Leader APE rmse", "cooperative Leader APE max",
                                                 "cooperative Follower APE rmse", "cooperative Follower APE max",
                                                 "map ghosting (local)", "map coverage (local)"}));
-  EXPECT_EQ(bad["failed"].get<int>(), 6);
-  const nlohmann::json good = QualityVerdict(Report(0.228, 0.362, 0.0036, 0.9945), true);
-  EXPECT_TRUE(good["pass"].get<bool>()) << good.dump(1);
-  EXPECT_EQ(good["checks"].size(), 10u);
+  EXPECT_EQ(bad.failed, 6);
+  const Verdict good = QualityVerdict(Report(0.228, 0.362, 0.0036, 0.9945), true);
+  EXPECT_TRUE(good.pass) << VerdictLine(good);
+  EXPECT_EQ(good.checks.size(), 10u);
 }
 
 // The terminal's line names each failed check with its figure; a yes/no check reads as one.
 TEST(QualityVerdict, TheLineNamesWhatFailed) {
   EXPECT_EQ(VerdictLine(QualityVerdict(Report(0.228, 0.362, 0.0036, 0.9945), true)),
             "quality verdict: PASS (10 checks)");
-  nlohmann::json report = Report(1.5, 0.362, 0.0036, 0.9945);
-  report["missions"]["cooperative"]["exit_without_fix"] = true;
+  ReportFigures report = Report(1.5, 0.362, 0.0036, 0.9945);
+  report.missions["cooperative"].exit_without_fix = true;
   EXPECT_EQ(VerdictLine(QualityVerdict(report, true)),
             "quality verdict: FAIL (10 checks; failed: cooperative Leader APE rmse 1.5m > 1m; "
             "GPS fix at the exit: no;)");
@@ -53,22 +59,22 @@ TEST(QualityVerdict, TheLineNamesWhatFailed) {
 
 TEST(QualityVerdict, LimitsAreInclusiveAndARoomHasNoCoverageLimit) {
   // On the limits: 1.0 m and 2.0 m pass, 90 % coverage passes; 1 % ghosting passes.
-  EXPECT_TRUE(QualityVerdict(Report(1.0, 2.0, 0.01, 0.90), true)["pass"].get<bool>());
-  EXPECT_FALSE(QualityVerdict(Report(1.0001, 2.0, 0.01, 0.90), true)["pass"].get<bool>());
+  EXPECT_TRUE(QualityVerdict(Report(1.0, 2.0, 0.01, 0.90), true).pass);
+  EXPECT_FALSE(QualityVerdict(Report(1.0001, 2.0, 0.01, 0.90), true).pass);
   // A room: most of its walls stay out of the LiDAR's sight, so coverage is not judged.
-  const nlohmann::json room = QualityVerdict(Report(0.02, 0.05, 0.005, 0.72), false);
-  EXPECT_TRUE(room["pass"].get<bool>());
-  EXPECT_EQ(room["checks"].size(), 9u);
+  const Verdict room = QualityVerdict(Report(0.02, 0.05, 0.005, 0.72), false);
+  EXPECT_TRUE(room.pass);
+  EXPECT_EQ(room.checks.size(), 9u);
 }
 
 TEST(QualityVerdict, ARunWithoutAMapOrAFixIsJudgedOnWhatItHas) {
-  nlohmann::json report = Report(0.3, 0.5, 0.0, 1.0);
-  report.erase("map");
-  report["missions"]["cooperative"]["exit_without_fix"] = true;
-  const nlohmann::json v = QualityVerdict(report, true);
+  ReportFigures report = Report(0.3, 0.5, 0.0, 1.0);
+  report.maps.clear();
+  report.missions["cooperative"].exit_without_fix = true;
+  const Verdict v = QualityVerdict(report, true);
   EXPECT_EQ(Failed(v), (std::set<std::string>{"GPS fix at the exit"}));
-  EXPECT_EQ(v["checks"].size(), 7u);
-  EXPECT_FALSE(QualityVerdict(nlohmann::json::object(), true)["pass"].get<bool>()) << "nothing to judge is no pass";
+  EXPECT_EQ(v.checks.size(), 7u);
+  EXPECT_FALSE(QualityVerdict(ReportFigures{}, true).pass) << "nothing to judge is no pass";
 }
 
 }  // namespace

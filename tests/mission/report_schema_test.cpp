@@ -8,6 +8,7 @@
 
 #include "estimator_report.h"
 #include "json_schema.h"
+#include "report_sections.h"
 #include "run_job.h"
 #include "world/world_loader.h"
 #include "world_info.h"
@@ -47,6 +48,52 @@ nlohmann::json RunReport(const Variant& v) {
   return written;
 }
 
+// The report's readers see its figures through report_sections.h's types: each section read
+// back and written again is the section the run wrote, key for key.
+void ExpectSectionsReadBack(const std::string& variant, const nlohmann::json& report) {
+  const ReportFigures f = ReadReportFigures(report);
+  for (const auto& [method, ape] : f.ape) {
+    EXPECT_EQ(StatisticsJson(ape), report["methods"][method]["ape"]) << variant << " " << method;
+  }
+  for (const auto& [name, robots] : f.ablation) {
+    for (const auto& [robot, ape] : robots) {
+      EXPECT_EQ(StatisticsJson(ape), report["ablation"][name][robot]["ape"])
+          << name << " " << robot;
+    }
+  }
+  for (const auto& [robot, n] : f.online_nees) {
+    EXPECT_EQ(ToJson(n), report["missions"]["cooperative"]["online_nees"][robot])
+        << variant << " " << robot;
+  }
+  for (const auto& [name, m] : f.maps) {
+    const nlohmann::json& written = report["map"][name];
+    EXPECT_EQ(m.points, written["points"].get<std::size_t>());
+    const nlohmann::json global = ToJson(m.global);
+    for (const auto& [key, value] : global.items()) {
+      EXPECT_EQ(value, written[key]) << name << "." << key;
+    }
+    ASSERT_TRUE(m.local.has_value());
+    EXPECT_EQ(ToJson(*m.local), written["local"]) << variant << " " << name;
+  }
+  if (f.icp_peer) {
+    EXPECT_EQ(ToJson(*f.icp_peer), report["map"]["icp_lidar_only"]) << variant;
+  }
+  ASSERT_TRUE(f.run_timing.has_value()) << variant;
+  EXPECT_EQ(ToJson(*f.run_timing), report["timing"]["run"]) << variant;
+  ASSERT_TRUE(f.verdict.has_value()) << variant;
+  EXPECT_EQ(ToJson(*f.verdict), report["verdict"]) << variant;
+  // What the variant holds is read: a map and the peer with LiDAR, the ablation when asked.
+  EXPECT_EQ(f.maps.size(), report.contains("map") ? report["map"].count("cooperative") +
+                                                        report["map"].count("baseline")
+                                                  : 0u);
+  EXPECT_EQ(f.icp_peer.has_value(), report.contains("map") &&
+                                        report["map"].contains("icp_lidar_only") &&
+                                        !report["map"]["icp_lidar_only"].is_null());
+  std::size_t with_ape = 0;
+  for (const auto& [method, m] : report["methods"].items()) with_ape += m.contains("ape") ? 1 : 0;
+  EXPECT_EQ(f.ape.size(), with_ape) << variant;
+}
+
 TEST(ReportSchema, EveryVariantFitsAndTogetherTheyWriteEveryKey) {
   const nlohmann::json schema = ReportSchema();
   SchemaCheck all;
@@ -55,7 +102,9 @@ TEST(ReportSchema, EveryVariantFitsAndTogetherTheyWriteEveryKey) {
        {Variant{"full", true, true, true, false}, Variant{"no_lidar", false, false, false, false},
         Variant{"cancelled", true, false, false, true}}) {
     SchemaCheck check;
-    CheckAgainstSchema(schema, RunReport(v), check);
+    const nlohmann::json report = RunReport(v);
+    CheckAgainstSchema(schema, report, check);
+    ExpectSectionsReadBack(v.name, report);
     for (const std::string& e : check.errors) ADD_FAILURE() << v.name << " run: " << e;
     all.properties_used.insert(check.properties_used.begin(), check.properties_used.end());
   }
@@ -78,6 +127,29 @@ TEST(ReportSchema, AKeyTheSchemaDoesNotKnowIsCaught) {
   CheckAgainstSchema(schema, method, check, "#/$defs/method");
   ASSERT_EQ(check.errors.size(), 1u);
   EXPECT_EQ(check.errors[0], "/: unknown key 'ape_typo'");
+}
+
+// A report whose section lacks a figure, or holds one of another type, is refused naming it.
+TEST(ReportSections, AFigureMissingOrMistypedIsNamed) {
+  nlohmann::json report = {
+      {"methods", {{"baseline", {{"ape", StatisticsJson(ErrorStatistics{})}}}}}};
+  EXPECT_EQ(ReadReportFigures(report).ape.count("baseline"), 1u);
+  report["methods"]["baseline"]["ape"]["rmse"] = "0.3";
+  try {
+    ReadReportFigures(report);
+    ADD_FAILURE() << "a text rmse was read";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("\"methods.baseline.ape.rmse\" is not of its type"),
+              std::string::npos)
+        << e.what();
+  }
+  report["methods"]["baseline"]["ape"].erase("rmse");
+  try {
+    ReadReportFigures(report);
+    ADD_FAILURE() << "an APE without rmse was read";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), "report: \"methods.baseline.ape.rmse\" is missing");
+  }
 }
 
 }  // namespace

@@ -1,0 +1,295 @@
+#include "report_sections.h"
+
+#include <stdexcept>
+
+namespace pipeslam {
+namespace {
+
+// A figure of the section at `where`: throws naming the key when it is missing or mistyped.
+template <typename T>
+T Figure(const nlohmann::json& j, const char* key, const std::string& where) {
+  const std::string name = where.empty() ? std::string(key) : where + "." + key;
+  if (!j.is_object() || !j.contains(key)) {
+    throw std::invalid_argument("report: \"" + name + "\" is missing");
+  }
+  const nlohmann::json& v = j[key];
+  const bool fits = std::is_same_v<T, bool>          ? v.is_boolean()
+                    : std::is_same_v<T, std::string> ? v.is_string()
+                    : std::is_floating_point_v<T>    ? v.is_number()
+                    : std::is_unsigned_v<T>          ? v.is_number_unsigned() ||
+                                                  (v.is_number_integer() && v.get<long long>() >= 0)
+                                            : v.is_number_integer();
+  if (!fits)
+    throw std::invalid_argument("report: \"" + name + "\" is not of its type (" + v.dump() + ")");
+  return v.get<T>();
+}
+
+const nlohmann::json* Section(const nlohmann::json& j, const char* key) {
+  return j.is_object() && j.contains(key) ? &j[key] : nullptr;
+}
+
+ErrorStatistics StatisticsAt(const nlohmann::json& j, const std::string& where, bool with_count) {
+  ErrorStatistics s;
+  s.rmse = Figure<double>(j, "rmse", where);
+  s.mean = Figure<double>(j, "mean", where);
+  s.median = Figure<double>(j, "median", where);
+  s.std = Figure<double>(j, "std", where);
+  s.min = Figure<double>(j, "min", where);
+  s.max = Figure<double>(j, "max", where);
+  s.sse = Figure<double>(j, "sse", where);
+  if (with_count) s.count = Figure<std::size_t>(j, "count", where);
+  return s;
+}
+
+NeesSummary NeesAt(const nlohmann::json& j, const std::string& where) {
+  NeesSummary n;
+  n.samples = Figure<std::size_t>(j, "samples", where);
+  if (n.samples == 0) return n;
+  n.mean = Figure<double>(j, "mean", where);
+  n.median = Figure<double>(j, "median", where);
+  const nlohmann::json* by = Section(j, "by_direction");
+  if (by == nullptr)
+    throw std::invalid_argument("report: \"" + where + ".by_direction\" is missing");
+  for (auto [name, d] : {std::pair{"along", &n.along}, {"across", &n.across}, {"up", &n.up}}) {
+    const std::string at = where + ".by_direction." + name;
+    const nlohmann::json* dj = Section(*by, name);
+    if (dj == nullptr) throw std::invalid_argument("report: \"" + at + "\" is missing");
+    d->nees = Figure<double>(*dj, "nees", at);
+    d->rms_error_m = Figure<double>(*dj, "rms_error_m", at);
+    d->rms_sigma_m = Figure<double>(*dj, "rms_sigma_m", at);
+  }
+  return n;
+}
+
+LocalMapQuality LocalAt(const nlohmann::json& j, const std::string& where) {
+  LocalMapQuality q;
+  q.tile_m = Figure<double>(j, "tile_m", where);
+  q.tiles = Figure<std::size_t>(j, "tiles", where);
+  q.aligned_tiles = Figure<std::size_t>(j, "aligned_tiles", where);
+  q.measured_points = Figure<std::size_t>(j, "measured_points", where);
+  q.rmse_m = Figure<double>(j, "surface_rmse_m", where);
+  q.p95_m = Figure<double>(j, "surface_p95_m", where);
+  q.ghosting = Figure<double>(j, "ghosting", where);
+  q.coverage = Figure<double>(j, "coverage", where);
+  q.correction_median_m = Figure<double>(j, "tile_correction_median_m", where);
+  q.correction_max_m = Figure<double>(j, "tile_correction_max_m", where);
+  return q;
+}
+
+MapFigures MapAt(const nlohmann::json& j, const std::string& where) {
+  MapFigures m;
+  m.points = Figure<std::size_t>(j, "points", where);
+  MapQuality& q = m.global;
+  q.points = m.points;
+  q.rmse_m = Figure<double>(j, "surface_rmse_m", where);
+  q.mean_m = Figure<double>(j, "surface_mean_m", where);
+  q.p95_m = Figure<double>(j, "surface_p95_m", where);
+  q.max_m = Figure<double>(j, "surface_max_m", where);
+  q.ghost_threshold_m = Figure<double>(j, "ghost_threshold_m", where);
+  q.ghosting = Figure<double>(j, "ghosting", where);
+  q.wall_samples = Figure<std::size_t>(j, "wall_samples", where);
+  q.coverage = Figure<double>(j, "coverage", where);
+  if (const nlohmann::json* local = Section(j, "local"))
+    m.local = LocalAt(*local, where + ".local");
+  return m;
+}
+
+IcpPeerFigures IcpPeerAt(const nlohmann::json& j, const std::string& where) {
+  IcpPeerFigures f;
+  f.frames = Figure<std::size_t>(j, "frames", where);
+  const nlohmann::json* ape = Section(j, "ape");
+  if (ape == nullptr) throw std::invalid_argument("report: \"" + where + ".ape\" is missing");
+  f.ape = StatisticsAt(*ape, where + ".ape", false);
+  f.degenerate_frames = Figure<long>(j, "degenerate_frames", where);
+  f.iterations_mean = Figure<double>(j, "iterations_mean", where);
+  f.degenerate_threshold = Figure<double>(j, "degenerate_threshold", where);
+  f.translation_eigen_min_median = Figure<double>(j, "translation_eigen_min_median", where);
+  f.straight_frames = Figure<std::size_t>(j, "straight_frames", where);
+  f.straight_translation_eigen_min_median =
+      Figure<double>(j, "straight_translation_eigen_min_median", where);
+  f.straight_information_along_axis_median =
+      Figure<double>(j, "straight_information_along_axis_median", where);
+  f.wall_time_s = Figure<double>(j, "wall_time_s", where);
+  return f;
+}
+
+RunTimingFigures RunTimingAt(const nlohmann::json& j, const std::string& where) {
+  RunTimingFigures t;
+  t.wall_time_s = Figure<double>(j, "wall_time_s", where);
+  t.mapping_s = Figure<double>(j, "mapping_s", where);
+  t.mapping_share = Figure<double>(j, "mapping_share", where);
+  if (j.contains("process_peak_rss_mb"))
+    t.process_peak_rss_mb = Figure<double>(j, "process_peak_rss_mb", where);
+  if (j.contains("icp_peer_s")) t.icp_peer_s = Figure<double>(j, "icp_peer_s", where);
+  return t;
+}
+
+Verdict VerdictAt(const nlohmann::json& j, const std::string& where) {
+  Verdict v;
+  v.pass = Figure<bool>(j, "pass", where);
+  v.failed = Figure<int>(j, "failed", where);
+  const nlohmann::json* checks = Section(j, "checks");
+  if (checks == nullptr || !checks->is_array()) {
+    throw std::invalid_argument("report: \"" + where + ".checks\" is missing or not a list");
+  }
+  for (std::size_t i = 0; i < checks->size(); ++i) {
+    const nlohmann::json& c = (*checks)[i];
+    const std::string at = where + ".checks[" + std::to_string(i) + "]";
+    v.checks.push_back({Figure<std::string>(c, "check", at), Figure<double>(c, "value", at),
+                        Figure<double>(c, "limit", at), Figure<std::string>(c, "unit", at),
+                        Figure<bool>(c, "at_most", at), Figure<bool>(c, "pass", at)});
+  }
+  return v;
+}
+
+MissionOutcome MissionAt(const nlohmann::json& j, const std::string& where) {
+  MissionOutcome m;
+  m.status = Figure<std::string>(j, "status", where);
+  if (j.contains("exit_without_fix"))
+    m.exit_without_fix = Figure<bool>(j, "exit_without_fix", where);
+  if (const nlohmann::json* e = Section(j, "estimator")) {
+    m.failed_solves = Figure<long>(*e, "failed_solves", where + ".estimator");
+  }
+  return m;
+}
+
+}  // namespace
+
+nlohmann::json StatisticsJson(const ErrorStatistics& s, bool with_count) {
+  nlohmann::json j = {{"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median}, {"std", s.std},
+                      {"min", s.min},   {"max", s.max},   {"sse", s.sse}};
+  if (with_count) j["count"] = s.count;
+  return j;
+}
+
+ErrorStatistics StatisticsFromJson(const nlohmann::json& j) { return StatisticsAt(j, "", true); }
+
+nlohmann::json ToJson(const NeesSummary& n) {
+  if (n.samples == 0) return {{"samples", 0}};
+  nlohmann::json out = {{"samples", n.samples}, {"mean", n.mean}, {"median", n.median}};
+  for (auto [name, d] : {std::pair{"along", &n.along}, {"across", &n.across}, {"up", &n.up}}) {
+    out["by_direction"][name] = {
+        {"nees", d->nees}, {"rms_error_m", d->rms_error_m}, {"rms_sigma_m", d->rms_sigma_m}};
+  }
+  return out;
+}
+
+NeesSummary NeesFromJson(const nlohmann::json& j) { return NeesAt(j, "online_nees"); }
+
+nlohmann::json ToJson(const MapQuality& q) {
+  return {{"surface_rmse_m", q.rmse_m},
+          {"surface_mean_m", q.mean_m},
+          {"surface_p95_m", q.p95_m},
+          {"surface_max_m", q.max_m},
+          {"ghost_threshold_m", q.ghost_threshold_m},
+          {"ghosting", q.ghosting},
+          {"wall_samples", q.wall_samples},
+          {"coverage", q.coverage}};
+}
+
+nlohmann::json ToJson(const LocalMapQuality& q) {
+  return {{"tile_m", q.tile_m},
+          {"tiles", q.tiles},
+          {"aligned_tiles", q.aligned_tiles},
+          {"measured_points", q.measured_points},
+          {"surface_rmse_m", q.rmse_m},
+          {"surface_p95_m", q.p95_m},
+          {"ghosting", q.ghosting},
+          {"coverage", q.coverage},
+          {"tile_correction_median_m", q.correction_median_m},
+          {"tile_correction_max_m", q.correction_max_m}};
+}
+
+MapFigures MapFromJson(const nlohmann::json& j) { return MapAt(j, "map"); }
+
+nlohmann::json ToJson(const IcpPeerFigures& f) {
+  return {{"frames", f.frames},
+          {"ape", StatisticsJson(f.ape, false)},
+          {"degenerate_frames", f.degenerate_frames},
+          {"iterations_mean", f.iterations_mean},
+          {"degenerate_threshold", f.degenerate_threshold},
+          {"translation_eigen_min_median", f.translation_eigen_min_median},
+          {"straight_frames", f.straight_frames},
+          {"straight_translation_eigen_min_median", f.straight_translation_eigen_min_median},
+          {"straight_information_along_axis_median", f.straight_information_along_axis_median},
+          {"wall_time_s", f.wall_time_s}};
+}
+
+IcpPeerFigures IcpPeerFromJson(const nlohmann::json& j) {
+  return IcpPeerAt(j, "map.icp_lidar_only");
+}
+
+nlohmann::json ToJson(const RunTimingFigures& t) {
+  nlohmann::json j = {{"wall_time_s", t.wall_time_s},
+                      {"mapping_s", t.mapping_s},
+                      {"mapping_share", t.mapping_share}};
+  if (t.process_peak_rss_mb) j["process_peak_rss_mb"] = *t.process_peak_rss_mb;
+  if (t.icp_peer_s) j["icp_peer_s"] = *t.icp_peer_s;
+  return j;
+}
+
+RunTimingFigures RunTimingFromJson(const nlohmann::json& j) { return RunTimingAt(j, "timing.run"); }
+
+nlohmann::json ToJson(const Verdict& v) {
+  nlohmann::json checks = nlohmann::json::array();
+  for (const QualityCheck& c : v.checks) {
+    checks.push_back({{"check", c.check},
+                      {"value", c.value},
+                      {"limit", c.limit},
+                      {"unit", c.unit},
+                      {"at_most", c.at_most},
+                      {"pass", c.pass}});
+  }
+  return {{"pass", v.pass}, {"failed", v.failed}, {"checks", checks}};
+}
+
+Verdict VerdictFromJson(const nlohmann::json& j) { return VerdictAt(j, "verdict"); }
+
+ReportFigures ReadReportFigures(const nlohmann::json& report) {
+  ReportFigures r;
+  if (const nlohmann::json* methods = Section(report, "methods")) {
+    for (const auto& [name, m] : methods->items()) {
+      if (const nlohmann::json* ape = Section(m, "ape")) {
+        r.ape[name] = StatisticsAt(*ape, "methods." + name + ".ape", true);
+      }
+    }
+  }
+  if (const nlohmann::json* ablation = Section(report, "ablation")) {
+    for (const auto& [variant, robots] : ablation->items()) {
+      for (const auto& [robot, m] : robots.items()) {
+        if (const nlohmann::json* ape = Section(m, "ape")) {
+          r.ablation[variant][robot] =
+              StatisticsAt(*ape, "ablation." + variant + "." + robot + ".ape", true);
+        }
+      }
+    }
+  }
+  if (const nlohmann::json* missions = Section(report, "missions")) {
+    for (const auto& [name, m] : missions->items())
+      r.missions[name] = MissionAt(m, "missions." + name);
+    if (const nlohmann::json* coop = Section(*missions, "cooperative")) {
+      if (const nlohmann::json* nees = Section(*coop, "online_nees")) {
+        for (const auto& [robot, n] : nees->items()) {
+          r.online_nees[robot] = NeesAt(n, "missions.cooperative.online_nees." + robot);
+        }
+      }
+    }
+  }
+  if (const nlohmann::json* map = Section(report, "map")) {
+    for (const char* name : {"cooperative", "baseline"}) {
+      if (const nlohmann::json* m = Section(*map, name))
+        r.maps[name] = MapAt(*m, std::string("map.") + name);
+    }
+    const nlohmann::json* icp = Section(*map, "icp_lidar_only");
+    if (icp != nullptr && !icp->is_null()) r.icp_peer = IcpPeerAt(*icp, "map.icp_lidar_only");
+  }
+  if (const nlohmann::json* timing = Section(report, "timing")) {
+    if (const nlohmann::json* run = Section(*timing, "run"))
+      r.run_timing = RunTimingAt(*run, "timing.run");
+  }
+  if (const nlohmann::json* verdict = Section(report, "verdict"))
+    r.verdict = VerdictAt(*verdict, "verdict");
+  return r;
+}
+
+}  // namespace pipeslam
