@@ -176,28 +176,36 @@ nlohmann::json ToJson(const NeesSummary& n) {
 
 NeesSummary NeesFromJson(const nlohmann::json& j) { return NeesAt(j, "online_nees"); }
 
+namespace {
+
+// The four figures a map has both globally and locally.
+nlohmann::json SurfaceFiguresJson(double rmse_m, double p95_m, double ghosting, double coverage) {
+  return {{"surface_rmse_m", rmse_m},
+          {"surface_p95_m", p95_m},
+          {"ghosting", ghosting},
+          {"coverage", coverage}};
+}
+
+}  // namespace
+
 nlohmann::json ToJson(const MapQuality& q) {
-  return {{"surface_rmse_m", q.rmse_m},
-          {"surface_mean_m", q.mean_m},
-          {"surface_p95_m", q.p95_m},
-          {"surface_max_m", q.max_m},
-          {"ghost_threshold_m", q.ghost_threshold_m},
-          {"ghosting", q.ghosting},
-          {"wall_samples", q.wall_samples},
-          {"coverage", q.coverage}};
+  nlohmann::json j = SurfaceFiguresJson(q.rmse_m, q.p95_m, q.ghosting, q.coverage);
+  j.update({{"surface_mean_m", q.mean_m},
+            {"surface_max_m", q.max_m},
+            {"ghost_threshold_m", q.ghost_threshold_m},
+            {"wall_samples", q.wall_samples}});
+  return j;
 }
 
 nlohmann::json ToJson(const LocalMapQuality& q) {
-  return {{"tile_m", q.tile_m},
-          {"tiles", q.tiles},
-          {"aligned_tiles", q.aligned_tiles},
-          {"measured_points", q.measured_points},
-          {"surface_rmse_m", q.rmse_m},
-          {"surface_p95_m", q.p95_m},
-          {"ghosting", q.ghosting},
-          {"coverage", q.coverage},
-          {"tile_correction_median_m", q.correction_median_m},
-          {"tile_correction_max_m", q.correction_max_m}};
+  nlohmann::json j = SurfaceFiguresJson(q.rmse_m, q.p95_m, q.ghosting, q.coverage);
+  j.update({{"tile_m", q.tile_m},
+            {"tiles", q.tiles},
+            {"aligned_tiles", q.aligned_tiles},
+            {"measured_points", q.measured_points},
+            {"tile_correction_median_m", q.correction_median_m},
+            {"tile_correction_max_m", q.correction_max_m}});
+  return j;
 }
 
 MapFigures MapFromJson(const nlohmann::json& j) { return MapAt(j, "map"); }
