@@ -319,6 +319,68 @@ int BenchImport(const CliArgs& cli) {
   return 0;
 }
 
+// The online estimate at the time of the last measurement delivered, as the estimator gave it.
+struct OnlineReplay final : PoseProvider, MeasurementSink {
+  const std::vector<StampedPose>& online;
+  double now = 0.0;
+  std::unique_ptr<OnlineMapFeed> feed;
+  explicit OnlineReplay(const std::vector<StampedPose>& o) : online(o) {}
+  std::optional<StampedPose> Estimate(RobotId) const override {
+    return StampedPose{now, InterpolatePose(online, now)};
+  }
+  void OnImu(RobotId r, const ImuSample& m) override {
+    now = std::max(now, m.stamp_s);
+    feed->OnImu(r, m);
+  }
+  void OnWheelTicks(RobotId r, const WheelTicks& m) override {
+    now = std::max(now, m.stamp_s);
+    feed->OnWheelTicks(r, m);
+  }
+  void OnLidar(const LidarScan& scan) override {
+    feed->OnLidar(scan);
+  }  // the Leader carries the LiDAR
+  void OnRange(const RangeReading&) override {}
+  void OnGps(RobotId, const GpsFix&) override {}
+  void OnBroadcast(RobotId, const BroadcastMessage&) override {}
+  void OnStage(const StageEvent&) override {}
+};
+
+// A map's points against the world's true surface (not mapping, but part of every run's wall
+// time), each stage timed: the truth's set-up, the global figures, the local ones.
+struct TimedMapEvaluation {
+  double truth_s = 0.0, quality_s = 0.0, local_s = 0.0;
+  MapQuality quality;
+  LocalMapQuality local;
+};
+
+TimedMapEvaluation EvaluateTimed(const std::filesystem::path& world_yaml,
+                                 const std::vector<Eigen::Vector3f>& points) {
+  auto seconds = [](auto t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
+  TimedMapEvaluation e;
+  auto t = std::chrono::steady_clock::now();
+  const World world = LoadWorldFile(world_yaml);
+  const WorldGeometry geometry = WorldGeometry::Build(world);
+  const MapEvaluation evaluation(geometry);
+  e.truth_s = seconds(t);
+  t = std::chrono::steady_clock::now();
+  e.quality = evaluation.Quality(points);
+  e.quality_s = seconds(t);
+  t = std::chrono::steady_clock::now();
+  e.local = evaluation.Local(points);
+  e.local_s = seconds(t);
+  return e;
+}
+
+// What the run itself recorded (all of its mapping, both missions, against its wall time).
+std::optional<RunTimingFigures> RecordedRunTiming(const std::filesystem::path& report) {
+  if (!std::filesystem::exists(report)) return std::nullopt;
+  std::ifstream in(report);
+  const auto run_report = nlohmann::json::parse(in, nullptr, false);
+  if (run_report.is_discarded()) return std::nullopt;
+  return ReadReportFigures(run_report).run_timing;
+}
 
 // The Leader's map of a finished run, timed stage by stage with nothing else running: the
 // recording's sweeps are fed as during the mission (OnlineMapFeed, placed with the online
@@ -338,21 +400,7 @@ int BenchMap(const CliArgs& cli) {
   const std::vector<StampedPose> online = ReadTum(root / "cooperative" / "leader_online.tum");
   const std::vector<StampedPose> smoothed = ReadTum(root / "cooperative" / "leader.tum");
   if (online.empty() || smoothed.empty()) throw std::runtime_error(root.string() + ": the Leader's trajectory is empty");
-  // The online estimate at the time of the last measurement delivered, as the estimator gave it.
-  struct OnlineReplay final : PoseProvider, MeasurementSink {
-    const std::vector<StampedPose>& online;
-    double now = 0.0;
-    std::unique_ptr<OnlineMapFeed> feed;
-    explicit OnlineReplay(const std::vector<StampedPose>& o) : online(o) {}
-    std::optional<StampedPose> Estimate(RobotId) const override { return StampedPose{now, InterpolatePose(online, now)}; }
-    void OnImu(RobotId r, const ImuSample& m) override { now = std::max(now, m.stamp_s); feed->OnImu(r, m); }
-    void OnWheelTicks(RobotId r, const WheelTicks& m) override { now = std::max(now, m.stamp_s); feed->OnWheelTicks(r, m); }
-    void OnLidar(const LidarScan& scan) override { feed->OnLidar(scan); }  // the Leader carries the LiDAR
-    void OnRange(const RangeReading&) override {}
-    void OnGps(RobotId, const GpsFix&) override {}
-    void OnBroadcast(RobotId, const BroadcastMessage&) override {}
-    void OnStage(const StageEvent&) override {}
-  } replay(online);
+  OnlineReplay replay(online);
   MapBuilder map(RobotCalibration{}, MapSettings{});
   replay.feed = std::make_unique<OnlineMapFeed>(RobotId::kLeader, replay, map);
   auto seconds = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
@@ -370,25 +418,12 @@ int BenchMap(const CliArgs& cli) {
   const double mesh_s = seconds(t);
   std::size_t triangles = 0;
   for (const auto& tile : tiles) triangles += tile.triangles.size();
-  // The evaluation against the true surface (not mapping, but part of every run's wall time).
-  t = std::chrono::steady_clock::now();
-  const World world = LoadWorldFile(root / "world.yaml");
-  const WorldGeometry geometry = WorldGeometry::Build(world);
-  const MapEvaluation evaluation(geometry);
-  const double truth_s = seconds(t);
-  t = std::chrono::steady_clock::now();
-  const MapQuality quality = evaluation.Quality(points);
-  const double quality_s = seconds(t);
-  t = std::chrono::steady_clock::now();
-  const LocalMapQuality local = evaluation.Local(points);
-  const double local_s = seconds(t);
-  // What the run itself recorded (all of its mapping, both missions, against its wall time).
-  std::optional<RunTimingFigures> recorded;
-  if (std::filesystem::exists(root / "report.json")) {
-    std::ifstream in(root / "report.json");
-    const auto run_report = nlohmann::json::parse(in, nullptr, false);
-    if (!run_report.is_discarded()) recorded = ReadReportFigures(run_report).run_timing;
-  }
+  const TimedMapEvaluation evaluation = EvaluateTimed(root / "world.yaml", points);
+  const double truth_s = evaluation.truth_s, quality_s = evaluation.quality_s,
+               local_s = evaluation.local_s;
+  const MapQuality& quality = evaluation.quality;
+  const LocalMapQuality& local = evaluation.local;
+  const std::optional<RunTimingFigures> recorded = RecordedRunTiming(root / "report.json");
   const double online_s = live.seconds;
   const double mapping_s = online_s + rebuild_s + mesh_s;
   rusage usage{};
