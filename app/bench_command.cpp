@@ -336,9 +336,7 @@ struct OnlineReplay final : PoseProvider, MeasurementSink {
     now = std::max(now, m.stamp_s);
     feed->OnWheelTicks(r, m);
   }
-  void OnLidar(const LidarScan& scan) override {
-    feed->OnLidar(scan);
-  }  // the Leader carries the LiDAR
+  void OnLidar(const LidarScan& scan) override { feed->OnLidar(scan); }
   void OnRange(const RangeReading&) override {}
   void OnGps(RobotId, const GpsFix&) override {}
   void OnBroadcast(RobotId, const BroadcastMessage&) override {}
@@ -382,7 +380,8 @@ std::optional<RunTimingFigures> RecordedRunTiming(const std::filesystem::path& r
   return ReadReportFigures(run_report).run_timing;
 }
 
-// The Leader's map of a finished run, timed stage by stage with nothing else running: the
+// The mapped robot's map of a finished run (the cooperative Leader's; with --mission baseline,
+// the baseline robot's), timed stage by stage with nothing else running: the
 // recording's sweeps are fed as during the mission (OnlineMapFeed, placed with the online
 // estimate the run wrote), then the map is rebuilt with the smoothed trajectory and the
 // surface mesh reconstructed; the run's own mapping share is shown from its report.
@@ -393,16 +392,23 @@ int BenchMap(const CliArgs& cli) {
   if (mission != "cooperative" && mission != "baseline") {
     cli.Fail("--mission " + mission + ": cooperative or baseline");
   }
+  // The LiDAR rides on the cooperative Leader, and on the baseline's one robot.
+  const bool baseline = mission == "baseline";
+  const RobotId mapped = baseline ? RobotId::kBaseline : RobotId::kLeader;
+  const std::filesystem::path trajectories = root / mission / (baseline ? "robot" : "leader");
   const auto recording = root / "recording" / (mission + ".psrec");
-  for (const auto& f : {recording, root / "cooperative" / "leader_online.tum", root / "cooperative" / "leader.tum"}) {
+  const std::filesystem::path online_tum = trajectories.string() + "_online.tum";
+  const std::filesystem::path smoothed_tum = trajectories.string() + ".tum";
+  for (const auto& f : {recording, online_tum, smoothed_tum}) {
     if (!std::filesystem::exists(f)) throw std::runtime_error(f.string() + ": missing (bench map needs a folder from run)");
   }
-  const std::vector<StampedPose> online = ReadTum(root / "cooperative" / "leader_online.tum");
-  const std::vector<StampedPose> smoothed = ReadTum(root / "cooperative" / "leader.tum");
-  if (online.empty() || smoothed.empty()) throw std::runtime_error(root.string() + ": the Leader's trajectory is empty");
+  const std::vector<StampedPose> online = ReadTum(online_tum);
+  const std::vector<StampedPose> smoothed = ReadTum(smoothed_tum);
+  if (online.empty() || smoothed.empty())
+    throw std::runtime_error(root.string() + ": the mapped robot's trajectory is empty");
   OnlineReplay replay(online);
   MapBuilder map(RobotCalibration{}, MapSettings{});
-  replay.feed = std::make_unique<OnlineMapFeed>(RobotId::kLeader, replay, map);
+  replay.feed = std::make_unique<OnlineMapFeed>(mapped, replay, map);
   auto seconds = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
   auto t = std::chrono::steady_clock::now();
   ReplayRecording(recording, replay);
@@ -474,7 +480,7 @@ int BenchMap(const CliArgs& cli) {
               rebuild_s, rebuild_only.projection_s, rebuild_only.voxel_s, rebuild_only.octomap_s, rebuilt.points,
               rebuilt.octomap_occupied_leaves, rebuilt.octomap_free_leaves);
   std::printf("surface mesh: %.1f s, %zu tiles, %zu triangles\n", mesh_s, tiles.size(), triangles);
-  std::printf("the cooperative map: %.1f s in all (online + rebuild + mesh)\n", mapping_s);
+  std::printf("the %s map: %.1f s in all (online + rebuild + mesh)\n", mission.c_str(), mapping_s);
   if (recorded) {
     std::printf(
         "the run recorded: %.1f s wall, mapping %.1f s of it (both missions) = %.1f %% "
