@@ -1,41 +1,42 @@
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
-#include <unistd.h>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
-
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
-#include <sys/resource.h>
 
 #include "cad/cad_mesh.h"
 #include "cad_world.h"
 #include "cli_args.h"
-#include "geometry/pipe_mesh.h"
 #include "commands.h"
+#include "core/lidar_geometry.h"
+#include "core/measurement_sink.h"
+#include "estimation/pipe_axis_fit.h"
 #include "estimator_report.h"
 #include "eval/trajectory_metrics.h"
+#include "eval/tum_io.h"
+#include "geometry/pipe_mesh.h"
+#include "geometry/route_path.h"
 #include "geometry/world_geometry.h"
 #include "io/recording.h"
 #include "map_report.h"
+#include "mapping/icp_peer_worker.h"
 #include "mapping/map_builder.h"
 #include "mapping/online_map_feed.h"
 #include "mapping/pose_interpolation.h"
-#include "mission_runner.h"
 #include "mesh_tiles.h"
+#include "mission_runner.h"
 #include "replay.h"
 #include "run_scene_loader.h"
-#include "views.h"
 #include "sensors/lidar_sensor.h"
+#include "views.h"
 #include "world/world_loader.h"
 #include "world_info.h"
-#include "eval/tum_io.h"
-#include "estimation/pipe_axis_fit.h"
-#include "geometry/route_path.h"
-#include "core/lidar_geometry.h"
-#include "core/measurement_sink.h"
 
 namespace pipeslam {
 namespace {
@@ -499,6 +500,96 @@ int BenchMap(const CliArgs& cli) {
   return 0;
 }
 
+// The LiDAR-only ICP peer on a finished run's Leader sweeps, timed on its own: the cooperative
+// recording's sweeps, each with the gyro attitude the mission's map feed gave it, registered in
+// order from the Leader's surveyed start by the run's own worker (a thread beside the replay).
+// Its trajectory is compared with the run's icp/leader.tum when the folder has one.
+int BenchIcp(const CliArgs& cli) {
+  if (cli.Positional().size() != 2) cli.Fail("icp needs a run folder (from run, with LiDAR)");
+  const std::filesystem::path root = cli.Positional()[1];
+  const auto recording = root / "recording" / "cooperative.psrec";
+  const auto online_tum = root / "cooperative" / "leader_online.tum";
+  for (const auto& f : {recording, online_tum}) {
+    if (!std::filesystem::exists(f))
+      throw std::runtime_error(f.string() + ": missing (bench icp needs a folder from run)");
+  }
+  const std::vector<StampedPose> online = ReadTum(online_tum);
+  if (online.empty())
+    throw std::runtime_error(online_tum.string() + ": the Leader's trajectory is empty");
+  const auto initial = RecordedInitialPoses(recording);
+  if (!initial.count(RobotId::kLeader))
+    throw std::runtime_error(recording.string() + ": no Leader start pose");
+  MapSettings settings;
+  settings.keep_scans = false;
+  settings.map_while_running = false;  // the sweeps only pass through to the peer
+  MapBuilder map(RobotCalibration{}, settings);
+  IcpPeerWorker peer(RobotCalibration{}, IcpSettings{}, initial.at(RobotId::kLeader));
+  map.SetScanTap(
+      [&](const LidarScan& scan, const Eigen::Quaterniond& gyro) { peer.Push(scan, gyro); });
+  OnlineReplay replay(online);
+  replay.feed = std::make_unique<OnlineMapFeed>(RobotId::kLeader, replay, map);
+  const auto t0 = std::chrono::steady_clock::now();
+  ReplayRecording(recording, replay);
+  const IcpOdometry& icp = peer.Finish();
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  long iterations = 0, degenerate = 0;
+  for (const IcpFrame& f : icp.Frames()) {
+    iterations += f.iterations;
+    degenerate += f.degenerate;
+  }
+  const std::size_t sweeps = icp.Frames().size();
+  nlohmann::json report = {
+      {"run", root.string()},
+      {"sweeps", sweeps},
+      {"registration_s", peer.BusySeconds()},
+      {"ms_per_sweep", sweeps ? 1e3 * peer.BusySeconds() / sweeps : 0.0},
+      // per registration, as report.json has it (the first sweep is not registered)
+      {"iterations_mean", sweeps > 1 ? static_cast<double>(iterations) / (sweeps - 1) : 0.0},
+      {"degenerate_sweeps", degenerate},
+      {"wall_time_s", wall_s}};
+  // The run's own peer: the same sweeps from the same start give the same trajectory.
+  const auto run_icp = root / "icp" / "leader.tum";
+  if (std::filesystem::exists(run_icp)) {
+    const std::vector<StampedPose> theirs = ReadTum(run_icp), ours = icp.Trajectory();
+    double worst = 0.0;
+    long first_apart = -1;  // the first pose off by more than the file's precision
+    const bool same_count = theirs.size() == ours.size();
+    for (std::size_t i = 0; same_count && i < ours.size(); ++i) {
+      const double d = (ours[i].pose.world_p_body - theirs[i].pose.world_p_body).norm();
+      if (d > 1e-5 && first_apart < 0) first_apart = static_cast<long>(i);
+      worst = std::max(worst, d);
+    }
+    report["run_trajectory"] = {
+        {"poses", theirs.size()},
+        {"same_count", same_count},
+        {"max_position_difference_m", same_count ? nlohmann::json(worst) : nlohmann::json()},
+        {"first_pose_apart", first_apart}};
+  }
+  if (cli.Flag("json")) {
+    std::cout << report.dump(2) << "\n";
+    return 0;
+  }
+  std::printf(
+      "%zu sweeps registered in %.1f s (%.1f ms per sweep, %.2f iterations on average, %ld "
+      "degenerate); "
+      "%.1f s wall with the recording's replay beside it\n",
+      sweeps, peer.BusySeconds(), report["ms_per_sweep"].get<double>(),
+      report["iterations_mean"].get<double>(), degenerate, wall_s);
+  if (report.contains("run_trajectory")) {
+    const auto& r = report["run_trajectory"];
+    if (r["same_count"].get<bool>()) {
+      std::printf(
+          "against the run's icp/leader.tum: largest position difference %.3g m over %zu poses\n",
+          r["max_position_difference_m"].get<double>(), r["poses"].get<std::size_t>());
+    } else {
+      std::printf("against the run's icp/leader.tum: %zu poses there, %zu here\n",
+                  r["poses"].get<std::size_t>(), sweeps);
+    }
+  }
+  return 0;
+}
+
 // The wall factor's input against the truth: each Leader sweep of a run's recording fitted as
 // the estimator fits it (estimation/pipe_axis_fit.h), its axis and offset compared with the
 // route's centreline seen from the Leader's true pose.
@@ -604,10 +695,11 @@ int BenchAxis(const CliArgs& cli) {
 
 int BenchCommand(const std::vector<std::string>& args) {
   const CliArgs cli("bench", args, {"world", "seed", "sweeps", "triangles", "mission", "out"}, {"no-lidar", "json"});
-  if (cli.Positional().empty()) cli.Fail("needs a target: sim, raycast, estimator, axis, render, import or map");
+  if (cli.Positional().empty())
+    cli.Fail("needs a target: sim, raycast, estimator, axis, icp, render, import or map");
   const std::string target = cli.Positional()[0];
   if (target != "estimator" && target != "render" && target != "import" && target != "map" &&
-      target != "axis" && cli.Positional().size() != 1) {
+      target != "axis" && target != "icp" && cli.Positional().size() != 1) {
     cli.Fail("'" + target + "' takes no folder argument");
   }
   if (target == "sim") return BenchSim(cli);
@@ -616,11 +708,13 @@ int BenchCommand(const std::vector<std::string>& args) {
   if (target == "render") return BenchRender(cli);
   if (target == "map") return BenchMap(cli);
   if (target == "axis") return BenchAxis(cli);
+  if (target == "icp") return BenchIcp(cli);
   if (target == "import") {
     if (cli.Positional().size() > 2) cli.Fail("import takes at most one CAD file");
     return BenchImport(cli);
   }
-  cli.Fail("unknown benchmark '" + target + "' (sim, raycast, estimator, axis, render, import, map)");
+  cli.Fail("unknown benchmark '" + target +
+           "' (sim, raycast, estimator, axis, icp, render, import, map)");
 }
 
 }  // namespace pipeslam

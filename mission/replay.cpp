@@ -68,6 +68,15 @@ long Replay(const std::filesystem::path& recording, Estimator& estimator, Replay
 
 }  // namespace
 
+std::map<RobotId, StampedPose> RecordedInitialPoses(const std::filesystem::path& recording) {
+  struct Collect {
+    std::map<RobotId, StampedPose> poses;
+    void AddRobot(RobotId id, const StampedPose& p) { poses[id] = p; }
+  } collect;
+  AddRecordedRobots(Metadata(recording), collect);
+  return collect.poses;
+}
+
 ReplayResult ReplayIntoFactorGraph(const std::filesystem::path& recording,
                                    const std::function<void(EstimatorSettings&)>& adjust) {
   const nlohmann::json meta = Metadata(recording);

@@ -19,6 +19,9 @@ struct ReplayResult {
   EstimatorStats estimator;        // factor graph; dead reckoning fills only `refused`
 };
 
+// The start pose each robot of a recording was given (its metadata's "initial_poses").
+std::map<RobotId, StampedPose> RecordedInitialPoses(const std::filesystem::path& recording);
+
 ReplayResult ReplayIntoDeadReckoning(const std::filesystem::path& recording);
 // The same into the factor-graph estimator (default settings); estimates are the smoothed
 // keyframe trajectories.

@@ -66,20 +66,37 @@ KdTree3f::KdTree3f(const std::vector<Eigen::Vector3f>& points) {
   }
 }
 
+namespace {
+
+// A subtree waiting on the search stack with q's offset from its cell along each axis (0 inside
+// the cell's extent), as Arya and Mount's incremental distance keeps it: the squared norm of
+// the offset is a lower bound on every point of the subtree. Bounding by the whole offset,
+// not by the last split plane alone, is what prunes for a query far from every point.
+struct Pending {
+  std::uint32_t id;
+  Eigen::Vector3f offset;
+};
+
+// Float rounding of the bound against a point's own squared distance: the bound is taken a
+// little loose, so a subtree is skipped only when each of its points is farther for certain.
+constexpr float kBoundSlack = 1.0f + 1e-5f;
+
+}  // namespace
+
 int KdTree3f::Nearest(const Eigen::Vector3f& q, float max_distance, float* distance2) const {
   if (nodes_.empty()) return -1;
   float best2 = max_distance * max_distance;
   int best = -1;
-  // Depth-first, nearer child first; a child is skipped when its side of the split plane is
-  // farther than the best so far, both when it is pushed and when it is taken (the best may
-  // have come closer while it waited).
-  std::pair<std::uint32_t, float> stack[64];
+  // Depth-first, nearer child first; a subtree is skipped when its cell is farther than the
+  // best so far, both when it is pushed and when it is taken (the best may have come closer
+  // while it waited).
+  Pending stack[64];
   int top = 0;
-  stack[top++] = {0, 0.0f};
+  stack[top++] = {0, Eigen::Vector3f::Zero()};
   while (top > 0) {
-    const auto [id, side2] = stack[--top];
-    if (side2 > best2) continue;
-    const Node& n = nodes_[id];
+    const Pending at = stack[--top];
+    if (at.offset.squaredNorm() > best2 * kBoundSlack) continue;
+    const Node& n = nodes_[at.id];
     if (n.axis < 0) {
       for (std::uint32_t i = n.begin; i < n.end; ++i) {
         const float d2 = (points_[i] - q).squaredNorm();
@@ -91,10 +108,10 @@ int KdTree3f::Nearest(const Eigen::Vector3f& q, float max_distance, float* dista
       continue;
     }
     const float diff = q[n.axis] - n.split;
-    const std::uint32_t near = diff < 0.0f ? n.begin : n.end;
-    const std::uint32_t far = diff < 0.0f ? n.end : n.begin;
-    if (diff * diff <= best2) stack[top++] = {far, diff * diff};  // searched after the near side
-    stack[top++] = {near, 0.0f};
+    Pending far{diff < 0.0f ? n.end : n.begin, at.offset};
+    far.offset[n.axis] = diff;
+    if (far.offset.squaredNorm() <= best2 * kBoundSlack) stack[top++] = far;  // after the near side
+    stack[top++] = {diff < 0.0f ? n.begin : n.end, at.offset};
   }
   if (best < 0) return -1;
   if (distance2) *distance2 = best2;
@@ -113,30 +130,28 @@ void KdTree3f::KNearest(const Eigen::Vector3f& q, int k, std::vector<int>& indic
   const auto bound = [&] {
     return best.size() < wanted ? std::numeric_limits<float>::infinity() : best.back().first;
   };
-  // The stack keeps each pending node's distance from q to its side of the split, so nodes that
-  // became too far while they waited are skipped.
-  std::pair<std::uint32_t, float> stack[64];
+  Pending stack[64];
   int top = 0;
-  stack[top++] = {0, 0.0f};
+  stack[top++] = {0, Eigen::Vector3f::Zero()};
   while (top > 0) {
-    const auto [id, side2] = stack[--top];
-    if (side2 > bound()) continue;
-    const Node& n = nodes_[id];
+    const Pending at = stack[--top];
+    if (at.offset.squaredNorm() > bound() * kBoundSlack) continue;
+    const Node& n = nodes_[at.id];
     if (n.axis < 0) {
       for (std::uint32_t i = n.begin; i < n.end; ++i) {
         const float d2 = (points_[i] - q).squaredNorm();
         if (d2 >= bound()) continue;
-        const auto at = std::upper_bound(best.begin(), best.end(), std::make_pair(d2, i));
-        best.insert(at, {d2, i});
+        const auto pos = std::upper_bound(best.begin(), best.end(), std::make_pair(d2, i));
+        best.insert(pos, {d2, i});
         if (best.size() > wanted) best.pop_back();
       }
       continue;
     }
     const float diff = q[n.axis] - n.split;
-    const std::uint32_t near = diff < 0.0f ? n.begin : n.end;
-    const std::uint32_t far = diff < 0.0f ? n.end : n.begin;
-    stack[top++] = {far, diff * diff};
-    stack[top++] = {near, 0.0f};
+    Pending far{diff < 0.0f ? n.end : n.begin, at.offset};
+    far.offset[n.axis] = diff;
+    stack[top++] = far;
+    stack[top++] = {diff < 0.0f ? n.begin : n.end, at.offset};
   }
   for (const auto& [d2, i] : best) {
     indices.push_back(index_[i]);

@@ -197,6 +197,24 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   // In a room the LiDAR-only peer is well constrained: never degenerate, close to the truth.
   EXPECT_EQ(map["icp_lidar_only"]["degenerate_frames"].get<long>(), 0);
   EXPECT_LT(map["icp_lidar_only"]["ape"]["rmse"].get<double>(), 0.5);
+  // The peer on its own (bench icp): the same sweeps from the same start give the run's
+  // trajectory, to the TUM file's micrometres.
+  const Result icp = Pipeslam("bench icp " + out.string() + " --json");
+  ASSERT_EQ(icp.code, 0) << icp.out;
+  const auto peer = nlohmann::json::parse(icp.out);
+  EXPECT_EQ(peer["sweeps"], map["icp_lidar_only"]["frames"]);
+  ASSERT_TRUE(peer["run_trajectory"]["same_count"].get<bool>()) << icp.out;
+  EXPECT_LT(peer["run_trajectory"]["max_position_difference_m"].get<double>(), 1e-5);
+  // Each mission's map replayed on its own (bench map) holds what the run mapped.
+  for (const char* m : {"cooperative", "baseline"}) {
+    const Result bm = Pipeslam("bench map " + out.string() + " --mission " + m + " --json");
+    ASSERT_EQ(bm.code, 0) << bm.out;
+    const auto bench_map = nlohmann::json::parse(bm.out);
+    EXPECT_EQ(bench_map["scans"], map[m]["scans"]) << m;
+    EXPECT_NEAR(bench_map["points"].get<double>(), map[m]["points"].get<double>(),
+                0.001 * map[m]["points"].get<double>())
+        << m;
+  }
   std::ifstream in(out / "manifest.json");
   const auto manifest = nlohmann::json::parse(in);
   std::set<std::string> files;

@@ -3,15 +3,14 @@
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 
-#include <csignal>
-
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <random>
 
@@ -97,11 +96,13 @@ TEST(KdTree, MatchesBruteForce) {
   std::vector<int> knn;
   std::vector<float> knn_d2;
   for (int trial = 0; trial < 500; ++trial) {
-    const Eigen::Vector3f q(along(rng) * 1.2f, 3.0f * around(rng), 3.0f * around(rng));
+    // Every fifth query far off every point (a map point hundreds of metres off the wall).
+    const float off = trial % 5 == 0 ? 200.0f : 3.0f;
+    const Eigen::Vector3f q(along(rng) * 1.2f, off * around(rng), off * around(rng));
     std::vector<std::pair<float, int>> all;
     for (std::size_t i = 0; i < points.size(); ++i) all.emplace_back((points[i] - q).squaredNorm(), static_cast<int>(i));
     std::sort(all.begin(), all.end());
-    for (const float radius : {0.01f, 0.1f, 0.5f, 100.0f}) {
+    for (const float radius : {0.01f, 0.1f, 0.5f, 100.0f, std::numeric_limits<float>::infinity()}) {
       float d2 = -1.0f;
       const int found = tree.Nearest(q, radius, &d2);
       if (all.front().first <= radius * radius) {
