@@ -378,7 +378,12 @@ std::optional<RunTimingFigures> RecordedRunTiming(const std::filesystem::path& r
   std::ifstream in(report);
   const auto run_report = nlohmann::json::parse(in, nullptr, false);
   if (run_report.is_discarded()) return std::nullopt;
-  return ReadReportFigures(run_report).run_timing;
+  try {
+    return ReadReportFigures(run_report).run_timing;
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "%s: %s (its timing is not shown)\n", report.string().c_str(), e.what());
+    return std::nullopt;
+  }
 }
 
 // The mapped robot's map of a finished run (the cooperative Leader's; with --mission baseline,

@@ -88,6 +88,11 @@ MapFigures MapAt(const nlohmann::json& j, const std::string& where) {
   q.ghost_threshold_m = Figure<double>(j, "ghost_threshold_m", where);
   q.ghosting = Figure<double>(j, "ghosting", where);
   q.wall_samples = Figure<std::size_t>(j, "wall_samples", where);
+  // Reports written before the far points were counted lack them: every distance was exact.
+  if (j.contains("far_points")) {
+    q.far_points = Figure<std::size_t>(j, "far_points", where);
+    q.far_points_measured = Figure<std::size_t>(j, "far_points_measured", where);
+  }
   q.coverage = Figure<double>(j, "coverage", where);
   if (const nlohmann::json* local = Section(j, "local"))
     m.local = LocalAt(*local, where + ".local");
@@ -193,7 +198,9 @@ nlohmann::json ToJson(const MapQuality& q) {
   j.update({{"surface_mean_m", q.mean_m},
             {"surface_max_m", q.max_m},
             {"ghost_threshold_m", q.ghost_threshold_m},
-            {"wall_samples", q.wall_samples}});
+            {"wall_samples", q.wall_samples},
+            {"far_points", q.far_points},
+            {"far_points_measured", q.far_points_measured}});
   return j;
 }
 

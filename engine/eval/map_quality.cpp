@@ -74,6 +74,8 @@ struct SurfaceDistance::Impl {
     args->query->radius = d;
     return true;  // the search radius shrank
   }
+  // The nearest triangle to q.p within limit (infinity: anywhere) into q; false when none is.
+  bool Search(Query& q, float limit) const;
 };
 
 SurfaceDistance::SurfaceDistance(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
@@ -116,12 +118,18 @@ double SurfaceDistance::Distance(const Eigen::Vector3d& p) const {
   return (Closest(p) - p).norm();
 }
 
-Eigen::Vector3d SurfaceDistance::Closest(const Eigen::Vector3d& p, Eigen::Vector3d* normal) const {
+std::optional<double> SurfaceDistance::DistanceWithin(const Eigen::Vector3d& p,
+                                                      double limit_m) const {
   Impl::Query q{impl_.get(), p - impl_->offset};
+  if (!impl_->Search(q, static_cast<float>(limit_m))) return std::nullopt;
+  return (q.best + impl_->offset - p).norm();  // as Distance() computes it
+}
+
+bool SurfaceDistance::Impl::Search(Query& q, float limit) const {
   // Embree visits every BVH node that overlaps the search sphere, in no particular order, so an
   // unbounded query from a point far off the surface tests many triangles before the radius
   // shrinks. Start small and widen: a distance found within the radius is the nearest.
-  float radius = 0.25f;
+  float radius = std::min(0.25f, limit);
   for (;;) {
     RTCPointQuery query;
     query.x = static_cast<float>(q.p.x());
@@ -131,14 +139,21 @@ Eigen::Vector3d SurfaceDistance::Closest(const Eigen::Vector3d& p, Eigen::Vector
     query.radius = radius;
     RTCPointQueryContext context;
     rtcInitPointQueryContext(&context);
-    rtcPointQuery(impl_->scene, &query, &context, &Impl::Callback, &q);
+    rtcPointQuery(scene, &query, &context, &Impl::Callback, &q);
     const double r = radius;
-    if (q.best2 <= r * r || !std::isfinite(radius)) break;
+    if (q.best2 <= r * r || !std::isfinite(radius)) return true;
+    if (radius >= limit) return false;  // nothing within the limit
     // A triangle met beyond the radius still bounds the answer from above.
     radius = q.best2 < std::numeric_limits<double>::max() ? static_cast<float>(std::sqrt(q.best2)) * 1.0001f
                                                            : radius * 4.0f;
     if (radius > 1e6f) radius = std::numeric_limits<float>::infinity();
+    radius = std::min(radius, limit);
   }
+}
+
+Eigen::Vector3d SurfaceDistance::Closest(const Eigen::Vector3d& p, Eigen::Vector3d* normal) const {
+  Impl::Query q{impl_.get(), p - impl_->offset};
+  impl_->Search(q, std::numeric_limits<float>::infinity());
   if (normal) {
     const Eigen::Vector3i& t = impl_->triangles[q.triangle];
     const auto& v = impl_->vertices;
@@ -148,20 +163,10 @@ Eigen::Vector3d SurfaceDistance::Closest(const Eigen::Vector3d& p, Eigen::Vector
   return q.best + impl_->offset;
 }
 
-MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const SurfaceDistance& truth,
-                       const std::vector<Eigen::Vector3d>& wall_samples,
-                       const MapQualitySettings& settings) {
-  MapQuality q;
-  q.points = map_points.size();
-  q.wall_samples = wall_samples.size();
-  q.ghost_threshold_m = 3.0 * settings.lidar_sigma_m + settings.ghost_margin_m;
-  if (map_points.empty()) return q;
-  // Point queries on a committed Embree scene may run concurrently: split the points.
-  std::vector<double> d(map_points.size());
-  const unsigned threads = std::max(1u, std::min(settings.threads, static_cast<unsigned>(d.size() / 10000 + 1)));
-  ParallelFor(threads, [&](unsigned t) {
-    for (std::size_t i = t; i < d.size(); i += threads) d[i] = truth.Distance(map_points[i].cast<double>());
-  });
+namespace {
+
+// rmse, mean, p95, max and ghosting of every map point's distance d.
+void FillDistanceFigures(std::vector<double>& d, MapQuality& q) {
   double sum = 0.0, sum2 = 0.0;
   std::size_t ghosts = 0;
   for (const double e : d) {
@@ -177,6 +182,102 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
   std::nth_element(d.begin(), d.begin() + static_cast<long>(k95), d.end());
   q.p95_m = d[k95];
   q.max_m = *std::max_element(d.begin(), d.end());
+}
+
+// The same when only every stride-th far point was measured (far: the far points' indices, in
+// order; the others' d is -1): each measured one stands for itself and the stride - 1 after
+// it. Every far point is a ghost; every near one is nearer than every far one.
+void FillSampledDistanceFigures(const std::vector<double>& d, const std::vector<std::size_t>& far,
+                                std::size_t stride, MapQuality& q) {
+  std::vector<double> near;
+  near.reserve(d.size() - far.size());
+  std::vector<std::pair<double, std::size_t>> measured;  // distance, the far points it stands for
+  double sum = 0.0, sum2 = 0.0;
+  std::size_t ghosts = far.size();
+  for (std::size_t k = 0, i = 0; i < d.size(); ++i) {
+    if (k < far.size() && far[k] == i) {
+      if (k % stride == 0) measured.emplace_back(d[i], std::min(stride, far.size() - k));
+      ++k;
+      continue;
+    }
+    near.push_back(d[i]);
+    sum += d[i];
+    sum2 += d[i] * d[i];
+    ghosts += d[i] > q.ghost_threshold_m;
+  }
+  double max = near.empty() ? 0.0 : *std::max_element(near.begin(), near.end());
+  for (const auto& [e, weight] : measured) {
+    sum += weight * e;
+    sum2 += weight * e * e;
+    max = std::max(max, e);
+  }
+  const double n = static_cast<double>(d.size());
+  q.mean_m = sum / n;
+  q.rmse_m = std::sqrt(sum2 / n);
+  q.ghosting = ghosts / n;
+  q.max_m = max;
+  const std::size_t k95 = std::min(d.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * n)) - 1);
+  if (k95 < near.size()) {
+    std::nth_element(near.begin(), near.begin() + static_cast<long>(k95), near.end());
+    q.p95_m = near[k95];
+    return;
+  }
+  // Among the far points: walk their measured distances in order, each weighing its share.
+  std::sort(measured.begin(), measured.end());
+  std::size_t below = near.size();
+  q.p95_m = measured.back().first;
+  for (const auto& [e, weight] : measured) {
+    below += weight;
+    if (below > k95) {
+      q.p95_m = e;
+      break;
+    }
+  }
+}
+
+}  // namespace
+
+MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const SurfaceDistance& truth,
+                       const std::vector<Eigen::Vector3d>& wall_samples,
+                       const MapQualitySettings& settings) {
+  MapQuality q;
+  q.points = map_points.size();
+  q.wall_samples = wall_samples.size();
+  q.ghost_threshold_m = 3.0 * settings.lidar_sigma_m + settings.ghost_margin_m;
+  if (map_points.empty()) return q;
+  // Point queries on a committed Embree scene may run concurrently: split the points. A
+  // distance beyond far_m is left at -1 at first.
+  const double far_m = std::max(settings.far_m, q.ghost_threshold_m);
+  std::vector<double> d(map_points.size());
+  const unsigned threads =
+      std::max(1u, std::min(settings.threads, static_cast<unsigned>(d.size() / 10000 + 1)));
+  ParallelFor(threads, [&](unsigned t) {
+    for (std::size_t i = t; i < d.size(); i += threads) {
+      d[i] = truth.DistanceWithin(map_points[i].cast<double>(), far_m).value_or(-1.0);
+    }
+  });
+  std::vector<std::size_t> far;
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    if (d[i] < 0.0) far.push_back(i);
+  }
+  q.far_points = far.size();
+  // Every far point measured, or every stride-th of them (the first of each run of stride).
+  const std::size_t stride = far.size() <= std::max<std::size_t>(settings.far_sample, 1)
+                                 ? 1
+                                 : (far.size() + settings.far_sample - 1) / settings.far_sample;
+  std::vector<std::size_t> measured;
+  for (std::size_t k = 0; k < far.size(); k += stride) measured.push_back(far[k]);
+  q.far_points_measured = measured.size();
+  ParallelFor(threads, [&](unsigned t) {
+    for (std::size_t k = t; k < measured.size(); k += threads) {
+      d[measured[k]] = truth.Distance(map_points[measured[k]].cast<double>());
+    }
+  });
+  if (stride == 1) {
+    FillDistanceFigures(d, q);
+  } else {
+    FillSampledDistanceFigures(d, far, stride, q);
+  }
   if (!wall_samples.empty()) {
     // Map points are near the origin's kilometres: search in a frame shifted to their centre.
     const Eigen::Vector3d shift = map_points.front().cast<double>();

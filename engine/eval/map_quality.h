@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "core/triangle_mesh.h"
@@ -25,6 +26,9 @@ class SurfaceDistance {
   SurfaceDistance(const SurfaceDistance&) = delete;
   SurfaceDistance& operator=(const SurfaceDistance&) = delete;
   double Distance(const Eigen::Vector3d& p) const;
+  // The same distance when it is at most limit_m; nothing when the surface is farther. The
+  // search stops at the limit, so a point far off costs no more than one near it.
+  std::optional<double> DistanceWithin(const Eigen::Vector3d& p, double limit_m) const;
   // The nearest point of the surface to p and, if asked, the unit normal of its triangle.
   Eigen::Vector3d Closest(const Eigen::Vector3d& p, Eigen::Vector3d* normal = nullptr) const;
 
@@ -38,10 +42,20 @@ struct MapQualitySettings {
   double ghost_margin_m = 0.02;
   double coverage_radius_m = 0.05;
   unsigned threads = 2;  // for the point-to-surface distances
+  // A point farther than far_m from the true surface is a ghost whatever its distance, and the
+  // exact distance of a point far off a tube costs many triangles (all those at about the same
+  // distance). When a map has more than far_sample such points (a map placed by a drifted
+  // estimate: the baseline's on kunming has 10 M), the distance figures (rmse, mean, p95, max)
+  // take their distances from every k-th of them, each standing for the k it was drawn from;
+  // ghosting counts every one. With far_sample or fewer, every distance is exact.
+  double far_m = 4.0;
+  std::size_t far_sample = 200000;
 };
 
 struct MapQuality {
   std::size_t points = 0;
+  std::size_t far_points = 0;           // farther than far_m
+  std::size_t far_points_measured = 0;  // of those, the ones whose distance was computed
   double rmse_m = 0.0, mean_m = 0.0, p95_m = 0.0, max_m = 0.0;
   double ghost_threshold_m = 0.0;
   double ghosting = 0.0;  // share, 0..1

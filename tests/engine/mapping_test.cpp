@@ -209,6 +209,58 @@ TEST(MapQuality, HandComputedStatistics) {
   EXPECT_NEAR(q.coverage, 3.0 / 4.0, 1e-12);
 }
 
+// The bounded search gives Distance()'s figure, bit for bit, within its limit and nothing past it.
+TEST(SurfaceDistance, BoundedSearchIsTheDistanceWithinItsLimitAndNothingBeyond) {
+  const SurfaceDistance d(Floor());
+  for (const double z : {0.001, 0.2, 0.9, 3.99, 4.01, 30.0, 400.0}) {
+    const Eigen::Vector3d p(1.5, -2.0, z);
+    const std::optional<double> within = d.DistanceWithin(p, 4.0);
+    if (z <= 4.0) {
+      ASSERT_TRUE(within.has_value()) << z;
+      EXPECT_EQ(*within, d.Distance(p)) << z;
+    } else {
+      EXPECT_FALSE(within.has_value()) << z;
+    }
+  }
+}
+
+// A map mostly far off the surface: its distance figures from every k-th far point stay within
+// 1 % of the exact ones, its ghosting is exact; with the sample as large as the far points,
+// every figure is the exact one.
+TEST(MapQuality, FarPointsSampledKeepTheFiguresWithinAPercent) {
+  const SurfaceDistance truth(Floor());
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> xy(-9.0f, 9.0f), height(5.0f, 400.0f), near(0.0f, 0.2f);
+  std::vector<Eigen::Vector3f> map;
+  for (int i = 0; i < 90000; ++i)
+    map.push_back({xy(rng), xy(rng), i % 3 == 0 ? near(rng) : height(rng)});
+  MapQualitySettings exact;
+  exact.far_sample = map.size();
+  const MapQuality all = EvaluateMap(map, truth, {}, exact);
+  EXPECT_EQ(all.far_points, 60000u);
+  EXPECT_EQ(all.far_points_measured, 60000u);
+  MapQualitySettings sampled;  // every third far point
+  sampled.far_sample = 20000;
+  const MapQuality some = EvaluateMap(map, truth, {}, sampled);
+  EXPECT_EQ(some.far_points, 60000u);
+  EXPECT_EQ(some.far_points_measured, 20000u);
+  EXPECT_EQ(some.ghosting, all.ghosting);
+  for (const auto& [a, b] : {std::pair{some.rmse_m, all.rmse_m},
+                             {some.mean_m, all.mean_m},
+                             {some.p95_m, all.p95_m},
+                             {some.max_m, all.max_m}}) {
+    EXPECT_NEAR(a, b, 0.01 * b);
+  }
+  // Without far points to sample, nothing changes.
+  std::vector<Eigen::Vector3f> close(map.begin(), map.end());
+  for (auto& p : close) p.z() = std::min(p.z(), 3.0f);
+  const MapQuality c1 = EvaluateMap(close, truth, {}, exact),
+                   c2 = EvaluateMap(close, truth, {}, sampled);
+  EXPECT_EQ(c1.rmse_m, c2.rmse_m);
+  EXPECT_EQ(c1.p95_m, c2.p95_m);
+  EXPECT_EQ(c2.far_points, 0u);
+}
+
 TEST(MapQuality, EmptyMapHasNoCoverage) {
   const SurfaceDistance truth(Floor());
   const MapQuality q = EvaluateMap({}, truth, {{0.0, 0.0, 0.0}}, MapQualitySettings{});

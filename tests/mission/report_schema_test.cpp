@@ -129,6 +129,21 @@ TEST(ReportSchema, AKeyTheSchemaDoesNotKnowIsCaught) {
   EXPECT_EQ(check.errors[0], "/: unknown key 'ape_typo'");
 }
 
+// A report written before the map's far points were counted still reads: it had none sampled.
+TEST(ReportSections, AnOlderReportWithoutTheFarPointsReads) {
+  MapQuality q;
+  q.rmse_m = 0.12;
+  nlohmann::json map = ToJson(q);
+  map["points"] = 10;
+  map.erase("far_points");
+  map.erase("far_points_measured");
+  const MapFigures read = MapFromJson(map);
+  EXPECT_EQ(read.global.far_points, 0u);
+  EXPECT_EQ(read.global.rmse_m, 0.12);
+  map["far_points"] = "many";
+  EXPECT_THROW(MapFromJson(map), std::invalid_argument);
+}
+
 // A report whose section lacks a figure, or holds one of another type, is refused naming it.
 TEST(ReportSections, AFigureMissingOrMistypedIsNamed) {
   nlohmann::json report = {
