@@ -52,15 +52,11 @@ LocalMapQuality MapEvaluation::Local(const std::vector<Eigen::Vector3f>& points)
                           LocalMapSettings{});
 }
 
-nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files,
-                                       bool with_pcd) const {
-  if (!run.map)
-    throw std::invalid_argument("MapEvaluation::Evaluate: the run has no map (LiDAR off)");
+nlohmann::json MapEvaluation::Measure(const MapStats& stats,
+                                      const std::vector<Eigen::Vector3f>& points,
+                                      const MissionRun& run) const {
   const auto t0 = std::chrono::steady_clock::now();
-  const MapStats stats = run.map->Stats();
-  const std::vector<Eigen::Vector3f> points = run.map->Points();
-  const MapQuality q = Quality(points);
-  nlohmann::json j = ToJson(q);
+  nlohmann::json j = ToJson(Quality(points));
   j.update({{"scans", stats.scans},
             {"points", stats.points},
             {"octomap", stats.octomap_occupied_leaves + stats.octomap_free_leaves > 0},
@@ -69,6 +65,17 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files,
             {"local", ToJson(Local(points))},
             {"mapping_online_s", run.map_online_s},
             {"mapping_rebuild_s", run.map_rebuild_s}});
+  j["evaluation_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return j;
+}
+
+nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files,
+                                       bool with_pcd) const {
+  if (!run.map)
+    throw std::invalid_argument("MapEvaluation::Evaluate: the run has no map (LiDAR off)");
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<Eigen::Vector3f> points = run.map->Points();
+  nlohmann::json j = Measure(run.map->Stats(), points, run);
   if (files) {
     // The surface mesh, tile by tile, with an index of the tiles' bounds.
     const auto mesh_t0 = std::chrono::steady_clock::now();

@@ -30,6 +30,10 @@ class MapEvaluation {
   // points and nothing of pipeslam reads the PCD). Throws std::invalid_argument for a run
   // without a map.
   nlohmann::json Evaluate(const MissionRun& run, RunFolder* files, bool with_pcd = false) const;
+  // The report's figures of a map's points without its files (the baseline's map, which is
+  // only measured: its builder can be freed first). run: for its mapping times.
+  nlohmann::json Measure(const MapStats& stats, const std::vector<Eigen::Vector3f>& points,
+                         const MissionRun& run) const;
   // The quality figures alone, of any set of map points.
   MapQuality Quality(const std::vector<Eigen::Vector3f>& points) const;
   // The same figures after each 10 m tile is rigidly aligned to the truth (report.json

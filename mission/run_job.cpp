@@ -216,7 +216,16 @@ bool RunOne(Missions& m, MissionKind kind, const std::string& label) {
       if (serial.phase) serial.phase(label + " map");
       // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
       const bool cooperative = kind == MissionKind::kCooperative;
-      my_map[label] = m.map_evaluation->Evaluate(run, cooperative ? &folder : nullptr, m.spec.pcd);
+      if (cooperative) {
+        my_map[label] = m.map_evaluation->Evaluate(run, &folder, m.spec.pcd);
+      } else {
+        // Only measured: its points are taken and its voxels freed before the measuring, so
+        // that the two are not held at once.
+        const MapStats stats = run.map->Stats();
+        const std::vector<Eigen::Vector3f> points = run.map->Points();
+        run.map.reset();
+        my_map[label] = m.map_evaluation->Measure(stats, points, run);
+      }
       my_timing[label]["mapping_s"] = run.map_online_s + run.map_rebuild_s;
       my_timing[label]["mapping_online_s"] = run.map_online_s;
       my_timing[label]["mapping_rebuild_s"] = run.map_rebuild_s;
