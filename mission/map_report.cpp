@@ -120,9 +120,10 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files,
   return j;
 }
 
-nlohmann::json MapEvaluation::IcpPeerReport(const IcpOdometry& icp, const std::vector<StampedPose>& truth,
-                                            RunFolder& folder, double busy_s) const {
-  if (icp.Frames().empty() || truth.empty()) return nullptr;
+std::optional<IcpPeerFigures> MapEvaluation::IcpPeerReport(const IcpOdometry& icp,
+                                                           const std::vector<StampedPose>& truth,
+                                                           RunFolder& folder, double busy_s) const {
+  if (icp.Frames().empty() || truth.empty()) return std::nullopt;
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<StampedPose> estimate = icp.Trajectory();
   // The truth at the sweeps' own stamps, so that association is exact.
@@ -164,7 +165,7 @@ nlohmann::json MapEvaluation::IcpPeerReport(const IcpOdometry& icp, const std::v
   f.straight_information_along_axis_median = median(straight_axis);
   f.wall_time_s =
       busy_s + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return ToJson(f);
+  return f;
 }
 
 }  // namespace pipeslam

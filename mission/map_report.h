@@ -5,11 +5,13 @@
 #include <atomic>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "eval/map_quality.h"
 #include "geometry/world_geometry.h"
 #include "mapping/surface_mesh.h"
 #include "mission_runner.h"
+#include "report_sections.h"
 #include "run_folder.h"
 
 namespace pipeslam {
@@ -41,10 +43,11 @@ class MapEvaluation {
   LocalMapQuality Local(const std::vector<Eigen::Vector3f>& points) const;
   // The LiDAR-only peer's report, once it has registered the mapped robot's sweeps
   // (IcpPeerWorker, fed while the mission ran): its trajectory (written as icp/leader.tum), APE
-  // against the robot's truth, degeneracy figures. busy_s: the registration's own time. Null
+  // against the robot's truth, degeneracy figures. busy_s: the registration's own time. Nothing
   // when there is nothing to report (no sweeps registered, or no truth).
-  nlohmann::json IcpPeerReport(const IcpOdometry& icp, const std::vector<StampedPose>& truth,
-                               RunFolder& folder, double busy_s) const;
+  std::optional<IcpPeerFigures> IcpPeerReport(const IcpOdometry& icp,
+                                              const std::vector<StampedPose>& truth,
+                                              RunFolder& folder, double busy_s) const;
 
  private:
   struct Impl;

@@ -273,7 +273,8 @@ bool RunBoth(Missions& m) {
 
 // The run's own timing: its wall time up to the report, the mapping's share of it, the peak
 // memory and the ICP peer's time.
-nlohmann::json RunTiming(const nlohmann::json& timing, const nlohmann::json& map,
+nlohmann::json RunTiming(const nlohmann::json& timing,
+                         const std::optional<IcpPeerFigures>& icp_peer,
                          std::chrono::steady_clock::time_point run_start) {
   // The mapping's share of the run: building the maps while the missions ran, rebuilding them
   // with the smoothed poses, and the surface mesh, against the whole run up to the report (the
@@ -292,9 +293,7 @@ nlohmann::json RunTiming(const nlohmann::json& timing, const nlohmann::json& map
   // CLI); a server that ran others before reports the largest of them all.
   rusage usage{};
   if (getrusage(RUSAGE_SELF, &usage) == 0) run.process_peak_rss_mb = usage.ru_maxrss / 1024.0;
-  if (map.contains("icp_lidar_only") && map["icp_lidar_only"].contains("wall_time_s")) {
-    run.icp_peer_s = map["icp_lidar_only"]["wall_time_s"].get<double>();
-  }
+  if (icp_peer) run.icp_peer_s = icp_peer->wall_time_s;
   return ToJson(run);
 }
 
@@ -311,15 +310,16 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
   if (serial.phase) serial.phase("missions");
   const bool ok = RunBoth(m);
   outcome.cancelled = m.cancelled;
+  std::optional<IcpPeerFigures> icp_peer;
   if (m.icp_peer) {
     if (outcome.cancelled) {
       m.icp_peer->Cancel();
     } else {
       if (serial.phase) serial.phase("LiDAR-only peer");
       const IcpOdometry& icp = m.icp_peer->Finish();
-      nlohmann::json peer =
+      icp_peer =
           m.map_evaluation->IcpPeerReport(icp, m.icp_truth, folder, m.icp_peer->BusySeconds());
-      if (!peer.is_null()) map["icp_lidar_only"] = std::move(peer);
+      if (icp_peer) map["icp_lidar_only"] = ToJson(*icp_peer);
     }
   }
   nlohmann::json ablation;
@@ -330,7 +330,7 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
   // The paper's Leader row is the cooperative method.
   if (methods.contains("cooperative_leader"))
     methods["cooperative"] = methods["cooperative_leader"];
-  timing["run"] = RunTiming(timing, map, run_start);
+  timing["run"] = RunTiming(timing, icp_peer, run_start);
   nlohmann::json report = {{"world", world.name},    {"seed", spec.seed}, {"methods", methods},
                            {"missions", m.missions}, {"map", map},        {"timing", timing}};
   if (outcome.cancelled) report["status"] = "cancelled";

@@ -167,8 +167,6 @@ nlohmann::json StatisticsJson(const ErrorStatistics& s, bool with_count) {
   return j;
 }
 
-ErrorStatistics StatisticsFromJson(const nlohmann::json& j) { return StatisticsAt(j, "", true); }
-
 nlohmann::json ToJson(const NeesSummary& n) {
   if (n.samples == 0) return {{"samples", 0}};
   nlohmann::json out = {{"samples", n.samples}, {"mean", n.mean}, {"median", n.median}};
@@ -178,8 +176,6 @@ nlohmann::json ToJson(const NeesSummary& n) {
   }
   return out;
 }
-
-NeesSummary NeesFromJson(const nlohmann::json& j) { return NeesAt(j, "online_nees"); }
 
 namespace {
 
@@ -230,10 +226,6 @@ nlohmann::json ToJson(const IcpPeerFigures& f) {
           {"wall_time_s", f.wall_time_s}};
 }
 
-IcpPeerFigures IcpPeerFromJson(const nlohmann::json& j) {
-  return IcpPeerAt(j, "map.icp_lidar_only");
-}
-
 nlohmann::json ToJson(const RunTimingFigures& t) {
   nlohmann::json j = {{"wall_time_s", t.wall_time_s},
                       {"mapping_s", t.mapping_s},
@@ -242,8 +234,6 @@ nlohmann::json ToJson(const RunTimingFigures& t) {
   if (t.icp_peer_s) j["icp_peer_s"] = *t.icp_peer_s;
   return j;
 }
-
-RunTimingFigures RunTimingFromJson(const nlohmann::json& j) { return RunTimingAt(j, "timing.run"); }
 
 nlohmann::json ToJson(const Verdict& v) {
   nlohmann::json checks = nlohmann::json::array();
@@ -257,8 +247,6 @@ nlohmann::json ToJson(const Verdict& v) {
   }
   return {{"pass", v.pass}, {"failed", v.failed}, {"checks", checks}};
 }
-
-Verdict VerdictFromJson(const nlohmann::json& j) { return VerdictAt(j, "verdict"); }
 
 ReportFigures ReadReportFigures(const nlohmann::json& report) {
   ReportFigures r;

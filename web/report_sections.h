@@ -20,7 +20,6 @@ namespace pipeslam {
 // An error statistic with evo's keys ("rmse", "mean", ... "sse", and "count" unless left out:
 // the ICP peer's APE has no count).
 nlohmann::json StatisticsJson(const ErrorStatistics& s, bool with_count = true);
-ErrorStatistics StatisticsFromJson(const nlohmann::json& j);
 
 // The online window's NEES for one robot (report.json's "online_nees"): position only,
 // e^T P^-1 e / 3, overall and per body direction. samples 0: nothing else is written.
@@ -33,7 +32,6 @@ struct NeesSummary {
   Direction along, across, up;
 };
 nlohmann::json ToJson(const NeesSummary& n);
-NeesSummary NeesFromJson(const nlohmann::json& j);
 
 // A map's figures against the true surface ("map.<mission>" without its files and timings):
 // globally, and with each tile aligned to the truth ("local").
@@ -57,7 +55,6 @@ struct IcpPeerFigures {
   double wall_time_s = 0.0;
 };
 nlohmann::json ToJson(const IcpPeerFigures& f);
-IcpPeerFigures IcpPeerFromJson(const nlohmann::json& j);
 
 // The run's own timing ("timing.run").
 struct RunTimingFigures {
@@ -65,7 +62,6 @@ struct RunTimingFigures {
   std::optional<double> process_peak_rss_mb, icp_peer_s;
 };
 nlohmann::json ToJson(const RunTimingFigures& t);
-RunTimingFigures RunTimingFromJson(const nlohmann::json& j);
 
 // The quality verdict ("verdict"): each check's figure against its limit.
 struct QualityCheck {
@@ -81,7 +77,6 @@ struct Verdict {
   std::vector<QualityCheck> checks;
 };
 nlohmann::json ToJson(const Verdict& v);
-Verdict VerdictFromJson(const nlohmann::json& j);
 
 // What the verdict needs of a mission ("missions.<mission>").
 struct MissionOutcome {
