@@ -8,8 +8,14 @@ namespace pipeslam {
 EstimatorSettings EstimatorSettingsFor(const World& world) {
   EstimatorSettings e;
   const ImuSettings& imu = world.sensors.imu;
-  e.imu.gyro_noise_density = imu.gyro_noise_density;
-  e.imu.accel_noise_density = imu.accel_noise_density;
+  // The output's rounding to its resolution is white noise of variance lsb^2 / 12 per sample,
+  // a density of lsb / sqrt(12 * rate) beside the sensor's own (for the ADIS16448 0.7 % of its
+  // white noise's variance, gyro and accelerometer alike).
+  const auto with_rounding = [&](double density, double lsb) {
+    return std::sqrt(density * density + lsb * lsb / (12.0 * imu.rate_hz));
+  };
+  e.imu.gyro_noise_density = with_rounding(imu.gyro_noise_density, imu.gyro_lsb_rad_s);
+  e.imu.accel_noise_density = with_rounding(imu.accel_noise_density, imu.accel_lsb_m_s2);
   // A floor keeps the bias states from being frozen by a bias the model says never moves: a
   // numerically exact constant would let rounding in the pre-integration pull on it.
   constexpr double kGyroFloor = 1e-8, kAccelFloor = 1e-6;

@@ -1,5 +1,8 @@
 #include "core/types.h"
 
+#include <algorithm>
+#include <cmath>
+
 namespace pipeslam {
 
 const char* RobotName(RobotId id) {
@@ -9,6 +12,11 @@ const char* RobotName(RobotId id) {
     case RobotId::kBaseline: return "baseline";
   }
   return "unknown";
+}
+
+std::int16_t ImuCount(double value, float lsb) {
+  const double count = std::nearbyint(value / static_cast<double>(lsb));
+  return static_cast<std::int16_t>(std::clamp(count, -32768.0, 32767.0));
 }
 
 const char* CreepStageName(CreepStage stage) {

@@ -37,7 +37,20 @@ struct ImuSample {
   // Some IMUs (and Gazebo's IMU plugin) also report the body's orientation in the world.
   bool has_orientation = false;
   Eigen::Quaternionf world_q_body = Eigen::Quaternionf::Identity();
+  // The sensor's output resolution when it reports 16-bit counts (each value is then
+  // ImuCountValue(count, lsb)); 0 when its output is continuous.
+  float gyro_lsb_rad_s = 0.0f;
+  float accel_lsb_m_s2 = 0.0f;
 };
+
+// A 16-bit output register: the value nearest `value` in steps of `lsb`, saturated at the
+// register's range. ImuCountValue gives the float an IMU driver publishes for a count; the
+// recording stores the count and reads it back through the same function, so the two agree to
+// the bit.
+std::int16_t ImuCount(double value, float lsb);
+inline float ImuCountValue(std::int16_t count, float lsb) {
+  return static_cast<float>(count) * lsb;
+}
 
 // Cumulative quadrature counts of the two wheel encoders since power-up.
 struct WheelTicks {

@@ -2,8 +2,11 @@
 
 #include <zlib.h>
 
+#include <array>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -184,7 +187,34 @@ void RecordingWriter::OnTruth(RobotId robot, const StampedPose& pose) {
   Flush();
 }
 
+namespace {
+
+// A sample whose every value is a count of its resolution (the simulator's ADIS16448), as those
+// counts; nothing when it reports an orientation or a value is not one exactly.
+std::optional<std::array<std::int16_t, 6>> ImuCounts(const ImuSample& s) {
+  if (s.has_orientation || !(s.gyro_lsb_rad_s > 0.0f) || !(s.accel_lsb_m_s2 > 0.0f))
+    return std::nullopt;
+  std::array<std::int16_t, 6> counts{};
+  for (int i = 0; i < 6; ++i) {
+    const float lsb = i < 3 ? s.gyro_lsb_rad_s : s.accel_lsb_m_s2;
+    const float value = i < 3 ? s.gyro_rad_s[i] : s.accel_m_s2[i - 3];
+    counts[i] = ImuCount(value, lsb);
+    if (ImuCountValue(counts[i], lsb) != value) return std::nullopt;
+  }
+  return counts;
+}
+
+}  // namespace
+
 void RecordingWriter::OnImu(RobotId robot, const ImuSample& s) {
+  if (const auto counts = ImuCounts(s)) {
+    Begin(RecordType::kImuCounts, robot, 2 * sizeof(float) + 6 * sizeof(std::int16_t), s.stamp_s);
+    Put(buffer_, s.gyro_lsb_rad_s);
+    Put(buffer_, s.accel_lsb_m_s2);
+    for (std::int16_t c : *counts) Put(buffer_, c);
+    Flush();
+    return;
+  }
   Begin(RecordType::kImu, robot, (s.has_orientation ? 10 : 6) * sizeof(float), s.stamp_s);
   for (int i = 0; i < 3; ++i) Put(buffer_, s.gyro_rad_s[i]);
   for (int i = 0; i < 3; ++i) Put(buffer_, s.accel_m_s2[i]);
@@ -296,6 +326,23 @@ void ParseRecords(const char* data, std::size_t size, std::uint64_t offset, cons
         sink.OnImu(robot, s);
         break;
       }
+      case RecordType::kImuCounts: {
+        if (payload != 2 * sizeof(float) + 6 * sizeof(std::int16_t))
+          r.Fail("IMU counts record size mismatch");
+        ImuSample s;
+        s.stamp_s = stamp;
+        s.gyro_lsb_rad_s = r.Get<float>();
+        s.accel_lsb_m_s2 = r.Get<float>();
+        if (!(s.gyro_lsb_rad_s > 0.0f) || !(s.accel_lsb_m_s2 > 0.0f) ||
+            !std::isfinite(s.gyro_lsb_rad_s) || !std::isfinite(s.accel_lsb_m_s2))
+          r.Fail("IMU resolution not a positive number");
+        for (int i = 0; i < 3; ++i)
+          s.gyro_rad_s[i] = ImuCountValue(r.Get<std::int16_t>(), s.gyro_lsb_rad_s);
+        for (int i = 0; i < 3; ++i)
+          s.accel_m_s2[i] = ImuCountValue(r.Get<std::int16_t>(), s.accel_lsb_m_s2);
+        sink.OnImu(robot, s);
+        break;
+      }
       case RecordType::kWheelTicks: {
         WheelTicks t;
         t.stamp_s = stamp;
@@ -378,8 +425,8 @@ ReplaySummary ReplayRecording(const std::filesystem::path& path, MeasurementSink
     ParseRecords(rest.data(), rest.size(), at, f.Name(), sink, truth, summary);
     return summary;
   }
-  // Versions 2 and 3: blocks of whole records, each with its length and CRC-32, read one at a
-  // time; version 3's are packed (recording_blocks.h).
+  // Versions 2 to 4: blocks of whole records, each with its length and CRC-32, read one at a
+  // time; from version 3 on they are packed (recording_blocks.h).
   std::string block;
   while (f.Left() > 0) {
     const std::uint64_t at = f.Pos();

@@ -1,12 +1,13 @@
 // The recording format: every measurement the engine saw, and the ground truth, in delivery
 // order, so a mission can be replayed into the engine without the simulator. Documented in
 // engine/io/RECORDING.md. Little-endian binary:
-//   header  "PSLMREC\n" (8 bytes), u32 version (= 3), u32 n, n bytes of JSON metadata,
+//   header  "PSLMREC\n" (8 bytes), u32 version (= 4), u32 n, n bytes of JSON metadata,
 //           u32 CRC-32 of the metadata
 //   block   u32 bytes, u32 CRC-32 of the bytes, then that many bytes: whole records, packed
 //           (io/recording_blocks.h: regrouped alike bytes, then zstd)
 //   record  u8 type, u8 robot, u32 payload bytes, f64 stamp_s, payload
-// Version 2 (the blocks' records as they are) and version 1 (no checksums, the records straight
+// Version 4 adds IMU samples as the device's 16-bit counts (type 9); version 3 is read as well,
+// version 2 (the blocks' records as they are) and version 1 (no checksums, the records straight
 // after the metadata) are still read.
 #pragma once
 
@@ -21,14 +22,21 @@
 
 namespace pipeslam {
 
-constexpr std::uint32_t kRecordingVersion = 3;
+constexpr std::uint32_t kRecordingVersion = 4;
 
 // CRC-32 (IEEE 802.3, zlib's) of a byte range.
 std::uint32_t Crc32(const char* data, std::size_t size);
 
 enum class RecordType : std::uint8_t {
-  kTruth = 1, kImu = 2, kWheelTicks = 3, kRange = 4, kGps = 5, kLidar = 6, kBroadcast = 7,
-  kStage = 8
+  kTruth = 1,
+  kImu = 2,
+  kWheelTicks = 3,
+  kRange = 4,
+  kGps = 5,
+  kLidar = 6,
+  kBroadcast = 7,
+  kStage = 8,
+  kImuCounts = 9
 };
 
 // Writes to "<path>.tmp.<pid>" and moves into place on Close(); an unclosed recording is

@@ -57,11 +57,19 @@ ImuSample ImuModel::Measure(double stamp_s, const Eigen::Vector3d& body_omega_ra
   const Eigen::Vector3d gyro_bias = GyroBias(), accel_bias = AccelBias();
   ImuSample s;
   s.stamp_s = stamp_s;
+  const float gyro_lsb = static_cast<float>(settings_.gyro_lsb_rad_s);
+  const float accel_lsb = static_cast<float>(settings_.accel_lsb_m_s2);
   for (int i = 0; i < 3; ++i) {
-    s.gyro_rad_s[i] =
-        static_cast<float>(body_omega_rad_s[i] + gyro_bias[i] + rng_.Normal(gyro_sigma));
-    s.accel_m_s2[i] = static_cast<float>(body_specific_force_m_s2[i] + accel_bias[i] +
-                                         rng_.Normal(accel_sigma));
+    const double gyro = body_omega_rad_s[i] + gyro_bias[i] + rng_.Normal(gyro_sigma);
+    const double accel = body_specific_force_m_s2[i] + accel_bias[i] + rng_.Normal(accel_sigma);
+    s.gyro_rad_s[i] = gyro_lsb > 0.0f ? ImuCountValue(ImuCount(gyro, gyro_lsb), gyro_lsb)
+                                      : static_cast<float>(gyro);
+    s.accel_m_s2[i] = accel_lsb > 0.0f ? ImuCountValue(ImuCount(accel, accel_lsb), accel_lsb)
+                                       : static_cast<float>(accel);
+  }
+  if (gyro_lsb > 0.0f && accel_lsb > 0.0f) {
+    s.gyro_lsb_rad_s = gyro_lsb;
+    s.accel_lsb_m_s2 = accel_lsb;
   }
   if (settings_.reports_orientation) {
     Eigen::Vector3d noise;

@@ -4,8 +4,9 @@
 // exact discretisation b_k+1 = b_k exp(-dt / tau) + N(0, sigma^2 (1 - exp(-2 dt / tau)))), a
 // random walk (step = random_walk * sqrt(dt)), or none. Gravity is part of the specific force.
 // With reports_orientation the sample also carries the body's true orientation (plus noise),
-// as Gazebo's IMU plugin gives it. Not modelled: scale factor, axis misalignment, temperature
-// drift, g-sensitivity.
+// as Gazebo's IMU plugin gives it. With a resolution set, each value is the 16-bit count nearest
+// it (saturated), as the device's output registers hold it. Not modelled: scale factor, axis
+// misalignment, temperature drift, g-sensitivity.
 #pragma once
 
 #include <Eigen/Core>

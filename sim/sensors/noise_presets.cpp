@@ -43,6 +43,8 @@ void ApplyNoisePreset(NoisePreset preset, SensorSettings& sensors, SlipSettings&
       imu.accel_turn_on_bias_sigma = 0.1;
       imu.reports_orientation = true;
       imu.orientation_sigma_rad = 0.0;
+      imu.gyro_lsb_rad_s = 0.0;  // Gazebo publishes doubles
+      imu.accel_lsb_m_s2 = 0.0;
       sensors.encoder.wheel_radius_tolerance = 0.0;
       slip.straight_events_per_km = 0.0;
       break;

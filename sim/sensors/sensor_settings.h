@@ -32,6 +32,11 @@ struct ImuSettings {
   double accel_random_walk = 3.0e-3;       // m/s^3/sqrt(Hz)
   double gyro_turn_on_bias_sigma = 1e-3;   // rad/s (assumption, the Kalibr file's init sigma)
   double accel_turn_on_bias_sigma = 1e-2;  // m/s^2 (assumption)
+  // The output registers' resolution (16 bits, two's complement): gyro 25 LSB per deg/s,
+  // accelerometer 1200 LSB per g (the datasheet's sensitivities; Analog Devices' ADIS16448
+  // drivers scale by 0.04 deg/s and 0.833 mg). 0 = a continuous output (Gazebo's, `paper`).
+  double gyro_lsb_rad_s = 0.04 * 3.14159265358979323846 / 180.0;  // 6.98e-4
+  double accel_lsb_m_s2 = 9.80665 / 1200.0;                       // 8.17e-3
   // Gazebo's IMU plugin reports the link's true orientation beside the rates (`paper`).
   bool reports_orientation = false;
   double orientation_sigma_rad = 0.0;      // noise added to that orientation, per axis

@@ -187,18 +187,21 @@ void ParseSensors(const Parser& p, const YAML::Node& n, SensorSettings& s) {
   p.CheckKeys(n, {"imu", "encoder", "ultrasonic", "gps", "broadcast", "lidar", "survey"}, "sensors");
   if (n["imu"]) {
     auto& i = s.imu;
-    p.Overrides(n["imu"], {{"rate_hz", Pos(&i.rate_hz, 10000)},
-                           {"gyro_noise_density", NonNeg(&i.gyro_noise_density, 1)},
-                           {"gyro_random_walk", NonNeg(&i.gyro_random_walk, 1)},
-                           {"gyro_bias_instability", NonNeg(&i.gyro_bias_instability, 1)},
-                           {"accel_bias_instability", NonNeg(&i.accel_bias_instability, 10)},
-                           {"gyro_bias_correlation_time_s", Pos(&i.gyro_bias_correlation_time_s, 1e+07)},
-                           {"accel_bias_correlation_time_s", Pos(&i.accel_bias_correlation_time_s, 1e+07)},
-                           {"orientation_sigma_rad", NonNeg(&i.orientation_sigma_rad, 3.2)},
-                           {"accel_noise_density", NonNeg(&i.accel_noise_density, 10)},
-                           {"accel_random_walk", NonNeg(&i.accel_random_walk, 10)},
-                           {"gyro_turn_on_bias_sigma", NonNeg(&i.gyro_turn_on_bias_sigma, 1)},
-                           {"accel_turn_on_bias_sigma", NonNeg(&i.accel_turn_on_bias_sigma, 10)}},
+    p.Overrides(n["imu"],
+                {{"rate_hz", Pos(&i.rate_hz, 10000)},
+                 {"gyro_noise_density", NonNeg(&i.gyro_noise_density, 1)},
+                 {"gyro_random_walk", NonNeg(&i.gyro_random_walk, 1)},
+                 {"gyro_bias_instability", NonNeg(&i.gyro_bias_instability, 1)},
+                 {"accel_bias_instability", NonNeg(&i.accel_bias_instability, 10)},
+                 {"gyro_bias_correlation_time_s", Pos(&i.gyro_bias_correlation_time_s, 1e+07)},
+                 {"accel_bias_correlation_time_s", Pos(&i.accel_bias_correlation_time_s, 1e+07)},
+                 {"orientation_sigma_rad", NonNeg(&i.orientation_sigma_rad, 3.2)},
+                 {"accel_noise_density", NonNeg(&i.accel_noise_density, 10)},
+                 {"accel_random_walk", NonNeg(&i.accel_random_walk, 10)},
+                 {"gyro_turn_on_bias_sigma", NonNeg(&i.gyro_turn_on_bias_sigma, 1)},
+                 {"accel_turn_on_bias_sigma", NonNeg(&i.accel_turn_on_bias_sigma, 10)},
+                 {"gyro_lsb_rad_s", NonNeg(&i.gyro_lsb_rad_s, 0.1)},
+                 {"accel_lsb_m_s2", NonNeg(&i.accel_lsb_m_s2, 1)}},
                 "sensors.imu");
   }
   if (n["encoder"]) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <random>
@@ -85,6 +86,56 @@ TEST(Recording, RoundTripsEveryRecordType) {
   EXPECT_EQ(c.broadcasts.at(0).pose.world_p_body.y(), 5.0);
   EXPECT_EQ(c.stages.at(0).stage, CreepStage::kContract);
   EXPECT_EQ(truths, 1);
+  std::filesystem::remove(path);
+}
+
+// An IMU that outputs 16-bit counts is recorded as those counts (type 9) and read back as the
+// very floats it gave; a sample whose values are not counts of its resolution is recorded as
+// floats (type 2), so nothing is rounded on the way.
+TEST(Recording, ImuCountsComeBackAsTheSameFloats) {
+  const auto path = Temp("counts.psrec");
+  const float gyro_lsb = 6.9813170e-4f, accel_lsb = 8.1722083e-3f;
+  std::vector<ImuSample> written;
+  for (int k = 0; k < 300; ++k) {
+    ImuSample s;
+    s.stamp_s = 0.005 * k;
+    for (int i = 0; i < 3; ++i) {
+      s.gyro_rad_s[i] = ImuCountValue(ImuCount(0.01 * (k - 150) + 0.3 * i, gyro_lsb), gyro_lsb);
+      s.accel_m_s2[i] = ImuCountValue(ImuCount(9.81 * i - 0.07 * k, accel_lsb), accel_lsb);
+    }
+    s.gyro_lsb_rad_s = gyro_lsb;
+    s.accel_lsb_m_s2 = accel_lsb;
+    written.push_back(s);
+  }
+  written[7].gyro_rad_s.y() += 1e-5f;  // not a count any more
+  {
+    RecordingWriter w(path, "{}");
+    for (const ImuSample& s : written) w.OnImu(RobotId::kLeader, s);
+    w.Close();
+  }
+  Collect c;
+  ReplayRecording(path, c);
+  ASSERT_EQ(c.imu.size(), written.size());
+  for (std::size_t k = 0; k < written.size(); ++k) {
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(c.imu[k].gyro_rad_s[i], written[k].gyro_rad_s[i]) << k;
+      EXPECT_EQ(c.imu[k].accel_m_s2[i], written[k].accel_m_s2[i]) << k;
+    }
+    EXPECT_EQ(c.imu[k].stamp_s, written[k].stamp_s);
+  }
+  EXPECT_EQ(c.imu[0].gyro_lsb_rad_s, gyro_lsb);
+  EXPECT_EQ(c.imu[7].gyro_lsb_rad_s, 0.0f);  // came back as floats
+  // The raw records: 14 bytes of header and 20 of counts, against 24 of floats.
+  {
+    std::ifstream in(path, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    std::size_t block = 8 + 4 + 4 + 2 + 4;  // magic, version, metadata "{}", its CRC
+    std::uint32_t stored = 0;
+    std::memcpy(&stored, bytes.data() + block, 4);
+    const std::string records = UnpackRecordBlock(bytes.data() + block + 8, stored, "test: ");
+    EXPECT_EQ(records.size(), 299 * (14 + 20) + (14 + 24));
+    EXPECT_EQ(records[0], static_cast<char>(RecordType::kImuCounts));
+  }
   std::filesystem::remove(path);
 }
 

@@ -69,6 +69,45 @@ TEST(ImuModel, WhiteNoiseAndBiasWalkMatchTheDensities) {
   ExpectStd(end_bias, w.gyro_random_walk * std::sqrt(2000 * dt));
 }
 
+// The ADIS16448 outputs 16-bit counts (25 LSB per deg/s, 1200 LSB per g): every value is a
+// count of its resolution, the registers saturate, and a continuous output (lsb 0) is not
+// rounded.
+TEST(ImuModel, OutputsTheDevicesCountsAndSaturates) {
+  ImuSettings s;
+  ImuModel imu(s, RandomStream(3, "counts"));
+  const float gyro_lsb = static_cast<float>(s.gyro_lsb_rad_s),
+              accel_lsb = static_cast<float>(s.accel_lsb_m_s2);
+  EXPECT_NEAR(gyro_lsb, 6.98e-4, 1e-6);
+  EXPECT_NEAR(accel_lsb, 8.17e-3, 1e-5);
+  for (int k = 0; k < 1000; ++k) {
+    const ImuSample m = imu.Measure(k * 0.005, Eigen::Vector3d(0.01 * k, -0.3, 0.02),
+                                    Eigen::Vector3d(0.5, -0.1, 9.81));
+    EXPECT_EQ(m.gyro_lsb_rad_s, gyro_lsb);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(ImuCountValue(ImuCount(m.gyro_rad_s[i], gyro_lsb), gyro_lsb), m.gyro_rad_s[i]);
+      EXPECT_EQ(ImuCountValue(ImuCount(m.accel_m_s2[i], accel_lsb), accel_lsb), m.accel_m_s2[i]);
+    }
+  }
+  const ImuSample big =
+      imu.Measure(6.0, Eigen::Vector3d(100.0, -100.0, 0.0), Eigen::Vector3d(1e3, 0, 0));
+  EXPECT_EQ(big.gyro_rad_s.x(), ImuCountValue(32767, gyro_lsb));
+  EXPECT_EQ(big.gyro_rad_s.y(), ImuCountValue(-32768, gyro_lsb));
+  EXPECT_EQ(big.accel_m_s2.x(), ImuCountValue(32767, accel_lsb));
+
+  ImuSettings gazebo;
+  gazebo.gyro_lsb_rad_s = 0.0;
+  gazebo.accel_lsb_m_s2 = 0.0;
+  ImuModel continuous(gazebo, RandomStream(3, "counts"));
+  int off_grid = 0;
+  for (int k = 0; k < 100; ++k) {
+    const ImuSample m =
+        continuous.Measure(k * 0.005, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 9.81));
+    EXPECT_EQ(m.gyro_lsb_rad_s, 0.0f);
+    off_grid += ImuCountValue(ImuCount(m.gyro_rad_s.x(), gyro_lsb), gyro_lsb) != m.gyro_rad_s.x();
+  }
+  EXPECT_GT(off_grid, 90);
+}
+
 // The datasheet preset's Gauss-Markov bias stays bounded: its std is the instability at any
 // time, and its correlation after one correlation time is exp(-1).
 TEST(ImuModel, GaussMarkovBiasIsBoundedWithTheStatedCorrelationTime) {
