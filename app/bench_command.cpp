@@ -165,9 +165,11 @@ int BenchEstimator(const CliArgs& cli) {
       "inconsistent with the estimates), %ld failed solves\n",
       result.records, wall, e.keyframes, e.range_factors, e.ranges_gated, e.ranges_inconsistent,
       e.failed_solves);
-  const SolveTimes solve = WindowSolveTimes(e);
-  std::printf("online window per keyframe: median %.2f ms, p99 %.2f ms, max %.1f ms\n",
-              solve.median, solve.p99, solve.max);
+  const SolveTimes solve = WindowSolveTimes(e), cpu = WindowSolveCpuTimes(e);
+  std::printf(
+      "online window per keyframe: median %.2f ms, p99 %.2f ms, max %.1f ms (the thread's CPU "
+      "time: median %.2f ms, p99 %.2f ms)\n",
+      solve.median, solve.p99, solve.max, cpu.median, cpu.p99);
   std::printf("full smoothing: %ld solves, %.2f s in all, %.2f s of it at mission end\n",
               e.full_smoothings, e.full_smoothing_s, e.final_smoothing_s);
   const auto& f = e.final_smoothing;

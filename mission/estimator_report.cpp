@@ -19,8 +19,9 @@ nlohmann::json TrajectoryErrorJson(const std::vector<StampedPose>& truth,
   return j;
 }
 
-SolveTimes WindowSolveTimes(const EstimatorStats& stats) {
-  std::vector<double> ms = stats.window_solve_ms;
+namespace {
+
+SolveTimes Percentiles(std::vector<double> ms) {
   if (ms.empty()) return {};
   std::sort(ms.begin(), ms.end());
   const auto pct = [&](double p) {
@@ -29,8 +30,20 @@ SolveTimes WindowSolveTimes(const EstimatorStats& stats) {
   return {pct(0.5), pct(0.99), ms.back()};
 }
 
+nlohmann::json ToJson(const SolveTimes& t) {
+  return {{"median", t.median}, {"p99", t.p99}, {"max", t.max}};
+}
+
+}  // namespace
+
+SolveTimes WindowSolveTimes(const EstimatorStats& stats) {
+  return Percentiles(stats.window_solve_ms);
+}
+SolveTimes WindowSolveCpuTimes(const EstimatorStats& stats) {
+  return Percentiles(stats.window_solve_cpu_ms);
+}
+
 nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
-  const SolveTimes solve = WindowSolveTimes(stats);
   nlohmann::json scale = nlohmann::json::object();
   for (const auto& [id, k] : stats.odometry_scale_error) scale[RobotName(id)] = k;
   return {{"keyframes", stats.keyframes},
@@ -56,7 +69,8 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
             {"refusals", stats.axis_refusals}}},
           {"standstill_links", stats.standstill_links},
           {"standstill_rotation_rms_rad", stats.standstill_rotation_rms_rad},
-          {"window_solve_ms", {{"median", solve.median}, {"p99", solve.p99}, {"max", solve.max}}},
+          {"window_solve_ms", ToJson(WindowSolveTimes(stats))},
+          {"window_solve_cpu_ms", ToJson(WindowSolveCpuTimes(stats))},
           {"full_smoothings", stats.full_smoothings},
           {"full_smoothing_s", stats.full_smoothing_s},
           {"final_smoothing_s", stats.final_smoothing_s},

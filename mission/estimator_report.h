@@ -14,11 +14,15 @@ namespace pipeslam {
 nlohmann::json TrajectoryErrorJson(const std::vector<StampedPose>& truth,
                                    const std::vector<StampedPose>& estimate);
 nlohmann::json EstimatorStatsJson(const EstimatorStats& stats);
-// The online window's solve time per keyframe ("window_solve_ms"), ms; 0 without solves.
+// The online window's solve time per keyframe, ms; 0 without solves: its wall time
+// ("window_solve_ms") and the estimator thread's CPU time in it ("window_solve_cpu_ms"). With
+// the two missions, the LiDAR-only peer and the maps' threads on two cores, a solve's wall time
+// also holds the time other threads held its core.
 struct SolveTimes {
   double median = 0.0, p99 = 0.0, max = 0.0;
 };
 SolveTimes WindowSolveTimes(const EstimatorStats& stats);
+SolveTimes WindowSolveCpuTimes(const EstimatorStats& stats);
 // The online window's NEES for one robot against its truth (report.json's "online_nees").
 NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
                        const std::vector<StampedPose>& truth);

@@ -429,6 +429,7 @@ void CooperativeEstimator::Record(const SolveReport& report, bool window) {
   if (window) {
     ++stats_.window_solves;
     stats_.window_solve_ms.push_back(1000.0 * report.seconds);
+    stats_.window_solve_cpu_ms.push_back(1000.0 * report.thread_cpu_seconds);
   } else {
     ++stats_.full_smoothings;
     stats_.full_smoothing_s += report.seconds;

@@ -97,7 +97,8 @@ struct EstimatorStats {
   // The gyro's rotation over standstills at the final estimate (what the wheels say was none).
   double standstill_rotation_rms_rad = 0.0;
   long standstill_links = 0;
-  std::vector<double> window_solve_ms;
+  std::vector<double> window_solve_ms;      // wall time of each window solve
+  std::vector<double> window_solve_cpu_ms;  // the estimator thread's CPU time in it
   long full_smoothings = 0;
   double full_smoothing_s = 0.0;   // all of them, the mission-end one included
   double final_smoothing_s = 0.0;  // the mission-end one

@@ -463,7 +463,7 @@ bool JointWindow::BuildWindow(ceres::Problem& problem, ceres::Manifold* manifold
 }
 
 SolveReport JointWindow::Solve(int mover, bool with_covariance) {
-  const auto start = std::chrono::steady_clock::now();
+  const SolveStart start = SolveStart::Now();
   Index();
   for (int g = 0; g < static_cast<int>(graphs_.size()); ++g) {
     const int keep = g == mover ? mover_keyframes_ : standing_keyframes_;

@@ -499,7 +499,7 @@ bool RobotGraph::AddToProblem(ceres::Problem& problem, int first, ceres::Manifol
 }
 
 SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool with_covariance) {
-  const auto start = std::chrono::steady_clock::now();
+  const SolveStart start = SolveStart::Now();
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
@@ -526,7 +526,7 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
 }
 
 SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
-  const auto start = std::chrono::steady_clock::now();
+  const SolveStart start = SolveStart::Now();
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);

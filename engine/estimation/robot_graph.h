@@ -103,6 +103,9 @@ struct SolveReport {
   int iterations = 0;
   double final_cost = 0.0;
   double seconds = 0.0;
+  // The solving thread's own CPU time over the same span: unlike `seconds`, not stretched
+  // while other threads hold the cores.
+  double thread_cpu_seconds = 0.0;
   // Where the solve's time went (Ceres' summary): the preprocessor (ordering, the symbolic
   // factorisation), evaluating residuals and Jacobians, and the linear solves.
   double preprocessor_s = 0.0, residual_s = 0.0, jacobian_s = 0.0, linear_solver_s = 0.0;

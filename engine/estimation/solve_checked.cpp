@@ -6,6 +6,7 @@
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <limits>
 #include <memory>
 #include <unordered_set>
@@ -57,9 +58,21 @@ class StepConvergence final : public ceres::IterationCallback {
 
 }  // namespace
 
+namespace {
+
+double ThreadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+}  // namespace
+
+SolveStart SolveStart::Now() { return {std::chrono::steady_clock::now(), ThreadCpuSeconds()}; }
+
 SolveReport SolveChecked(ceres::Problem& problem,
                          const std::vector<std::pair<std::vector<Keyframe>*, int>>& graphs,
-                         const SolveLimits& limits, std::chrono::steady_clock::time_point start) {
+                         const SolveLimits& limits, const SolveStart& start) {
   SolveReport report;
   std::vector<std::vector<Keyframe>> before;
   for (const auto& [g, first] : graphs) before.emplace_back(g->begin() + first, g->end());
@@ -107,7 +120,9 @@ SolveReport SolveChecked(ceres::Problem& problem,
       Eigen::Map<Eigen::Quaterniond>(k->pose.data() + 3).normalize();
     }
   }
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start.wall).count();
+  report.thread_cpu_seconds = ThreadCpuSeconds() - start.thread_cpu_s;
   return report;
 }
 

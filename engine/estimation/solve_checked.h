@@ -36,10 +36,18 @@ struct SolveLimits {
   bool sparse = false;
 };
 
-// graphs: the keyframe lists and the first index the problem may change.
+// When a solve began (building its problem included): the wall clock and the thread's CPU time.
+struct SolveStart {
+  std::chrono::steady_clock::time_point wall;
+  double thread_cpu_s = 0.0;
+  static SolveStart Now();
+};
+
+// graphs: the keyframe lists and the first index the problem may change. The report's seconds
+// and thread_cpu_seconds run from `start` to the solve's end.
 SolveReport SolveChecked(ceres::Problem& problem,
                          const std::vector<std::pair<std::vector<Keyframe>*, int>>& graphs,
-                         const SolveLimits& limits, std::chrono::steady_clock::time_point start);
+                         const SolveLimits& limits, const SolveStart& start);
 
 // The covariance of one pose block at the problem's current estimate, in Ceres' tangent
 // [dp, dq] (dq half the rotation angle): the inverse of J^T J over every free block, by a

@@ -1,16 +1,19 @@
 #include "estimation/robot_graph.h"
 
+#include <ceres/ceres.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <memory>
+#include <thread>
 #include <vector>
 
+#include "core/robot_calibration.h"
 #include "estimation/factors/imu_factor.h"
 #include "estimation/factors/state_prior_factor.h"
 #include "estimation/factors/wheel_odometry_factor.h"
-
-#include "core/robot_calibration.h"
+#include "estimation/solve_checked.h"
 
 namespace pipeslam {
 namespace {
@@ -114,6 +117,31 @@ double WorstOffTheStraight(const RobotGraph& g, int n) {
 
 // 2 km with a yaw bias of 2e-5 rad/s: dead reckoning curves away by over 100 m. GPS at both
 // ends; the smoothing must take the curve out along the whole length, not only near the fixes.
+struct Square {
+  template <typename T>
+  bool operator()(const T* x, T* r) const {
+    r[0] = x[0] - T(3.0);
+    return true;
+  }
+};
+
+// A solve reports its wall time and its thread's CPU time from the same start: time the thread
+// did not run (here a sleep, in a run the other threads holding the cores) counts in the first
+// only.
+TEST(SolveChecked, TheThreadsCpuTimeLeavesOutTimeItDidNotRun) {
+  double x = 0.0;
+  ceres::Problem problem;
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Square, 1, 1>(new Square), nullptr, &x);
+  const SolveStart start = SolveStart::Now();
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  const SolveReport r = SolveChecked(problem, {}, SolveLimits{}, start);
+  EXPECT_TRUE(r.usable);
+  EXPECT_NEAR(x, 3.0, 1e-9);
+  EXPECT_GE(r.seconds, 0.06);
+  EXPECT_GT(r.thread_cpu_seconds, 0.0);
+  EXPECT_LT(r.thread_cpu_seconds, 0.03);
+}
+
 TEST(RobotGraph, SmoothingWithFixesAtBothEndsRemovesHeadingDriftEverywhere) {
   const int n = 1000;
   RobotGraph g(StartAt(0.0), GraphSettings{}, ImuNoise{});
