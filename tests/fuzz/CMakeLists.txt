@@ -31,7 +31,7 @@ set(ENGINE ${CMAKE_CURRENT_SOURCE_DIR}/../../engine)
 add_executable(input_fuzzer input_fuzzer.cpp
   ${SIM}/world/world.cpp ${SIM}/world/world_loader.cpp ${SIM}/world/network_validation.cpp ${SIM}/sensors/noise_presets.cpp
   ${SIM}/geometry/junction_cut.cpp
-  ${ENGINE}/eval/tum_io.cpp ${ENGINE}/core/atomic_file.cpp ${ENGINE}/io/recording.cpp
+  ${ENGINE}/eval/tum_io.cpp ${ENGINE}/core/atomic_file.cpp ${ENGINE}/core/types.cpp ${ENGINE}/io/recording.cpp
   ${ENGINE}/io/recording_blocks.cpp)
 target_include_directories(input_fuzzer PRIVATE ${SIM} ${ENGINE})
 target_compile_definitions(input_fuzzer PRIVATE PIPESLAM_SOURCE_ASSETS="${CMAKE_CURRENT_SOURCE_DIR}/../../assets")
