@@ -56,10 +56,7 @@ class StepConvergence final : public ceres::IterationCallback {
   std::vector<Eigen::Vector3d> positions_;
 };
 
-}  // namespace
-
-namespace {
-
+// The calling thread's CPU time so far.
 double ThreadCpuSeconds() {
   timespec t{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
