@@ -152,7 +152,9 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
   if (straight_) {
     const Eigen::Vector3d d_line = r.graph.StraightInWorld(straight_->id).first;
     const double angle = std::acos(std::clamp((here.world_q_body * axis).dot(d_line), -1.0, 1.0));
-    same = angle <= settings_.axis_new_straight_rad;
+    const double refused_over_m = last_axis_refusal_travel_m_ - straight_->last_sweep_travel_m;
+    same = angle <= settings_.axis_new_straight_rad &&
+           refused_over_m <= settings_.axis_gap_new_straight_m;
   }
   if (!same) {
     // A straight opens only once what the fit sees behind is all straight pipe: a bend or an
@@ -163,10 +165,12 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
       return;
     }
     if (straight_ && joint_) joint_->RetireStraight(0, straight_->id);
-    straight_ = Straight{k, r.graph.AddStraight(k, axis, point), r.total_travel_m, true};
+    straight_ =
+        Straight{k, r.graph.AddStraight(k, axis, point), r.total_travel_m, true, r.total_travel_m};
     ++stats_.axis_straights;
   }
   straight_->last_sweep_in_it = true;
+  straight_->last_sweep_travel_m = r.total_travel_m;
   // One sweep a keyframe: the sweeps of a standstill (all on the keyframe that closed the
   // motion, dozens of them while the other robot moves) see the same wall from the same place,
   // so the fit's error at that place is theirs in common; counted as independent it would

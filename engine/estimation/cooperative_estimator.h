@@ -50,6 +50,11 @@ struct EstimatorSettings {
   bool wall_factor = true;
   PipeAxisFitSettings axis_fit;
   double axis_new_straight_rad = 0.01;   // a sweep's axis this far from the straight's opens a new one
+  // Refused sweeps over more travel than this end the straight, however parallel the pipe
+  // beyond: the fit did not see one straight pipe there (a junction, a change of grade), and a
+  // node's pipes are straights of their own. One line through both would hold the robot's pitch
+  // to their mean slope on both.
+  double axis_gap_new_straight_m = 1.0;
   double axis_sigma_inflation = 2.0;     // on the fit's own sigmas (unmodelled: motion, ovality)
   double axis_min_direction_sigma_rad = 2e-4, axis_min_offset_sigma_m = 3e-3;
   // The Follower is on the Leader's straight once the Leader has driven this far in it (the
@@ -163,6 +168,7 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
     int id = -1;      // the landmark
     double leader_travel_at_anchor = 0.0;
     bool last_sweep_in_it = false;
+    double last_sweep_travel_m = 0.0;  // the Leader's travel at the straight's latest sweep
   };
   std::optional<Straight> straight_;
   // The beam table of the sweeps' layout (a world may change the LiDAR's channels or columns).

@@ -1,0 +1,70 @@
+// The wall factor's straights against a pipe whose grade changes at a junction: each pipe of
+// the network is a straight of its own, even where the two are within axis_new_straight_rad of
+// each other, so the Leader's pitch follows each pipe's slope rather than their mean.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "mission_runner.h"
+#include "world/world_loader.h"
+
+namespace pipeslam {
+namespace {
+
+// 25 m level, a tee, then 25 m falling 5 mrad: a change of grade half the angle that opens a
+// new straight by direction alone.
+const char* const kGradeChangeAtATee =
+    "format: pipeslam-world/1\nname: grade\nkind: pipes\ninner_diameter_m: 0.6\n"
+    "nodes:\n"
+    "  - {id: O1, type: opening, at: [0, 0, -1.5]}\n"
+    "  - {id: T1, type: tee, at: [25, 0, -1.5]}\n"
+    "  - {id: O3, type: opening, at: [25, 6, -1.5]}\n"
+    "  - {id: O2, type: opening, at: [50, 0, -1.625]}\n"
+    "pipes:\n  - [O1, T1]\n  - [T1, O3]\n  - [T1, O2]\n"
+    "routes:\n  - {name: main, via: [O1, T1, O2]}\n"
+    "mission: {route: main}\n";
+
+// The smoothed Leader's forward axis elevation less the truth's, averaged over the keyframes
+// whose true x lies in [from, to] (mrad).
+double MeanPitchErrorMrad(const MissionRun& run, double from_m, double to_m) {
+  const std::vector<StampedPose>& truth = run.truth.at(RobotId::kLeader);
+  double sum = 0.0;
+  int n = 0;
+  for (const StampedPose& e : run.smoothed.at(RobotId::kLeader)) {
+    const auto it = std::lower_bound(truth.begin(), truth.end(), e.stamp_s,
+                                     [](const StampedPose& p, double t) { return p.stamp_s < t; });
+    if (it == truth.end() || std::abs(it->stamp_s - e.stamp_s) > 1e-6) continue;
+    const double x = it->pose.world_p_body.x();
+    if (x < from_m || x > to_m) continue;
+    const double est = std::asin((e.pose.world_q_body * Eigen::Vector3d::UnitX()).z());
+    const double tru = std::asin((it->pose.world_q_body * Eigen::Vector3d::UnitX()).z());
+    sum += est - tru;
+    ++n;
+  }
+  EXPECT_GT(n, 20) << "keyframes in [" << from_m << ", " << to_m << "]";
+  return n > 0 ? 1e3 * sum / n : 0.0;
+}
+
+TEST(WallStraights, AJunctionWhereTheGradeChangesEndsTheStraight) {
+  const World world = LoadWorldText(kGradeChangeAtATee, "grade.yaml");
+  const WorldGeometry geometry = WorldGeometry::Build(world);
+  MissionRequest r;
+  r.world = &world;
+  r.world_yaml = kGradeChangeAtATee;
+  r.geometry = &geometry;
+  r.options.seed = 1;
+  r.options.kind = MissionKind::kCooperative;
+  r.options.lidar = true;
+  r.estimator = EstimatorKind::kFactorGraph;
+  const MissionRun run = RunMission(r);
+  ASSERT_EQ(run.stats.status, "completed");
+  // One straight each side of the tee (with a single line through both, the Leader's pitch was
+  // held to their mean slope: 1.3 mrad off on the level pipe and 1.4 on the falling one).
+  EXPECT_GE(run.estimator.axis_straights, 2);
+  EXPECT_LT(std::abs(MeanPitchErrorMrad(run, 4.0, 19.0)), 0.5);
+  EXPECT_LT(std::abs(MeanPitchErrorMrad(run, 31.0, 46.0)), 0.5);
+}
+
+}  // namespace
+}  // namespace pipeslam
