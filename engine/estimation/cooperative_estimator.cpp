@@ -382,6 +382,16 @@ SolveReport CooperativeEstimator::SolveWindow(Robot& r, bool with_covariance) {
 void CooperativeEstimator::OnRange(const RangeReading& reading) {
   if (stats_.refused.Refuse(InvalidRange(reading), "range", reading.stamp_s)) return;
   last_range_ = reading;
+  // The encoder sample of the same instant may have come first and closed the Leader's keyframe
+  // at this stamp already (the simulator delivers them so): attach the range to it now, as the
+  // Follower's relayed ranges are.
+  if (!settings_.cooperative || stage_ != CreepStage::kExtend) return;
+  const auto it = robots_.find(RobotId::kLeader);
+  if (it == robots_.end()) return;
+  Robot& l = *it->second;
+  const auto kf = l.keyframe_at.find(reading.stamp_s);
+  if (kf == l.keyframe_at.end() || !heard_[static_cast<int>(RobotId::kLeader)]) return;
+  if (Plausible(l, reading.range_m)) AddRangeFactor(l, kf->second, reading.range_m);
 }
 
 void CooperativeEstimator::OnGps(RobotId robot, const GpsFix& fix) {

@@ -143,7 +143,11 @@ TEST(CooperativeEstimator, NonFiniteMeasurementsAreRefusedAtTheDoor) {
 
 // The Leader extends 2 m from a Follower standing 0.6 m behind; the stage's first reading is
 // an outlier. The gate must not anchor the whole stage on it.
-TEST(CooperativeEstimator, RangeGateRecoversWhenAnOutlierOpensAStage) {
+// The Leader drives 2 m away from the standing Follower in one extension stage, ranging it at
+// 10 Hz. ranges_first: each range reaches the estimator before the encoder sample of the same
+// instant (else after it, as the simulator delivers them). with_outlier: the first keyframe's
+// range is an echo from much nearer.
+EstimatorStats LeaderExtension(bool ranges_first, bool with_outlier) {
   const RobotCalibration cal;
   EstimatorSettings s;
   CooperativeEstimator est(cal, s);
@@ -161,6 +165,10 @@ TEST(CooperativeEstimator, RangeGateRecoversWhenAnOutlierOpensAStage) {
   int outliers = 0;
   for (int k = 0; k < static_cast<int>(10.0 / kImuDt); ++k) {
     const double t = (k + 1) * kImuDt;
+    if (!ranges_first) {
+      leader.Step(k, est, cal);
+      follower.Step(k, est, cal);
+    }
     if ((k + 1) % 20 == 0 && t > 1.0) {
       // The Follower's pose as broadcast, then the Leader's range at the tick's stamp.
       BroadcastMessage m;
@@ -175,23 +183,39 @@ TEST(CooperativeEstimator, RangeGateRecoversWhenAnOutlierOpensAStage) {
       r.stamp_s = t;
       r.range_m = static_cast<float>((source - follower.Pose().world_p_body).head<2>().norm() - cal.body_radius_m);
       // The first keyframe (0.25 m of travel, on the 10 Hz range clock) gets the outlier.
-      if (outliers == 0 && leader.Pose().world_p_body.x() - 0.6 >= 0.25) {
+      if (with_outlier && outliers == 0 && leader.Pose().world_p_body.x() - 0.6 >= 0.25) {
         r.range_m = 0.35f;  // an echo from much nearer
         ++outliers;
       }
       est.OnRange(r);
     }
-    leader.Step(k, est, cal);
-    follower.Step(k, est, cal);
+    if (ranges_first) {
+      leader.Step(k, est, cal);
+      follower.Step(k, est, cal);
+    }
   }
   est.Finish();
-  const EstimatorStats& stats = est.Stats();
-  EXPECT_EQ(outliers, 1);
+  EXPECT_EQ(outliers, with_outlier ? 1 : 0);
+  return est.Stats();
+}
+
+TEST(CooperativeEstimator, RangeGateRecoversWhenAnOutlierOpensAStage) {
+  const EstimatorStats stats = LeaderExtension(true, true);
   EXPECT_EQ(stats.gate_recoveries, 1);
   // 2 m at one keyframe per 0.25 m: about 8 ranges, less the outlier and the two it took to
   // see it was one.
   EXPECT_GE(stats.range_factors, 5);
   EXPECT_LE(stats.ranges_gated, 2);
+}
+
+TEST(CooperativeEstimator, TheLeaderKeepsARangeThatArrivesAfterItsKeyframe) {
+  // The simulator's order: the encoder sample closes the keyframe, the range of the same
+  // instant comes next. Every keyframe on the range clock still gets its range (none did).
+  for (bool ranges_first : {true, false}) {
+    const EstimatorStats stats = LeaderExtension(ranges_first, false);
+    EXPECT_GE(stats.range_factors, 7) << (ranges_first ? "ranges first" : "ticks first");
+    EXPECT_EQ(stats.ranges_gated, 0);
+  }
 }
 
 }  // namespace
