@@ -13,6 +13,7 @@
 // the full smoothing afterwards uses every measurement.
 #pragma once
 
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -51,10 +52,12 @@ struct EstimatorSettings {
   PipeAxisFitSettings axis_fit;
   double axis_new_straight_rad = 0.01;   // a sweep's axis this far from the straight's opens a new one
   // Refused sweeps over more travel than this end the straight, however parallel the pipe
-  // beyond: the fit did not see one straight pipe there (a junction, a change of grade), and a
-  // node's pipes are straights of their own. One line through both would hold the robot's pitch
-  // to their mean slope on both.
-  double axis_gap_new_straight_m = 1.0;
+  // beyond: the fit did not see one straight pipe there (a junction), and the node's pipes
+  // become straights of their own. One line through both holds the robot's pitch to their mean
+  // slope where the grade changes at the node; two lines lose the heading's tie across it,
+  // which the gyro must carry over the refused stretch. Off (infinite) by default: see the
+  // README for what each costs on simple-pipe and kunming.
+  double axis_gap_new_straight_m = std::numeric_limits<double>::infinity();
   double axis_sigma_inflation = 2.0;     // on the fit's own sigmas (unmodelled: motion, ovality)
   double axis_min_direction_sigma_rad = 2e-4, axis_min_offset_sigma_m = 3e-3;
   // The Follower is on the Leader's straight once the Leader has driven this far in it (the

@@ -1,11 +1,13 @@
-// The wall factor's straights against a pipe whose grade changes at a junction: each pipe of
-// the network is a straight of its own, even where the two are within axis_new_straight_rad of
-// each other, so the Leader's pitch follows each pipe's slope rather than their mean.
+// The wall factor's straights against a pipe whose grade changes at a junction. By default one
+// line runs through both pipes (they are within axis_new_straight_rad of each other); with
+// axis_gap_new_straight_m each pipe is a straight of its own, so the Leader's pitch follows
+// each pipe's slope rather than their mean.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 
+#include "estimator_settings.h"
 #include "mission_runner.h"
 #include "world/world_loader.h"
 
@@ -46,7 +48,7 @@ double MeanPitchErrorMrad(const MissionRun& run, double from_m, double to_m) {
   return n > 0 ? 1e3 * sum / n : 0.0;
 }
 
-TEST(WallStraights, AJunctionWhereTheGradeChangesEndsTheStraight) {
+MissionRun RunGradeChange(std::optional<double> gap_m) {
   const World world = LoadWorldText(kGradeChangeAtATee, "grade.yaml");
   const WorldGeometry geometry = WorldGeometry::Build(world);
   MissionRequest r;
@@ -57,13 +59,27 @@ TEST(WallStraights, AJunctionWhereTheGradeChangesEndsTheStraight) {
   r.options.kind = MissionKind::kCooperative;
   r.options.lidar = true;
   r.estimator = EstimatorKind::kFactorGraph;
-  const MissionRun run = RunMission(r);
-  ASSERT_EQ(run.stats.status, "completed");
-  // One straight each side of the tee (with a single line through both, the Leader's pitch was
-  // held to their mean slope: 1.3 mrad off on the level pipe and 1.4 on the falling one).
+  if (gap_m) {
+    r.estimator_settings = EstimatorSettingsFor(world);
+    r.estimator_settings->axis_gap_new_straight_m = *gap_m;
+  }
+  MissionRun run = RunMission(r);
+  EXPECT_EQ(run.stats.status, "completed");
+  return run;
+}
+
+TEST(WallStraights, AJunctionWhereTheGradeChangesEndsTheStraightWhenAsked) {
+  const MissionRun run = RunGradeChange(1.0);
+  // One straight each side of the tee (with a single line through both, the Leader's pitch
+  // is held to their mean slope: 1.3 mrad off on the level pipe and 1.4 on the falling one).
   EXPECT_GE(run.estimator.axis_straights, 2);
   EXPECT_LT(std::abs(MeanPitchErrorMrad(run, 4.0, 19.0)), 0.5);
   EXPECT_LT(std::abs(MeanPitchErrorMrad(run, 31.0, 46.0)), 0.5);
+}
+
+TEST(WallStraights, ByDefaultOneLineRunsThroughAJunction) {
+  const MissionRun run = RunGradeChange(std::nullopt);
+  EXPECT_EQ(run.estimator.axis_straights, 1);
 }
 
 }  // namespace
