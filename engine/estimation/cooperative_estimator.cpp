@@ -165,8 +165,7 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
       return;
     }
     if (straight_ && joint_) joint_->RetireStraight(0, straight_->id);
-    straight_ =
-        Straight{k, r.graph.AddStraight(k, axis, point), r.total_travel_m, true, r.total_travel_m};
+    straight_ = Straight{k, r.graph.AddStraight(k, axis, point), r.total_travel_m, true};
     ++stats_.axis_straights;
   }
   straight_->last_sweep_in_it = true;
@@ -322,18 +321,16 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
   const bool closing_motion = stopped && r.travel_m > 0.0;
   if (!far_enough && !closing_motion) return;
   CloseKeyframe(r, ticks.stamp_s, false);
-  const int index = r.graph.Size() - 1;
-  // The mover's range factor against the reference as this robot last heard it.
-  const int self = static_cast<int>(r.id);
-  if (settings_.cooperative && stage_ == CreepStage::kExtend && r.id == RobotId::kLeader &&
-      last_range_ && std::abs(last_range_->stamp_s - ticks.stamp_s) < 1e-6 && heard_[self] &&
-      Plausible(r, last_range_->range_m)) {
-    AddRangeFactor(r, index, last_range_->range_m);
-  }
-  if (settings_.cooperative && stage_ == CreepStage::kContract && r.id == RobotId::kFollower) {
+  // A range of this instant that came before the encoder sample (one that comes after it,
+  // OnRange or OnBroadcast attaches).
+  if (&r == RangeMover()) {
+    if (r.id == RobotId::kLeader && last_range_ &&
+        std::abs(last_range_->stamp_s - ticks.stamp_s) < 1e-6) {
+      AttachRange(r, ticks.stamp_s, last_range_->range_m);
+    }
     const auto early = relayed_ranges_.find(ticks.stamp_s);
-    if (early != relayed_ranges_.end() && heard_[self] && Plausible(r, early->second)) {
-      AddRangeFactor(r, index, early->second);
+    if (r.id == RobotId::kFollower && early != relayed_ranges_.end()) {
+      AttachRange(r, ticks.stamp_s, early->second);
     }
   }
   const bool gps_added = AttachGps(r);
@@ -382,16 +379,24 @@ SolveReport CooperativeEstimator::SolveWindow(Robot& r, bool with_covariance) {
 void CooperativeEstimator::OnRange(const RangeReading& reading) {
   if (stats_.refused.Refuse(InvalidRange(reading), "range", reading.stamp_s)) return;
   last_range_ = reading;
-  // The encoder sample of the same instant may have come first and closed the Leader's keyframe
-  // at this stamp already (the simulator delivers them so): attach the range to it now, as the
-  // Follower's relayed ranges are.
-  if (!settings_.cooperative || stage_ != CreepStage::kExtend) return;
-  const auto it = robots_.find(RobotId::kLeader);
-  if (it == robots_.end()) return;
-  Robot& l = *it->second;
-  const auto kf = l.keyframe_at.find(reading.stamp_s);
-  if (kf == l.keyframe_at.end() || !heard_[static_cast<int>(RobotId::kLeader)]) return;
-  if (Plausible(l, reading.range_m)) AddRangeFactor(l, kf->second, reading.range_m);
+  // The encoder sample of the same instant may have closed the Leader's keyframe at this stamp
+  // already (the simulator delivers them in that order).
+  Robot* mover = RangeMover();
+  if (mover && mover->id == RobotId::kLeader) AttachRange(*mover, reading.stamp_s, reading.range_m);
+}
+
+CooperativeEstimator::Robot* CooperativeEstimator::RangeMover() {
+  if (!settings_.cooperative) return nullptr;
+  if (stage_ != CreepStage::kExtend && stage_ != CreepStage::kContract) return nullptr;
+  const auto it =
+      robots_.find(stage_ == CreepStage::kExtend ? RobotId::kLeader : RobotId::kFollower);
+  return it == robots_.end() ? nullptr : it->second.get();
+}
+
+void CooperativeEstimator::AttachRange(Robot& mover, double stamp_s, double range_m) {
+  const auto kf = mover.keyframe_at.find(stamp_s);
+  if (kf == mover.keyframe_at.end() || !heard_[static_cast<int>(mover.id)]) return;
+  if (Plausible(mover, range_m)) AddRangeFactor(mover, kf->second, range_m);
 }
 
 void CooperativeEstimator::OnGps(RobotId robot, const GpsFix& fix) {
@@ -411,14 +416,8 @@ void CooperativeEstimator::OnBroadcast(RobotId to, const BroadcastMessage& m) {
     relayed_ranges_[m.sent_s] = m.range_m;
     while (relayed_ranges_.size() > 64) relayed_ranges_.erase(relayed_ranges_.begin());
     // A range can arrive after the Follower's keyframe at its stamp: attach it then.
-    const auto it = robots_.find(RobotId::kFollower);
-    if (it == robots_.end() || !settings_.cooperative || stage_ != CreepStage::kContract) return;
-    Robot& f = *it->second;
-    const auto kf = f.keyframe_at.find(m.sent_s);
-    const auto& heard = heard_[static_cast<int>(RobotId::kFollower)];
-    if (kf != f.keyframe_at.end() && heard && Plausible(f, m.range_m)) {
-      AddRangeFactor(f, kf->second, m.range_m);
-    }
+    Robot* mover = RangeMover();
+    if (mover && mover->id == RobotId::kFollower) AttachRange(*mover, m.sent_s, m.range_m);
   }
 }
 

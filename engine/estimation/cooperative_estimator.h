@@ -149,6 +149,12 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   bool Plausible(Robot& r, double range_m);
   // Needs heard_[r.id]: the mover's range factor against the reference as it was broadcast.
   void AddRangeFactor(Robot& r, int keyframe, double range_m);
+  // The stage's mover, whose keyframes the ranges join: the Leader extends, the Follower
+  // contracts. None outside the cooperative mission.
+  Robot* RangeMover();
+  // A range taken at stamp_s joins the mover's keyframe at that stamp, whichever of the two
+  // reached the estimator first (if heard and plausible).
+  void AttachRange(Robot& mover, double stamp_s, double range_m);
   void Record(const SolveReport& report, bool window);
   // The window after r's new keyframe: the joint window when cooperative (and asked for).
   SolveReport SolveWindow(Robot& r, bool with_covariance);

@@ -4,10 +4,10 @@
 // each pipe's slope rather than their mean.
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cmath>
 
 #include "estimator_settings.h"
+#include "eval/trajectory_metrics.h"
 #include "mission_runner.h"
 #include "world/world_loader.h"
 
@@ -30,18 +30,18 @@ const char* const kGradeChangeAtATee =
 // The smoothed Leader's forward axis elevation less the truth's, averaged over the keyframes
 // whose true x lies in [from, to] (mrad).
 double MeanPitchErrorMrad(const MissionRun& run, double from_m, double to_m) {
-  const std::vector<StampedPose>& truth = run.truth.at(RobotId::kLeader);
+  const Association pairs =
+      Associate(run.truth.at(RobotId::kLeader), run.smoothed.at(RobotId::kLeader), 1e-6);
   double sum = 0.0;
   int n = 0;
-  for (const StampedPose& e : run.smoothed.at(RobotId::kLeader)) {
-    const auto it = std::lower_bound(truth.begin(), truth.end(), e.stamp_s,
-                                     [](const StampedPose& p, double t) { return p.stamp_s < t; });
-    if (it == truth.end() || std::abs(it->stamp_s - e.stamp_s) > 1e-6) continue;
-    const double x = it->pose.world_p_body.x();
-    if (x < from_m || x > to_m) continue;
-    const double est = std::asin((e.pose.world_q_body * Eigen::Vector3d::UnitX()).z());
-    const double tru = std::asin((it->pose.world_q_body * Eigen::Vector3d::UnitX()).z());
-    sum += est - tru;
+  for (std::size_t i = 0; i < pairs.reference.size(); ++i) {
+    const Pose3& truth = pairs.reference[i].pose;
+    const Pose3& estimate = pairs.estimate[i].pose;
+    if (truth.world_p_body.x() < from_m || truth.world_p_body.x() > to_m) continue;
+    const auto elevation = [](const Pose3& p) {
+      return std::asin((p.world_q_body * Eigen::Vector3d::UnitX()).z());
+    };
+    sum += elevation(estimate) - elevation(truth);
     ++n;
   }
   EXPECT_GT(n, 20) << "keyframes in [" << from_m << ", " << to_m << "]";
@@ -70,8 +70,8 @@ MissionRun RunGradeChange(std::optional<double> gap_m) {
 
 TEST(WallStraights, AJunctionWhereTheGradeChangesEndsTheStraightWhenAsked) {
   const MissionRun run = RunGradeChange(1.0);
-  // One straight each side of the tee (with a single line through both, the Leader's pitch
-  // is held to their mean slope: 1.3 mrad off on the level pipe and 1.4 on the falling one).
+  // One straight each side of the tee (with a single line through both, the Leader's pitch is
+  // held to their mean slope, a few times this bound off on each pipe).
   EXPECT_GE(run.estimator.axis_straights, 2);
   EXPECT_LT(std::abs(MeanPitchErrorMrad(run, 4.0, 19.0)), 0.5);
   EXPECT_LT(std::abs(MeanPitchErrorMrad(run, 31.0, 46.0)), 0.5);
