@@ -52,6 +52,14 @@ StampedPose Survey(StampedPose p, const SurveySettings& survey, RandomStream noi
   return p;
 }
 
+// The name a robot's random streams are drawn under. The baseline robot is the Leader's hardware
+// driving the route alone: it draws its wheel radii, turn-on biases, noise, slip and survey from
+// the Leader's streams, so that a seed's two missions compare the methods on the same robot and
+// the same start (a paired comparison) rather than on two independent robots.
+std::string StreamName(const char* what, RobotId id) {
+  return std::string(what) + "-" + RobotName(id == RobotId::kBaseline ? RobotId::kLeader : id);
+}
+
 }  // namespace
 
 struct Simulator::RobotSim {
@@ -77,18 +85,18 @@ struct Simulator::RobotSim {
   RobotSim(RobotId id_, const World& world, const WorldGeometry& geometry,
            const RobotCalibration& cal, std::uint64_t seed, double start_s)
       : id(id_),
-        robot(cal,
-              cal.wheel_radius_m * (1.0 + RandomStream(seed, std::string("wheel-left-") + RobotName(id_))
-                                              .Normal(world.sensors.encoder.wheel_radius_tolerance)),
-              cal.wheel_radius_m * (1.0 + RandomStream(seed, std::string("wheel-right-") + RobotName(id_))
-                                              .Normal(world.sensors.encoder.wheel_radius_tolerance)),
-              world.mission.max_accel_m_s2, world.mission.max_yaw_accel_rad_s2, start_s),
-        imu(world.sensors.imu, RandomStream(seed, std::string("imu-") + RobotName(id_))),
+        robot(
+            cal,
+            cal.wheel_radius_m * (1.0 + RandomStream(seed, StreamName("wheel-left", id_))
+                                            .Normal(world.sensors.encoder.wheel_radius_tolerance)),
+            cal.wheel_radius_m * (1.0 + RandomStream(seed, StreamName("wheel-right", id_))
+                                            .Normal(world.sensors.encoder.wheel_radius_tolerance)),
+            world.mission.max_accel_m_s2, world.mission.max_yaw_accel_rad_s2, start_s),
+        imu(world.sensors.imu, RandomStream(seed, StreamName("imu", id_))),
         encoder(world.sensors.encoder, cal.ticks_per_wheel_rev,
-                RandomStream(seed, std::string("encoder-") + RobotName(id_))),
-        gps(world.sensors.gps, cal, geometry.openings,
-            RandomStream(seed, std::string("gps-") + RobotName(id_))),
-        slip(world.slip, RandomStream(seed, std::string("slip-") + RobotName(id_))),
+                RandomStream(seed, StreamName("encoder", id_))),
+        gps(world.sensors.gps, cal, geometry.openings, RandomStream(seed, StreamName("gps", id_))),
+        slip(world.slip, RandomStream(seed, StreamName("slip", id_))),
         start_s(start_s),
         route_hint_s(start_s) {}
 };
@@ -142,12 +150,13 @@ Simulator::Simulator(const World& world, const WorldGeometry& geometry,
   if (options.lidar && s.lidar.enabled) {
     lidar_ = std::make_unique<LidarSensor>(
         s.lidar, calibration_,
-        RandomStream(options.seed, std::string("lidar-") + RobotName(robots_.front()->id)));
+        RandomStream(options.seed, StreamName("lidar", robots_.front()->id)));
   }
   for (auto& r : robots_) {
     r->true_start = {0.0, r->robot.TruePose(geometry.path)};
     r->history.push_back(r->true_start);
-    r->surveyed_start = Survey(r->true_start, s.survey, RandomStream(options.seed, std::string("survey-") + RobotName(r->id)));
+    r->surveyed_start =
+        Survey(r->true_start, s.survey, RandomStream(options.seed, StreamName("survey", r->id)));
   }
   creep_ = std::make_unique<CreepCoordinator>(m);
 }

@@ -164,6 +164,37 @@ TEST(Simulator, TheSurveyedStartIsTheTruthOffByTheSurveysSigmas) {
               0.06 * world.sensors.survey.rotation_sigma_rad);
 }
 
+// The baseline robot is the Leader's hardware driving alone: a seed's baseline mission starts
+// where its Leader starts and draws the same survey error (and the same wheels, biases and
+// noise streams), so the two methods are compared on one robot. The Follower draws its own.
+TEST(Simulator, TheBaselineIsTheLeadersHardwareOnTheSameStart) {
+  const World world = LoadWorld("simple-pipe");
+  const WorldGeometry geometry = WorldGeometry::Build(world);
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SimulationOptions options;
+    options.seed = seed;
+    options.lidar = false;
+    options.kind = MissionKind::kCooperative;
+    const Simulator cooperative(world, geometry, options);
+    options.kind = MissionKind::kBaseline;
+    const Simulator baseline(world, geometry, options);
+    const Pose3 leader = cooperative.SurveyedStart(RobotId::kLeader).pose;
+    const Pose3 alone = baseline.SurveyedStart(RobotId::kBaseline).pose;
+    EXPECT_EQ(cooperative.InitialPose(RobotId::kLeader).pose.world_p_body,
+              baseline.InitialPose(RobotId::kBaseline).pose.world_p_body);
+    EXPECT_EQ(leader.world_p_body, alone.world_p_body) << "seed " << seed;
+    EXPECT_EQ(leader.world_q_body.coeffs(), alone.world_q_body.coeffs()) << "seed " << seed;
+    const Pose3 follower = cooperative.SurveyedStart(RobotId::kFollower).pose;
+    const Pose3 follower_truth = cooperative.InitialPose(RobotId::kFollower).pose;
+    const Pose3 leader_truth = cooperative.InitialPose(RobotId::kLeader).pose;
+    EXPECT_GT(((follower.world_p_body - follower_truth.world_p_body) -
+               (leader.world_p_body - leader_truth.world_p_body))
+                  .norm(),
+              1e-6)
+        << "seed " << seed;
+  }
+}
+
 std::string Bytes(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(in), {});
