@@ -2,6 +2,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -95,20 +96,24 @@ std::optional<RayCaster::Hit> RayCaster::CastHit(const Ray& ray) const {
 }
 
 void RayCaster::CastMany(const std::vector<Ray>& rays, std::vector<double>& ranges) const {
-  std::vector<RTCRayHit> batch(rays.size());
-  for (std::size_t i = 0; i < rays.size(); ++i) {
-    FillRay(batch[i], (rays[i].origin - impl_->offset).cast<float>(),
-            rays[i].direction.cast<float>(), static_cast<float>(rays[i].max_range_m));
-  }
+  // In chunks on the stack: a sweep's batch of Embree rays on the heap was 2.3 MB of fresh
+  // memory (and its page faults) per sweep.
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  if (!batch.empty()) {
-    rtcIntersect1M(impl_->scene, &context, batch.data(), static_cast<unsigned>(batch.size()),
-                   sizeof(RTCRayHit));
-  }
   ranges.resize(rays.size());
-  for (std::size_t i = 0; i < rays.size(); ++i) {
-    ranges[i] = batch[i].hit.geomID == RTC_INVALID_GEOMETRY_ID ? -1.0 : batch[i].ray.tfar;
+  constexpr std::size_t kChunk = 256;
+  RTCRayHit batch[kChunk];
+  for (std::size_t start = 0; start < rays.size(); start += kChunk) {
+    const std::size_t n = std::min(kChunk, rays.size() - start);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Ray& r = rays[start + i];
+      FillRay(batch[i], (r.origin - impl_->offset).cast<float>(), r.direction.cast<float>(),
+              static_cast<float>(r.max_range_m));
+    }
+    rtcIntersect1M(impl_->scene, &context, batch, static_cast<unsigned>(n), sizeof(RTCRayHit));
+    for (std::size_t i = 0; i < n; ++i) {
+      ranges[start + i] = batch[i].hit.geomID == RTC_INVALID_GEOMETRY_ID ? -1.0 : batch[i].ray.tfar;
+    }
   }
 }
 

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <functional>
+#include <vector>
 
 #include "core/lidar_geometry.h"
 #include "core/robot_calibration.h"
@@ -31,6 +32,11 @@ class LidarSensor {
   RandomStream rng_;
   LidarBeamTable beams_;
   long rays_cast_ = 0;
+  // A sweep's rays, their slots in the scan and their ranges, kept between sweeps (fresh
+  // buffers of 2 MB per sweep cost their page faults every time).
+  std::vector<Ray> rays_;
+  std::vector<std::size_t> slot_;
+  std::vector<double> ranges_;
 };
 
 }  // namespace pipeslam
