@@ -85,12 +85,10 @@ class SweepsOnly final : public MeasurementSink {
   const std::function<void(const LidarScan&)>& each_;
 };
 
-}  // namespace
-
-MissionRun RunMission(const MissionRequest& request) {
-  const auto start = std::chrono::steady_clock::now();
+// The closed loop to the mission's end: the simulator, the estimators and the recording, all
+// freed when this returns (before the map is rebuilt). False when the observer cancelled it.
+bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
   Simulator sim(*request.world, *request.geometry, request.options);
-  MissionRun run;
   run.robots = sim.Robots();
   DeadReckoningEstimator dead_reckoning{RobotCalibration{}};
   EstimatorSettings es = request.estimator_settings ? *request.estimator_settings
@@ -109,7 +107,9 @@ MissionRun RunMission(const MissionRequest& request) {
   if (request.recording) recorder.emplace(*request.recording, RecordingMetadata(request, sim));
   MeasurementTee tee;
   if (recorder) tee.Add(&*recorder);
-  tee.Add(&dead_reckoning);
+  // The dead reckoning is the estimate only without the graph (`simulate`); a graph's mission
+  // does not keep it (its trajectory at every encoder sample was 0.3 GB on kunming).
+  if (!use_graph) tee.Add(&dead_reckoning);
   if (use_graph) tee.Add(&graph);
   std::unique_ptr<OnlineMapFeed> map_feed;
   if (use_graph && request.map && request.options.lidar) {
@@ -167,11 +167,12 @@ MissionRun RunMission(const MissionRequest& request) {
   if (cancelled) {
     run.stats.status = "cancelled";
     if (recorder) recorder->Close();
-    run.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    return run;
+    return false;
   }
-  for (RobotId id : run.robots) {
-    run.dead_reckoning[id] = DropStationaryRepeats(dead_reckoning.Trajectory(id));
+  if (!use_graph) {
+    for (RobotId id : run.robots) {
+      run.dead_reckoning[id] = DropStationaryRepeats(dead_reckoning.Trajectory(id));
+    }
   }
   if (use_graph) {
     graph.Finish();
@@ -186,7 +187,16 @@ MissionRun RunMission(const MissionRequest& request) {
     run.recording_bytes = recorder->Bytes();
     run.recording_records = recorder->Records();
   }
-  if (use_graph && run.map) {
+  return true;
+}
+
+}  // namespace
+
+MissionRun RunMission(const MissionRequest& request) {
+  const auto start = std::chrono::steady_clock::now();
+  MissionRun run;
+  const bool completed = SimulateAndEstimate(request, run);
+  if (completed && request.estimator == EstimatorKind::kFactorGraph && run.map) {
     run.map_online_s = run.map->Seconds();
     const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
     const auto pose_at = [&](double t) { return InterpolatePose(smoothed, t); };

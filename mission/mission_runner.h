@@ -36,7 +36,8 @@ struct MissionRun {
   std::vector<RobotId> robots;
   // Both without the rows of a robot standing still (see DropStationaryRepeats).
   std::map<RobotId, std::vector<StampedPose>> truth;
-  std::map<RobotId, std::vector<StampedPose>> dead_reckoning;  // the controllers' estimate
+  // The controllers' estimate without the graph (EstimatorKind::kDeadReckoning); empty with it.
+  std::map<RobotId, std::vector<StampedPose>> dead_reckoning;
   std::map<RobotId, StampedPose> initial;  // the surveyed start the estimators were given
   // Factor-graph estimator only: online (sliding window) and smoothed keyframe trajectories.
   std::map<RobotId, std::vector<StampedPose>> online;
