@@ -5,6 +5,7 @@ add_library(pipeslam_engine
   core/atomic_file.cpp
   core/lidar_geometry.cpp
   core/triangle_mesh.cpp
+  core/thread_priority.cpp
   odometry/dead_reckoning.cpp
   odometry/dead_reckoning_estimator.cpp
   eval/tum_io.cpp

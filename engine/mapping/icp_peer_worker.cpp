@@ -2,6 +2,8 @@
 
 #include <chrono>
 
+#include "core/thread_priority.h"
+
 namespace pipeslam {
 
 IcpPeerWorker::IcpPeerWorker(const RobotCalibration& calibration, const IcpSettings& settings,
@@ -23,6 +25,7 @@ void IcpPeerWorker::Push(const LidarScan& scan, const Eigen::Quaterniond& gyro_a
 }
 
 void IcpPeerWorker::Loop() {
+  LowerThisThreadsPriority(kBackgroundNice);
   for (;;) {
     std::pair<LidarScan, Eigen::Quaterniond> next;
     {

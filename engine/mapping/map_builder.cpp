@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "core/atomic_file.h"
+#include "core/thread_priority.h"
 #include "mapping/scan_projection.h"
 #include "mapping/voxel_map.h"
 
@@ -65,6 +66,7 @@ struct MapBuilder::Impl {
   }
 
   void Work() {
+    LowerThisThreadsPriority(kBackgroundNice);
     std::unique_lock<std::mutex> lock(mutex);
     for (;;) {
       work_ready.wait(lock, [&] { return stop || !queue.empty(); });
