@@ -108,7 +108,7 @@ bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
   MeasurementTee tee;
   if (recorder) tee.Add(&*recorder);
   // The dead reckoning is the estimate only without the graph (`simulate`); a graph's mission
-  // does not keep it (its trajectory at every encoder sample was 0.3 GB on kunming).
+  // does not run it (nothing reads it, and its trajectory holds a pose per encoder sample).
   if (!use_graph) tee.Add(&dead_reckoning);
   if (use_graph) tee.Add(&graph);
   std::unique_ptr<OnlineMapFeed> map_feed;

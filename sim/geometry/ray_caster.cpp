@@ -96,8 +96,8 @@ std::optional<RayCaster::Hit> RayCaster::CastHit(const Ray& ray) const {
 }
 
 void RayCaster::CastMany(const std::vector<Ray>& rays, std::vector<double>& ranges) const {
-  // In chunks on the stack: a sweep's batch of Embree rays on the heap was 2.3 MB of fresh
-  // memory (and its page faults) per sweep.
+  // In chunks on the stack: a whole sweep's batch of Embree rays on the heap was fresh memory,
+  // and its page faults, on every sweep.
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   ranges.resize(rays.size());

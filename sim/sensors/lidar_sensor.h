@@ -33,7 +33,7 @@ class LidarSensor {
   LidarBeamTable beams_;
   long rays_cast_ = 0;
   // A sweep's rays, their slots in the scan and their ranges, kept between sweeps (fresh
-  // buffers of 2 MB per sweep cost their page faults every time).
+  // buffers for each sweep cost their page faults every time).
   std::vector<Ray> rays_;
   std::vector<std::size_t> slot_;
   std::vector<double> ranges_;
