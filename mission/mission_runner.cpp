@@ -196,7 +196,7 @@ MissionRun RunMission(const MissionRequest& request) {
   const auto start = std::chrono::steady_clock::now();
   MissionRun run;
   const bool completed = SimulateAndEstimate(request, run);
-  if (completed && request.estimator == EstimatorKind::kFactorGraph && run.map) {
+  if (completed && run.map) {  // a map exists only with the graph
     run.map_online_s = run.map->Seconds();
     const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
     const auto pose_at = [&](double t) { return InterpolatePose(smoothed, t); };

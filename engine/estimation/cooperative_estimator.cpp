@@ -324,12 +324,12 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
   // A range of this instant that came before the encoder sample (one that comes after it,
   // OnRange or OnBroadcast attaches).
   if (&r == RangeMover()) {
-    if (r.id == RobotId::kLeader && last_range_ &&
-        std::abs(last_range_->stamp_s - ticks.stamp_s) < 1e-6) {
-      AttachRange(r, ticks.stamp_s, last_range_->range_m);
-    }
-    const auto early = relayed_ranges_.find(ticks.stamp_s);
-    if (r.id == RobotId::kFollower && early != relayed_ranges_.end()) {
+    if (r.id == RobotId::kLeader) {
+      if (last_range_ && std::abs(last_range_->stamp_s - ticks.stamp_s) < 1e-6) {
+        AttachRange(r, ticks.stamp_s, last_range_->range_m);
+      }
+    } else if (const auto early = relayed_ranges_.find(ticks.stamp_s);
+               early != relayed_ranges_.end()) {
       AttachRange(r, ticks.stamp_s, early->second);
     }
   }

@@ -95,26 +95,39 @@ std::optional<RayCaster::Hit> RayCaster::CastHit(const Ray& ray) const {
   return Hit{static_cast<double>(rh.ray.tfar), static_cast<int>(rh.hit.primID)};
 }
 
-void RayCaster::CastMany(const std::vector<Ray>& rays, std::vector<double>& ranges) const {
-  // In chunks on the stack: a whole sweep's batch of Embree rays on the heap was fresh memory,
-  // and its page faults, on every sweep.
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  ranges.resize(rays.size());
+namespace {
+
+// Traces n rays in chunks on the stack (a whole batch of Embree rays on the heap was fresh
+// memory, and its page faults, on every sweep): fill(i, ray) sets up ray i, and ranges[i] gets
+// its hit distance, negative where it hit nothing.
+template <typename Range, typename Fill>
+void TraceInChunks(RTCScene scene, RTCIntersectContext& context, std::size_t n, const Fill& fill,
+                   std::vector<Range>& ranges) {
+  ranges.resize(n);
   constexpr std::size_t kChunk = 256;
   RTCRayHit batch[kChunk];
-  for (std::size_t start = 0; start < rays.size(); start += kChunk) {
-    const std::size_t n = std::min(kChunk, rays.size() - start);
-    for (std::size_t i = 0; i < n; ++i) {
-      const Ray& r = rays[start + i];
-      FillRay(batch[i], (r.origin - impl_->offset).cast<float>(), r.direction.cast<float>(),
-              static_cast<float>(r.max_range_m));
-    }
-    rtcIntersect1M(impl_->scene, &context, batch, static_cast<unsigned>(n), sizeof(RTCRayHit));
-    for (std::size_t i = 0; i < n; ++i) {
-      ranges[start + i] = batch[i].hit.geomID == RTC_INVALID_GEOMETRY_ID ? -1.0 : batch[i].ray.tfar;
+  for (std::size_t start = 0; start < n; start += kChunk) {
+    const std::size_t m = std::min(kChunk, n - start);
+    for (std::size_t i = 0; i < m; ++i) fill(start + i, batch[i]);
+    rtcIntersect1M(scene, &context, batch, static_cast<unsigned>(m), sizeof(RTCRayHit));
+    for (std::size_t i = 0; i < m; ++i) {
+      ranges[start + i] = batch[i].hit.geomID == RTC_INVALID_GEOMETRY_ID
+                              ? Range{-1}
+                              : static_cast<Range>(batch[i].ray.tfar);
     }
   }
+}
+
+}  // namespace
+
+void RayCaster::CastMany(const std::vector<Ray>& rays, std::vector<double>& ranges) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  const auto fill = [&](std::size_t i, RTCRayHit& rh) {
+    FillRay(rh, (rays[i].origin - impl_->offset).cast<float>(), rays[i].direction.cast<float>(),
+            static_cast<float>(rays[i].max_range_m));
+  };
+  TraceInChunks(impl_->scene, context, rays.size(), fill, ranges);
 }
 
 void RayCaster::CastFan(const Eigen::Vector3d& origin,
@@ -124,18 +137,10 @@ void RayCaster::CastFan(const Eigen::Vector3d& origin,
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  ranges.resize(directions.size());
-  constexpr std::size_t kChunk = 256;
-  RTCRayHit batch[kChunk];
-  for (std::size_t start = 0; start < directions.size(); start += kChunk) {
-    const std::size_t n = std::min(kChunk, directions.size() - start);
-    for (std::size_t i = 0; i < n; ++i) FillRay(batch[i], o, directions[start + i], max_range_m);
-    rtcIntersect1M(impl_->scene, &context, batch, static_cast<unsigned>(n), sizeof(RTCRayHit));
-    for (std::size_t i = 0; i < n; ++i) {
-      ranges[start + i] =
-          batch[i].hit.geomID == RTC_INVALID_GEOMETRY_ID ? -1.0f : batch[i].ray.tfar;
-    }
-  }
+  const auto fill = [&](std::size_t i, RTCRayHit& rh) {
+    FillRay(rh, o, directions[i], max_range_m);
+  };
+  TraceInChunks(impl_->scene, context, directions.size(), fill, ranges);
 }
 
 bool RayCaster::Blocked(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
