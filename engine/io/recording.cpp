@@ -168,7 +168,7 @@ void RecordingWriter::Begin(RecordType type, RobotId robot, std::uint32_t payloa
 
 void RecordingWriter::WriteBlock() {
   if (buffer_.empty()) return;
-  const std::string stored = PackRecordBlock(buffer_);
+  const std::string stored = PackRecordBlock(buffer_, kRecordingVersion);
   std::string frame;
   Put(frame, static_cast<std::uint32_t>(stored.size()));
   Put(frame, Crc32(stored.data(), stored.size()));
@@ -425,7 +425,7 @@ ReplaySummary ReplayRecording(const std::filesystem::path& path, MeasurementSink
     ParseRecords(rest.data(), rest.size(), at, f.Name(), sink, truth, summary);
     return summary;
   }
-  // Versions 2 to 4: blocks of whole records, each with its length and CRC-32, read one at a
+  // Versions 2 to 5: blocks of whole records, each with its length and CRC-32, read one at a
   // time; from version 3 on they are packed (recording_blocks.h).
   std::string block;
   while (f.Left() > 0) {
@@ -438,8 +438,9 @@ ReplaySummary ReplayRecording(const std::filesystem::path& path, MeasurementSink
     if (Crc32(block.data(), block.size()) != crc) f.Fail("block checksum mismatch (the file is damaged)", at);
     if (version >= 3) {
       // Offsets in messages are then the block's own (its records unpacked).
-      const std::string records = UnpackRecordBlock(
-          block.data(), block.size(), f.Name() + ": block at byte " + std::to_string(at) + ": ");
+      const std::string records =
+          UnpackRecordBlock(block.data(), block.size(),
+                            f.Name() + ": block at byte " + std::to_string(at) + ": ", version);
       ParseRecords(records.data(), records.size(), 0,
                    f.Name() + " (block at byte " + std::to_string(at) + ")", sink, truth, summary);
     } else {

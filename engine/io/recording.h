@@ -1,12 +1,13 @@
 // The recording format: every measurement the engine saw, and the ground truth, in delivery
 // order, so a mission can be replayed into the engine without the simulator. Documented in
 // engine/io/RECORDING.md. Little-endian binary:
-//   header  "PSLMREC\n" (8 bytes), u32 version (= 4), u32 n, n bytes of JSON metadata,
+//   header  "PSLMREC\n" (8 bytes), u32 version (= 5), u32 n, n bytes of JSON metadata,
 //           u32 CRC-32 of the metadata
 //   block   u32 bytes, u32 CRC-32 of the bytes, then that many bytes: whole records, packed
 //           (io/recording_blocks.h: regrouped alike bytes, then zstd)
 //   record  u8 type, u8 robot, u32 payload bytes, f64 stamp_s, payload
-// Version 4 adds IMU samples as the device's 16-bit counts (type 9); version 3 is read as well,
+// Version 5 zigzags the LiDAR rows' differences (io/recording_blocks.h); version 4 adds IMU
+// samples as the device's 16-bit counts (type 9); versions 4 and 3 are read as well,
 // version 2 (the blocks' records as they are) and version 1 (no checksums, the records straight
 // after the metadata) are still read.
 #pragma once
@@ -22,7 +23,7 @@
 
 namespace pipeslam {
 
-constexpr std::uint32_t kRecordingVersion = 4;
+constexpr std::uint32_t kRecordingVersion = 5;
 
 // CRC-32 (IEEE 802.3, zlib's) of a byte range.
 std::uint32_t Crc32(const char* data, std::size_t size);

@@ -16,6 +16,16 @@ constexpr std::size_t kHeaderBytes = 14;  // u8 type, u8 robot, u32 payload, f64
 constexpr std::uint8_t kLidarType = 6;
 constexpr std::uint32_t kPlanesUpTo = 256;
 constexpr int kZstdLevel = 1;
+constexpr std::uint32_t kZigzagFrom = 5;  // the version whose LiDAR differences are zigzagged
+
+std::uint16_t Zigzag(std::uint16_t d) {
+  const auto s = static_cast<std::int16_t>(d);
+  return static_cast<std::uint16_t>((static_cast<std::uint16_t>(s) << 1) ^
+                                    static_cast<std::uint16_t>(s >> 15));
+}
+std::uint16_t Unzigzag(std::uint16_t z) {
+  return static_cast<std::uint16_t>((z >> 1) ^ static_cast<std::uint16_t>(-(z & 1)));
+}
 
 struct Record {
   std::uint8_t type = 0, robot = 0;
@@ -82,7 +92,8 @@ class Cursor {
 
 }  // namespace
 
-std::string PackRecordBlock(const std::string& records) {
+std::string PackRecordBlock(const std::string& records, std::uint32_t version) {
+  const bool zigzag = version >= kZigzagFrom;
   std::vector<Record> list;
   for (std::size_t at = 0; at < records.size();) {
     if (records.size() - at < kHeaderBytes) {
@@ -134,7 +145,8 @@ std::string PackRecordBlock(const std::string& records) {
         for (std::uint32_t w = 0; w < size / 2; ++w) {
           std::uint16_t v;
           std::memcpy(&v, m + 2 * w, 2);
-          const auto d = static_cast<std::uint16_t>(v - before);
+          auto d = static_cast<std::uint16_t>(v - before);
+          if (zigzag) d = Zigzag(d);
           before = v;
           out.push_back(static_cast<char>(d & 0xff));
           high.push_back(static_cast<char>(d >> 8));
@@ -153,7 +165,9 @@ std::string PackRecordBlock(const std::string& records) {
   return stored;
 }
 
-std::string UnpackRecordBlock(const char* stored, std::size_t size, const std::string& where) {
+std::string UnpackRecordBlock(const char* stored, std::size_t size, const std::string& where,
+                              std::uint32_t version) {
+  const bool zigzag = version >= kZigzagFrom;
   const unsigned long long declared = ZSTD_getFrameContentSize(stored, size);
   if (declared == ZSTD_CONTENTSIZE_ERROR || declared == ZSTD_CONTENTSIZE_UNKNOWN) {
     throw std::runtime_error(where + "damaged block (not a zstd frame with its size)");
@@ -215,7 +229,9 @@ std::string UnpackRecordBlock(const char* stored, std::size_t size, const std::s
         const auto* high = reinterpret_cast<const unsigned char*>(c.Take(size / 2));
         std::uint16_t before = 0;
         for (std::uint32_t w = 0; w < size / 2; ++w) {
-          const auto v = static_cast<std::uint16_t>(before + (low[w] | (high[w] << 8)));
+          auto d = static_cast<std::uint16_t>(low[w] | (high[w] << 8));
+          if (zigzag) d = Unzigzag(d);
+          const auto v = static_cast<std::uint16_t>(before + d);
           before = v;
           std::memcpy(m + 2 * w, &v, 2);
         }

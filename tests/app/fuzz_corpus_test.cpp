@@ -83,17 +83,17 @@ TEST(FuzzCorpus, Recordings) {
   }
 }
 
-// Packed blocks (version 3's, as they sit behind their checksum): each unpacks, or is refused
-// with a message naming it; the valid one gives back whole records.
+// Packed blocks (versions 3 and 4 pack alike, as they sit behind their checksum): each unpacks,
+// or is refused with a message naming it; the valid one gives back whole records.
 TEST(FuzzCorpus, PackedRecordingBlocks) {
   for (const auto& f : Files("block")) {
     std::ifstream in(f, std::ios::binary);
     const std::string bytes((std::istreambuf_iterator<char>(in)), {});
     try {
       const std::string records =
-          UnpackRecordBlock(bytes.data(), bytes.size(), f.filename().string() + ": ");
+          UnpackRecordBlock(bytes.data(), bytes.size(), f.filename().string() + ": ", 4);
       EXPECT_EQ(f.filename(), "mixed.block") << "accepted";
-      EXPECT_EQ(PackRecordBlock(records), bytes) << f;
+      EXPECT_EQ(PackRecordBlock(records, 4), bytes) << f;
     } catch (const std::exception& e) {
       ExpectNamed(e, f.filename().string());
     }

@@ -132,7 +132,8 @@ TEST(Recording, ImuCountsComeBackAsTheSameFloats) {
     std::size_t block = 8 + 4 + 4 + 2 + 4;  // magic, version, metadata "{}", its CRC
     std::uint32_t stored = 0;
     std::memcpy(&stored, bytes.data() + block, 4);
-    const std::string records = UnpackRecordBlock(bytes.data() + block + 8, stored, "test: ");
+    const std::string records =
+        UnpackRecordBlock(bytes.data() + block + 8, stored, "test: ", kRecordingVersion);
     EXPECT_EQ(records.size(), 299 * (14 + 20) + (14 + 24));
     EXPECT_EQ(records[0], static_cast<char>(RecordType::kImuCounts));
   }
@@ -252,17 +253,53 @@ TEST(RecordingBlocks, PackAndUnpackGiveTheSameBytes) {
     if (i % 1000 == 0) record(8, 0, t, std::string(1, static_cast<char>(i / 1000)));
   }
   record(4, 1, 99.0, std::string(8, 'x'));  // a group of one, last
-  const std::string packed = PackRecordBlock(records);
-  EXPECT_EQ(UnpackRecordBlock(packed.data(), packed.size(), ""), records);
-  EXPECT_LT(packed.size(), records.size() / 2) << records.size() << " bytes";
-  EXPECT_EQ(UnpackRecordBlock(PackRecordBlock("").data(), PackRecordBlock("").size(), ""), "");
+  for (const std::uint32_t version : {3u, 4u, 5u}) {
+    const std::string packed = PackRecordBlock(records, version);
+    EXPECT_EQ(UnpackRecordBlock(packed.data(), packed.size(), "", version), records) << version;
+    EXPECT_LT(packed.size(), records.size() / 2) << records.size() << " bytes";
+    const std::string empty = PackRecordBlock("", version);
+    EXPECT_EQ(UnpackRecordBlock(empty.data(), empty.size(), "", version), "");
+  }
+}
+
+// Sweeps of a pipe wall with the VLP-16's 3 cm noise (15 units of 2 mm): version 5's zigzagged
+// row differences come back as the same bytes and pack smaller than version 4's two's
+// complement ones (whose every step down has a high byte of 0xff); a version-4 block read as
+// version 5 does not give the records back.
+TEST(RecordingBlocks, ZigzaggedSweepsPackSmallerAndTheSame) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 15.0);
+  std::string records;
+  for (int k = 0; k < 16; ++k) {
+    std::string payload(12, '\0');
+    for (int ch = 0; ch < 16; ++ch) {
+      for (int c = 0; c < 1800; ++c) {
+        const double wall = 250.0 / std::cos(0.02 * (ch - 7.5)) + 10.0 * std::sin(0.0035 * c);
+        const auto r = static_cast<std::uint16_t>(std::lround(wall + noise(rng)));
+        payload.append(reinterpret_cast<const char*>(&r), 2);
+      }
+    }
+    records.push_back(static_cast<char>(RecordType::kLidar));
+    records.push_back('\0');
+    const auto n = static_cast<std::uint32_t>(payload.size());
+    records.append(reinterpret_cast<const char*>(&n), 4);
+    const double stamp = 0.5 * k;
+    records.append(reinterpret_cast<const char*>(&stamp), 8);
+    records += payload;
+  }
+  const std::string v4 = PackRecordBlock(records, 4), v5 = PackRecordBlock(records, 5);
+  EXPECT_EQ(UnpackRecordBlock(v4.data(), v4.size(), "", 4), records);
+  EXPECT_EQ(UnpackRecordBlock(v5.data(), v5.size(), "", 5), records);
+  EXPECT_LT(v5.size(), 0.9 * v4.size()) << v4.size() << " bytes as version 4";
+  EXPECT_NE(UnpackRecordBlock(v4.data(), v4.size(), "", 5), records);
 }
 
 // A block whose checksum was made to fit but whose contents are not a packed block.
 TEST(RecordingBlocks, ABlockThatDoesNotUnpackIsRefusedByName) {
   const auto reason = [](const std::string& stored) {
     try {
-      UnpackRecordBlock(stored.data(), stored.size(), "r.psrec: block at byte 40: ");
+      UnpackRecordBlock(stored.data(), stored.size(),
+                        "r.psrec: block at byte 40: ", kRecordingVersion);
     } catch (const std::runtime_error& e) {
       return std::string(e.what());
     }
@@ -271,7 +308,8 @@ TEST(RecordingBlocks, ABlockThatDoesNotUnpackIsRefusedByName) {
   EXPECT_EQ(reason("garbage that is not zstd"),
             "r.psrec: block at byte 40: damaged block (not a zstd frame with its size)");
   std::string packed =
-      PackRecordBlock(std::string("\x02\x00\x04\x00\x00\x00", 6) + std::string(8, '\0') + "abcd");
+      PackRecordBlock(std::string("\x02\x00\x04\x00\x00\x00", 6) + std::string(8, '\0') + "abcd",
+                      kRecordingVersion);
   EXPECT_EQ(reason(packed.substr(0, packed.size() - 2))
                 .rfind("r.psrec: block at byte 40: damaged block (zstd", 0),
             0u);
@@ -306,6 +344,45 @@ TEST(Recording, VersionTwoIsStillRead) {
   EXPECT_EQ(ReplayRecording(path, c).records, 1);
   ASSERT_EQ(c.ticks.size(), 1u);
   EXPECT_EQ(c.ticks[0].right_ticks, 12);
+  std::filesystem::remove(path);
+}
+
+// A version-4 recording (its LiDAR rows' differences as two's complement), written here with
+// version 4's packing, still replays to the very sweep.
+TEST(Recording, VersionFourIsStillRead) {
+  std::string records;
+  const double stamp = 1.5, period = 5.5e-5;
+  const std::uint16_t channels = 2, columns = 3;
+  const std::uint16_t ranges[6] = {500, 498, 503, 0, 501, 65535};
+  records += std::string("\x06\x00", 2);
+  const std::uint32_t n = sizeof(period) + 4 + sizeof(ranges);
+  records.append(reinterpret_cast<const char*>(&n), 4);
+  records.append(reinterpret_cast<const char*>(&stamp), 8);
+  records.append(reinterpret_cast<const char*>(&period), 8);
+  records.append(reinterpret_cast<const char*>(&channels), 2);
+  records.append(reinterpret_cast<const char*>(&columns), 2);
+  records.append(reinterpret_cast<const char*>(ranges), sizeof(ranges));
+  const std::string block = PackRecordBlock(records, 4);
+  const std::string meta = "{}";
+  std::string file = "PSLMREC\n";
+  const auto put = [&](std::uint32_t v) { file.append(reinterpret_cast<const char*>(&v), 4); };
+  put(4);
+  put(static_cast<std::uint32_t>(meta.size()));
+  file += meta;
+  put(Crc32(meta.data(), meta.size()));
+  put(static_cast<std::uint32_t>(block.size()));
+  put(Crc32(block.data(), block.size()));
+  file += block;
+  const auto path = Temp("v4.psrec");
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(file.data(), static_cast<std::streamsize>(file.size()));
+  }
+  Collect c;
+  EXPECT_EQ(ReplayRecording(path, c).records, 1);
+  ASSERT_EQ(c.scans.size(), 1u);
+  EXPECT_EQ(c.scans[0].range_2mm, std::vector<std::uint16_t>(ranges, ranges + 6));
+  EXPECT_EQ(c.scans[0].column_period_s, period);
   std::filesystem::remove(path);
 }
 

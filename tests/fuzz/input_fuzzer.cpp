@@ -46,7 +46,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       }
       std::filesystem::remove(path);
     } else if (parser == 3) {
-      pipeslam::UnpackRecordBlock(reinterpret_cast<const char*>(data), size, "fuzz block: ");
+      pipeslam::UnpackRecordBlock(reinterpret_cast<const char*>(data), size,
+                                  "fuzz block: ", pipeslam::kRecordingVersion);
     } else {
       const auto path = Written(data, size, ".psrec");
       pipeslam::IgnoringSink sink;
