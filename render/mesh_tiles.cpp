@@ -1,12 +1,12 @@
 #include "mesh_tiles.h"
 
 #include <Eigen/Geometry>
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -101,8 +101,19 @@ std::string EncodeGlb(const SceneMesh& mesh) {
     }
     Append(bin, rgba.data(), rgba.size());
   }
+  // Indices as 16 bits when every vertex number fits (core glTF; the value 65535 is reserved).
+  const bool short_indices = n < 65535;
   const std::size_t indices_at = bin.size();
-  for (const auto& t : mesh.triangles) Append(bin, t.data(), 3);
+  for (const auto& t : mesh.triangles) {
+    if (short_indices) {
+      const std::array<std::uint16_t, 3> s = {static_cast<std::uint16_t>(t[0]),
+                                              static_cast<std::uint16_t>(t[1]),
+                                              static_cast<std::uint16_t>(t[2])};
+      Append(bin, s.data(), 3);
+    } else {
+      Append(bin, t.data(), 3);
+    }
+  }
   const std::size_t indices_bytes = bin.size() - indices_at;
   Pad(bin, '\0');
 
@@ -134,7 +145,9 @@ std::string EncodeGlb(const SceneMesh& mesh) {
   }
   gltf["accessors"] = {position_accessor,
                        {{"bufferView", 1}, {"componentType", 5126}, {"count", n}, {"type", "VEC3"}},
-                       {{"bufferView", 2}, {"componentType", 5125}, {"count", 3 * mesh.triangles.size()},
+                       {{"bufferView", 2},
+                        {"componentType", short_indices ? 5123 : 5125},
+                        {"count", 3 * mesh.triangles.size()},
                         {"type", "SCALAR"}}};
   nlohmann::json primitive = {{"attributes", {{"POSITION", 0}, {"NORMAL", 1}}},
                                {"indices", 2}, {"material", 0}, {"mode", 4}};

@@ -25,3 +25,7 @@ add_test(NAME Web.BrowserReviewsTheKunmingNetwork
          COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/ui_long_test.mjs $<TARGET_FILE:pipeslam>
                  ${PIPESLAM_LONG_RUNS} kunming-seed1 ${PROJECT_BINARY_DIR}/test-artifacts/web-long)
 set_tests_properties(Web.BrowserReviewsTheKunmingNetwork PROPERTIES FIXTURES_REQUIRED long_review TIMEOUT 900 ENVIRONMENT "DISPLAY=")
+# The tiles of that kunming-scale run through the Khronos glTF validator.
+add_test(NAME Web.TilesPassTheGltfValidator
+         COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/validate_tiles.mjs ${PIPESLAM_LONG_RUNS}/kunming-seed1)
+set_tests_properties(Web.TilesPassTheGltfValidator PROPERTIES FIXTURES_REQUIRED long_review TIMEOUT 600)
