@@ -2,6 +2,7 @@
 
 #include <Eigen/LU>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <map>
 #include <stdexcept>
@@ -295,15 +296,25 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
 }
 
 void WriteTilePly(const SurfaceTile& tile, const std::filesystem::path& path) {
-  std::string out = "ply\nformat binary_little_endian 1.0\ncomment pipeslam surface tile\nelement vertex " +
-                    std::to_string(tile.vertices.size()) +
-                    "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
-                    std::to_string(tile.triangles.size()) +
-                    "\nproperty list uchar uint vertex_indices\nend_header\n";
+  // A tile's vertex numbers in 16 bits when they fit (a 10 m tile's always do).
+  const bool short_indices = tile.vertices.size() <= 65536;
+  std::string out =
+      "ply\nformat binary_little_endian 1.0\ncomment pipeslam surface tile\nelement vertex " +
+      std::to_string(tile.vertices.size()) +
+      "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+      std::to_string(tile.triangles.size()) + "\nproperty list uchar " +
+      (short_indices ? "ushort" : "uint") + " vertex_indices\nend_header\n";
   for (const auto& v : tile.vertices) out.append(reinterpret_cast<const char*>(v.data()), 12);
   for (const auto& t : tile.triangles) {
     out.push_back(3);
-    out.append(reinterpret_cast<const char*>(t.data()), 12);
+    if (short_indices) {
+      for (const std::uint32_t k : t) {
+        const auto s = static_cast<std::uint16_t>(k);
+        out.append(reinterpret_cast<const char*>(&s), 2);
+      }
+    } else {
+      out.append(reinterpret_cast<const char*>(t.data()), 12);
+    }
   }
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   WriteFileAtomically(path, out);

@@ -412,11 +412,11 @@ TEST(Cli, ARunKilledEarlyOverAFinishedFolderLeavesNoStaleReport) {
 }
 
 TEST(Cli, ARunThatCannotWriteSaysWhichFileAndMarksItsFolderFailed) {
-  // A full disk, reproduced by a file-size limit of 3 MB (the room's recording is larger): the
+  // A full disk, reproduced by a file-size limit of 1 MB (both room recordings are larger): the
   // write fails with EFBIG rather than SIGXFSZ killing the run.
   const auto dir = Temp("full");
-  const Result r = Pipeslam("run --world room --seed 1 --no-images --quiet --out " + dir.string(), false,
-                            "prlimit --fsize=3000000 ");
+  const Result r = Pipeslam("run --world room --seed 1 --no-images --quiet --out " + dir.string(),
+                            false, "prlimit --fsize=1000000 ");
   EXPECT_EQ(r.code, 1) << r.out;
   // The two missions record side by side: whichever recording reaches the limit first is named.
   const bool named = r.out.find((dir / "recording" / "cooperative.psrec").string() + ": write failed") != std::string::npos ||

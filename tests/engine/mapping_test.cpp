@@ -15,6 +15,7 @@
 #include <random>
 
 #include "eval/map_quality.h"
+#include "io/ply_reader.h"
 #include "mapping/kd_tree.h"
 #include "mapping/map_builder.h"
 #include "mapping/pose_interpolation.h"
@@ -590,6 +591,35 @@ TEST(SurfaceMesh, TheSameMeshOnOneThreadAndOnThree) {
     ASSERT_EQ(a[i].vertices.size(), b[i].vertices.size());
     for (std::size_t k = 0; k < a[i].vertices.size(); ++k) ASSERT_EQ(a[i].vertices[k], b[i].vertices[k]);
   }
+}
+
+// A surface tile's PLY names its vertices in 16 bits when they fit and in 32 when not; either
+// way ReadPly gives back the very vertices and triangles.
+TEST(SurfaceMesh, TilePlyIndicesAre16BitsWhereTheyFitAndReadBack) {
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_tile_ply_test";
+  std::filesystem::create_directories(dir);
+  for (const std::uint32_t n : {300u, 70000u}) {
+    SurfaceTile tile;
+    for (std::uint32_t i = 0; i < n; ++i)
+      tile.vertices.emplace_back(0.01f * static_cast<float>(i),
+                                 std::sin(0.1f * static_cast<float>(i)), 0.5f);
+    for (std::uint32_t i = 0; i + 2 < n; i += 2) tile.triangles.push_back({i, n - 1 - i, i + 1});
+    const auto path = dir / ("tile_" + std::to_string(n) + ".ply");
+    WriteTilePly(tile, path);
+    std::ifstream in(path, std::ios::binary);
+    std::string head(400, '\0');
+    in.read(head.data(), static_cast<std::streamsize>(head.size()));
+    EXPECT_NE(head.find(n <= 65536 ? "list uchar ushort vertex_indices"
+                                   : "list uchar uint vertex_indices"),
+              std::string::npos)
+        << n;
+    const FloatMesh back = ReadPly(path);
+    EXPECT_EQ(back.vertices, tile.vertices) << n;
+    EXPECT_EQ(back.triangles, tile.triangles) << n;
+    EXPECT_EQ(std::filesystem::file_size(path), head.find("end_header\n") + 11 + 12 * n +
+                                                    tile.triangles.size() * (n <= 65536 ? 7 : 13));
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
