@@ -74,11 +74,11 @@ EstimatorSettings EstimatorSettingsFor(const World& world) {
   // Sideways and vertically a rolling differential drive does not move. What the displacement
   // misses there over a 0.25 m link is the heading's noise within it (travel * ARW *
   // sqrt(dt / 3): 0.02 mm for these gyros) and the body's roll on a round floor as it wanders
-  // off the invert; the simulator's truth shows 0.04 mm rms on straight links (simple-pipe,
-  // datasheet). 0.2 mm is taken, five times that. On a turning link the encoders' over-report
-  // (above) is turned by half the link's turn (1.5 % of travel * turn), and the simulator's
-  // bend kinematics add their own (truth: 1.9 mm rms on simple-pipe's turning links, 4 mm in
-  // an 18 deg one): 5 % of travel * turn (4.2 mm for 0.27 m and 0.31 rad).
+  // off the invert. 0.2 mm is taken, five times what the simulator's truth shows on straight
+  // links. On a turning link the encoders' over-report (above) is turned by half the link's
+  // turn (1.5 % of travel * turn), and the simulator's bend kinematics add their own: 5 % of
+  // travel * turn is taken, above what the truth shows on turning links (the README gives both
+  // measurements with the estimator's wheel model).
   e.graph.odometry_sideways_sigma_m = 2e-4;
   e.graph.odometry_sideways_turn_ratio = 0.05;
   // Each tyre's radius is nominal * (1 + N(0, tol)); the travel is their mean.

@@ -16,9 +16,9 @@ namespace pipeslam {
 
 namespace {
 
-// Measured on kunming (seed 1): 27 583 s for a 3681 m route at 0.3 m/s, both robots driving
-// the whole route in turns: 1.12 times 2 L / v. Stops, acceleration and pan-head waits make
-// the rest.
+// Both robots drive the whole route in turns, so a mission takes about 2 L / v; stops,
+// acceleration and pan-head waits add this share, as a kunming mission's own duration gave it
+// (the README's planning figures).
 constexpr double kCreepOverhead = 1.12;
 
 }  // namespace

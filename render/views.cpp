@@ -831,9 +831,9 @@ void AddChart(vtkRenderWindow* window, const double viewport[4], vtkSmartPointer
 }
 
 // Errors spanning more than 50x are plotted on a log axis. VTK's own log axis misplaces curves
-// (its float shift-and-scale of the data meets the log transform: kunming's 0.2 m Leader was
-// drawn at 1-2 m and its 33 m baseline past 100 m), so the plot draws log10 of the error on a
-// linear axis whose ticks are labelled with the decades' values.
+// (its float shift-and-scale of the data meets the log transform: a Leader's decimetres were
+// drawn as metres, and its baseline's tens of metres past a hundred), so the plot draws log10
+// of the error on a linear axis whose ticks are labelled with the decades' values.
 struct ErrorAxis {
   bool log = false;
   double floor_m = 1e-4;  // errors below are drawn at it (log only)

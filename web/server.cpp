@@ -470,8 +470,9 @@ void WebServer::ConfigureTransport() {
   http.set_keep_alive_timeout(config_.keep_alive_timeout_s);
   http.set_read_timeout(config_.read_timeout_s, 0);
   http.set_write_timeout(config_.read_timeout_s, 0);
-  // Headers and body go out in two writes: without TCP_NODELAY, Nagle and delayed ACKs add
-  // 40 ms to every keep-alive reply (measured with wrk: 178 requests/s at 44 ms).
+  // Headers and body go out in two writes: without TCP_NODELAY, Nagle and delayed ACKs hold
+  // every keep-alive reply for the delayed ACK's tens of milliseconds (the README's HTTP
+  // benchmark row).
   http.set_tcp_nodelay(true);
   // httplib's default also sets SO_REUSEPORT, which lets a second server listen on the same
   // port and split the requests with the first: keep SO_REUSEADDR alone (a restart may bind
@@ -892,7 +893,7 @@ int WebServer::Bind() {
   }
   // httplib 0.11 listens with a backlog of 5: a burst of connections (a page's parallel requests,
   // two hundred event streams) overflows it and the kernel drops the SYNs, so clients waited
-  // whole seconds to connect (200 connections took 27.7 s). listen() again raises it.
+  // whole seconds to connect. listen() again raises it.
   if (impl_->listen_socket >= 0) ::listen(impl_->listen_socket, SOMAXCONN);
   return port;
 }

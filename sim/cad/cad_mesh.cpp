@@ -208,8 +208,9 @@ void CheckPlyFile(const std::filesystem::path& file, const std::string& where) {
   CheckPlyBody(where, data, header.body_offset, header.format, header.elements);
 }
 
-// Sizes a file declares are bounded by its real size before assimp allocates for them: a
-// 22-byte GLB declaring a 4 GB chunk took 4.3 GB and 11-19 s before it was refused.
+// Sizes a file declares are bounded by its real size before assimp allocates for them: else a
+// GLB of a few bytes that declares a chunk of gigabytes has assimp allocate the gigabytes
+// before it is refused.
 void CheckGlbChunks(const std::filesystem::path& file, std::uintmax_t bytes,
                     const std::string& where) {
   std::ifstream in(file, std::ios::binary);

@@ -19,8 +19,9 @@
 namespace pipeslam {
 namespace {
 
-// Bounds that keep a world file to something a mission can run on (a 10 000 km pipe grew to
-// 10.9 GB before it failed): coordinates, bores, bends and the network's length.
+// Bounds that keep a world file to something a mission can run on (without them a pipe of
+// thousands of kilometres grows the world's memory until the process fails): coordinates,
+// bores, bends and the network's length.
 constexpr double kMaxCoordinate = 1e6;        // m
 constexpr double kMinBore = 0.2, kMaxBore = 10.0;  // m; the robots are 0.15 m wide
 constexpr double kMaxBendRadius = 1000.0;     // m
