@@ -414,6 +414,94 @@ httplib::Server::HandlerResponse GuardRequest(const Guard& guard, const httplib:
   return Handler::Unhandled;
 }
 
+// POST /api/runs: the run planned, queued and recorded (429 when the queue is full).
+void CreateRun(const nlohmann::json& request, const ServerServices& svc, RunStore& store,
+               RunManager& manager, const std::filesystem::path& runs_dir, httplib::Response& res) {
+  const nlohmann::json planned = svc.plan(request);
+  RunRecord r;
+  r.world = planned.at("world").get<std::string>();
+  r.seed = planned.at("seed").get<std::uint64_t>();
+  r.id = NewRunId(r.world, r.seed);
+  r.status = "queued";
+  r.parameters = request;
+  r.parameters["summary"] = planned["summary"];
+  r.created_at = UtcNow();
+  store.Add(r);
+  RunJob job{r.id, runs_dir / r.id, planned};
+  try {
+    manager.Submit(std::move(job));
+  } catch (const QueueFull& e) {
+    store.Remove(r.id);
+    return Error(res, 429, e.what());
+  }
+  res.set_header("Location", "/api/runs/" + r.id);
+  Reply(res, 201, store.Get(r.id)->Json());
+}
+
+// GET /api/runs/ID: the run's record with its report, its files and its route's length.
+nlohmann::json RunWithReport(const RunRecord& r, const std::filesystem::path& runs_dir) {
+  nlohmann::json j = r.Json();
+  if (std::ifstream in(runs_dir / r.id / "report.json"); in) {
+    try {
+      j["report"] = nlohmann::json::parse(in);
+    } catch (const nlohmann::json::exception&) {
+      j["report"] = nullptr;
+    }
+  }
+  const nlohmann::json manifest = ManifestOf(runs_dir / r.id);
+  if (manifest.contains("files") && manifest["files"].is_array()) j["files"] = manifest["files"];
+  // For the review's chainage slider (runs made on the command line have no plan summary).
+  if (const auto length = RouteLengthOf(manifest, r)) j["route_length_m"] = *length;
+  return j;
+}
+
+// GET /api/runs/ID/events: the run's live events as server-sent events, from Last-Event-ID on
+// (503 beyond max_streams open streams).
+void StreamRunEvents(const RunRecord& run, const httplib::Request& req, RunManager& manager,
+                     std::atomic<int>* streams, int max_streams, httplib::Response& res) {
+  long after = 0;
+  const std::string last = req.get_header_value("Last-Event-ID");
+  if (!last.empty()) after = std::atol(last.c_str());
+  const auto channel = manager.Channel(run.id);
+  res.set_header("Cache-Control", "no-cache");
+  if (!channel) {
+    // A run of an earlier server: one status event and done.
+    const std::string event =
+        "event: status\ndata: " +
+        nlohmann::json({{"status", run.status}, {"message", run.message}, {"figures", run.figures}})
+            .dump() +
+        "\n\n";
+    res.set_content(event, "text/event-stream");
+    return;
+  }
+  if (streams->fetch_add(1) >= max_streams) {
+    streams->fetch_sub(1);
+    res.set_header("Retry-After", "5");
+    res.set_header("Connection", "close");  // the client is asked to go (httplib 0.11 may still
+                                            // keep the thread to its keep-alive timeout)
+    return Error(
+        res, 503,
+        std::to_string(max_streams) + " event streams are open already; retry in a few seconds");
+  }
+  res.set_chunked_content_provider(
+      "text/event-stream",
+      [channel, after](std::size_t, httplib::DataSink& sink) mutable {
+        bool closed = false;
+        const auto events = channel->Wait(after, std::chrono::seconds(10), &closed);
+        std::string out;
+        if (events.empty() && !closed) out = ": keep-alive\n\n";
+        for (const LiveEvent& e : events) {
+          out += "id: " + std::to_string(e.seq) + "\nevent: " + e.type +
+                 "\ndata: " + e.data.dump() + "\n\n";
+          after = e.seq;
+        }
+        if (!out.empty() && !sink.write(out.data(), out.size())) return false;
+        if (closed) sink.done();
+        return true;
+      },
+      [streams](bool) { streams->fetch_sub(1); });
+}
+
 }  // namespace
 
 WebServer::WebServer(ServerConfig config, ServerServices services)
@@ -627,43 +715,12 @@ void WebServer::AddRunRoutes() {
   });
   http.Post("/api/runs", [&svc, &store, &manager, runs_dir, max_body](const httplib::Request& req,
                                                                       httplib::Response& res) {
-    const nlohmann::json request = ValidateRunRequest(JsonBody(req, max_body));
-    const nlohmann::json planned = svc.plan(request);
-    RunRecord r;
-    r.world = planned.at("world").get<std::string>();
-    r.seed = planned.at("seed").get<std::uint64_t>();
-    r.id = NewRunId(r.world, r.seed);
-    r.status = "queued";
-    r.parameters = request;
-    r.parameters["summary"] = planned["summary"];
-    r.created_at = UtcNow();
-    store.Add(r);
-    RunJob job{r.id, runs_dir / r.id, planned};
-    try {
-      manager.Submit(std::move(job));
-    } catch (const QueueFull& e) {
-      store.Remove(r.id);
-      return Error(res, 429, e.what());
-    }
-    res.set_header("Location", "/api/runs/" + r.id);
-    Reply(res, 201, store.Get(r.id)->Json());
+    CreateRun(ValidateRunRequest(JsonBody(req, max_body)), svc, store, manager, runs_dir, res);
   });
   http.Get(R"(/api/runs/([^/]+))", [find_run, runs_dir](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
-    nlohmann::json j = r->Json();
-    if (std::ifstream in(runs_dir / r->id / "report.json"); in) {
-      try {
-        j["report"] = nlohmann::json::parse(in);
-      } catch (const nlohmann::json::exception&) {
-        j["report"] = nullptr;
-      }
-    }
-    const nlohmann::json manifest = ManifestOf(runs_dir / r->id);
-    if (manifest.contains("files") && manifest["files"].is_array()) j["files"] = manifest["files"];
-    // For the review's chainage slider (runs made on the command line have no plan summary).
-    if (const auto length = RouteLengthOf(manifest, *r)) j["route_length_m"] = *length;
-    Reply(res, 200, j);
+    Reply(res, 200, RunWithReport(*r, runs_dir));
   });
   http.Post(R"(/api/runs/([^/]+)/cancel)", [find_run, &manager](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
@@ -687,38 +744,7 @@ void WebServer::AddRunRoutes() {
   http.Get(R"(/api/runs/([^/]+)/events)", [find_run, &manager, streams, max_streams](const httplib::Request& req, httplib::Response& res) {
     const auto r = find_run(req, res);
     if (!r) return;
-    long after = 0;
-    const std::string last = req.get_header_value("Last-Event-ID");
-    if (!last.empty()) after = std::atol(last.c_str());
-    const auto channel = manager.Channel(r->id);
-    res.set_header("Cache-Control", "no-cache");
-    if (!channel) {
-      // A run of an earlier server: one status event and done.
-      const std::string event = "event: status\ndata: " +
-                                nlohmann::json({{"status", r->status}, {"message", r->message}, {"figures", r->figures}}).dump() +
-                                "\n\n";
-      res.set_content(event, "text/event-stream");
-      return;
-    }
-    if (streams->fetch_add(1) >= max_streams) {
-      streams->fetch_sub(1);
-      res.set_header("Retry-After", "5");
-      res.set_header("Connection", "close");  // the client is asked to go (httplib 0.11 may still keep the thread to its keep-alive timeout)
-      return Error(res, 503, std::to_string(max_streams) + " event streams are open already; retry in a few seconds");
-    }
-    res.set_chunked_content_provider("text/event-stream", [channel, after](std::size_t, httplib::DataSink& sink) mutable {
-      bool closed = false;
-      const auto events = channel->Wait(after, std::chrono::seconds(10), &closed);
-      std::string out;
-      if (events.empty() && !closed) out = ": keep-alive\n\n";
-      for (const LiveEvent& e : events) {
-        out += "id: " + std::to_string(e.seq) + "\nevent: " + e.type + "\ndata: " + e.data.dump() + "\n\n";
-        after = e.seq;
-      }
-      if (!out.empty() && !sink.write(out.data(), out.size())) return false;
-      if (closed) sink.done();
-      return true;
-    }, [streams](bool) { streams->fetch_sub(1); });
+    StreamRunEvents(*r, req, manager, streams, max_streams, res);
   });
 }
 
