@@ -315,6 +315,26 @@ TEST(RecordingBlocks, ABlockThatDoesNotUnpackIsRefusedByName) {
             0u);
 }
 
+// A recording of an older version written byte by byte: its header (metadata "{}") and one
+// block of the given bytes, with their checksums.
+std::filesystem::path WriteOneBlockRecording(const std::string& name, std::uint32_t version,
+                                             const std::string& block) {
+  const std::string meta = "{}";
+  std::string file = "PSLMREC\n";
+  const auto put = [&](std::uint32_t v) { file.append(reinterpret_cast<const char*>(&v), 4); };
+  put(version);
+  put(static_cast<std::uint32_t>(meta.size()));
+  file += meta;
+  put(Crc32(meta.data(), meta.size()));
+  put(static_cast<std::uint32_t>(block.size()));
+  put(Crc32(block.data(), block.size()));
+  file += block;
+  const auto path = Temp(name);
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(file.data(), static_cast<std::streamsize>(file.size()));
+  return path;
+}
+
 // A version-2 recording (blocks as they are), written here byte by byte, still replays.
 TEST(Recording, VersionTwoIsStillRead) {
   std::string records;
@@ -325,21 +345,7 @@ TEST(Recording, VersionTwoIsStillRead) {
   records.append(reinterpret_cast<const char*>(&n), 4);
   records.append(reinterpret_cast<const char*>(&stamp), 8);
   records.append(reinterpret_cast<const char*>(ticks), sizeof(ticks));
-  const std::string meta = "{}";
-  std::string file = "PSLMREC\n";
-  const auto put = [&](std::uint32_t v) { file.append(reinterpret_cast<const char*>(&v), 4); };
-  put(2);
-  put(static_cast<std::uint32_t>(meta.size()));
-  file += meta;
-  put(Crc32(meta.data(), meta.size()));
-  put(static_cast<std::uint32_t>(records.size()));
-  put(Crc32(records.data(), records.size()));
-  file += records;
-  const auto path = Temp("v2.psrec");
-  {
-    std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    out.write(file.data(), static_cast<std::streamsize>(file.size()));
-  }
+  const auto path = WriteOneBlockRecording("v2.psrec", 2, records);
   Collect c;
   EXPECT_EQ(ReplayRecording(path, c).records, 1);
   ASSERT_EQ(c.ticks.size(), 1u);
@@ -362,22 +368,7 @@ TEST(Recording, VersionFourIsStillRead) {
   records.append(reinterpret_cast<const char*>(&channels), 2);
   records.append(reinterpret_cast<const char*>(&columns), 2);
   records.append(reinterpret_cast<const char*>(ranges), sizeof(ranges));
-  const std::string block = PackRecordBlock(records, 4);
-  const std::string meta = "{}";
-  std::string file = "PSLMREC\n";
-  const auto put = [&](std::uint32_t v) { file.append(reinterpret_cast<const char*>(&v), 4); };
-  put(4);
-  put(static_cast<std::uint32_t>(meta.size()));
-  file += meta;
-  put(Crc32(meta.data(), meta.size()));
-  put(static_cast<std::uint32_t>(block.size()));
-  put(Crc32(block.data(), block.size()));
-  file += block;
-  const auto path = Temp("v4.psrec");
-  {
-    std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    out.write(file.data(), static_cast<std::streamsize>(file.size()));
-  }
+  const auto path = WriteOneBlockRecording("v4.psrec", 4, PackRecordBlock(records, 4));
   Collect c;
   EXPECT_EQ(ReplayRecording(path, c).records, 1);
   ASSERT_EQ(c.scans.size(), 1u);
