@@ -18,7 +18,6 @@
 #include <thread>
 
 #include "core/atomic_file.h"
-#include "core/thread_priority.h"
 #include "mapping/scan_projection.h"
 #include "mapping/voxel_map.h"
 
@@ -38,8 +37,11 @@ struct MapBuilder::Impl {
   double projection_s = 0.0, voxel_s = 0.0;
 
   // The OctoMap is updated on a thread of its own: its free-space ray casting is most of the
-  // map's cost and nothing waits for it while a mission runs. The caller's thread projects each
-  // sweep once and queues the points; everything that reads the tree drains the queue first.
+  // map's cost. The caller's thread projects each sweep once, queues the points and goes on with
+  // the next sweeps; everything that reads the tree drains the queue first. By default the
+  // thread works only in a rebuild (MapSettings::octomap_while_running), which the mission
+  // waits for: it keeps the normal priority (the ICP peer, beside the missions, is the
+  // background thread).
   struct OctomapJob {
     std::vector<Eigen::Vector3f> points;
     Eigen::Vector3d origin;
@@ -54,6 +56,7 @@ struct MapBuilder::Impl {
   std::deque<OctomapJob> queue;
   bool busy = false, stop = false;
   std::thread worker;
+  bool rebuilding = false;  // within Rebuild() / RebuildFrom()
 
   Impl() : worker([this] { Work(); }) {}
   ~Impl() {
@@ -66,7 +69,6 @@ struct MapBuilder::Impl {
   }
 
   void Work() {
-    LowerThisThreadsPriority(kBackgroundNice);
     std::unique_lock<std::mutex> lock(mutex);
     for (;;) {
       work_ready.wait(lock, [&] { return stop || !queue.empty(); });
@@ -153,7 +155,8 @@ struct MapBuilder::Impl {
       inc.region_max = hi;
     }
     voxel_s += since(t);
-    if (settings.octomap_every_n_scans > 0 && scans_mapped % settings.octomap_every_n_scans == 0) {
+    if (settings.octomap_every_n_scans > 0 && (rebuilding || settings.octomap_while_running) &&
+        scans_mapped % settings.octomap_every_n_scans == 0) {
       Enqueue({std::move(projected.points), projected.origin});
     }
     ++scans_mapped;
@@ -173,6 +176,15 @@ struct MapBuilder::Impl {
 };
 
 namespace {
+
+// Marks a rebuild for its duration (also when reading its sweeps throws).
+struct RebuildScope {
+  explicit RebuildScope(bool& flag) : flag_(flag) { flag_ = true; }
+  ~RebuildScope() { flag_ = false; }
+  RebuildScope(const RebuildScope&) = delete;
+  RebuildScope& operator=(const RebuildScope&) = delete;
+  bool& flag_;
+};
 
 std::filesystem::path TempFor(const std::filesystem::path& path) {
   std::error_code ec;
@@ -247,6 +259,7 @@ void MapBuilder::Rebuild(const std::function<Pose3(double)>& pose_at) {
   if (!impl_->settings.keep_scans) throw std::logic_error("Rebuild() needs keep_scans");
   const auto t0 = std::chrono::steady_clock::now();
   impl_->Reset();
+  const RebuildScope scope(impl_->rebuilding);
   for (const LidarScan& scan : impl_->scans) impl_->Map(scan, pose_at);
   impl_->Finish();
   impl_->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -256,6 +269,7 @@ void MapBuilder::RebuildFrom(const std::function<void(const std::function<void(c
                              const std::function<Pose3(double)>& pose_at) {
   const auto t0 = std::chrono::steady_clock::now();
   impl_->Reset();
+  const RebuildScope scope(impl_->rebuilding);
   // Only the sweeps AddScan() was given (a feed may have passed over some), in their order.
   std::size_t next = 0;
   const std::vector<double>& added = impl_->added_stamps;

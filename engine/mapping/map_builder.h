@@ -27,6 +27,11 @@ struct MapSettings {
   // Sweeps come every 0.5 m and see ~6 m of pipe each way: every third still observes each
   // cell from about 8 places. 0: no OctoMap.
   int octomap_every_n_scans = 3;
+  // Whether AddScan() updates the OctoMap too. A run reads the tree only once the mission is
+  // over, after Rebuild() (or RebuildFrom()) has made it again from the final poses, so the
+  // tree of the online poses would be thrown away unread: by default only the rebuild makes
+  // one, and its sweeps are the same every n-th as when both did.
+  bool octomap_while_running = false;
   bool keep_scans = true;            // needed by Rebuild() (RebuildFrom() reads them again)
   // false: AddScan() maps nothing (nothing is published); the map exists once Rebuild() or
   // RebuildFrom() has run. For a map that is only wanted with the final poses (the baseline's).

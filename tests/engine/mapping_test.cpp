@@ -427,6 +427,43 @@ TEST(MapBuilder, MapOnlyAtTheEndKeepsTheSweepsAndPublishesNothing) {
   EXPECT_EQ(c.octomap_free_leaves, b.octomap_free_leaves);
 }
 
+// By default the OctoMap is made by the rebuild alone: nothing while running, and after the
+// rebuild the very tree (the same .bt bytes) that a builder updating it while running too
+// ends with.
+TEST(MapBuilder, TheOctomapIsMadeByTheRebuildAloneAndIsTheSame) {
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_octomap_rebuild_test";
+  std::filesystem::create_directories(dir);
+  const auto pose_at = [](double t) {
+    Pose3 p;
+    p.world_p_body = Eigen::Vector3d(0.5 * t, 0.0, 0.0);
+    return p;
+  };
+  MapSettings both;
+  both.octomap_while_running = true;
+  MapBuilder by_rebuild(RobotCalibration{}, MapSettings{}), by_both(RobotCalibration{}, both);
+  for (int k = 0; k < 7; ++k) {
+    by_rebuild.AddScan(FlatSweep(1.0 * k), pose_at);
+    by_both.AddScan(FlatSweep(1.0 * k), pose_at);
+  }
+  EXPECT_EQ(by_rebuild.Stats().octomap_occupied_leaves + by_rebuild.Stats().octomap_free_leaves,
+            0u);
+  EXPECT_GT(by_both.Stats().octomap_occupied_leaves, 100u);
+  const auto later = [&](double t) { return pose_at(t + 0.25); };
+  by_rebuild.Rebuild(later);
+  by_both.Rebuild(later);
+  EXPECT_GT(by_rebuild.Stats().octomap_occupied_leaves, 100u);
+  EXPECT_EQ(by_rebuild.Stats().octomap_occupied_leaves, by_both.Stats().octomap_occupied_leaves);
+  EXPECT_EQ(by_rebuild.Stats().octomap_free_leaves, by_both.Stats().octomap_free_leaves);
+  by_rebuild.WriteOctomap(dir / "rebuild.bt");
+  by_both.WriteOctomap(dir / "both.bt");
+  const auto bytes = [](const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  EXPECT_EQ(bytes(dir / "rebuild.bt"), bytes(dir / "both.bt"));
+  std::filesystem::remove_all(dir);
+}
+
 TEST(MapBuilder, WritesReadableFilesAtomicallyEvenWhenEmpty) {
   const auto dir = std::filesystem::temp_directory_path() / "pipeslam_map_test";
   std::filesystem::remove_all(dir);
@@ -435,6 +472,7 @@ TEST(MapBuilder, WritesReadableFilesAtomicallyEvenWhenEmpty) {
   empty.WriteOctomap(dir / "map" / "empty.bt");
   MapBuilder map(RobotCalibration{}, MapSettings{});
   map.AddScan(FlatSweep(0.0), [](double) { return Pose3{}; });
+  map.Rebuild([](double) { return Pose3{}; });  // the OctoMap is made there
   map.WritePcd(dir / "map" / "cloud.pcd");
   map.WritePly(dir / "map" / "cloud.ply");
   map.WriteOctomap(dir / "map" / "octomap.bt");

@@ -77,6 +77,7 @@ TEST(Mapping, OctomapFreeInsideAKnownPipeOccupiedAtItsWall) {
   LidarSensor lidar(LidarSettings{}, RobotCalibration{}, RandomStream(4, "lidar"));
   MapSettings settings;
   settings.octomap_every_n_scans = 1;
+  settings.octomap_while_running = true;  // the tree of these poses, without a rebuild
   MapBuilder map(RobotCalibration{}, settings);
   for (double s = 5.0; s <= 35.0; s += 0.5) {
     const Pose3 pose = OnFloor(g, s);
