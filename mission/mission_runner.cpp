@@ -197,6 +197,8 @@ MissionRun RunMission(const MissionRequest& request) {
   MissionRun run;
   const bool completed = SimulateAndEstimate(request, run);
   if (completed && run.map) {  // a map exists only with the graph
+    std::unique_lock<std::mutex> phase;
+    if (request.map_phase) phase = std::unique_lock<std::mutex>(*request.map_phase);
     run.map_online_s = run.map->Seconds();
     const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
     const auto pose_at = [&](double t) { return InterpolatePose(smoothed, t); };

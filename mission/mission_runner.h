@@ -6,15 +6,16 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "core/types.h"
 #include "estimation/cooperative_estimator.h"
+#include "geometry/world_geometry.h"
 #include "mapping/icp_peer_worker.h"
 #include "mapping/map_builder.h"
-#include "geometry/world_geometry.h"
 #include "simulator.h"
 #include "world/world.h"
 
@@ -68,6 +69,9 @@ struct MissionRequest {
   std::optional<std::filesystem::path> recording;  // write the recording here
   std::optional<MapSettings> map;                  // build the map (factor graph, LiDAR on)
   std::vector<MapListener*> map_listeners;         // told of each map increment while running
+  // Held while the map is rebuilt at the mission's end, when given: missions run side by side
+  // share one, with their maps' evaluation, so that no two of these memory peaks coincide.
+  std::mutex* map_phase = nullptr;
   // Also register the mapped robot's sweeps with the LiDAR-only ICP peer while running, on a
   // thread of its own (MissionRun::icp_peer).
   bool icp_peer = false;

@@ -92,6 +92,8 @@ struct Missions {
   MissionSetup& setup;
   RunFolder& folder;
   std::mutex results, hook_mutex;
+  // The two missions' map rebuilds and evaluations one at a time (MissionRequest::map_phase).
+  std::mutex map_phase;
   RunHooks serial;
   std::atomic<bool> cancelled{false};
   std::unique_ptr<MapEvaluation> map_evaluation;
@@ -116,6 +118,7 @@ MissionRequest RequestFor(Missions& m, MissionKind kind, const std::string& labe
   std::atomic<bool>& cancelled = m.cancelled;
   MissionRequest request = setup->Request(kind, label);
   request.estimator = EstimatorKind::kFactorGraph;
+  request.map_phase = &m.map_phase;
   if (setup->lidar) {
     request.map = MapSettings{};
     // The baseline's map is only evaluated (its points against the true surface), with its
@@ -213,6 +216,7 @@ bool RunOne(Missions& m, MissionKind kind, const std::string& label) {
   if (run.stats.status != "cancelled") {
     RecordTrajectories(folder, run, kind, my_methods, my_missions[label]);
     if (m.map_evaluation && run.map) {
+      const std::lock_guard phase(m.map_phase);
       if (serial.phase) serial.phase(label + " map");
       // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
       const bool cooperative = kind == MissionKind::kCooperative;
