@@ -5,9 +5,9 @@ namespace pipeslam {
 
 // Lowers the calling thread's scheduling priority (its nice value, raised by `steps`; Linux
 // schedules threads one by one). For work that nothing waits on while a mission runs, such as
-// the LiDAR-only ICP peer and the OctoMap: on two cores, four busy threads take turns, and an
-// online window solve would otherwise wait for its core. Best effort: a failure leaves the
-// priority as it was.
+// the LiDAR-only ICP peer: on two cores, three busy threads take turns, and an online window
+// solve would otherwise wait for its core. Not for work a mission waits on (the OctoMap, made
+// in the map's rebuild). Best effort: a failure leaves the priority as it was.
 void LowerThisThreadsPriority(int steps);
 
 // The steps for background work: CFS then weighs such a thread at about a tenth of a normal one.
