@@ -480,9 +480,12 @@ int BenchMap(const CliArgs& cli) {
     return 0;
   }
   std::printf("%ld sweeps (recording read and fed in %.1f s)\n", live.scans, replay_s);
-  std::printf("online map: %.1f s = %.2f ms per sweep in the caller's thread (projection %.1f s, voxel map %.1f s); "
-              "OctoMap %.1f s (made by the rebuild only, unless octomap_while_running); %zu points\n",
-              online_s, 1e3 * online_s / std::max(1L, live.scans), live.projection_s, live.voxel_s, live.octomap_s, live.points);
+  std::printf(
+      "online map: %.1f s = %.2f ms per sweep in the caller's thread (projection %.1f s, voxel map "
+      "%.1f s); "
+      "OctoMap %.1f s (made by the rebuild only, unless octomap_while_running); %zu points\n",
+      online_s, 1e3 * online_s / std::max(1L, live.scans), live.projection_s, live.voxel_s,
+      live.octomap_s, live.points);
   std::printf("rebuild with the smoothed poses: %.1f s (projection %.1f s, voxel map %.1f s; OctoMap %.1f s beside them), "
               "%zu points, OctoMap %zu occupied + %zu free leaves\n",
               rebuild_s, rebuild_only.projection_s, rebuild_only.voxel_s, rebuild_only.octomap_s, rebuilt.points,
