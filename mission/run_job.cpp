@@ -8,14 +8,15 @@
 #include <exception>
 #include <thread>
 
+#include "core/thread_priority.h"
 #include "estimator_report.h"
 #include "eval/trajectory_metrics.h"
 #include "eval/tum_io.h"
 #include "live_frames.h"
 #include "map_report.h"
-#include "replay.h"
 #include "mission_setup.h"
 #include "quality_verdict.h"
+#include "replay.h"
 #include "run_folder.h"
 #include "run_pictures.h"
 #include "world_info.h"
@@ -255,6 +256,7 @@ bool RunBoth(Missions& m) {
   bool baseline_ok = false;
   std::exception_ptr baseline_error;
   std::thread baseline([&] {
+    NameThisThread("baseline");
     try {
       baseline_ok = RunOne(m, MissionKind::kBaseline, "baseline");
     } catch (...) {

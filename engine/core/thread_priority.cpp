@@ -1,6 +1,7 @@
 #include "core/thread_priority.h"
 
 #if defined(__linux__)
+#include <pthread.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -15,6 +16,16 @@ void LowerThisThreadsPriority(int steps) {
   setpriority(PRIO_PROCESS, tid, now + steps);
 #else
   (void)steps;
+#endif
+}
+
+void NameThisThread(const char* name) {
+#if defined(__linux__)
+  char kept[16] = {};
+  for (int i = 0; i < 15 && name[i] != '\0'; ++i) kept[i] = name[i];
+  pthread_setname_np(pthread_self(), kept);
+#else
+  (void)name;
 #endif
 }
 

@@ -1,4 +1,4 @@
-// Background threads yield the cores to the missions' own.
+// Background threads yield the cores to the missions' own, and every thread says what it is.
 #pragma once
 
 namespace pipeslam {
@@ -9,6 +9,10 @@ namespace pipeslam {
 // solve would otherwise wait for its core. Not for work a mission waits on (the OctoMap, made
 // in the map's rebuild). Best effort: a failure leaves the priority as it was.
 void LowerThisThreadsPriority(int steps);
+
+// Names the calling thread (at most 15 characters kept): `perf report --sort comm`, top -H and
+// gdb then tell the missions, the ICP peer and the map's workers apart. Best effort.
+void NameThisThread(const char* name);
 
 // The steps for background work: CFS then weighs such a thread at about a tenth of a normal one.
 inline constexpr int kBackgroundNice = 10;

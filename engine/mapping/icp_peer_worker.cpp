@@ -25,6 +25,7 @@ void IcpPeerWorker::Push(const LidarScan& scan, const Eigen::Quaterniond& gyro_a
 }
 
 void IcpPeerWorker::Loop() {
+  NameThisThread("icp-peer");
   LowerThisThreadsPriority(kBackgroundNice);
   for (;;) {
     std::pair<LidarScan, Eigen::Quaterniond> next;

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "core/atomic_file.h"
+#include "core/thread_priority.h"
 #include "mapping/scan_projection.h"
 #include "mapping/voxel_map.h"
 
@@ -69,6 +70,7 @@ struct MapBuilder::Impl {
   }
 
   void Work() {
+    NameThisThread("octomap");
     std::unique_lock<std::mutex> lock(mutex);
     for (;;) {
       work_ready.wait(lock, [&] { return stop || !queue.empty(); });
