@@ -341,11 +341,18 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
     stats_.covariance_samples.push_back(
         {r.id, {ticks.stamp_s, r.graph.Last().Pose()}, *window.newest_position_covariance});
   }
-  // Full smoothing when GPS comes back at an opening (not again for every fix while there).
-  if (gps_added && settings_.smooth_after_gps && ticks.stamp_s - last_gps_keyframe_s_ > 120.0) {
+  // A full smoothing once an opening is behind both robots, with all the fixes they heard there:
+  // not at its first fix, and not at the last opening, where the mission's end smooths anyway
+  // (on kunming that smoothing at the exit was the mission-end one's twin, 40 % of the
+  // baseline's thread).
+  if (gps_added) {
+    if (ticks.stamp_s - last_gps_keyframe_s_ > kOpeningGapS) smoothing_due_ = true;
+    last_gps_keyframe_s_ = ticks.stamp_s;
+  } else if (smoothing_due_ && settings_.smooth_after_gps &&
+             ticks.stamp_s - last_gps_keyframe_s_ > kOpeningGapS) {
+    smoothing_due_ = false;
     SmoothAll();
   }
-  if (gps_added) last_gps_keyframe_s_ = ticks.stamp_s;
   r.online.push_back({ticks.stamp_s, r.graph.Last().Pose()});
   stats_.range_factors = 0;
   stats_.ranges_inconsistent = 0;

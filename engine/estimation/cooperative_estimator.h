@@ -172,6 +172,10 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   std::optional<BroadcastMessage> heard_[kRobotCount];  // latest pose heard by each robot
   EstimatorStats stats_;
   double last_gps_keyframe_s_ = -1e9;  // mission time of the last keyframe with a GPS fix
+  // An opening is behind the robots once this long passed without a fix; a fix after such a gap
+  // is a new opening's, whose full smoothing is then due.
+  static constexpr double kOpeningGapS = 120.0;
+  bool smoothing_due_ = false;
   struct Straight {  // the straight the Leader is in: the Leader graph's line landmark
     int anchor = -1;  // the keyframe of the sweep that opened it
     int id = -1;      // the landmark

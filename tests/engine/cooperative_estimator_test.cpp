@@ -97,6 +97,46 @@ TEST(CooperativeEstimator, StandstillHoldsNoneOfTheMotionAtARestart) {
   EXPECT_LT(yaw_error, 1e-3);
 }
 
+// A robot driving 0.3 m/s past three openings: fixes heard 0-10 s (the entry), 150-160 s and
+// 390-400 s (the last, where the mission ends). An opening's full smoothing comes once both
+// robots have left it (120 s without a fix), with every fix heard there: the entry's by 140 s,
+// the middle one's by 290 s, and none at the last opening, whose smoothing is the mission end's.
+TEST(CooperativeEstimator, AnOpeningIsSmoothedOnceItIsBehindTheRobotsAndTheLastOneOnlyAtTheEnd) {
+  const RobotCalibration cal;
+  EstimatorSettings s;
+  s.cooperative = false;
+  CooperativeEstimator est(cal, s);
+  Motion m{[](double t) { return t < 1.0 ? 0.0 : 0.3 * std::min(1.0, t - 1.0); },
+           [](double) { return 0.0; }};
+  SyntheticRobot robot(RobotId::kBaseline, m);
+  est.AddRobot(RobotId::kBaseline, robot.Initial());
+  const auto heard = [](double t) {
+    return t < 10.0 || (t >= 150.0 && t < 160.0) || (t >= 390.0 && t < 400.0);
+  };
+  long at_200 = -1, at_380 = -1;
+  for (int k = 0; k < static_cast<int>(400.0 / kImuDt); ++k) {
+    robot.Step(k, est, cal);
+    const double t = (k + 1) * kImuDt;
+    if (heard(t) && (k + 1) % 200 == 0) {  // one fix a second
+      GpsFix fix;
+      fix.stamp_s = t;
+      fix.world_p_antenna = robot.Pose().world_p_body + robot.Pose().world_q_body * cal.body_p_gps;
+      fix.sigma_horizontal_m = 0.0085f;
+      fix.sigma_vertical_m = 0.015f;
+      est.OnGps(RobotId::kBaseline, fix);
+    }
+    if (k + 1 == static_cast<int>(200.0 / kImuDt)) at_200 = est.Stats().full_smoothings;
+    if (k + 1 == static_cast<int>(380.0 / kImuDt)) at_380 = est.Stats().full_smoothings;
+  }
+  const long before_end = est.Stats().full_smoothings;
+  est.Finish();
+  EXPECT_EQ(at_200, 1) << "the entry's, not yet the middle opening's";
+  EXPECT_EQ(at_380, 2);
+  EXPECT_EQ(before_end, 2) << "none at the last opening before the mission's end";
+  EXPECT_EQ(est.Stats().full_smoothings, 3);
+  EXPECT_EQ(est.Stats().failed_solves, 0);
+}
+
 // One NaN gyro sample (and other garbage) at the door: refused and counted, never a Ceres
 // CHECK; the estimate goes on from the good samples around it.
 TEST(CooperativeEstimator, NonFiniteMeasurementsAreRefusedAtTheDoor) {
