@@ -414,6 +414,12 @@ int BenchMap(const CliArgs& cli) {
   const std::vector<StampedPose> smoothed = ReadTum(smoothed_tum);
   if (online.empty() || smoothed.empty())
     throw std::runtime_error(root.string() + ": the mapped robot's trajectory is empty");
+  if (!nlohmann::json::parse(ReadRecordingMetadata(recording)).value("sweeps_recorded", true)) {
+    throw std::runtime_error(
+        recording.string() +
+        ": holds no LiDAR sweeps (a run drops the baseline's once its map is built; "
+        "run with --keep-sweeps to keep them)");
+  }
   OnlineReplay replay(online);
   MapBuilder map(RobotCalibration{}, MapSettings{});
   replay.feed = std::make_unique<OnlineMapFeed>(mapped, replay, map);

@@ -26,7 +26,7 @@ const char* kUsage =
     "                                  write ground truth (TUM), the recording and the\n"
     "                                  controllers' dead-reckoning estimate to DIR\n"
     "  run --world W --out DIR [--seed N] [--no-lidar] [--no-images] [--ablation] [--pcd]\n"
-    "      [--force] [--quiet] [--json]\n"
+    "      [--keep-sweeps] [--force] [--quiet] [--json]\n"
     "                                  simulate both missions with the factor-graph estimator in\n"
     "                                  the loop; write estimates (TUM), the Leader's map (PLY,\n"
     "                                  OctoMap .bt, surface mesh tiles), the LiDAR-only ICP\n"
@@ -56,7 +56,7 @@ const char* kUsage =
     "  bench map DIR [--mission cooperative|baseline] [--json]\n"
     "                                  the mapped robot's map of a run (from run, with LiDAR)\n"
     "                                  replayed from its recording: online map, rebuild, mesh,\n"
-    "                                  quality\n"
+    "                                  quality (the baseline's: a run with --keep-sweeps)\n"
     "  bench import [FILE] [--triangles N] [--json]\n"
     "                                  CAD import time and memory; without FILE, a generated\n"
     "                                  simple-pipe mesh of N (1 000 000) triangles\n"
@@ -89,7 +89,8 @@ const char* kUsage =
     "`run` also writes images/, live/ and tiles/ (skip with --no-images); --ablation replays the\n"
     "cooperative recording without the wall factor, with and without the exit's GPS fixes;\n"
     "--pcd also writes the map as map/cloud.pcd (map/cloud.ply, always written,\n"
-    "has the same points).\n"
+    "has the same points); --keep-sweeps keeps the baseline's LiDAR sweeps in its recording\n"
+    "(by default they serve its map only and are dropped once it is built).\n"
     "Noise: a world file's `noise:` key picks datasheet (default), paper or stress.\n"
     "Not built yet: import of tall non-circular profiles is unreliable.\n";
 // clang-format on

@@ -60,6 +60,8 @@ std::string RecordingMetadata(const MissionRequest& request, const Simulator& si
   j["seed"] = request.options.seed;
   j["mission"] = request.options.kind == MissionKind::kCooperative ? "cooperative" : "baseline";
   j["lidar"] = request.options.lidar && request.world->sensors.lidar.enabled;
+  // The mission's sweeps went to a spool that was removed once its map was built.
+  if (request.sweep_spool) j["sweeps_recorded"] = false;
   j["imu_rate_hz"] = request.world->sensors.imu.rate_hz;
   nlohmann::json robots = nlohmann::json::object();
   for (RobotId id : sim.Robots()) robots[RobotName(id)] = PoseJson(sim.SurveyedStart(id));
@@ -85,6 +87,23 @@ class SweepsOnly final : public MeasurementSink {
   const std::function<void(const LidarScan&)>& each_;
 };
 
+// Every measurement but the LiDAR's to one sink, the LiDAR's to another (the sweep spool).
+class SweepsApart final : public MeasurementSink {
+ public:
+  SweepsApart(MeasurementSink& rest, MeasurementSink& sweeps) : rest_(rest), sweeps_(sweeps) {}
+  void OnWheelTicks(RobotId r, const WheelTicks& t) override { rest_.OnWheelTicks(r, t); }
+  void OnImu(RobotId r, const ImuSample& s) override { rest_.OnImu(r, s); }
+  void OnLidar(const LidarScan& scan) override { sweeps_.OnLidar(scan); }
+  void OnRange(const RangeReading& m) override { rest_.OnRange(m); }
+  void OnGps(RobotId r, const GpsFix& f) override { rest_.OnGps(r, f); }
+  void OnBroadcast(RobotId to, const BroadcastMessage& m) override { rest_.OnBroadcast(to, m); }
+  void OnStage(const StageEvent& e) override { rest_.OnStage(e); }
+
+ private:
+  MeasurementSink& rest_;
+  MeasurementSink& sweeps_;
+};
+
 // The closed loop to the mission's end: the simulator, the estimators and the recording, all
 // freed when this returns (before the map is rebuilt). False when the observer cancelled it.
 bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
@@ -103,10 +122,19 @@ bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
   const bool use_graph = request.estimator == EstimatorKind::kFactorGraph;
   const PoseProvider& estimates =
       use_graph ? static_cast<const PoseProvider&>(graph) : dead_reckoning;
-  std::optional<RecordingWriter> recorder;
-  if (request.recording) recorder.emplace(*request.recording, RecordingMetadata(request, sim));
+  std::optional<RecordingWriter> recorder, spool;
+  std::optional<SweepsApart> apart;
   MeasurementTee tee;
-  if (recorder) tee.Add(&*recorder);
+  if (request.recording) {
+    recorder.emplace(*request.recording, RecordingMetadata(request, sim));
+    if (request.sweep_spool) {
+      spool.emplace(*request.sweep_spool, RecordingMetadata(request, sim));
+      apart.emplace(*recorder, *spool);
+      tee.Add(&*apart);
+    } else {
+      tee.Add(&*recorder);
+    }
+  }
   // The dead reckoning is the estimate only without the graph (`simulate`); a graph's mission
   // does not run it (nothing reads it, and its trajectory holds a pose per encoder sample).
   if (!use_graph) tee.Add(&dead_reckoning);
@@ -167,8 +195,9 @@ bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
   if (cancelled) {
     run.stats.status = "cancelled";
     if (recorder) recorder->Close();
-    return false;
+    return false;  // an unclosed spool removes itself
   }
+  if (spool) spool->Close();
   if (!use_graph) {
     for (RobotId id : run.robots) {
       run.dead_reckoning[id] = DropStationaryRepeats(dead_reckoning.Trajectory(id));
@@ -203,14 +232,21 @@ MissionRun RunMission(const MissionRequest& request) {
     const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
     const auto pose_at = [&](double t) { return InterpolatePose(smoothed, t); };
     if (request.recording) {
+      const std::filesystem::path& sweeps_from =
+          request.sweep_spool ? *request.sweep_spool : *request.recording;
       run.map->RebuildFrom([&](const std::function<void(const LidarScan&)>& each) {
         SweepsOnly sweeps(each);
-        ReplayRecording(*request.recording, sweeps);
+        ReplayRecording(sweeps_from, sweeps);
       }, pose_at);
     } else {
       run.map->Rebuild(pose_at);
     }
     run.map_rebuild_s = run.map->Seconds() - run.map_online_s;
+  }
+  if (request.sweep_spool) {
+    std::error_code
+        ignored;  // absent when the mission was cancelled (an unclosed spool is removed)
+    std::filesystem::remove(*request.sweep_spool, ignored);
   }
   run.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -67,6 +67,11 @@ struct MissionRequest {
   // The estimator's settings; by default derived from the world's noise (estimator_settings.h).
   std::optional<EstimatorSettings> estimator_settings;
   std::optional<std::filesystem::path> recording;  // write the recording here
+  // With a recording and a map: the mapped robot's sweeps go to this file instead (a recording
+  // of them alone), are read back from it for the map's rebuild, and the file is then removed.
+  // For a map that nothing replays (the baseline's: its estimator reads no LiDAR, and its map is
+  // built once, for the comparison): 170 MB less in a kunming run folder.
+  std::optional<std::filesystem::path> sweep_spool;
   std::optional<MapSettings> map;                  // build the map (factor graph, LiDAR on)
   std::vector<MapListener*> map_listeners;         // told of each map increment while running
   // Held while the map is rebuilt at the mission's end, when given: missions run side by side

@@ -127,6 +127,8 @@ MissionRequest RequestFor(Missions& m, MissionKind kind, const std::string& labe
     if (kind == MissionKind::kBaseline) {
       request.map->map_while_running = false;
       request.map->octomap_every_n_scans = 0;
+      // Its sweeps serve that map alone: kept aside until it is built, not in the recording.
+      if (!spec.keep_sweeps) request.sweep_spool = folder.Path("recording/baseline.sweeps.spool");
     }
   }
   request.icp_peer = setup->lidar && kind == MissionKind::kCooperative;

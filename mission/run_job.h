@@ -26,6 +26,9 @@ struct RunSpec {
   bool ablation = false;
   bool pcd =
       false;  // also write the map as map/cloud.pcd (PCL's format; cloud.ply is always written)
+  // Keep the baseline's sweeps in its recording (for `bench map --mission baseline`); by default
+  // they serve its map only and are dropped once it is built.
+  bool keep_sweeps = false;
   nlohmann::json parameters = nlohmann::json::object();  // recorded in the manifest
 };
 

@@ -205,8 +205,9 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   EXPECT_EQ(peer["sweeps"], map["icp_lidar_only"]["frames"]);
   ASSERT_TRUE(peer["run_trajectory"]["same_count"].get<bool>()) << icp.out;
   EXPECT_LT(peer["run_trajectory"]["max_position_difference_m"].get<double>(), 1e-5);
-  // Each mission's map replayed on its own (bench map) holds what the run mapped.
-  for (const char* m : {"cooperative", "baseline"}) {
+  // The cooperative map replayed on its own (bench map) holds what the run mapped (the
+  // baseline's sweeps are dropped once its map is built: TheSameRunReportsTheSameFiguresTwice).
+  for (const char* m : {"cooperative"}) {
     const Result bm = Pipeslam("bench map " + out.string() + " --mission " + m + " --json");
     ASSERT_EQ(bm.code, 0) << bm.out;
     const auto bench_map = nlohmann::json::parse(bm.out);
@@ -321,17 +322,31 @@ nlohmann::json WithoutTimings(nlohmann::json j) {
 }
 
 // The same run twice gives the same report, to the last digit (the covariance behind the NEES
-// once summed its blocks in the order of their addresses, which changes from run to run).
+// once summed its blocks in the order of their addresses, which changes from run to run). The
+// second keeps the baseline's sweeps in its recording (--keep-sweeps); the first drops them once
+// its map is built from their spool, and its map must be the same.
 TEST(Cli, TheSameRunReportsTheSameFiguresTwice) {
   nlohmann::json reports[2];
   for (int k = 0; k < 2; ++k) {
     const auto out = Temp("run_twice_" + std::to_string(k));
     const Result r =
-        Pipeslam("run --world room --seed 2 --no-images --quiet --json --out " + out.string());
+        Pipeslam("run --world room --seed 2 --no-images --quiet --json" +
+                 std::string(k == 1 ? " --keep-sweeps" : "") + " --out " + out.string());
     ASSERT_EQ(r.code, 0) << r.out;
     // Without --pcd the map is written once, as PLY.
     EXPECT_TRUE(std::filesystem::exists(out / "map/cloud.ply"));
     EXPECT_FALSE(std::filesystem::exists(out / "map/cloud.pcd"));
+    EXPECT_FALSE(std::filesystem::exists(out / "recording/baseline.sweeps.spool"))
+        << "the spool is removed";
+    const Result bm = Pipeslam("bench map " + out.string() + " --mission baseline --json", true);
+    if (k == 0) {
+      EXPECT_NE(bm.code, 0);
+      EXPECT_NE(bm.out.find("baseline.psrec: holds no LiDAR sweeps"), std::string::npos) << bm.out;
+    } else {
+      ASSERT_EQ(bm.code, 0) << bm.out;
+      EXPECT_EQ(nlohmann::json::parse(bm.out)["scans"],
+                nlohmann::json::parse(r.out)["map"]["baseline"]["scans"]);
+    }
     reports[k] = WithoutTimings(nlohmann::json::parse(r.out));
     std::filesystem::remove_all(out);
   }
