@@ -58,7 +58,7 @@ bool VoxelMap::Insert(const Eigen::Vector3f& p) {
     s.sum[a] += static_cast<float>(static_cast<double>(p[a]) - static_cast<double>(cell[a]) * voxel_m_);
   }
   ++s.count;
-  if (opened && ++size_ * 2 > slots_.size()) Grow();
+  if (opened && ++size_ * 4 > slots_.size() * 3) Grow();
   return opened;
 }
 

@@ -1,9 +1,11 @@
 // A voxel-filtered point map: every point falls into a cubic voxel and each occupied voxel
 // keeps the centroid of its points. Insertion is O(1), so the map grows scan by scan.
 //
-// An open-addressing hash table (linear probing, power-of-two size, at most half full): a
-// kunming map holds ~9 million voxels and a sweep adds ~30 000 points, so the table's
-// footprint and its cache misses are what the map costs. Each slot keeps the voxel's key,
+// An open-addressing hash table (linear probing, power-of-two size, at most three quarters
+// full): a kunming map holds ~9 million voxels and a sweep adds ~30 000 points, so the table's
+// footprint and its cache misses are what the map costs. At most half full, kunming seed 1's
+// baseline map (8.8 M voxels) doubled into 2^25 slots of 24 bytes, 805 MB, with the 403 MB
+// table it grew from held beside it: the run's peak. Each slot keeps the voxel's key,
 // its point count and the sum of the points' offsets from the voxel's corner (in float: the
 // offsets are below one voxel, so the sum stays exact enough where world coordinates in
 // float would not be, kilometres from the origin).
@@ -22,6 +24,7 @@ class VoxelMap {
   bool Insert(const Eigen::Vector3f& p);
   std::vector<Eigen::Vector3f> Points() const;  // one centroid per voxel
   std::size_t Size() const { return size_; }
+  std::size_t Slots() const { return slots_.size(); }  // the table's length (a power of two)
 
  private:
   struct Slot {

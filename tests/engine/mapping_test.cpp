@@ -44,6 +44,24 @@ TEST(VoxelMap, KeepsOneCentroidPerVoxel) {
   EXPECT_THROW(VoxelMap(0.0), std::invalid_argument);
 }
 
+// The table doubles once it is three quarters full, not half: 700 voxels stay in the first 1024
+// slots, the 769th doubles them.
+TEST(VoxelMap, DoublesItsTableOnlyWhenThreeQuartersFull) {
+  VoxelMap map(0.1);
+  int voxels = 0;
+  const auto add = [&](int until) {
+    for (; voxels < until; ++voxels)
+      ASSERT_TRUE(map.Insert(Eigen::Vector3f(0.1f * voxels + 0.05f, 0.05f, 0.05f)));
+  };
+  add(700);
+  EXPECT_EQ(map.Slots(), 1024u);
+  add(768);
+  EXPECT_EQ(map.Slots(), 1024u);
+  add(769);
+  EXPECT_EQ(map.Slots(), 2048u);
+  EXPECT_EQ(map.Size(), 769u);
+}
+
 // Through many table growths and kilometres from the origin, against a reference computed
 // in double with std::map: the same voxels and centroids (within float's own resolution there).
 TEST(VoxelMap, MatchesAReferenceFarFromTheOriginThroughGrowth) {
