@@ -433,9 +433,13 @@ TEST(Cli, ARunThatCannotWriteSaysWhichFileAndMarksItsFolderFailed) {
   const Result r = Pipeslam("run --world room --seed 1 --no-images --quiet --out " + dir.string(),
                             false, "prlimit --fsize=1000000 ");
   EXPECT_EQ(r.code, 1) << r.out;
-  // The two missions record side by side: whichever recording reaches the limit first is named.
-  const bool named = r.out.find((dir / "recording" / "cooperative.psrec").string() + ": write failed") != std::string::npos ||
-                     r.out.find((dir / "recording" / "baseline.psrec").string() + ": write failed") != std::string::npos;
+  // The two missions record side by side: whichever recording reaches the limit first is named
+  // (the baseline's sweeps go to a spool of their own, which may be the one).
+  bool named = false;
+  for (const char* file : {"cooperative.psrec", "baseline.psrec", "baseline.sweeps.spool"}) {
+    named = named ||
+            r.out.find((dir / "recording" / file).string() + ": write failed") != std::string::npos;
+  }
   EXPECT_TRUE(named) << r.out;
   std::ifstream status_file(dir / "status.json");
   const std::string status((std::istreambuf_iterator<char>(status_file)), {});
