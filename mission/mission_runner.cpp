@@ -226,6 +226,7 @@ MissionRun RunMission(const MissionRequest& request) {
   MissionRun run;
   const bool completed = SimulateAndEstimate(request, run);
   if (completed && run.map) {  // a map exists only with the graph
+    if (request.before_map) request.before_map();
     std::unique_lock<std::mutex> phase;
     if (request.map_phase) phase = std::unique_lock<std::mutex>(*request.map_phase);
     run.map_online_s = run.map->Seconds();

@@ -77,6 +77,9 @@ struct MissionRequest {
   // Held while the map is rebuilt at the mission's end, when given: missions run side by side
   // share one, with their maps' evaluation, so that no two of these memory peaks coincide.
   std::mutex* map_phase = nullptr;
+  // Called before the map's rebuild, before map_phase is taken: it may wait for another
+  // mission's turn (a run's baseline waits for the cooperative mission's end).
+  std::function<void()> before_map;
   // Also register the mapped robot's sweeps with the LiDAR-only ICP peer while running, on a
   // thread of its own (MissionRun::icp_peer).
   bool icp_peer = false;

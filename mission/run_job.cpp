@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <exception>
 #include <thread>
 
@@ -95,6 +96,23 @@ struct Missions {
   std::mutex results, hook_mutex;
   // The two missions' map rebuilds and evaluations one at a time (MissionRequest::map_phase).
   std::mutex map_phase;
+  // And the baseline's after the cooperative's whole mission (MissionRequest::before_map): the
+  // baseline ends first, and its map's build and check beside the cooperative mission still
+  // running were the run's peak (kunming seed 1: 2.7-3.3 GB, 2.2 GB in turn).
+  std::mutex turn_mutex;
+  std::condition_variable turn_cv;
+  bool cooperative_done = false;
+  void CooperativeDone() {
+    {
+      const std::lock_guard lock(turn_mutex);
+      cooperative_done = true;
+    }
+    turn_cv.notify_all();
+  }
+  void WaitForCooperative() {
+    std::unique_lock lock(turn_mutex);
+    turn_cv.wait(lock, [&] { return cooperative_done; });
+  }
   RunHooks serial;
   std::atomic<bool> cancelled{false};
   std::unique_ptr<MapEvaluation> map_evaluation;
@@ -120,6 +138,7 @@ MissionRequest RequestFor(Missions& m, MissionKind kind, const std::string& labe
   MissionRequest request = setup->Request(kind, label);
   request.estimator = EstimatorKind::kFactorGraph;
   request.map_phase = &m.map_phase;
+  if (kind == MissionKind::kBaseline) request.before_map = [&m] { m.WaitForCooperative(); };
   if (setup->lidar) {
     request.map = MapSettings{};
     // The baseline's map is only evaluated (its points against the true surface), with its
@@ -271,9 +290,11 @@ bool RunBoth(Missions& m) {
     ok = RunOne(m, MissionKind::kCooperative, "cooperative");
   } catch (...) {
     m.cancelled = true;
+    m.CooperativeDone();
     baseline.join();
     throw;
   }
+  m.CooperativeDone();
   baseline.join();
   if (baseline_error) std::rethrow_exception(baseline_error);
   return ok && baseline_ok;
