@@ -126,9 +126,10 @@ bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
   std::optional<SweepsApart> apart;
   MeasurementTee tee;
   if (request.recording) {
-    recorder.emplace(*request.recording, RecordingMetadata(request, sim));
+    const std::string metadata = RecordingMetadata(request, sim);
+    recorder.emplace(*request.recording, metadata);
     if (request.sweep_spool) {
-      spool.emplace(*request.sweep_spool, RecordingMetadata(request, sim));
+      spool.emplace(*request.sweep_spool, metadata);
       apart.emplace(*recorder, *spool);
       tee.Add(&*apart);
     } else {
@@ -227,8 +228,6 @@ MissionRun RunMission(const MissionRequest& request) {
   const bool completed = SimulateAndEstimate(request, run);
   if (completed && run.map) {  // a map exists only with the graph
     if (request.before_map) request.before_map();
-    std::unique_lock<std::mutex> phase;
-    if (request.map_phase) phase = std::unique_lock<std::mutex>(*request.map_phase);
     run.map_online_s = run.map->Seconds();
     const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
     const auto pose_at = [&](double t) { return InterpolatePose(smoothed, t); };
@@ -245,8 +244,8 @@ MissionRun RunMission(const MissionRequest& request) {
     run.map_rebuild_s = run.map->Seconds() - run.map_online_s;
   }
   if (request.sweep_spool) {
-    std::error_code
-        ignored;  // absent when the mission was cancelled (an unclosed spool is removed)
+    // Absent when the mission was cancelled (an unclosed spool removes itself).
+    std::error_code ignored;
     std::filesystem::remove(*request.sweep_spool, ignored);
   }
   run.wall_time_s =

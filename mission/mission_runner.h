@@ -6,7 +6,6 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -70,15 +69,13 @@ struct MissionRequest {
   // With a recording and a map: the mapped robot's sweeps go to this file instead (a recording
   // of them alone), are read back from it for the map's rebuild, and the file is then removed.
   // For a map that nothing replays (the baseline's: its estimator reads no LiDAR, and its map is
-  // built once, for the comparison): 170 MB less in a kunming run folder.
+  // built once, for the comparison).
   std::optional<std::filesystem::path> sweep_spool;
   std::optional<MapSettings> map;                  // build the map (factor graph, LiDAR on)
   std::vector<MapListener*> map_listeners;         // told of each map increment while running
-  // Held while the map is rebuilt at the mission's end, when given: missions run side by side
-  // share one, with their maps' evaluation, so that no two of these memory peaks coincide.
-  std::mutex* map_phase = nullptr;
-  // Called before the map's rebuild, before map_phase is taken: it may wait for another
-  // mission's turn (a run's baseline waits for the cooperative mission's end).
+  // Called before the map is rebuilt at the mission's end: it may wait for another mission's
+  // turn (a run's baseline waits for the cooperative mission's end, so that no two of these
+  // memory peaks coincide).
   std::function<void()> before_map;
   // Also register the mapped robot's sweeps with the LiDAR-only ICP peer while running, on a
   // thread of its own (MissionRun::icp_peer).

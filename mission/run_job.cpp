@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <exception>
+#include <future>
 #include <thread>
 
 #include "core/thread_priority.h"
@@ -94,25 +94,11 @@ struct Missions {
   MissionSetup& setup;
   RunFolder& folder;
   std::mutex results, hook_mutex;
-  // The two missions' map rebuilds and evaluations one at a time (MissionRequest::map_phase).
-  std::mutex map_phase;
-  // And the baseline's after the cooperative's whole mission (MissionRequest::before_map): the
-  // baseline ends first, and its map's build and check beside the cooperative mission still
-  // running were the run's peak (kunming seed 1: 2.7-3.3 GB, 2.2 GB in turn).
-  std::mutex turn_mutex;
-  std::condition_variable turn_cv;
-  bool cooperative_done = false;
-  void CooperativeDone() {
-    {
-      const std::lock_guard lock(turn_mutex);
-      cooperative_done = true;
-    }
-    turn_cv.notify_all();
-  }
-  void WaitForCooperative() {
-    std::unique_lock lock(turn_mutex);
-    turn_cv.wait(lock, [&] { return cooperative_done; });
-  }
+  // The baseline's map is rebuilt and checked once the cooperative mission has ended with its
+  // own (MissionRequest::before_map): one map at a time, and none beside the cooperative
+  // mission still running (the baseline ends first, and the two together were the run's peak).
+  std::promise<void> cooperative_ended;
+  std::shared_future<void> cooperative_ended_seen = cooperative_ended.get_future().share();
   RunHooks serial;
   std::atomic<bool> cancelled{false};
   std::unique_ptr<MapEvaluation> map_evaluation;
@@ -137,8 +123,8 @@ MissionRequest RequestFor(Missions& m, MissionKind kind, const std::string& labe
   std::atomic<bool>& cancelled = m.cancelled;
   MissionRequest request = setup->Request(kind, label);
   request.estimator = EstimatorKind::kFactorGraph;
-  request.map_phase = &m.map_phase;
-  if (kind == MissionKind::kBaseline) request.before_map = [&m] { m.WaitForCooperative(); };
+  if (kind == MissionKind::kBaseline)
+    request.before_map = [ended = m.cooperative_ended_seen] { ended.wait(); };
   if (setup->lidar) {
     request.map = MapSettings{};
     // The baseline's map is only evaluated (its points against the true surface), with its
@@ -238,7 +224,6 @@ bool RunOne(Missions& m, MissionKind kind, const std::string& label) {
   if (run.stats.status != "cancelled") {
     RecordTrajectories(folder, run, kind, my_methods, my_missions[label]);
     if (m.map_evaluation && run.map) {
-      const std::lock_guard phase(m.map_phase);
       if (serial.phase) serial.phase(label + " map");
       // The baseline's map is its own sweeps placed with its own (IMU + odometry) estimate.
       const bool cooperative = kind == MissionKind::kCooperative;
@@ -290,11 +275,11 @@ bool RunBoth(Missions& m) {
     ok = RunOne(m, MissionKind::kCooperative, "cooperative");
   } catch (...) {
     m.cancelled = true;
-    m.CooperativeDone();
+    m.cooperative_ended.set_value();
     baseline.join();
     throw;
   }
-  m.CooperativeDone();
+  m.cooperative_ended.set_value();
   baseline.join();
   if (baseline_error) std::rethrow_exception(baseline_error);
   return ok && baseline_ok;

@@ -343,8 +343,7 @@ void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
   }
   // A full smoothing once an opening is behind both robots, with all the fixes they heard there:
   // not at its first fix, and not at the last opening, where the mission's end smooths anyway
-  // (on kunming that smoothing at the exit was the mission-end one's twin, 40 % of the
-  // baseline's thread).
+  // (a smoothing there would be the mission-end one's twin, minutes before it).
   if (gps_added) {
     if (ticks.stamp_s - last_gps_keyframe_s_ > kOpeningGapS) smoothing_due_ = true;
     last_gps_keyframe_s_ = ticks.stamp_s;

@@ -3,9 +3,9 @@
 //
 // An open-addressing hash table (linear probing, power-of-two size, at most three quarters
 // full): a kunming map holds ~9 million voxels and a sweep adds ~30 000 points, so the table's
-// footprint and its cache misses are what the map costs. At most half full, kunming seed 1's
-// baseline map (8.8 M voxels) doubled into 2^25 slots of 24 bytes, 805 MB, with the 403 MB
-// table it grew from held beside it: the run's peak. Each slot keeps the voxel's key,
+// footprint and its cache misses are what the map costs (at most half full, a drifted baseline's
+// map doubled into a table twice the size, held beside the one it grew from: the README's
+// figures table has kunming's). Each slot keeps the voxel's key,
 // its point count and the sum of the points' offsets from the voxel's corner (in float: the
 // offsets are below one voxel, so the sum stays exact enough where world coordinates in
 // float would not be, kilometres from the origin).
