@@ -26,7 +26,7 @@ const char* kUsage =
     "                                  write ground truth (TUM), the recording and the\n"
     "                                  controllers' dead-reckoning estimate to DIR\n"
     "  run --world W --out DIR [--seed N] [--no-lidar] [--no-images] [--ablation] [--pcd]\n"
-    "      [--keep-sweeps] [--force] [--quiet] [--json]\n"
+    "      [--keep-sweeps] [--mesh-ply] [--force] [--quiet] [--json]\n"
     "                                  simulate both missions with the factor-graph estimator in\n"
     "                                  the loop; write estimates (TUM), the Leader's map (PLY,\n"
     "                                  OctoMap .bt, surface mesh tiles), the LiDAR-only ICP\n"
@@ -90,7 +90,9 @@ const char* kUsage =
     "cooperative recording without the wall factor, with and without the exit's GPS fixes;\n"
     "--pcd also writes the map as map/cloud.pcd (map/cloud.ply, always written,\n"
     "has the same points); --keep-sweeps keeps the baseline's LiDAR sweeps in its recording\n"
-    "(by default they serve its map only and are dropped once it is built).\n"
+    "(by default they serve its map only and are dropped once it is built). The surface mesh\n"
+    "is kept once: as the GLB tiles in tiles/ when the pictures are written (--mesh-ply keeps\n"
+    "map/mesh/tile_*.ply as well), as map/mesh/tile_*.ply with --no-images.\n"
     "Noise: a world file's `noise:` key picks datasheet (default), paper or stress.\n"
     "Not built yet: import of tall non-circular profiles is unreliable.\n";
 // clang-format on

@@ -95,9 +95,9 @@ void PrintRunLine(const ReportFigures& report) {
 }  // namespace
 
 int RunCommand(const std::vector<std::string>& args) {
-  const CliArgs cli(
-      "run", args, {"world", "out", "seed"},
-      {"no-lidar", "no-images", "ablation", "pcd", "keep-sweeps", "force", "quiet", "json"});
+  const CliArgs cli("run", args, {"world", "out", "seed"},
+                    {"no-lidar", "no-images", "ablation", "pcd", "keep-sweeps", "mesh-ply", "force",
+                     "quiet", "json"});
   if (!cli.Positional().empty()) cli.Fail("unexpected argument '" + cli.Positional()[0] + "'");
   const auto out = cli.Value("out");
   if (!out) cli.Fail("--out DIR is required (the run folder to write)");
@@ -115,6 +115,7 @@ int RunCommand(const std::vector<std::string>& args) {
   spec.ablation = cli.Flag("ablation");
   spec.pcd = cli.Flag("pcd");
   spec.keep_sweeps = cli.Flag("keep-sweeps");
+  spec.mesh_ply = cli.Flag("mesh-ply");
   spec.overwrite = cli.Flag("force");
   const bool quiet = cli.Flag("quiet") || cli.Flag("json");
   // The two missions run side by side: one bar for both (their mean fraction), each named.

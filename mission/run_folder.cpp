@@ -58,6 +58,21 @@ void RunFolder::Register(const std::string& relative, const std::string& kind) {
   entries_.push_back({relative, kind});
 }
 
+void RunFolder::RemoveRegistered(const std::string& prefix) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<Entry> kept;
+  for (const auto& e : entries_) {
+    if (e.path.rfind(prefix, 0) != 0) {
+      kept.push_back(e);
+      continue;
+    }
+    std::error_code ec;
+    std::filesystem::remove(Path(e.path), ec);
+    if (ec) throw std::runtime_error(Path(e.path).string() + ": cannot remove: " + ec.message());
+  }
+  entries_ = std::move(kept);
+}
+
 void RunFolder::WriteManifest(const nlohmann::json& run_info) {
   nlohmann::json m = run_info;
   m["format"] = "pipeslam-run/1";

@@ -21,6 +21,8 @@ class RunFolder {
   void WriteText(const std::string& relative, const std::string& kind, const std::string& text);
   // Registers a file some other writer produced (it must exist).
   void Register(const std::string& relative, const std::string& kind);
+  // Deletes the registered files whose path starts with `prefix` and drops them from the list.
+  void RemoveRegistered(const std::string& prefix);
   void WriteManifest(const nlohmann::json& run_info);
   // A new run in this folder: an earlier run's report.json and manifest.json go first (a run
   // killed early must not leave the folder looking finished with the old seed's report beside

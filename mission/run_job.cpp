@@ -357,6 +357,12 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
     if (serial.phase) serial.phase("rendering");
     report["timing"]["render"] = WriteRunPictures(folder, setup->geometry.get(), RunPicturesSettings{});
     report["timing"]["render"].erase("images");
+    // The tiles just written hold the same surface (positions and triangles exactly): keep it once.
+    if (!spec.mesh_ply && report["timing"]["render"].contains("tiles")) {
+      folder.RemoveRegistered("map/mesh/");
+      std::error_code ec;
+      std::filesystem::remove(folder.Path("map/mesh"), ec);  // the folder, once empty
+    }
     folder.WriteText("report.json", "report", report.dump(2) + "\n");
   }
   nlohmann::json parameters = spec.parameters;

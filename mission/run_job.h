@@ -29,6 +29,10 @@ struct RunSpec {
   // Keep the baseline's sweeps in its recording (for `bench map --mission baseline`); by default
   // they serve its map only and are dropped once it is built.
   bool keep_sweeps = false;
+  // Keep the surface mesh's PLY tiles (map/mesh/) once the pictures have written the same
+  // surface as the GLB tiles (tiles/); by default it is kept once, as the GLBs. A run without
+  // pictures always keeps the PLY tiles: they are its only copy.
+  bool mesh_ply = false;
   nlohmann::json parameters = nlohmann::json::object();  // recorded in the manifest
 };
 

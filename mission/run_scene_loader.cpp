@@ -11,6 +11,7 @@
 #include "geometry/route_path.h"
 #include "geometry/world_geometry.h"
 #include "io/ply_reader.h"
+#include "mesh_tiles.h"
 #include "world/world_loader.h"
 
 namespace pipeslam {
@@ -135,7 +136,11 @@ RunScene LoadRunScene(const std::filesystem::path& run_dir, const SceneRequest& 
         1, (cloud.vertices.size() + request.max_map_points - 1) / std::max<std::size_t>(1, request.max_map_points));
     for (std::size_t i = 0; i < cloud.vertices.size(); i += stride) scene.map_points.push_back(cloud.vertices[i]);
   }
-  if (request.mesh && std::filesystem::exists(run_dir / "map/mesh/tiles.json")) {
+  if (request.mesh && !std::filesystem::exists(run_dir / "map/mesh/tiles.json") &&
+      std::filesystem::exists(run_dir / "tiles/tileset.json")) {
+    // A run with pictures keeps its surface once, as the GLB tiles (RunSpec::mesh_ply).
+    scene.mesh_tiles = ReadTilesetMeshes(run_dir / "tiles/tileset.json");
+  } else if (request.mesh && std::filesystem::exists(run_dir / "map/mesh/tiles.json")) {
     std::ifstream in(run_dir / "map/mesh/tiles.json");
     nlohmann::json index;
     try {

@@ -14,7 +14,9 @@ struct WorldGeometry;
 
 struct SceneRequest {
   bool map = true;               // read map/cloud.ply
-  bool mesh = true;              // read map/mesh/tiles.json and its tiles
+  // Read map/mesh/tiles.json and its PLY tiles, or, for a run that kept its surface as the GLB
+  // tiles alone, tiles/tileset.json and its GLBs.
+  bool mesh = true;
   bool surface_distance = false; // each drawn map point's distance to the world's true surface
   std::size_t max_map_points = 1500000;  // the cloud is thinned to this on loading
   std::size_t max_trajectory_points = 20000;

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <tuple>
 
@@ -228,6 +229,9 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
     EXPECT_TRUE(files.count(f)) << f;
     EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
   }
+  // With pictures the surface is kept once, as the GLB tiles: no PLY tiles listed or left.
+  for (const std::string& f : files) EXPECT_NE(f.rfind("map/mesh/", 0), 0u) << f;
+  EXPECT_FALSE(std::filesystem::exists(out / "map/mesh"));
   // The run's own APE picture shows its data: each method's curve (views.cpp's series colours:
   // the baseline orange, the cooperative Leader blue) has pixels inside the upper-left chart,
   // and no text runs off the picture's right or bottom edge.
@@ -295,13 +299,48 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
   EXPECT_EQ(snap.code, 1);
   EXPECT_NE(snap.out.find("/nonexistent/run: not a folder"), std::string::npos) << snap.out;
   EXPECT_FALSE(std::filesystem::exists(none));
-  // `render` rewrites the standard set and keeps the manifest whole.
-  const Result render = Pipeslam("render " + out.string() + " --no-tiles --size 640x360", true);
+  // `render` rewrites the standard set and keeps the manifest whole; the tiles it rewrites from
+  // the tiles themselves (the run's only copy of the surface) come out byte for byte the same.
+  const auto read_bytes = [](const std::filesystem::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  };
+  std::map<std::string, std::string> tiles_before;
+  for (const auto& e : std::filesystem::directory_iterator(out / "tiles"))
+    tiles_before[e.path().filename()] = read_bytes(e.path());
+  Result render = Pipeslam("render " + out.string() + " --size 640x360", true);
+  EXPECT_EQ(render.code, 0) << render.out;
+  std::map<std::string, std::string> tiles_after;
+  for (const auto& e : std::filesystem::directory_iterator(out / "tiles"))
+    tiles_after[e.path().filename()] = read_bytes(e.path());
+  EXPECT_GT(tiles_before.size(), 3u);
+  EXPECT_TRUE(tiles_after == tiles_before) << "render changed the tiles it read";
+  render = Pipeslam("render " + out.string() + " --no-tiles --size 640x360", true);
   EXPECT_EQ(render.code, 0) << render.out;
   std::ifstream again(out / "manifest.json");
   const auto manifest2 = nlohmann::json::parse(again);
   EXPECT_EQ(manifest2["files"].size(), manifest["files"].size());
   EXPECT_EQ(manifest2["seed"], manifest["seed"]);
+  std::filesystem::remove_all(out);
+}
+
+// --mesh-ply keeps the surface's PLY tiles beside the GLB tiles, each a copy of the other.
+TEST(Cli, MeshPlyKeepsThePlyTilesBesideTheGlbTiles) {
+  const auto out = Temp("run_mesh_ply");
+  const Result r =
+      Pipeslam("run --world room --seed 3 --quiet --mesh-ply --out " + out.string(), true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream in(out / "map/mesh/tiles.json");
+  const auto index = nlohmann::json::parse(in);
+  ASSERT_GT(index["tiles"].size(), 0u);
+  std::size_t ply_triangles = 0;
+  for (const auto& t : index["tiles"]) {
+    EXPECT_TRUE(std::filesystem::exists(out / t["file"].get<std::string>())) << t["file"];
+    ply_triangles += t["triangles"].get<std::size_t>();
+  }
+  std::ifstream report_in(out / "report.json");
+  const auto report = nlohmann::json::parse(report_in);
+  EXPECT_EQ(report["timing"]["render"]["tiles"]["triangles"].get<std::size_t>(), ply_triangles);
   std::filesystem::remove_all(out);
 }
 
@@ -333,8 +372,10 @@ TEST(Cli, TheSameRunReportsTheSameFiguresTwice) {
         Pipeslam("run --world room --seed 2 --no-images --quiet --json" +
                  std::string(k == 1 ? " --keep-sweeps" : "") + " --out " + out.string());
     ASSERT_EQ(r.code, 0) << r.out;
-    // Without --pcd the map is written once, as PLY.
+    // Without --pcd the map is written once, as PLY; without pictures the surface mesh is its
+    // PLY tiles (there are no GLB tiles to keep it).
     EXPECT_TRUE(std::filesystem::exists(out / "map/cloud.ply"));
+    EXPECT_TRUE(std::filesystem::exists(out / "map/mesh/tiles.json"));
     EXPECT_FALSE(std::filesystem::exists(out / "map/cloud.pcd"));
     EXPECT_FALSE(std::filesystem::exists(out / "recording/baseline.sweeps.spool"))
         << "the spool is removed";

@@ -1,16 +1,18 @@
 // GLB tiles and the 3D Tiles tileset: read back with assimp (an independent reader), every tile
 // inside its bounding volume, the tiles together covering the map.
-#include <assimp/Importer.hpp>
+#include "mesh_tiles.h"
+
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <gtest/gtest.h>
 
+#include <assimp/Importer.hpp>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "golden_scene.h"
-#include "mesh_tiles.h"
 #include "pipe_fit.h"
 
 namespace pipeslam {
@@ -145,6 +147,74 @@ TEST(MeshTiles, TilesetBoundsEveryTileAndCoversTheMap) {
     }
   }
   EXPECT_EQ(covered, scene.map_points.size());
+  std::filesystem::remove_all(dir);
+}
+
+// A run with pictures keeps its surface as the GLB tiles alone, so the tiles must give back the
+// mesh they were made from: every position and triangle exactly, with 16- and 32-bit indices.
+TEST(MeshTiles, TilesReadBackAsTheMeshTheyWereMadeFrom) {
+  const auto dir = std::filesystem::temp_directory_path() / "pipeslam_glb_readback_test";
+  std::filesystem::remove_all(dir);
+  const RunScene scene = testing::MakeGoldenScene(true);
+  std::vector<SceneMesh> tiles = CutIntoTiles(scene.mesh_tiles[0], 5.0);
+  ASSERT_GE(tiles.size(), 5u);
+  // One tile past 65 534 vertices, so that its indices are 32-bit.
+  SceneMesh big;
+  big.name = "tile_big";
+  for (std::uint32_t i = 0; i < 70000; ++i) {
+    big.vertices.emplace_back(0.001f * static_cast<float>(i),
+                              -3.25f + 1e-6f * static_cast<float>(i), 7.5f);
+    if (i >= 2) big.triangles.push_back({i - 2, i - 1, i});
+  }
+  tiles.push_back(big);
+  WriteTileset(tiles, dir);
+  const std::vector<SceneMesh> back = ReadTilesetMeshes(dir / "tileset.json");
+  ASSERT_EQ(back.size(), tiles.size());
+  for (std::size_t t = 0; t < tiles.size(); ++t) {
+    EXPECT_EQ(back[t].name, tiles[t].name);
+    ASSERT_EQ(back[t].vertices.size(), tiles[t].vertices.size()) << tiles[t].name;
+    for (std::size_t i = 0; i < tiles[t].vertices.size(); ++i) {
+      ASSERT_EQ(back[t].vertices[i], tiles[t].vertices[i]) << tiles[t].name << " vertex " << i;
+    }
+    EXPECT_EQ(back[t].triangles, tiles[t].triangles) << tiles[t].name;
+  }
+
+  // A damaged tile is refused with its name and the problem.
+  const auto expect_refused = [&](const std::string& bytes, const std::string& problem) {
+    const auto path = dir / "damaged.glb";
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+    try {
+      ReadGlbMesh(path);
+      ADD_FAILURE() << "accepted: " << problem;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(path.string() + ": "), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(problem), std::string::npos) << e.what();
+    }
+  };
+  const std::string good = EncodeGlb(tiles[0]);
+  expect_refused(good.substr(0, good.size() - 100), "truncated");
+  expect_refused("not a glb file at all, just text", "not a glTF binary");
+  std::string bad_index = good;
+  // The first index (16-bit: the tile is small) made to point past the vertices.
+  std::uint32_t json_bytes = 0;
+  std::memcpy(&json_bytes, good.data() + 12, 4);
+  const auto gltf = nlohmann::json::parse(good.substr(20, json_bytes));
+  const auto& indices = gltf["accessors"][gltf["meshes"][0]["primitives"][0]["indices"].get<int>()];
+  const auto& view = gltf["bufferViews"][indices["bufferView"].get<int>()];
+  const std::size_t at = 20 + json_bytes + 8 + view["byteOffset"].get<std::size_t>();
+  const std::uint16_t past = 65000;
+  std::memcpy(bad_index.data() + at, &past, 2);
+  expect_refused(bad_index, "names no vertex");
+  std::string bad_json = good;
+  bad_json[20] = '[';
+  expect_refused(bad_json, "its JSON does not parse");
+  std::string no_mesh = good;  // JSON that parses, with no mesh in it
+  no_mesh.replace(20, json_bytes, "{}" + std::string(json_bytes - 2, ' '));
+  expect_refused(no_mesh, "not a glTF document this reader knows");
+  // A tileset that names a file outside its folder.
+  std::ofstream(dir / "outside.json")
+      << R"({"root": {"children": [{"content": {"uri": "../x.glb"}}]}})";
+  EXPECT_THROW(ReadTilesetMeshes(dir / "outside.json"), std::runtime_error);
   std::filesystem::remove_all(dir);
 }
 
