@@ -149,7 +149,7 @@ int BenchEstimator(const CliArgs& cli) {
   for (const auto& [id, estimate] : result.estimates) {
     const auto truth = result.truth.find(id);
     if (truth == result.truth.end()) continue;
-    ape[id] = ComputeApe(truth->second, estimate, Alignment::kNone).stats;
+    ape[id] = ComputeApe(TruthAtStamps(truth->second, estimate), estimate, Alignment::kNone).stats;
     report["ape_rmse_m"][RobotName(id)] = ape[id].rmse;
     report["ape_max_m"][RobotName(id)] = ape[id].max;
     nees[id] = OnlineNees(result.estimator.covariance_samples, id, truth->second);
@@ -622,14 +622,16 @@ int BenchAxis(const CliArgs& cli) {
   struct Sink final : IgnoringSink {
     const RoutePath* path = nullptr;
     const RobotCalibration* robot = nullptr;
-    std::optional<StampedPose> leader;
+    std::vector<StampedPose> leader;  // the recording's truth (thinned: TruthAt between poses)
     std::optional<LidarBeamTable> beams;
     double hint_s = 0.0;
     long sweeps = 0, refused = 0;
+    std::vector<std::pair<double, PipeAxisObservation>>
+        fits;                             // by the time each sweep was delivered
     std::vector<Eigen::Vector4d> errors;  // direction y, z (rad); offset y, z (m), body frame
     std::vector<double> sigma_dir, sigma_off, chainage;
     void OnLidar(const LidarScan& scan) override {
-      if (!leader) return;
+      if (leader.empty()) return;
       ++sweeps;
       const PipeAxisFitResult fit =
           FitPipeAxis(scan, BeamTableFor(beams, robot->lidar, scan.channels, scan.columns), *robot);
@@ -637,7 +639,17 @@ int BenchAxis(const CliArgs& cli) {
         ++refused;
         return;
       }
-      const Pose3& pose = leader->pose;
+      fits.emplace_back(scan.stamp_s + scan.columns * scan.column_period_s, *fit.axis);
+    }
+    // Each fitted sweep against the Leader's true pose as the sweep was delivered.
+    void Compare() {
+      for (const auto& [delivered_s, axis_fit] : fits) {
+        const std::optional<Pose3> at = TruthAt(leader, delivered_s);
+        if (!at) continue;
+        Compare(*at, axis_fit);
+      }
+    }
+    void Compare(const Pose3& pose, const PipeAxisObservation& fit) {
       hint_s = path->Project(pose.world_p_body, hint_s, 10.0);
       const PathPoint here = path->At(hint_s);
       const Eigen::Quaterniond to_body = pose.world_q_body.conjugate();
@@ -645,19 +657,20 @@ int BenchAxis(const CliArgs& cli) {
       if (axis.x() < 0.0) axis = -axis;
       Eigen::Vector3d point = to_body * (here.center - pose.world_p_body);
       point -= point.dot(axis) * axis;
-      const Eigen::Vector3d d_err = fit.axis->body_axis - axis;
-      const Eigen::Vector3d o_err = fit.axis->body_axis_point - point;
+      const Eigen::Vector3d d_err = fit.body_axis - axis;
+      const Eigen::Vector3d o_err = fit.body_axis_point - point;
       errors.emplace_back(d_err.y(), d_err.z(), o_err.y(), o_err.z());
       chainage.push_back(hint_s);
-      sigma_dir.push_back(fit.axis->direction_sigma_rad);
-      sigma_off.push_back(fit.axis->offset_sigma_m);
+      sigma_dir.push_back(fit.direction_sigma_rad);
+      sigma_off.push_back(fit.offset_sigma_m);
     }
   } sink;
   sink.path = &path;
   sink.robot = &robot;
   ReplayRecording(recording, sink, [&](RobotId id, const StampedPose& p) {
-    if (id == RobotId::kLeader) sink.leader = p;
+    if (id == RobotId::kLeader) sink.leader.push_back(p);
   });
+  sink.Compare();
   const auto n = static_cast<double>(sink.errors.size());
   Eigen::Vector4d mean = Eigen::Vector4d::Zero(), sq = Eigen::Vector4d::Zero();
   for (const Eigen::Vector4d& e : sink.errors) {

@@ -9,9 +9,11 @@ nlohmann::json TrajectoryErrorJson(const std::vector<StampedPose>& truth,
                                    const std::vector<StampedPose>& estimate) {
   nlohmann::json j;
   try {
-    const ApeResult ape = ComputeApe(truth, estimate, Alignment::kNone);
+    // The truth is thinned (TruthThinner): the reference is it at the estimate's own stamps.
+    const std::vector<StampedPose> reference = TruthAtStamps(truth, estimate);
+    const ApeResult ape = ComputeApe(reference, estimate, Alignment::kNone);
     j["ape"] = StatisticsJson(ape.stats);
-    j["rpe"] = StatisticsJson(ComputeRpe(truth, estimate, 1.0).stats);
+    j["rpe"] = StatisticsJson(ComputeRpe(reference, estimate, 1.0).stats);
     j["rpe"]["delta_m"] = 1.0;
   } catch (const std::invalid_argument& e) {
     j["error"] = e.what();
@@ -86,24 +88,17 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
 }
 
 // The online window's normalised estimation error squared, position only: e^T P^-1 e / 3 at
-// each sampled keyframe (1 for a consistent estimator), against the truth nearest in time.
+// each sampled keyframe (1 for a consistent estimator), against the truth at its stamp.
 NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
                        const std::vector<StampedPose>& truth) {
   std::vector<double> values;
   Eigen::Vector3d axis_sum = Eigen::Vector3d::Zero(), error_sq = Eigen::Vector3d::Zero(),
                   variance = Eigen::Vector3d::Zero();
   for (const auto& s : samples) {
-    if (s.robot != robot || truth.empty()) continue;
-    const auto it = std::lower_bound(truth.begin(), truth.end(), s.estimate.stamp_s,
-                                     [](const StampedPose& p, double t) { return p.stamp_s < t; });
-    const StampedPose& near = (it == truth.end() || (it != truth.begin() &&
-                                                     std::abs((it - 1)->stamp_s - s.estimate.stamp_s) <
-                                                         std::abs(it->stamp_s - s.estimate.stamp_s)))
-                                  ? *(it - 1)
-                                  : *it;
-    // A standing robot's truth is kept once a second: its pose is the same in between.
-    if (std::abs(near.stamp_s - s.estimate.stamp_s) > 1.0) continue;
-    const Eigen::Vector3d e = s.estimate.pose.world_p_body - near.pose.world_p_body;
+    if (s.robot != robot) continue;
+    const std::optional<Pose3> at = TruthAt(truth, s.estimate.stamp_s);
+    if (!at) continue;
+    const Eigen::Vector3d e = s.estimate.pose.world_p_body - at->world_p_body;
     const Eigen::LDLT<Eigen::Matrix3d> ldlt(s.position_covariance);
     if (ldlt.info() != Eigen::Success) continue;
     values.push_back(e.dot(ldlt.solve(e)) / 3.0);

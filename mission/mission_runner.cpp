@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "estimator_settings.h"
+#include "eval/trajectory_metrics.h"
 #include "eval/tum_io.h"
 #include "io/recording.h"
 #include "mapping/online_map_feed.h"
@@ -26,20 +27,6 @@ namespace {
 
 // Ground truth is logged at the encoder clock while a robot moves and once a second while it
 // stands (a standing robot's rows would all be the same).
-class TruthThinner {
- public:
-  bool Keep(const StampedPose& p) {
-    if (!last_ || AddsToTrajectory(*last_, p)) {
-      last_ = p;
-      return true;
-    }
-    return false;
-  }
-
- private:
-  std::optional<StampedPose> last_;
-};
-
 nlohmann::json PoseJson(const StampedPose& p) {
   const auto& t = p.pose.world_p_body;
   const auto& q = p.pose.world_q_body;
@@ -158,13 +145,28 @@ bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
     map_feed = std::make_unique<OnlineMapFeed>(run.mapped_robot, graph, *run.map);
     tee.Add(map_feed.get());
   }
+  // The truth is kept where interpolation needs it (eval/trajectory_metrics.h), in memory and in
+  // the recording alike: a kept pose comes out once a later one shows it is needed.
   std::map<RobotId, TruthThinner> thinners;
+  std::vector<StampedPose> kept;
+  const auto keep = [&](RobotId id) {
+    for (const StampedPose& k : kept) {
+      run.truth[id].push_back(k);
+      if (recorder) recorder->OnTruth(id, k);
+    }
+    kept.clear();
+  };
   MissionSnapshot snapshot;
   auto truth = [&](RobotId id, const StampedPose& p) {
     snapshot.truth[id] = p;
-    if (!thinners[id].Keep(p)) return;
-    run.truth[id].push_back(p);
-    if (recorder) recorder->OnTruth(id, p);
+    thinners[id].Add(p, kept);
+    keep(id);
+  };
+  const auto flush_truth = [&] {
+    for (auto& [id, thinner] : thinners) {
+      thinner.Flush(kept);
+      keep(id);
+    }
   };
   StageTracker stages;
   tee.Add(&stages);
@@ -190,6 +192,7 @@ bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
       }
     }
   }
+  flush_truth();
   if (request.progress) request.progress(sim.Progress(), sim);
   if (request.observer && !cancelled) observe();
   run.stats = sim.Stats();

@@ -34,9 +34,11 @@ struct MissionSnapshot {
 struct MissionRun {
   SimulationStats stats;
   std::vector<RobotId> robots;
-  // Both without the rows of a robot standing still (see DropStationaryRepeats).
+  // The simulator's truth thinned to where interpolation needs it (TruthThinner: within 0.1 mm
+  // and 0.1 mrad): read it at a stamp with TruthAt, not by the nearest pose.
   std::map<RobotId, std::vector<StampedPose>> truth;
-  // The controllers' estimate without the graph (EstimatorKind::kDeadReckoning); empty with it.
+  // The controllers' estimate without the graph (EstimatorKind::kDeadReckoning), without the rows
+  // of a robot standing still (DropStationaryRepeats); empty with the graph.
   std::map<RobotId, std::vector<StampedPose>> dead_reckoning;
   std::map<RobotId, StampedPose> initial;  // the surveyed start the estimators were given
   // Factor-graph estimator only: online (sliding window) and smoothed keyframe trajectories.

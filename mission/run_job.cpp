@@ -41,8 +41,7 @@ nlohmann::json RunAblation(const std::filesystem::path& recording, const nlohman
     const ReplayResult r = ReplayIntoFactorGraph(recording, adjust);
     for (RobotId id : {RobotId::kLeader, RobotId::kFollower}) {
       if (!r.estimates.count(id) || !r.truth.count(id)) continue;
-      out[name][RobotName(id)] =
-          TrajectoryErrorJson(DropStationaryRepeats(r.truth.at(id)), r.estimates.at(id));
+      out[name][RobotName(id)] = TrajectoryErrorJson(r.truth.at(id), r.estimates.at(id));
     }
   }
   if (lidar) {

@@ -105,35 +105,112 @@ std::optional<Similarity> Umeyama(const std::vector<Eigen::Vector3d>& estimate,
   return t;
 }
 
+namespace {
+
+Pose3 Interpolate(const StampedPose& a, const StampedPose& b, double stamp_s) {
+  const double span = b.stamp_s - a.stamp_s;
+  const double u = span > 0.0 ? (stamp_s - a.stamp_s) / span : 1.0;
+  Pose3 p;
+  p.world_p_body = (1.0 - u) * a.pose.world_p_body + u * b.pose.world_p_body;
+  p.world_q_body = a.pose.world_q_body.slerp(u, b.pose.world_q_body);
+  return p;
+}
+
+bool SamePose(const Pose3& a, const Pose3& b) {
+  return a.world_p_body == b.world_p_body && a.world_q_body.coeffs() == b.world_q_body.coeffs();
+}
+
+}  // namespace
+
+bool TruthThinner::Reproduces(const StampedPose& next) const {
+  if (held_equal_last_ && SamePose(next.pose, last_->pose)) return true;  // standing still
+  for (const StampedPose& h : held_) {
+    const Pose3 at = Interpolate(*last_, next, h.stamp_s);
+    if ((at.world_p_body - h.pose.world_p_body).norm() > kPositionM ||
+        at.world_q_body.angularDistance(h.pose.world_q_body) > kRotationRad) {
+      return false;
+    }
+  }
+  return true;
+}
+
+void TruthThinner::Add(const StampedPose& p, std::vector<StampedPose>& kept) {
+  if (!last_) {
+    last_ = p;
+    kept.push_back(p);
+    return;
+  }
+  if (!held_.empty() && (p.stamp_s - last_->stamp_s > kMaxGapS || !Reproduces(p))) {
+    last_ = held_.back();
+    kept.push_back(*last_);
+    held_.clear();
+    held_equal_last_ = true;
+  }
+  held_equal_last_ = held_equal_last_ && SamePose(p.pose, last_->pose);
+  held_.push_back(p);
+}
+
+void TruthThinner::Flush(std::vector<StampedPose>& kept) {
+  if (held_.empty()) return;
+  last_ = held_.back();
+  kept.push_back(*last_);
+  held_.clear();
+  held_equal_last_ = true;
+}
+
+std::optional<Pose3> TruthAt(const std::vector<StampedPose>& truth, double stamp_s,
+                             double max_gap_s, double max_diff_s) {
+  if (truth.empty()) return std::nullopt;
+  const auto it = std::lower_bound(truth.begin(), truth.end(), stamp_s,
+                                   [](const StampedPose& p, double t) { return p.stamp_s < t; });
+  if (it != truth.end() && it->stamp_s == stamp_s) return it->pose;
+  if (it == truth.begin()) {
+    if (it->stamp_s - stamp_s <= max_diff_s) return it->pose;
+    return std::nullopt;
+  }
+  if (it == truth.end()) {
+    if (stamp_s - truth.back().stamp_s <= max_diff_s) return truth.back().pose;
+    return std::nullopt;
+  }
+  const StampedPose& a = *(it - 1);
+  if (it->stamp_s - a.stamp_s > max_gap_s) return std::nullopt;
+  return Interpolate(a, *it, stamp_s);
+}
+
+std::vector<StampedPose> TruthAtStamps(const std::vector<StampedPose>& truth,
+                                       const std::vector<StampedPose>& estimate) {
+  std::vector<StampedPose> out;
+  out.reserve(estimate.size());
+  for (const StampedPose& e : estimate) {
+    if (const auto pose = TruthAt(truth, e.stamp_s)) out.push_back({e.stamp_s, *pose});
+  }
+  return out;
+}
+
 std::vector<StampedPose> ThinTruth(const std::vector<StampedPose>& truth,
                                    const std::vector<const std::vector<StampedPose>*>& estimates,
-                                   double every_s, double max_diff_s) {
+                                   double every_s) {
   const auto earlier = [](const StampedPose& a, const StampedPose& b) {
     return a.stamp_s < b.stamp_s;
   };
   if (!std::is_sorted(truth.begin(), truth.end(), earlier)) return truth;  // kept whole
-  std::vector<bool> keep(truth.size(), false);
-  std::vector<double> stamps(truth.size());
-  for (std::size_t i = 0; i < truth.size(); ++i) stamps[i] = truth[i].stamp_s;
+  std::vector<StampedPose> out;
   double next_s = -1e300;
   for (std::size_t i = 0; i < truth.size(); ++i) {
-    if (stamps[i] >= next_s || i + 1 == truth.size()) {
-      keep[i] = true;
-      next_s = stamps[i] + every_s;
+    if (truth[i].stamp_s >= next_s || i + 1 == truth.size()) {
+      out.push_back(truth[i]);
+      next_s = truth[i].stamp_s + every_s;
     }
   }
-  // The nearest truth pose of each estimate pose, as Associate finds it.
   for (const std::vector<StampedPose>* estimate : estimates) {
-    for (const StampedPose& p : *estimate) {
-      if (stamps.empty()) break;
-      const std::size_t best = NearestSorted(stamps, p.stamp_s);
-      if (std::abs(stamps[best] - p.stamp_s) <= max_diff_s) keep[best] = true;
-    }
+    for (StampedPose& p : TruthAtStamps(truth, *estimate)) out.push_back(std::move(p));
   }
-  std::vector<StampedPose> out;
-  for (std::size_t i = 0; i < truth.size(); ++i) {
-    if (keep[i]) out.push_back(truth[i]);
-  }
+  std::stable_sort(out.begin(), out.end(), earlier);
+  // One pose a stamp (the grid's and an estimate's at one stamp are the same pose).
+  out.erase(std::unique(
+                out.begin(), out.end(),
+                [](const StampedPose& a, const StampedPose& b) { return a.stamp_s == b.stamp_s; }),
+            out.end());
   return out;
 }
 

@@ -29,15 +29,46 @@ struct Association {
 Association Associate(const std::vector<StampedPose>& reference,
                       const std::vector<StampedPose>& estimate, double max_diff_s = 0.01);
 
-// The poses of a time-sorted `truth` that evaluation needs: for each pose of each estimate the
-// one Associate pairs it with, and one at least every `every_s` (the first and last included) for
-// drawing the true path. Evaluated against the result, an estimate gives the same APE and RPE as
-// against the whole truth, as long as the result stays the longer of the two (the 1 Hz grid sees
-// to that for keyframe-rate estimates). The truth is sampled at the simulator's rate, a hundred
-// and more poses per second of motion; written whole it was most of a run's trajectory files.
+// The simulator's truth (50 Hz) thinned to the poses that interpolation cannot do without:
+// a pose is dropped while the interpolation (linear in position, slerp in rotation, as TruthAt
+// does it) between the last kept pose and the next one reproduces it and every pose dropped
+// since to within `position_m` and `rotation_rad`; a pose is kept at least every `max_gap_s`.
+// Fed in time order; Flush keeps the last pose fed.
+class TruthThinner {
+ public:
+  static constexpr double kPositionM = 1e-4;    // a tenth of a millimetre
+  static constexpr double kRotationRad = 1e-4;  // a tenth of a milliradian
+  static constexpr double kMaxGapS = 1.0;
+  // Appends to `kept` the poses to keep now (none or one, the one before p).
+  void Add(const StampedPose& p, std::vector<StampedPose>& kept);
+  void Flush(std::vector<StampedPose>& kept);
+
+ private:
+  bool Reproduces(const StampedPose& next) const;
+  std::optional<StampedPose> last_;
+  std::vector<StampedPose> held_;  // fed since last_, not kept (yet)
+  bool held_equal_last_ = true;    // every held pose is last_'s pose, bit for bit
+};
+
+// The truth's pose at `stamp_s`: a pose at that very stamp as it is, else linear in position and
+// slerp in rotation between the poses around it if they are at most `max_gap_s` apart, or the
+// nearest within `max_diff_s` beyond either end; none otherwise. truth sorted by stamp.
+std::optional<Pose3> TruthAt(const std::vector<StampedPose>& truth, double stamp_s,
+                             double max_gap_s = 1.5, double max_diff_s = 0.01);
+// TruthAt at each estimate pose's stamp, the stamps it has none for left out: the reference
+// that a thinned truth gives ComputeApe and ComputeRpe, every pair at one stamp.
+std::vector<StampedPose> TruthAtStamps(const std::vector<StampedPose>& truth,
+                                       const std::vector<StampedPose>& estimate);
+
+// The truth that `pipeslam eval` (and evo) need beside the estimates: TruthAt each pose of each
+// estimate, at its very stamp, so that Associate pairs every one exactly, and the truth's own
+// poses at least every `every_s` (the first and last included) for drawing the true path.
+// Evaluated against the result, an estimate gives the APE and RPE that ComputeApe and
+// ComputeRpe give against TruthAtStamps, as long as the result stays the longer of the two (the
+// 1 Hz grid sees to that for keyframe-rate estimates).
 std::vector<StampedPose> ThinTruth(const std::vector<StampedPose>& truth,
                                    const std::vector<const std::vector<StampedPose>*>& estimates,
-                                   double every_s = 1.0, double max_diff_s = 0.01);
+                                   double every_s = 1.0);
 
 struct Similarity {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
