@@ -79,15 +79,23 @@ std::string EncodeGlb(const SceneMesh& mesh) {
     const Eigen::Vector3f face = (b - a).cross(c - a);
     for (std::uint32_t k : t) Eigen::Map<Eigen::Vector3f>(&normals[3 * k]) += face;
   }
+  // The unit normals as normalized signed bytes (KHR_mesh_quantization), each padded to 4 bytes
+  // as glTF aligns vertex attributes: 4 bytes a vertex instead of 12, and a 127th of a unit
+  // (under half a degree) is far finer than shading shows.
+  std::vector<std::int8_t> packed_normals(4 * n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     Eigen::Map<Eigen::Vector3f> nv(&normals[3 * i]);
     const float len = nv.norm();
     nv = len > 0.0f ? Eigen::Vector3f(nv / len) : Eigen::Vector3f::UnitY();
+    for (int k = 0; k < 3; ++k) {
+      packed_normals[4 * i + k] =
+          static_cast<std::int8_t>(std::clamp(std::lround(127.0f * nv[k]), -127l, 127l));
+    }
   }
   std::string bin;
   Append(bin, positions.data(), positions.size());
   const std::size_t normals_at = bin.size();
-  Append(bin, normals.data(), normals.size());
+  Append(bin, packed_normals.data(), packed_normals.size());
   // Vertex colours by the deviation from the fitted pipe, when the mesh has them: glTF's
   // COLOR_0 is linear, so the sRGB scale of the pictures is linearised.
   const bool coloured = mesh.deviation_m.size() == n && n > 0;
@@ -122,6 +130,8 @@ std::string EncodeGlb(const SceneMesh& mesh) {
 
   nlohmann::json gltf;
   gltf["asset"] = {{"version", "2.0"}, {"generator", "pipeslam"}};
+  gltf["extensionsUsed"] = {"KHR_mesh_quantization"};
+  gltf["extensionsRequired"] = {"KHR_mesh_quantization"};
   gltf["scene"] = 0;
   gltf["scenes"] = {{{"nodes", {0}}}};
   gltf["nodes"] = {{{"mesh", 0}, {"name", mesh.name.empty() ? "surface" : mesh.name}}};
@@ -135,8 +145,15 @@ std::string EncodeGlb(const SceneMesh& mesh) {
   gltf["buffers"] = {{{"byteLength", bin.size()}}};
   gltf["bufferViews"] = {
       {{"buffer", 0}, {"byteOffset", 0}, {"byteLength", normals_at}, {"target", 34962}},
-      {{"buffer", 0}, {"byteOffset", normals_at}, {"byteLength", colours_at - normals_at}, {"target", 34962}},
-      {{"buffer", 0}, {"byteOffset", indices_at}, {"byteLength", indices_bytes}, {"target", 34963}}};
+      {{"buffer", 0},
+       {"byteOffset", normals_at},
+       {"byteLength", colours_at - normals_at},
+       {"byteStride", 4},
+       {"target", 34962}},
+      {{"buffer", 0},
+       {"byteOffset", indices_at},
+       {"byteLength", indices_bytes},
+       {"target", 34963}}};
   if (coloured) {
     gltf["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", colours_at},
                                    {"byteLength", indices_at - colours_at}, {"target", 34962}});
@@ -147,7 +164,11 @@ std::string EncodeGlb(const SceneMesh& mesh) {
     position_accessor["max"] = {hi.x(), hi.y(), hi.z()};
   }
   gltf["accessors"] = {position_accessor,
-                       {{"bufferView", 1}, {"componentType", 5126}, {"count", n}, {"type", "VEC3"}},
+                       {{"bufferView", 1},
+                        {"componentType", 5120},
+                        {"normalized", true},
+                        {"count", n},
+                        {"type", "VEC3"}},
                        {{"bufferView", 2},
                         {"componentType", short_indices ? 5123 : 5125},
                         {"count", 3 * mesh.triangles.size()},

@@ -32,8 +32,9 @@ struct TilesetSummary {
 TilesetSummary WriteTileset(const std::vector<SceneMesh>& tiles, const std::filesystem::path& dir,
                             const TilesetSettings& settings = {});
 
-// A mesh as one glTF 2.0 binary (positions, normals, the deviation's colours when the mesh has
-// them; 16-bit indices when every vertex number fits, 32-bit otherwise), z-up world to y-up glTF.
+// A mesh as one glTF 2.0 binary (float positions, normals as signed bytes under
+// KHR_mesh_quantization, the deviation's colours when the mesh has them; 16-bit indices when every
+// vertex number fits, 32-bit otherwise), z-up world to y-up glTF.
 std::string EncodeGlb(const SceneMesh& mesh);
 
 // A surface tile back from a GLB this module wrote (EncodeGlb): the positions in the world's
