@@ -14,6 +14,7 @@ add_library(pipeslam_engine
   io/recording_blocks.cpp
   io/ply_header.cpp
   io/ply_reader.cpp
+  io/glb_reader.cpp
   estimation/imu_preintegration.cpp
   estimation/pipe_axis_fit.cpp
   estimation/robot_graph.cpp
@@ -23,12 +24,13 @@ add_library(pipeslam_engine
 )
 target_include_directories(pipeslam_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # Ceres appears only in estimation/ headers; core types stay free of it.
-# zlib: the recording's block checksums (CRC-32); zstd: its packed blocks (Debian libzstd-dev).
+# zlib: the recording's block checksums (CRC-32); zstd: its packed blocks (Debian libzstd-dev);
+# nlohmann_json (header only): the GLB reader's JSON chunk.
 find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 target_link_libraries(pipeslam_engine PUBLIC Eigen3::Eigen Ceres::ceres
-                      PRIVATE ZLIB::ZLIB PkgConfig::ZSTD pipeslam_warnings)
+                      PRIVATE ZLIB::ZLIB PkgConfig::ZSTD nlohmann_json::nlohmann_json pipeslam_warnings)
 
 # Mapping and map evaluation: the only engine code that needs PCL, OctoMap and Embree. PCL's
 # config drags all of VTK into the link line, so it stays private to this one target and out of

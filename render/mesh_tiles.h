@@ -37,16 +37,10 @@ TilesetSummary WriteTileset(const std::vector<SceneMesh>& tiles, const std::file
 // vertex number fits, 32-bit otherwise), z-up world to y-up glTF.
 std::string EncodeGlb(const SceneMesh& mesh);
 
-// A surface tile back from a GLB this module wrote (EncodeGlb): the positions in the world's
-// z-up frame and the triangles, exactly as they were encoded (the vertex colours are not read).
-// Reads any glTF 2.0 binary with one triangle-list primitive, float positions and 8-, 16- or
-// 32-bit indices, and refuses the rest (node transforms, sparse or strided accessors, other
-// modes) with std::runtime_error("<path>: <problem>"), as it does a damaged or truncated file.
-SceneMesh ReadGlbMesh(const std::filesystem::path& path);
-
 // The fine tiles a tileset.json written by WriteTileset lists (the coarse level not included),
-// read in its order, each named after its file. Throws std::runtime_error("<path>: ...") for a
-// tileset that does not parse or names a file outside its folder.
+// read in its order (io/glb_reader.h), each named after its file. Throws
+// std::runtime_error("<path>: ...") for a tileset that does not parse or names a file outside its
+// folder.
 std::vector<SceneMesh> ReadTilesetMeshes(const std::filesystem::path& tileset_json);
 
 // Vertex clustering: one vertex per cell_m cube (the mean of its vertices), degenerate and

@@ -1,5 +1,5 @@
 # libFuzzer targets, built on their own with clang (not part of the main build: libFuzzer needs
-# clang, and the sanitizers would slow every test). input_fuzzer (world files, TUM, recordings:
+# clang, and the sanitizers would slow every test). input_fuzzer (world files, TUM, recordings, GLB tiles:
 # our own parsers) and cad_worker_fuzzer (CAD models through the isolated importer, as the
 # server reads them) run for a bounded time in `./setup.sh test` (run_fuzzers.sh);
 # cad_import_fuzzer feeds assimp in-process, where assimp's own crashes are findings for the
@@ -32,7 +32,7 @@ add_executable(input_fuzzer input_fuzzer.cpp
   ${SIM}/world/world.cpp ${SIM}/world/world_loader.cpp ${SIM}/world/network_validation.cpp ${SIM}/sensors/noise_presets.cpp
   ${SIM}/geometry/junction_cut.cpp
   ${ENGINE}/eval/tum_io.cpp ${ENGINE}/core/atomic_file.cpp ${ENGINE}/core/types.cpp ${ENGINE}/io/recording.cpp
-  ${ENGINE}/io/recording_blocks.cpp)
+  ${ENGINE}/io/recording_blocks.cpp ${ENGINE}/io/glb_reader.cpp)
 target_include_directories(input_fuzzer PRIVATE ${SIM} ${ENGINE})
 target_compile_definitions(input_fuzzer PRIVATE PIPESLAM_SOURCE_ASSETS="${CMAKE_CURRENT_SOURCE_DIR}/../../assets")
 target_compile_options(input_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)

@@ -3,6 +3,7 @@
 //   1: a TUM trajectory
 //   2: a recording (metadata, block checksums, every record into a sink that drops them)
 //   3: a packed recording block (version 3's, behind its checksum: unpacked directly)
+//   4: a GLB surface tile (the run's only copy of its surface when it writes pictures)
 // Whatever the bytes, a parser returns or throws a std::exception with a message; a crash, a
 // sanitizer report or a hang is a finding. Run by `./setup.sh test` for a bounded time.
 #include <unistd.h>
@@ -14,6 +15,7 @@
 #include <string>
 
 #include "eval/tum_io.h"
+#include "io/glb_reader.h"
 #include "io/recording.h"
 #include "io/recording_blocks.h"
 #include "world/world_loader.h"
@@ -32,7 +34,7 @@ std::filesystem::path Written(const std::uint8_t* data, std::size_t size, const 
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
-  const int parser = data[0] % 4;
+  const int parser = data[0] % 5;
   ++data;
   --size;
   try {
@@ -42,6 +44,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       const auto path = Written(data, size, ".tum");
       try {
         pipeslam::ReadTum(path);
+      } catch (const std::exception&) {
+      }
+      std::filesystem::remove(path);
+    } else if (parser == 4) {
+      const auto path = Written(data, size, ".glb");
+      try {
+        pipeslam::ReadGlbMesh(path);
       } catch (const std::exception&) {
       }
       std::filesystem::remove(path);

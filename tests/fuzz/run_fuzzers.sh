@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds tests/fuzz with clang and runs, each for a bounded time, input_fuzzer (world files,
-# TUM, recordings) and cad_worker_fuzzer (CAD models through the isolated importer), seeded
+# TUM, recordings, GLB tiles) and cad_worker_fuzzer (CAD models through the isolated importer), seeded
 # with tests/fuzz/corpus. A crash, sanitizer report or hang fails it; the input that did it is
 # left in build/fuzz/findings/.
 #   tests/fuzz/run_fuzzers.sh [SECONDS]     (default 60, per fuzzer)
@@ -37,7 +37,7 @@ fresh() {
 }
 fresh input
 prefix=0
-for parser in world tum recording block; do
+for parser in world tum recording block glb; do
   seed build/fuzz/input_seeds "$prefix" tests/fuzz/corpus/"$parser"/*
   prefix=$((prefix + 1))
 done

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "golden_scene.h"
+#include "io/glb_reader.h"
 #include "pipe_fit.h"
 
 namespace pipeslam {
