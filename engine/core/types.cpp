@@ -29,6 +29,15 @@ const char* CreepStageName(CreepStage stage) {
   return "unknown";
 }
 
+Pose3 InterpolateBetween(const StampedPose& a, const StampedPose& b, double stamp_s) {
+  const double span = b.stamp_s - a.stamp_s;
+  const double u = span > 0.0 ? (stamp_s - a.stamp_s) / span : 1.0;
+  Pose3 p;
+  p.world_p_body = (1.0 - u) * a.pose.world_p_body + u * b.pose.world_p_body;
+  p.world_q_body = a.pose.world_q_body.slerp(u, b.pose.world_q_body);
+  return p;
+}
+
 Eigen::Isometry3d Pose3::Matrix() const {
   Eigen::Isometry3d m = Eigen::Isometry3d::Identity();
   m.linear() = world_q_body.toRotationMatrix();

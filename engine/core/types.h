@@ -27,6 +27,9 @@ struct StampedPose {
   double stamp_s = 0.0;
   Pose3 pose;
 };
+// The pose at stamp_s between a and b: linear in position, slerp in rotation (b when they share
+// a stamp).
+Pose3 InterpolateBetween(const StampedPose& a, const StampedPose& b, double stamp_s);
 
 // One IMU sample, body frame. Specific force includes gravity (a resting IMU reads +g up).
 // Stored as float like real IMU drivers publish; the engine sees exactly the recorded values.

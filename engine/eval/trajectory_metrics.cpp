@@ -107,15 +107,6 @@ std::optional<Similarity> Umeyama(const std::vector<Eigen::Vector3d>& estimate,
 
 namespace {
 
-Pose3 Interpolate(const StampedPose& a, const StampedPose& b, double stamp_s) {
-  const double span = b.stamp_s - a.stamp_s;
-  const double u = span > 0.0 ? (stamp_s - a.stamp_s) / span : 1.0;
-  Pose3 p;
-  p.world_p_body = (1.0 - u) * a.pose.world_p_body + u * b.pose.world_p_body;
-  p.world_q_body = a.pose.world_q_body.slerp(u, b.pose.world_q_body);
-  return p;
-}
-
 bool SamePose(const Pose3& a, const Pose3& b) {
   return a.world_p_body == b.world_p_body && a.world_q_body.coeffs() == b.world_q_body.coeffs();
 }
@@ -125,7 +116,7 @@ bool SamePose(const Pose3& a, const Pose3& b) {
 bool TruthThinner::Reproduces(const StampedPose& next) const {
   if (held_equal_last_ && SamePose(next.pose, last_->pose)) return true;  // standing still
   for (const StampedPose& h : held_) {
-    const Pose3 at = Interpolate(*last_, next, h.stamp_s);
+    const Pose3 at = InterpolateBetween(*last_, next, h.stamp_s);
     if ((at.world_p_body - h.pose.world_p_body).norm() > kPositionM ||
         at.world_q_body.angularDistance(h.pose.world_q_body) > kRotationRad) {
       return false;
@@ -174,7 +165,7 @@ std::optional<Pose3> TruthAt(const std::vector<StampedPose>& truth, double stamp
   }
   const StampedPose& a = *(it - 1);
   if (it->stamp_s - a.stamp_s > max_gap_s) return std::nullopt;
-  return Interpolate(a, *it, stamp_s);
+  return InterpolateBetween(a, *it, stamp_s);
 }
 
 std::vector<StampedPose> TruthAtStamps(const std::vector<StampedPose>& truth,

@@ -37,34 +37,31 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const int parser = data[0] % 5;
   ++data;
   --size;
+  // A parser that reads a file: the bytes written to one, parsed, and the file removed whatever
+  // the parser did.
+  const auto from_file = [&](const char* ext, const auto& parse) {
+    const auto path = Written(data, size, ext);
+    try {
+      parse(path);
+    } catch (const std::exception&) {
+    }
+    std::filesystem::remove(path);
+  };
   try {
     if (parser == 0) {
       pipeslam::LoadWorldText(std::string(reinterpret_cast<const char*>(data), size), "fuzz.yaml");
     } else if (parser == 1) {
-      const auto path = Written(data, size, ".tum");
-      try {
-        pipeslam::ReadTum(path);
-      } catch (const std::exception&) {
-      }
-      std::filesystem::remove(path);
-    } else if (parser == 4) {
-      const auto path = Written(data, size, ".glb");
-      try {
-        pipeslam::ReadGlbMesh(path);
-      } catch (const std::exception&) {
-      }
-      std::filesystem::remove(path);
+      from_file(".tum", [](const std::filesystem::path& p) { pipeslam::ReadTum(p); });
+    } else if (parser == 2) {
+      from_file(".psrec", [](const std::filesystem::path& p) {
+        pipeslam::IgnoringSink sink;
+        pipeslam::ReplayRecording(p, sink, [](pipeslam::RobotId, const pipeslam::StampedPose&) {});
+      });
     } else if (parser == 3) {
       pipeslam::UnpackRecordBlock(reinterpret_cast<const char*>(data), size,
                                   "fuzz block: ", pipeslam::kRecordingVersion);
     } else {
-      const auto path = Written(data, size, ".psrec");
-      pipeslam::IgnoringSink sink;
-      try {
-        pipeslam::ReplayRecording(path, sink, [](pipeslam::RobotId, const pipeslam::StampedPose&) {});
-      } catch (const std::exception&) {
-      }
-      std::filesystem::remove(path);
+      from_file(".glb", [](const std::filesystem::path& p) { pipeslam::ReadGlbMesh(p); });
     }
   } catch (const std::exception&) {
   }
