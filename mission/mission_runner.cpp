@@ -25,8 +25,6 @@ struct StageTracker : IgnoringSink {
 }  // namespace
 namespace {
 
-// Ground truth is logged at the encoder clock while a robot moves and once a second while it
-// stands (a standing robot's rows would all be the same).
 nlohmann::json PoseJson(const StampedPose& p) {
   const auto& t = p.pose.world_p_body;
   const auto& q = p.pose.world_q_body;

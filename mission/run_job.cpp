@@ -354,10 +354,13 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
   if (spec.images && !outcome.cancelled) {
     // The pictures read the files just written, as `pipeslam render` would.
     if (serial.phase) serial.phase("rendering");
-    report["timing"]["render"] = WriteRunPictures(folder, setup->geometry.get(), RunPicturesSettings{});
+    const RunPicturesSettings pictures;
+    report["timing"]["render"] = WriteRunPictures(folder, setup->geometry.get(), pictures);
     report["timing"]["render"].erase("images");
-    // The tiles just written hold the same surface (positions and triangles exactly): keep it once.
-    if (!spec.mesh_ply && report["timing"]["render"].contains("tiles")) {
+    // The tiles just written hold the same surface (positions and triangles exactly): keep it
+    // once. The PLY tiles were the pictures' way to it: handing the mesh over in memory instead
+    // would hold kunming's 7 M triangles (some 130 MB) through the missions' end, at the peak.
+    if (!spec.mesh_ply && pictures.tiles) {
       folder.RemoveRegistered("map/mesh/");
       std::error_code ec;
       std::filesystem::remove(folder.Path("map/mesh"), ec);  // the folder, once empty

@@ -136,11 +136,8 @@ RunScene LoadRunScene(const std::filesystem::path& run_dir, const SceneRequest& 
         1, (cloud.vertices.size() + request.max_map_points - 1) / std::max<std::size_t>(1, request.max_map_points));
     for (std::size_t i = 0; i < cloud.vertices.size(); i += stride) scene.map_points.push_back(cloud.vertices[i]);
   }
-  if (request.mesh && !std::filesystem::exists(run_dir / "map/mesh/tiles.json") &&
-      std::filesystem::exists(run_dir / "tiles/tileset.json")) {
-    // A run with pictures keeps its surface once, as the GLB tiles (RunSpec::mesh_ply).
-    scene.mesh_tiles = ReadTilesetMeshes(run_dir / "tiles/tileset.json");
-  } else if (request.mesh && std::filesystem::exists(run_dir / "map/mesh/tiles.json")) {
+  const bool ply_mesh = request.mesh && std::filesystem::exists(run_dir / "map/mesh/tiles.json");
+  if (ply_mesh) {
     std::ifstream in(run_dir / "map/mesh/tiles.json");
     nlohmann::json index;
     try {
@@ -159,6 +156,9 @@ RunScene LoadRunScene(const std::filesystem::path& run_dir, const SceneRequest& 
       mesh.name = file.stem().string();
       scene.mesh_tiles.push_back(std::move(mesh));
     }
+  } else if (request.mesh && std::filesystem::exists(run_dir / "tiles/tileset.json")) {
+    // A run with pictures keeps its surface once, as the GLB tiles (RunSpec::mesh_ply).
+    scene.mesh_tiles = ReadTilesetMeshes(run_dir / "tiles/tileset.json");
   }
   if (request.surface_distance && !scene.map_points.empty()) {
     std::unique_ptr<WorldGeometry> built;

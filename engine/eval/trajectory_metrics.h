@@ -32,7 +32,7 @@ Association Associate(const std::vector<StampedPose>& reference,
 // The simulator's truth (50 Hz) thinned to the poses that interpolation cannot do without:
 // a pose is dropped while the interpolation (linear in position, slerp in rotation, as TruthAt
 // does it) between the last kept pose and the next one reproduces it and every pose dropped
-// since to within `position_m` and `rotation_rad`; a pose is kept at least every `max_gap_s`.
+// since to within kPositionM and kRotationRad; a pose is kept at least every kMaxGapS.
 // Fed in time order; Flush keeps the last pose fed.
 class TruthThinner {
  public:
