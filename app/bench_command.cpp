@@ -355,7 +355,8 @@ struct TimedMapEvaluation {
 };
 
 TimedMapEvaluation EvaluateTimed(const std::filesystem::path& world_yaml,
-                                 const std::vector<Eigen::Vector3f>& points) {
+                                 const std::vector<Eigen::Vector3f>& points,
+                                 const MapRoute& route) {
   auto seconds = [](auto t) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   };
@@ -369,7 +370,7 @@ TimedMapEvaluation EvaluateTimed(const std::filesystem::path& world_yaml,
   e.quality = evaluation.Quality(points);
   e.quality_s = seconds(t);
   t = std::chrono::steady_clock::now();
-  e.local = evaluation.Local(points);
+  e.local = evaluation.Local(points, route);
   e.local_s = seconds(t);
   return e;
 }
@@ -407,7 +408,9 @@ int BenchMap(const CliArgs& cli) {
   const auto recording = root / "recording" / (mission + ".psrec");
   const std::filesystem::path online_tum = trajectories.string() + "_online.tum";
   const std::filesystem::path smoothed_tum = trajectories.string() + ".tum";
-  for (const auto& f : {recording, online_tum, smoothed_tum}) {
+  const std::filesystem::path truth_tum =
+      root / "truth" / (baseline ? "baseline.tum" : "leader.tum");
+  for (const auto& f : {recording, online_tum, smoothed_tum, truth_tum}) {
     if (!std::filesystem::exists(f)) throw std::runtime_error(f.string() + ": missing (bench map needs a folder from run)");
   }
   const std::vector<StampedPose> online = ReadTum(online_tum);
@@ -438,7 +441,8 @@ int BenchMap(const CliArgs& cli) {
   const double mesh_s = seconds(t);
   std::size_t triangles = 0;
   for (const auto& tile : tiles) triangles += tile.triangles.size();
-  const TimedMapEvaluation evaluation = EvaluateTimed(root / "world.yaml", points);
+  const TimedMapEvaluation evaluation =
+      EvaluateTimed(root / "world.yaml", points, RouteAlong(smoothed, ReadTum(truth_tum)));
   const double truth_s = evaluation.truth_s, quality_s = evaluation.quality_s,
                local_s = evaluation.local_s;
   const MapQuality& quality = evaluation.quality;
@@ -512,6 +516,15 @@ int BenchMap(const CliArgs& cli) {
       "ghosting %.1f %%, coverage %.1f %%; tile corrections median %.3f m, max %.3f m\n",
       local.tile_m, local.tiles, local_s, local.rmse_m, 100.0 * local.ghosting,
       100.0 * local.coverage, local.correction_median_m, local.correction_max_m);
+  for (const LocalMapTile& t : local.worst) {
+    std::printf(
+        "  tile %.0f-%.0f m at (%.0f, %.0f, %.0f): %.2f %% of the failing shares; ghosting %zu of "
+        "%zu "
+        "points, wall covered %zu of %zu, %s %.3f m\n",
+        t.chainage_from_m, t.chainage_to_m, t.centre.x(), t.centre.y(), t.centre.z(),
+        100.0 * t.share, t.ghost_points, t.measured_points, t.covered_samples, t.wall_samples,
+        t.aligned ? "corrected by" : "not aligned,", t.correction_m);
+  }
   std::printf("peak RSS %.0f MB\n", usage.ru_maxrss / 1024.0);
   return 0;
 }

@@ -47,8 +47,9 @@ MapQuality MapEvaluation::Quality(const std::vector<Eigen::Vector3f>& points) co
   return EvaluateMap(points, *impl_->truth, impl_->wall, MapQualitySettings{});
 }
 
-LocalMapQuality MapEvaluation::Local(const std::vector<Eigen::Vector3f>& points) const {
-  return EvaluateMapLocal(points, *impl_->truth, impl_->wall, MapQualitySettings{},
+LocalMapQuality MapEvaluation::Local(const std::vector<Eigen::Vector3f>& points,
+                                     const MapRoute& route) const {
+  return EvaluateMapLocal(points, *impl_->truth, impl_->wall, route, MapQualitySettings{},
                           LocalMapSettings{});
 }
 
@@ -57,12 +58,18 @@ nlohmann::json MapEvaluation::Measure(const MapStats& stats,
                                       const MissionRun& run) const {
   const auto t0 = std::chrono::steady_clock::now();
   nlohmann::json j = ToJson(Quality(points));
+  // The map was rebuilt with the mapped robot's smoothed trajectory.
+  MapRoute route;
+  const auto estimate = run.smoothed.find(run.mapped_robot);
+  const auto truth = run.truth.find(run.mapped_robot);
+  if (estimate != run.smoothed.end() && truth != run.truth.end())
+    route = RouteAlong(estimate->second, truth->second);
   j.update({{"scans", stats.scans},
             {"points", stats.points},
             {"octomap", stats.octomap_occupied_leaves + stats.octomap_free_leaves > 0},
             {"octomap_occupied_leaves", stats.octomap_occupied_leaves},
             {"octomap_free_leaves", stats.octomap_free_leaves},
-            {"local", ToJson(Local(points))},
+            {"local", ToJson(Local(points, route))},
             {"mapping_online_s", run.map_online_s},
             {"mapping_rebuild_s", run.map_rebuild_s}});
   j["evaluation_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

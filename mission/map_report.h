@@ -38,9 +38,9 @@ class MapEvaluation {
                          const MissionRun& run) const;
   // The quality figures alone, of any set of map points.
   MapQuality Quality(const std::vector<Eigen::Vector3f>& points) const;
-  // The same figures after each 10 m tile is rigidly aligned to the truth (report.json
-  // "map.*.local").
-  LocalMapQuality Local(const std::vector<Eigen::Vector3f>& points) const;
+  // The same figures after each 10 m tile of the route is rigidly aligned to the truth
+  // (report.json "map.*.local"); route: the trajectory the map was built with (RouteAlong).
+  LocalMapQuality Local(const std::vector<Eigen::Vector3f>& points, const MapRoute& route) const;
   // The LiDAR-only peer's report, once it has registered the mapped robot's sweeps
   // (IcpPeerWorker, fed while the mission ran): its trajectory (written as icp/leader.tum), APE
   // against the robot's truth, degeneracy figures. busy_s: the registration's own time. Nothing

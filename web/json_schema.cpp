@@ -9,9 +9,9 @@ namespace {
 
 const std::set<std::string>& KnownKeywords() {
   static const std::set<std::string> known = {
-      "$schema", "$id",     "$defs", "title",      "description",          "type",
-      "enum",    "minimum", "$ref",  "properties", "additionalProperties", "required",
-      "items"};
+      "$schema", "$id",      "$defs",   "title",      "description",          "type",
+      "enum",    "minimum",  "$ref",    "properties", "additionalProperties", "required",
+      "items",   "minItems", "maxItems"};
   return known;
 }
 
@@ -71,6 +71,14 @@ class Checker {
     if (schema.contains("minimum") && v.is_number() &&
         v.get<double>() < schema["minimum"].get<double>()) {
       Fail(where, v.dump() + " is below the minimum " + schema["minimum"].dump());
+    }
+    if (v.is_array()) {
+      if (schema.contains("minItems") && v.size() < schema["minItems"].get<std::size_t>())
+        Fail(where, std::to_string(v.size()) + " items, fewer than the minimum " +
+                        schema["minItems"].dump());
+      if (schema.contains("maxItems") && v.size() > schema["maxItems"].get<std::size_t>())
+        Fail(where, std::to_string(v.size()) + " items, more than the maximum " +
+                        schema["maxItems"].dump());
     }
     if (v.is_object()) CheckObject(schema, at, v, where);
     if (v.is_array() && schema.contains("items")) {

@@ -1,8 +1,9 @@
 // A JSON document checked against a JSON Schema (draft 2020-12), the subset that
 // web/ui/report.schema.json uses: type, enum, minimum, properties, required,
-// additionalProperties (false or a schema), items and $ref to "#/$defs/NAME". Any other keyword
-// is reported as unsupported rather than ignored, so a schema cannot promise a check that is not
-// made. The web UI holds the same checker in JavaScript (web/ui/report_schema.js).
+// additionalProperties (false or a schema), items, minItems, maxItems and $ref to "#/$defs/NAME".
+// Any other keyword is reported as unsupported rather than ignored, so a schema cannot promise a
+// check that is not made. The web UI holds the same checker in JavaScript
+// (web/ui/report_schema.js).
 #pragma once
 
 #include <nlohmann/json.hpp>

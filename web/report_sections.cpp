@@ -1,5 +1,6 @@
 #include "report_sections.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace pipeslam {
@@ -73,6 +74,38 @@ LocalMapQuality LocalAt(const nlohmann::json& j, const std::string& where) {
   q.coverage = Figure<double>(j, "coverage", where);
   q.correction_median_m = Figure<double>(j, "tile_correction_median_m", where);
   q.correction_max_m = Figure<double>(j, "tile_correction_max_m", where);
+  // Reports before stop 38 have no list of the worst tiles.
+  if (const nlohmann::json* worst = Section(j, "worst_tiles")) {
+    if (!worst->is_array())
+      throw std::invalid_argument("report: \"" + where + ".worst_tiles\" is not a list");
+    for (std::size_t i = 0; i < worst->size(); ++i) {
+      const nlohmann::json& w = (*worst)[i];
+      const std::string at = where + ".worst_tiles[" + std::to_string(i) + "]";
+      const auto numbers = [&](const char* key, std::size_t count) {
+        const nlohmann::json* v = Section(w, key);
+        if (v == nullptr || !v->is_array() || v->size() != count ||
+            !std::all_of(v->begin(), v->end(),
+                         [](const nlohmann::json& x) { return x.is_number(); })) {
+          throw std::invalid_argument("report: \"" + at + "." + key + "\" is not " +
+                                      std::to_string(count) + " numbers");
+        }
+        return *v;
+      };
+      LocalMapTile t;
+      const nlohmann::json chainage = numbers("chainage_m", 2), centre = numbers("centre", 3);
+      t.chainage_from_m = chainage[0].get<double>();
+      t.chainage_to_m = chainage[1].get<double>();
+      t.centre = {centre[0].get<double>(), centre[1].get<double>(), centre[2].get<double>()};
+      t.share = Figure<double>(w, "share", at);
+      t.measured_points = Figure<std::size_t>(w, "measured_points", at);
+      t.ghost_points = Figure<std::size_t>(w, "ghost_points", at);
+      t.wall_samples = Figure<std::size_t>(w, "wall_samples", at);
+      t.covered_samples = Figure<std::size_t>(w, "covered_samples", at);
+      t.aligned = Figure<bool>(w, "aligned", at);
+      t.correction_m = Figure<double>(w, "correction_m", at);
+      q.worst.push_back(t);
+    }
+  }
   return q;
 }
 
@@ -208,6 +241,19 @@ nlohmann::json ToJson(const LocalMapQuality& q) {
             {"measured_points", q.measured_points},
             {"tile_correction_median_m", q.correction_median_m},
             {"tile_correction_max_m", q.correction_max_m}});
+  nlohmann::json worst = nlohmann::json::array();
+  for (const LocalMapTile& t : q.worst) {
+    worst.push_back({{"chainage_m", {t.chainage_from_m, t.chainage_to_m}},
+                     {"centre", {t.centre.x(), t.centre.y(), t.centre.z()}},
+                     {"share", t.share},
+                     {"measured_points", t.measured_points},
+                     {"ghost_points", t.ghost_points},
+                     {"wall_samples", t.wall_samples},
+                     {"covered_samples", t.covered_samples},
+                     {"aligned", t.aligned},
+                     {"correction_m", t.correction_m}});
+  }
+  j["worst_tiles"] = std::move(worst);
   return j;
 }
 

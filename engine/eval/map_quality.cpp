@@ -3,7 +3,6 @@
 #include <embree3/rtcore.h>
 
 #include <Eigen/Dense>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -13,6 +12,7 @@
 #include <unordered_map>
 
 #include "core/parallel_for.h"
+#include "eval/trajectory_metrics.h"
 #include "mapping/kd_tree.h"
 
 namespace pipeslam {
@@ -295,22 +295,6 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
 
 namespace {
 
-struct CellKey {
-  int x, y, z;
-  bool operator==(const CellKey& o) const { return x == o.x && y == o.y && z == o.z; }
-};
-struct CellHash {
-  std::size_t operator()(const CellKey& k) const {
-    return (static_cast<std::size_t>(k.x) * 73856093u) ^ (static_cast<std::size_t>(k.y) * 19349663u) ^
-           (static_cast<std::size_t>(k.z) * 83492791u);
-  }
-};
-
-CellKey CellOf(const Eigen::Vector3d& p, double tile) {
-  return {static_cast<int>(std::floor(p.x() / tile)), static_cast<int>(std::floor(p.y() / tile)),
-          static_cast<int>(std::floor(p.z() / tile))};
-}
-
 // At most `cap` distinct indices of [0, size), drawn with a fixed seed (a stride would pick the
 // same beam or the same angle of a structured cloud every time), in increasing order.
 std::vector<std::size_t> Subset(std::size_t size, std::size_t cap) {
@@ -332,25 +316,35 @@ struct TileResult {
   std::size_t wall = 0, covered = 0;
   double correction_m = 0.0;
   bool aligned = false;
+  std::size_t ghosts = 0;
 };
 
 // Rigid alignment of one tile's points to the truth, then its distances and coverage.
-TileResult EvaluateTile(const std::vector<Eigen::Vector3d>& points,      // the tile's, shifted
-                        const std::vector<Eigen::Vector3d>& neighbourhood,  // tile +- margin, shifted
-                        const std::vector<Eigen::Vector3d>& wall,           // the tile's, shifted
-                        const Eigen::Vector3d& shift, const SurfaceDistance& truth,
-                        const MapQualitySettings& settings, const LocalMapSettings& local) {
+TileResult EvaluateTile(
+    const std::vector<Eigen::Vector3d>& points,         // the tile's, shifted
+    const std::vector<Eigen::Vector3d>& neighbourhood,  // tile +- margin, shifted
+    const std::vector<Eigen::Vector3d>& wall,           // the tile's, shifted
+    const Eigen::Vector3d& shift, const Eigen::Isometry3d& start, const SurfaceDistance& truth,
+    const MapQualitySettings& settings, const LocalMapSettings& local) {
   TileResult r;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T = start;
   if (points.size() >= local.min_points) {
     const std::vector<std::size_t> pick = Subset(points.size(), local.align_points);
-    // Point-to-plane Gauss-Newton on the rotation vector and translation. The normal equations
-    // are damped by a millionth of their scale, so that the unobservable directions of a
-    // straight tile (axial shift, roll) stay where they are instead of making the solve singular.
-    // A tile that holds a thin slice of wall can diverge: the pose with the least distance is kept
-    // (the identity included), so an alignment never makes a tile read worse.
-    Eigen::Isometry3d best = T;
-    double best_sum2 = std::numeric_limits<double>::infinity();
+    const auto sum_of_squares = [&](const Eigen::Isometry3d& at) {
+      double sum2 = 0.0;
+      for (const std::size_t i : pick) {
+        const Eigen::Vector3d p = at * points[i];
+        sum2 += (p - (truth.Closest(p + shift) - shift)).squaredNorm();
+      }
+      return sum2;
+    };
+    // Point-to-plane Gauss-Newton on the rotation vector and translation, from the start the
+    // trajectory gives. The normal equations are damped by a millionth of their scale, so that the
+    // unobservable directions of a straight tile (axial shift, roll) stay where they are instead of
+    // making the solve singular. The pose with the least distance is kept (the identity
+    // included), so an alignment never makes a tile read worse.
+    Eigen::Isometry3d best = Eigen::Isometry3d::Identity();
+    double best_sum2 = sum_of_squares(best);
     bool last = false;
     for (int it = 0; it <= local.max_iterations; ++it) {
       Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
@@ -408,70 +402,139 @@ TileResult EvaluateTile(const std::vector<Eigen::Vector3d>& points,      // the 
 
 }  // namespace
 
+MapRoute RouteAlong(const std::vector<StampedPose>& estimate,
+                    const std::vector<StampedPose>& truth) {
+  MapRoute route;
+  for (const StampedPose& e : estimate) {
+    if (const std::optional<Pose3> t = TruthAt(truth, e.stamp_s)) {
+      route.estimate.push_back(e.pose);
+      route.truth.push_back(*t);
+    }
+  }
+  return route;
+}
+
 LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
                                  const SurfaceDistance& truth,
                                  const std::vector<Eigen::Vector3d>& wall_samples,
-                                 const MapQualitySettings& settings, const LocalMapSettings& local) {
+                                 const MapRoute& route, const MapQualitySettings& settings,
+                                 const LocalMapSettings& local) {
   LocalMapQuality q;
   q.tile_m = local.tile_m;
-  if (map_points.empty() || !(local.tile_m > 0.0)) return q;
+  if (route.estimate.size() != route.truth.size()) {
+    throw std::invalid_argument("EvaluateMapLocal: the route has " +
+                                std::to_string(route.estimate.size()) + " estimated poses and " +
+                                std::to_string(route.truth.size()) + " true ones");
+  }
+  if (map_points.empty() || route.estimate.empty() || !(local.tile_m > 0.0)) return q;
   const double tile = local.tile_m;
-  std::unordered_map<CellKey, std::vector<std::size_t>, CellHash> point_cells, wall_cells;
-  for (std::size_t i = 0; i < map_points.size(); ++i) {
-    const Eigen::Vector3d p = map_points[i].cast<double>();
-    if (p.allFinite()) point_cells[CellOf(p, tile)].push_back(i);
+  const std::size_t n = route.estimate.size();
+  // The route's chainage (along the estimate) and its nodes: a pose every node_m of it, each
+  // standing for the stretch around it. Coordinates relative to the first pose, for floats.
+  const Eigen::Vector3d origin = route.estimate.front().world_p_body;
+  std::vector<double> chainage(n, 0.0);
+  for (std::size_t i = 1; i < n; ++i) {
+    chainage[i] = chainage[i - 1] +
+                  (route.estimate[i].world_p_body - route.estimate[i - 1].world_p_body).norm();
   }
-  for (std::size_t i = 0; i < wall_samples.size(); ++i) wall_cells[CellOf(wall_samples[i], tile)].push_back(i);
-  // Tiles in a fixed order, so that the figures do not depend on hashing.
-  std::vector<CellKey> keys;
-  for (const auto& [k, v] : point_cells) keys.push_back(k);
-  for (const auto& [k, v] : wall_cells) {
-    if (!point_cells.count(k)) keys.push_back(k);
+  std::vector<std::size_t> nodes;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (nodes.empty() || chainage[i] - chainage[nodes.back()] >= local.node_m || i + 1 == n)
+      nodes.push_back(i);
   }
-  std::sort(keys.begin(), keys.end(), [](const CellKey& a, const CellKey& b) {
-    return std::tie(a.x, a.y, a.z) < std::tie(b.x, b.y, b.z);
-  });
-  // A wall sample near a tile's face may be mapped by points that fell into the next tile.
-  const double margin = 1.0;
-  std::vector<TileResult> results(keys.size());
-  const unsigned threads = std::max(1u, std::min(settings.threads, static_cast<unsigned>(keys.size())));
+  std::vector<Eigen::Vector3f> node_estimate, node_truth;
+  for (const std::size_t i : nodes) {
+    node_estimate.push_back((route.estimate[i].world_p_body - origin).cast<float>());
+    node_truth.push_back((route.truth[i].world_p_body - origin).cast<float>());
+  }
+  const KdTree3f estimate_tree(node_estimate), truth_tree(node_truth);
+  const auto tile_of = [&](double c) { return static_cast<std::size_t>(std::floor(c / tile)); };
+  const std::size_t tiles = tile_of(chainage.back()) + 1;
+  // Each map point belongs to the tile of its nearest node on the estimate it was mapped with;
+  // each wall sample to that of its nearest node on the truth.
+  const float unbounded = std::numeric_limits<float>::max();
+  std::vector<int> point_node(map_points.size(), -1);
+  const unsigned threads = std::max(1u, settings.threads);
   ParallelFor(threads, [&](unsigned t) {
-    for (std::size_t c = t; c < keys.size(); c += threads) {
-      const CellKey& k = keys[c];
-      const Eigen::Vector3d lo = Eigen::Vector3d(k.x, k.y, k.z) * tile;
-      const Eigen::Vector3d shift = lo + Eigen::Vector3d::Constant(0.5 * tile);
-      std::vector<Eigen::Vector3d> points, neighbourhood, wall;
-      if (const auto it = point_cells.find(k); it != point_cells.end()) {
-        for (const std::size_t i : it->second) points.push_back(map_points[i].cast<double>() - shift);
+    for (std::size_t i = t; i < map_points.size(); i += threads) {
+      const Eigen::Vector3d p = map_points[i].cast<double>() - origin;
+      if (p.allFinite()) point_node[i] = estimate_tree.Nearest(p.cast<float>(), unbounded);
+    }
+  });
+  std::vector<std::vector<std::size_t>> by_node(nodes.size());
+  for (std::size_t i = 0; i < map_points.size(); ++i) {
+    if (point_node[i] >= 0) by_node[static_cast<std::size_t>(point_node[i])].push_back(i);
+  }
+  std::vector<std::vector<std::size_t>> wall_of(tiles);
+  for (std::size_t i = 0; i < wall_samples.size(); ++i) {
+    const int k = truth_tree.Nearest((wall_samples[i] - origin).cast<float>(), unbounded);
+    if (k >= 0) wall_of[tile_of(chainage[nodes[static_cast<std::size_t>(k)]])].push_back(i);
+  }
+  // The poses of each tile, for its start.
+  std::vector<std::vector<std::size_t>> poses_of(tiles);
+  for (std::size_t i = 0; i < n; ++i) poses_of[tile_of(chainage[i])].push_back(i);
+  // A wall sample near a tile's end may be mapped by points of the next tile.
+  const double margin = 1.0;
+  std::vector<TileResult> results(tiles);
+  std::vector<Eigen::Vector3d> centres(tiles, Eigen::Vector3d::Zero());
+  ParallelFor(std::min<unsigned>(threads, static_cast<unsigned>(tiles)), [&](unsigned t) {
+    for (std::size_t c = t; c < tiles; c += threads) {
+      if (poses_of[c].empty()) {  // a stretch the route jumped over: its wall counts as missed
+        results[c].wall = wall_of[c].size();
+        continue;
       }
-      for (int dx = -1; dx <= 1; ++dx) {
-        for (int dy = -1; dy <= 1; ++dy) {
-          for (int dz = -1; dz <= 1; ++dz) {
-            const auto it = point_cells.find({k.x + dx, k.y + dy, k.z + dz});
-            if (it == point_cells.end()) continue;
-            for (const std::size_t i : it->second) {
-              const Eigen::Vector3d p = map_points[i].cast<double>();
-              if (((p - lo).array() >= -margin).all() && ((p - lo).array() <= tile + margin).all()) {
-                neighbourhood.push_back(p - shift);
-              }
-            }
-          }
+      // The rigid motion that takes the tile's estimated poses to their truths: the rotation
+      // that best turns each estimated attitude into its true one (the chordal mean), then the
+      // translation between the centroids. The tile's points are aligned starting from it.
+      Eigen::Matrix3d rotations = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d estimate_mean = Eigen::Vector3d::Zero(), truth_mean = Eigen::Vector3d::Zero();
+      for (const std::size_t i : poses_of[c]) {
+        rotations += route.truth[i].world_q_body.toRotationMatrix() *
+                     route.estimate[i].world_q_body.toRotationMatrix().transpose();
+        estimate_mean += route.estimate[i].world_p_body;
+        truth_mean += route.truth[i].world_p_body;
+      }
+      estimate_mean /= static_cast<double>(poses_of[c].size());
+      truth_mean /= static_cast<double>(poses_of[c].size());
+      const Eigen::JacobiSVD<Eigen::Matrix3d> svd(rotations,
+                                                  Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+      if (R.determinant() < 0.0) {
+        Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
+        flip(2, 2) = -1.0;
+        R = svd.matrixU() * flip * svd.matrixV().transpose();
+      }
+      // In coordinates shifted by the tile's estimated centroid: x_true - s = R (x - s) + t.
+      const Eigen::Vector3d shift = estimate_mean;
+      Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
+      start.linear() = R;
+      start.translation() = truth_mean - shift;
+      centres[c] = truth_mean;
+      std::vector<Eigen::Vector3d> points, neighbourhood, wall;
+      const double lo = static_cast<double>(c) * tile, hi = lo + tile;
+      for (std::size_t k = 0; k < nodes.size(); ++k) {
+        const double ck = chainage[nodes[k]];
+        if (ck < lo - margin || ck >= hi + margin) continue;
+        const bool own = tile_of(ck) == c;
+        for (const std::size_t i : by_node[k]) {
+          const Eigen::Vector3d p = map_points[i].cast<double>() - shift;
+          if (own) points.push_back(p);
+          neighbourhood.push_back(p);
         }
       }
-      if (const auto it = wall_cells.find(k); it != wall_cells.end()) {
-        for (const std::size_t i : it->second) wall.push_back(wall_samples[i] - shift);
-      }
-      results[c] = EvaluateTile(points, neighbourhood, wall, shift, truth, settings, local);
+      for (const std::size_t i : wall_of[c]) wall.push_back(wall_samples[i] - shift);
+      results[c] = EvaluateTile(points, neighbourhood, wall, shift, start, truth, settings, local);
     }
   });
   std::vector<double> all, corrections;
   std::size_t wall = 0, covered = 0, ghosts = 0;
   const double threshold = 3.0 * settings.lidar_sigma_m + settings.ghost_margin_m;
-  for (const TileResult& r : results) {
+  for (TileResult& r : results) {
     q.tiles += !r.distances.empty();
     q.aligned_tiles += r.aligned;
     if (r.aligned) corrections.push_back(r.correction_m);
-    for (const double d : r.distances) ghosts += d > threshold;
+    for (const double d : r.distances) r.ghosts += d > threshold;
+    ghosts += r.ghosts;
     all.insert(all.end(), r.distances.begin(), r.distances.end());
     wall += r.wall;
     covered += r.covered;
@@ -492,6 +555,31 @@ LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
     q.correction_median_m = corrections[corrections.size() / 2];
     q.correction_max_m = corrections.back();
   }
+  std::vector<LocalMapTile> worst;
+  for (std::size_t c = 0; c < tiles; ++c) {
+    const TileResult& r = results[c];
+    LocalMapTile t;
+    t.centre = centres[c];
+    t.chainage_from_m = static_cast<double>(c) * tile;
+    t.chainage_to_m = std::min(chainage.back(), t.chainage_from_m + tile);
+    t.measured_points = r.distances.size();
+    t.ghost_points = r.ghosts;
+    t.wall_samples = r.wall;
+    t.covered_samples = r.covered;
+    t.correction_m = r.correction_m;
+    t.aligned = r.aligned;
+    if (!all.empty()) t.share += static_cast<double>(r.ghosts) / static_cast<double>(all.size());
+    if (wall > 0) t.share += static_cast<double>(r.wall - r.covered) / static_cast<double>(wall);
+    if (t.share > 0.0) worst.push_back(t);
+  }
+  const std::size_t keep = std::min(local.worst_tiles, worst.size());
+  std::partial_sort(worst.begin(), worst.begin() + static_cast<long>(keep), worst.end(),
+                    [](const LocalMapTile& a, const LocalMapTile& b) {
+                      return std::tie(b.share, a.chainage_from_m) <
+                             std::tie(a.share, b.chainage_from_m);
+                    });
+  worst.resize(keep);
+  q.worst = std::move(worst);
   return q;
 }
 

@@ -3,9 +3,9 @@
 //   ghosting: share of map points farther than 3 sigma_lidar + margin from the true surface
 //             (walls seen twice, smeared by pose error);
 //   coverage: share of the true wall samples along the route with a map point within radius.
-// Locally (EvaluateMapLocal) the same figures after each tile of the map (a cube of tile_m) is
-// rigidly aligned to the true surface on its own: a map that is sharp but offset as a whole
-// reads well locally and badly globally; a smeared map reads badly in both.
+// Locally (EvaluateMapLocal) the same figures after each tile of the map (tile_m of the route the
+// map was built along) is rigidly aligned to the true surface on its own: a map that is sharp but
+// offset as a whole reads well locally and badly globally; a smeared map reads badly in both.
 #pragma once
 
 #include <Eigen/Core>
@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/triangle_mesh.h"
+#include "core/types.h"
 
 namespace pipeslam {
 
@@ -63,13 +64,38 @@ struct MapQuality {
   double coverage = 0.0;  // share, 0..1
 };
 
+// The trajectory a map was built with and the truth at the same stamps, pose by pose.
+struct MapRoute {
+  std::vector<Pose3> estimate, truth;
+};
+// The route of an estimate against a (thinned) truth: each estimated pose with TruthAt its stamp;
+// the poses the truth has nothing for are left out.
+MapRoute RouteAlong(const std::vector<StampedPose>& estimate,
+                    const std::vector<StampedPose>& truth);
+
 struct LocalMapSettings {
-  double tile_m = 10.0;
+  double tile_m = 10.0;  // of the route's chainage
+  double node_m =
+      0.25;  // a map point goes to the tile of its nearest route node, one this far apart
   std::size_t min_points = 200;        // a tile with fewer points is left unaligned
   std::size_t align_points = 500;      // per tile, drawn at random (fixed seed), for the alignment
   std::size_t measure_points = 5000;   // per tile, drawn at random (fixed seed), for the distances
   int max_iterations = 30;
   double converged_m = 1e-4;           // stop when a step moves a point by less
+  std::size_t worst_tiles = 8;         // how many of the worst tiles are listed
+};
+
+// One tile of the local evaluation: where it is and how it reads after its alignment.
+struct LocalMapTile {
+  double chainage_from_m = 0.0, chainage_to_m = 0.0;  // along the route's estimate
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();   // the centroid of its true poses
+  std::size_t measured_points = 0, ghost_points = 0;
+  std::size_t wall_samples = 0, covered_samples = 0;
+  double correction_m = 0.0;
+  bool aligned = false;
+  // The tile's part of the two failing shares: its ghosts over all measured points plus its
+  // uncovered wall over all wall samples.
+  double share = 0.0;
 };
 
 struct LocalMapQuality {
@@ -81,19 +107,27 @@ struct LocalMapQuality {
   double coverage = 0.0;
   // The tiles' rigid corrections: how far each tile's points moved (rms over its points).
   double correction_median_m = 0.0, correction_max_m = 0.0;
+  // The tiles that account for most of the ghosting and the uncovered wall, worst first.
+  std::vector<LocalMapTile> worst;
 };
 
 MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const SurfaceDistance& truth,
                        const std::vector<Eigen::Vector3d>& wall_samples,
                        const MapQualitySettings& settings);
 
-// Each tile's rigid alignment is point-to-plane ICP against the true surface's closest points
-// (Gauss-Newton on a random subset). In a straight tile the axial shift and the roll about the axis
-// are unobservable; ICP leaves them where they are, which changes no distance.
+// The tiles are stretches of the route: a map point belongs to the tile of the nearest pose of the
+// estimate, a wall sample to that of the nearest true pose. So each tile is a whole length of pipe,
+// wherever the pipe runs (a cube of space can hold a thin slice of wall, which no alignment fixes).
+// Each tile's rigid alignment starts from the motion that takes its estimated poses to the true
+// ones, and is refined by point-to-plane ICP against the true surface's closest points
+// (Gauss-Newton on a random subset): from the identity, a tile offset by more than the pipe's
+// radius would be drawn onto the wrong wall. In a straight tile the axial shift and the roll about
+// the axis are unobservable; ICP leaves them where the trajectory put them, which changes no
+// distance. Throws std::invalid_argument when the route's two halves differ in length.
 LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
                                  const SurfaceDistance& truth,
                                  const std::vector<Eigen::Vector3d>& wall_samples,
-                                 const MapQualitySettings& settings,
+                                 const MapRoute& route, const MapQualitySettings& settings,
                                  const LocalMapSettings& local = LocalMapSettings{});
 
 }  // namespace pipeslam

@@ -10,6 +10,7 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <random>
@@ -287,15 +288,16 @@ TEST(MapQuality, EmptyMapHasNoCoverage) {
   EXPECT_EQ(q.coverage, 0.0);
 }
 
-// A straight pipe along x, 40 m long, radius 0.5 m, its axis at y = z = 5 (inside one row of
-// 10 m tiles), as a triangle mesh (64 facets round: sag 0.6 mm) and as points on its wall.
+// A straight pipe along x, 40 m long, radius 0.5 m, its axis on y = z = 0 (where four cubes of
+// space meet, as kunming's longest straight runs along y = 0), as a triangle mesh (64 facets
+// round: sag 0.6 mm) and as points on its wall.
 TriangleMesh StraightPipe() {
   TriangleMesh m;
   const int around = 64, rings = 81;
   for (int r = 0; r < rings; ++r) {
     for (int a = 0; a < around; ++a) {
       const double phi = 2.0 * M_PI * a / around;
-      m.vertices.push_back({0.5 * r, 5.0 + 0.5 * std::cos(phi), 5.0 + 0.5 * std::sin(phi)});
+      m.vertices.push_back({0.5 * r, 0.5 * std::cos(phi), 0.5 * std::sin(phi)});
     }
   }
   for (int r = 0; r + 1 < rings; ++r) {
@@ -313,38 +315,54 @@ std::vector<Eigen::Vector3d> PipeWall(double x0, double x1, double step) {
   for (double x = x0; x < x1; x += step) {
     for (int a = 0; a < 32; ++a) {
       const double phi = 2.0 * M_PI * (a + 0.5) / 32;
-      w.push_back({x, 5.0 + 0.5 * std::cos(phi), 5.0 + 0.5 * std::sin(phi)});
+      w.push_back({x, 0.5 * std::cos(phi), 0.5 * std::sin(phi)});
     }
   }
   return w;
 }
 
-// Each 10 m piece of the map is the true wall moved rigidly by its own 20-30 cm: globally the map
-// is off the wall, locally it is exact.
+// The route along the pipe's axis (every 5 cm), the estimate moved by offset(x) with the heading of
+// its slope, as the map is.
+MapRoute PipeRoute(const std::function<Eigen::Vector3d(double)>& offset) {
+  MapRoute route;
+  for (double x = 0.025; x < 40.0; x += 0.05) {
+    Pose3 truth;
+    truth.world_p_body = {x, 0.0, 0.0};
+    Pose3 estimate;
+    estimate.world_p_body = truth.world_p_body + offset(x);
+    const Eigen::Vector3d slope = (offset(x + 1e-3) - offset(x - 1e-3)) / 2e-3;
+    estimate.world_q_body =
+        Eigen::Quaterniond(Eigen::AngleAxisd(std::atan(slope.y()), Eigen::Vector3d::UnitZ()));
+    route.truth.push_back(truth);
+    route.estimate.push_back(estimate);
+  }
+  return route;
+}
+
+// The map is the true wall moved by 0.5-0.9 m across the pipe (more than its 0.5 m radius), slowly
+// along it, as a heading error moves a map: globally it is off the wall, locally it is sharp.
 TEST(MapQuality, LocalAlignmentSeparatesAnOffsetMapFromASmearedOne) {
   const SurfaceDistance truth(StraightPipe());
   const std::vector<Eigen::Vector3d> wall = PipeWall(0.05, 40.0, 0.1);
+  const auto offset = [](double x) {
+    return Eigen::Vector3d(0.0, 0.7 + 0.2 * std::sin(2.0 * M_PI * x / 80.0), -0.15);
+  };
   std::vector<Eigen::Vector3f> offset_map;
-  for (int piece = 0; piece < 4; ++piece) {
-    // Kept inside the piece's own tile (an axial shift would change nothing but the tiling).
-    const Eigen::Vector3d shift(0.0, 0.2 + 0.03 * piece, -0.15);
-    const Eigen::AngleAxisd turn(0.01 * (piece + 1), Eigen::Vector3d::UnitZ());
-    const Eigen::Vector3d centre(10.0 * piece + 5.0, 5.0, 5.0);
-    for (const auto& p : PipeWall(10.0 * piece + 0.1, 10.0 * piece + 9.9, 0.02)) {
-      offset_map.push_back((turn * (p - centre) + centre + shift).cast<float>());
-    }
-  }
+  for (const auto& p : PipeWall(0.01, 40.0, 0.02))
+    offset_map.push_back((p + offset(p.x())).cast<float>());
+  const MapRoute route = PipeRoute(offset);
   const MapQuality global = EvaluateMap(offset_map, truth, wall, MapQualitySettings{});
-  const LocalMapQuality local = EvaluateMapLocal(offset_map, truth, wall, MapQualitySettings{});
-  EXPECT_GT(global.rmse_m, 0.15);
-  EXPECT_GT(global.ghosting, 0.3);
+  const LocalMapQuality local =
+      EvaluateMapLocal(offset_map, truth, wall, route, MapQualitySettings{});
+  EXPECT_GT(global.rmse_m, 0.3);
+  EXPECT_GT(global.ghosting, 0.6);
   EXPECT_LT(global.coverage, 0.3);
   EXPECT_EQ(local.tiles, 4u);
   EXPECT_EQ(local.aligned_tiles, 4u);
-  EXPECT_LT(local.rmse_m, 0.005);
+  EXPECT_LT(local.rmse_m, 0.01);
   EXPECT_EQ(local.ghosting, 0.0);
   EXPECT_GT(local.coverage, 0.97);
-  EXPECT_GT(local.correction_median_m, 0.15);
+  EXPECT_GT(local.correction_median_m, 0.5);
 
   // The same wall seen twice, 40 cm apart: no rigid motion of a tile makes it sharp.
   std::vector<Eigen::Vector3f> smeared;
@@ -352,9 +370,26 @@ TEST(MapQuality, LocalAlignmentSeparatesAnOffsetMapFromASmearedOne) {
     smeared.push_back(p.cast<float>());
     smeared.push_back((p + Eigen::Vector3d(0.0, 0.4, 0.0)).cast<float>());
   }
-  const LocalMapQuality two = EvaluateMapLocal(smeared, truth, wall, MapQualitySettings{});
+  const MapRoute exact = PipeRoute([](double) { return Eigen::Vector3d::Zero(); });
+  const LocalMapQuality two = EvaluateMapLocal(smeared, truth, wall, exact, MapQualitySettings{});
   EXPECT_GT(two.ghosting, 0.3);
   EXPECT_GT(two.rmse_m, 0.1);
+  // Every tile is listed (there are fewer than eight), worst first, and their shares add up to
+  // the two failing shares.
+  ASSERT_EQ(two.worst.size(), 4u);
+  double shares = 0.0;
+  for (std::size_t i = 0; i < two.worst.size(); ++i) {
+    shares += two.worst[i].share;
+    if (i > 0) EXPECT_GE(two.worst[i - 1].share, two.worst[i].share);
+    EXPECT_NEAR(two.worst[i].chainage_to_m - two.worst[i].chainage_from_m, 10.0, 0.1);
+    EXPECT_NEAR(two.worst[i].centre.y(), 0.0, 1e-9);
+  }
+  EXPECT_NEAR(shares, two.ghosting + (1.0 - two.coverage), 1e-9);
+  // A route whose two halves do not pair up is refused.
+  MapRoute broken = exact;
+  broken.truth.pop_back();
+  EXPECT_THROW(EvaluateMapLocal(smeared, truth, wall, broken, MapQualitySettings{}),
+               std::invalid_argument);
 }
 
 // One synthetic sweep: every beam returns 2 m.

@@ -15,7 +15,8 @@ const nlohmann::json kSchema = nlohmann::json::parse(R"({
     "name": {"type": "string", "enum": ["a", "b"]},
     "count": {"type": "integer", "minimum": 0},
     "runs": {"type": "array", "items": {"$ref": "#/$defs/run"}},
-    "free": {"type": "object", "additionalProperties": {"type": "number"}}
+    "free": {"type": "object", "additionalProperties": {"type": "number"}},
+    "pair": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
   },
   "$defs": {
     "run": {"type": "object", "additionalProperties": false, "required": ["rmse"],
@@ -55,6 +56,11 @@ TEST(JsonSchema, EachKindOfMismatchIsReportedWhereItIs) {
             "/runs/0: unknown key 'rsme'");
   EXPECT_EQ(one(R"({"name": "a", "runs": [], "free": {"x": true}})"),
             "/free/x: expected \"number\", found boolean");
+  EXPECT_EQ(one(R"({"name": "a", "runs": [], "pair": [1, 2]})"), "(0 errors)");
+  EXPECT_EQ(one(R"({"name": "a", "runs": [], "pair": [1]})"),
+            "/pair: 1 items, fewer than the minimum 2");
+  EXPECT_EQ(one(R"({"name": "a", "runs": [], "pair": [1, 2, 3]})"),
+            "/pair: 3 items, more than the maximum 2");
 }
 
 TEST(JsonSchema, AKeywordTheCheckerDoesNotKnowIsAnErrorNotIgnored) {
@@ -73,8 +79,8 @@ TEST(JsonSchema, AKeywordTheCheckerDoesNotKnowIsAnErrorNotIgnored) {
 TEST(JsonSchema, SchemaPropertiesListsEveryDeclaredPropertyOnce) {
   EXPECT_EQ(SchemaProperties(kSchema),
             (std::set<std::string>{"#/properties/name", "#/properties/count", "#/properties/runs",
-                                   "#/properties/free", "#/$defs/run/properties/rmse",
-                                   "#/$defs/run/properties/note"}));
+                                   "#/properties/free", "#/properties/pair",
+                                   "#/$defs/run/properties/rmse", "#/$defs/run/properties/note"}));
 }
 
 // The report's schema is well formed for this checker at the top of each definition: an empty

@@ -179,6 +179,16 @@ try {
                   (mapShown ? '' : ': ' + mapText));
   check(/cooperative, local \(\d+ of \d+ 10 m tiles aligned\)/.test(mapText),
         'the map table gives the local quality (tiles aligned to the truth) beside the global');
+  // The worst tiles of the local figures, each a link to its chainage.
+  const worst = await page.evaluate(() => {
+    const link = document.querySelector('#review-map a.tile-link');
+    if (!link) return {links: 0};
+    link.click();
+    return {links: document.querySelectorAll('#review-map a.tile-link').length, target: Number(link.dataset.chainage),
+            slider: Number(document.querySelector('#review-chainage').value)};
+  });
+  check(worst.links > 0 && Math.abs(worst.slider - worst.target) <= 1,
+        `the map table links the local map's worst tiles to their chainage (${worst.links} links; slider at ${worst.slider} for ${worst.target})`);
   const slider = await page.evaluate(() => ({max: Number(document.querySelector('#review-chainage').max),
                                              length: window.pipeslam.review.route_length_m}));
   check(slider.length > 0 && slider.max === Math.floor(slider.length),

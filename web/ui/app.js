@@ -337,6 +337,15 @@ function mapTable(report) {
       html += `<tr class="local"><td>${key}, local (${l.aligned_tiles} of ${l.tiles} ${fmt(l.tile_m, 0)} m tiles aligned)</td>` +
               `<td>${l.measured_points}</td><td>${fmt(l.surface_rmse_m)}</td><td>${fmt(l.surface_p95_m)}</td>` +
               `<td>${(100 * l.ghosting).toFixed(1)} %</td><td>${(100 * l.coverage).toFixed(1)} %</td></tr>`;
+      // Where the local figures come from: the worst tiles, each a link to its chainage.
+      const worst = (l.worst_tiles || []).slice(0, 3);
+      if (key === 'cooperative' && worst.length) {
+        html += `<tr class="worst"><td>${key}, worst tiles</td><td colspan="5">` +
+                worst.map(t => `<a href="#" class="tile-link" data-chainage="${(0.5 * (t.chainage_m[0] + t.chainage_m[1])).toFixed(1)}">` +
+                               `${fmt(t.chainage_m[0], 0)}-${fmt(t.chainage_m[1], 0)} m</a>: ` +
+                               `${t.ghost_points} of ${t.measured_points} points ghosted, wall ${t.covered_samples} of ${t.wall_samples} covered`).join('; ') +
+                '</td></tr>';
+      }
     }
   }
   const icp = map.icp_lidar_only;
@@ -399,6 +408,9 @@ async function openReview(id) {
     `made by another version?): ${problems.slice(0, 3).join('; ')}. Figures it lacks are left out.`;
   $('review-ape').innerHTML = schema ? apeTable(report, schema) : '';
   $('review-map').innerHTML = mapTable(report);
+  for (const a of $('review-map').querySelectorAll('a.tile-link')) {
+    a.onclick = (e) => { e.preventDefault(); goToChainage(Number(a.dataset.chainage)); };
+  }
   const files = run.files || [];
   // Downloads sorted by path; the mesh tiles and live frames (hundreds on a long network) as
   // one count each, the tiles reachable through tiles/tileset.json.

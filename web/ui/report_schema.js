@@ -1,9 +1,11 @@
 // report.json against web/ui/report.schema.json, the same JSON Schema subset as the server's
 // checker (web/json_schema.h): type, enum, minimum, properties, required, additionalProperties,
-// items and $ref to "#/$defs/NAME". An unsupported keyword is an error, not ignored.
+// items, minItems, maxItems and $ref to "#/$defs/NAME". An unsupported keyword is an error, not
+// ignored.
 
 const KNOWN = new Set(['$schema', '$id', '$defs', 'title', 'description', 'type', 'enum', 'minimum',
-                       '$ref', 'properties', 'additionalProperties', 'required', 'items']);
+                       '$ref', 'properties', 'additionalProperties', 'required', 'items', 'minItems',
+                       'maxItems']);
 
 function hasType(v, type) {
   switch (type) {
@@ -48,6 +50,12 @@ export function checkAgainstSchema(root, value, ref = '#') {
     }
     if (schema.minimum !== undefined && typeof v === 'number' && v < schema.minimum) {
       fail(where, `${v} is below the minimum ${schema.minimum}`);
+    }
+    if (Array.isArray(v) && schema.minItems !== undefined && v.length < schema.minItems) {
+      fail(where, `${v.length} items, fewer than the minimum ${schema.minItems}`);
+    }
+    if (Array.isArray(v) && schema.maxItems !== undefined && v.length > schema.maxItems) {
+      fail(where, `${v.length} items, more than the maximum ${schema.maxItems}`);
     }
     if (hasType(v, 'object')) {
       const properties = schema.properties || {};
