@@ -25,7 +25,8 @@ std::vector<SurfaceTile> MapSurface(const std::vector<Eigen::Vector3f>& map_poin
     viewpoints.push_back(p.pose.ToWorld(RobotCalibration{}.body_p_lidar).cast<float>());
   }
   VoxelMap thinned(0.1);
-  for (const auto& p : map_points) thinned.Insert(p);
+  std::vector<std::uint8_t> opened;
+  thinned.InsertAll(map_points, &opened);
   return ReconstructSurface(thinned.Points(), viewpoints, SurfaceMeshSettings{});
 }
 

@@ -34,6 +34,7 @@ struct MapBuilder::Impl {
   std::vector<double> added_stamps;  // of every sweep AddScan() was given
   long scans_mapped = 0;
   std::unique_ptr<VoxelMap> cloud;
+  std::vector<std::uint8_t> opened;  // per point of the sweep being mapped (VoxelMap::InsertAll)
   double seconds = 0.0;
   double projection_s = 0.0, voxel_s = 0.0;
 
@@ -146,8 +147,10 @@ struct MapBuilder::Impl {
     inc.scan_index = scans_mapped;
     Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
     Eigen::Vector3f hi = -lo;
-    for (const Eigen::Vector3f& p : projected.points) {
-      if (!cloud->Insert(p)) continue;
+    cloud->InsertAll(projected.points, &opened);
+    for (std::size_t i = 0; i < projected.points.size(); ++i) {
+      if (!opened[i]) continue;
+      const Eigen::Vector3f& p = projected.points[i];
       inc.new_points.push_back(p);
       lo = lo.cwiseMin(p);
       hi = hi.cwiseMax(p);

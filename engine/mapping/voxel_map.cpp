@@ -1,5 +1,6 @@
 #include "mapping/voxel_map.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -41,15 +42,19 @@ std::size_t VoxelMap::Home(std::uint64_t key) const {
   return ((Mix(block) << 6) | within) & mask;
 }
 
-bool VoxelMap::Insert(const Eigen::Vector3f& p) {
-  std::int64_t cell[3];
+std::uint64_t VoxelMap::Key(const Eigen::Vector3f& p, std::int64_t* cell) const {
   std::uint64_t key = 0;
   for (int a = 0; a < 3; ++a) {
     cell[a] = static_cast<std::int64_t>(std::floor(p[a] / voxel_m_));
     key |= (static_cast<std::uint64_t>(cell[a] + kAxisOffset) & kAxisMask) << (kAxisBits * a);
   }
+  return key;
+}
+
+bool VoxelMap::InsertKeyed(std::uint64_t key, std::size_t home, const std::int64_t* cell,
+                           const Eigen::Vector3f& p) {
   const std::size_t mask = slots_.size() - 1;
-  std::size_t i = Home(key);
+  std::size_t i = home;
   while (slots_[i].key != key && slots_[i].key != kEmpty) i = (i + 1) & mask;
   Slot& s = slots_[i];
   const bool opened = s.key == kEmpty;
@@ -60,6 +65,41 @@ bool VoxelMap::Insert(const Eigen::Vector3f& p) {
   ++s.count;
   if (opened && ++size_ * 4 > slots_.size() * 3) Grow();
   return opened;
+}
+
+bool VoxelMap::Insert(const Eigen::Vector3f& p) {
+  std::int64_t cell[3];
+  const std::uint64_t key = Key(p, cell);
+  return InsertKeyed(key, Home(key), cell, p);
+}
+
+void VoxelMap::InsertAll(const std::vector<Eigen::Vector3f>& points,
+                         std::vector<std::uint8_t>* opened) {
+  // A ring of the next kAhead points' keys and home slots, each slot prefetched when its point
+  // enters the ring; a home computed before the table grew is computed again.
+  constexpr std::size_t kAhead = 16;
+  struct Pending {
+    std::uint64_t key;
+    std::int64_t cell[3];
+    std::size_t home, table;
+  };
+  Pending ring[kAhead];
+  const auto enter = [&](std::size_t j) {
+    Pending& q = ring[j % kAhead];
+    q.key = Key(points[j], q.cell);
+    q.home = Home(q.key);
+    q.table = slots_.size();
+    __builtin_prefetch(&slots_[q.home]);
+  };
+  opened->assign(points.size(), 0);
+  const std::size_t n = points.size();
+  for (std::size_t j = 0; j < std::min(n, kAhead); ++j) enter(j);
+  for (std::size_t j = 0; j < n; ++j) {
+    Pending& q = ring[j % kAhead];
+    if (q.table != slots_.size()) q.home = Home(q.key);
+    (*opened)[j] = InsertKeyed(q.key, q.home, q.cell, points[j]);
+    if (j + kAhead < n) enter(j + kAhead);
+  }
 }
 
 void VoxelMap::Grow() {

@@ -22,6 +22,11 @@ class VoxelMap {
   explicit VoxelMap(double voxel_m);
   // Adds a point; true if it opened a new voxel.
   bool Insert(const Eigen::Vector3f& p);
+  // Adds the points in their order, as Insert one by one would (the same table, bit for bit),
+  // with each slot fetched from memory a few points ahead of its insert: at kunming's millions
+  // of voxels nearly every insert is a cache miss, and they then overlap. opened[i]: whether
+  // points[i] opened a new voxel.
+  void InsertAll(const std::vector<Eigen::Vector3f>& points, std::vector<std::uint8_t>* opened);
   std::vector<Eigen::Vector3f> Points() const;  // one centroid per voxel
   std::size_t Size() const { return size_; }
   std::size_t Slots() const { return slots_.size(); }  // the table's length (a power of two)
@@ -35,6 +40,9 @@ class VoxelMap {
   static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // keys use 63 bits
   void Grow();
   std::size_t Home(std::uint64_t key) const;
+  std::uint64_t Key(const Eigen::Vector3f& p, std::int64_t* cell) const;
+  bool InsertKeyed(std::uint64_t key, std::size_t home, const std::int64_t* cell,
+                   const Eigen::Vector3f& p);
   double voxel_m_;
   std::vector<Slot> slots_;
   std::size_t size_ = 0;

@@ -99,6 +99,35 @@ TEST(VoxelMap, MatchesAReferenceFarFromTheOriginThroughGrowth) {
   EXPECT_LT(worst, 1e-3);  // float spacing at 3 km is 0.24 mm
 }
 
+// Sweeps inserted whole (with their slots prefetched ahead) give the table that one-by-one inserts
+// give, bit for bit and in the same order, through growths that fall inside a sweep.
+TEST(VoxelMap, InsertingASweepAtOnceIsInsertingItsPointsInTurn) {
+  VoxelMap one(0.05), all(0.05);
+  int grew = 0;
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
+  for (int sweep = 0; sweep < 40; ++sweep) {
+    std::vector<Eigen::Vector3f> points;
+    for (int i = 0; i < 5000 + 97 * sweep; ++i) {
+      points.emplace_back(1800.0f + 0.5f * sweep + u(rng), -250.0f + u(rng), -3.0f + 0.3f * u(rng));
+    }
+    std::vector<std::uint8_t> opened;
+    const std::size_t slots_before = all.Slots();
+    all.InsertAll(points, &opened);
+    ASSERT_EQ(opened.size(), points.size());
+    for (std::size_t i = 0; i < points.size(); ++i)
+      ASSERT_EQ(one.Insert(points[i]), opened[i] != 0) << sweep << " " << i;
+    grew += all.Slots() > slots_before;
+  }
+  EXPECT_GE(grew, 5);  // the table grew inside sweeps, from 1024 slots
+  const auto a = one.Points(), b = all.Points();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) ASSERT_EQ(a[i], b[i]) << i;
+  std::vector<std::uint8_t> none;
+  all.InsertAll({}, &none);
+  EXPECT_TRUE(none.empty());
+}
+
 // Against brute force on clustered points with duplicates (a pipe wall has many near-equal
 // points): the nearest within a radius, the k nearest in order, and "any within".
 TEST(KdTree, MatchesBruteForce) {
