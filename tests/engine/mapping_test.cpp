@@ -409,7 +409,9 @@ TEST(MapQuality, LocalAlignmentSeparatesAnOffsetMapFromASmearedOne) {
   double shares = 0.0;
   for (std::size_t i = 0; i < two.worst.size(); ++i) {
     shares += two.worst[i].share;
-    if (i > 0) EXPECT_GE(two.worst[i - 1].share, two.worst[i].share);
+    if (i > 0) {
+      EXPECT_GE(two.worst[i - 1].share, two.worst[i].share);
+    }
     EXPECT_NEAR(two.worst[i].chainage_to_m - two.worst[i].chainage_from_m, 10.0, 0.1);
     EXPECT_NEAR(two.worst[i].centre.y(), 0.0, 1e-9);
   }
