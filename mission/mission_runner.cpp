@@ -200,6 +200,10 @@ bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
     return false;  // an unclosed spool removes itself
   }
   if (spool) spool->Close();
+  // Nothing reads the map made while the mission ran once it has ended (the live frames keep
+  // their own points), and its rebuild starts from nothing: freed before the mission-end
+  // smoothing, it is not held beside the smoothing's problem.
+  if (run.map) run.map->DropMap();
   if (!use_graph) {
     for (RobotId id : run.robots) {
       run.dead_reckoning[id] = DropStationaryRepeats(dead_reckoning.Trajectory(id));

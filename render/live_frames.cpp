@@ -46,8 +46,10 @@ void LiveFrameWriter::OnMapIncrement(const MapIncrement& increment) {
 }
 
 void LiveFrameWriter::Finish() {
-  if (path_.empty() || last_increment_s_ <= last_written_s_) return;
-  WriteFrame(last_increment_s_);
+  if (!path_.empty() && last_increment_s_ > last_written_s_) WriteFrame(last_increment_s_);
+  // The last frame is written: the points it was drawn from are not needed again.
+  decltype(cells_)().swap(cells_);
+  decltype(path_)().swap(path_);
 }
 
 void LiveFrameWriter::WriteFrame(double stamp_s) {

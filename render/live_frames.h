@@ -33,7 +33,8 @@ class LiveFrameWriter : public MapListener {
   LiveFrameWriter(std::filesystem::path dir, LiveFrameSettings settings);
   void OnMapIncrement(const MapIncrement& increment) override;
   // The mission is over: the map as it ended gets a frame (whatever the budget skipped since
-  // the last one), so that the stream never stands on a stale picture.
+  // the last one), so that the stream never stands on a stale picture. Then the points the frames
+  // were drawn from are freed (a kunming mission's are some 0.1 GB).
   void Finish();
 
   // Told the file name of each frame once it is in place (the web stream announces it).

@@ -260,6 +260,8 @@ void MapBuilder::AddScan(const LidarScan& scan, const std::function<Pose3(double
   for (MapListener* l : impl_->listeners) l->OnMapIncrement(inc);
 }
 
+void MapBuilder::DropMap() { impl_->Reset(); }
+
 void MapBuilder::Rebuild(const std::function<Pose3(double)>& pose_at) {
   if (!impl_->settings.keep_scans) throw std::logic_error("Rebuild() needs keep_scans");
   const auto t0 = std::chrono::steady_clock::now();

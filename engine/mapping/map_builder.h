@@ -73,6 +73,11 @@ class MapBuilder {
   void RebuildFrom(const std::function<void(const std::function<void(const LidarScan&)>&)>& scans,
                    const std::function<Pose3(double)>& pose_at);
 
+  // Frees the map made while the mission ran (its points, voxels and OctoMap), keeping what a
+  // rebuild needs (the sweeps' stamps, the kept scans). For the time between a mission's end and
+  // its rebuild, which starts from nothing anyway: a kunming map's voxel table is 0.4 GB, held
+  // through the mission-end smoothing otherwise.
+  void DropMap();
   std::vector<Eigen::Vector3f> Points() const;
   MapStats Stats() const;  // walks the OctoMap's leaves
   double Seconds() const;   // wall time spent projecting and inserting so far

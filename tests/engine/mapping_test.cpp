@@ -511,6 +511,36 @@ TEST(MapBuilder, MapOnlyAtTheEndKeepsTheSweepsAndPublishesNothing) {
   EXPECT_EQ(c.octomap_free_leaves, b.octomap_free_leaves);
 }
 
+// The map made while running freed at the mission's end: nothing left of it, and the rebuild
+// from the sweeps read again is the map a builder that kept it rebuilds, point for point.
+TEST(MapBuilder, DroppingTheRunningMapChangesNoRebuild) {
+  MapSettings streamed;
+  streamed.keep_scans = false;
+  MapBuilder dropped(RobotCalibration{}, streamed), kept(RobotCalibration{}, streamed);
+  const auto pose_at = [](double t) {
+    Pose3 p;
+    p.world_p_body = Eigen::Vector3d(0.3 * t, 0.0, 0.0);
+    return p;
+  };
+  for (int k = 0; k < 5; ++k) {
+    dropped.AddScan(FlatSweep(1.0 * k), pose_at);
+    kept.AddScan(FlatSweep(1.0 * k), pose_at);
+  }
+  ASSERT_GT(dropped.Stats().points, 1000u);
+  dropped.DropMap();
+  EXPECT_EQ(dropped.Stats().points, 0u);
+  EXPECT_TRUE(dropped.Points().empty());
+  const auto sweeps = [](const std::function<void(const LidarScan&)>& each) {
+    for (int k = 0; k < 5; ++k) each(FlatSweep(1.0 * k));
+  };
+  const auto later = [&](double t) { return pose_at(t + 0.5); };
+  dropped.RebuildFrom(sweeps, later);
+  kept.RebuildFrom(sweeps, later);
+  EXPECT_EQ(dropped.Stats().scans, 5);
+  EXPECT_EQ(dropped.Points(), kept.Points());
+  EXPECT_EQ(dropped.Stats().octomap_occupied_leaves, kept.Stats().octomap_occupied_leaves);
+}
+
 // By default the OctoMap is made by the rebuild alone: nothing while running, and after the
 // rebuild the very tree (the same .bt bytes) that a builder updating it while running too
 // ends with.
