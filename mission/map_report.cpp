@@ -77,13 +77,26 @@ nlohmann::json MapEvaluation::Measure(const MapStats& stats,
   return j;
 }
 
-nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files,
-                                       bool with_pcd) const {
+nlohmann::json MapEvaluation::Evaluate(MissionRun& run, RunFolder* files, bool with_pcd) const {
   if (!run.map)
     throw std::invalid_argument("MapEvaluation::Evaluate: the run has no map (LiDAR off)");
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<Eigen::Vector3f> points = run.map->Points();
-  nlohmann::json j = Measure(run.map->Stats(), points, run);
+  const MapStats stats = run.map->Stats();
+  if (files) {
+    // The map's own files first: then its voxel table (0.4 GB on kunming) and OctoMap are not
+    // held beside the measuring and the mesh, which need only the points.
+    if (with_pcd) {
+      run.map->WritePcd(files->Path("map/cloud.pcd"));
+      files->Register("map/cloud.pcd", "map/cloud");
+    }
+    MapBuilder::WritePly(points, files->Path("map/cloud.ply"));
+    files->Register("map/cloud.ply", "map/cloud");
+    run.map->WriteOctomap(files->Path("map/octomap.bt"));
+    files->Register("map/octomap.bt", "map/octomap");
+  }
+  run.map->DropMap();
+  nlohmann::json j = Measure(stats, points, run);
   if (files) {
     // The surface mesh, tile by tile, with an index of the tiles' bounds.
     const auto mesh_t0 = std::chrono::steady_clock::now();
@@ -110,19 +123,13 @@ nlohmann::json MapEvaluation::Evaluate(const MissionRun& run, RunFolder* files,
     }
     files->WriteText("map/mesh/tiles.json", "map/mesh_index",
                      nlohmann::json({{"tile_m", SurfaceMeshSettings{}.tile_m}, {"tiles", index}}).dump(1) + "\n");
-    j["mesh"] = {{"tiles", tiles.size()},
-                 {"triangles", triangles},
-                 {"area_m2", area},
-                 {"vertex_rmse_m", vertices ? std::sqrt(sum2 / vertices) : 0.0},
-                 {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - mesh_t0).count()}};
-    if (with_pcd) {
-      run.map->WritePcd(files->Path("map/cloud.pcd"));
-      files->Register("map/cloud.pcd", "map/cloud");
-    }
-    run.map->WritePly(files->Path("map/cloud.ply"));
-    files->Register("map/cloud.ply", "map/cloud");
-    run.map->WriteOctomap(files->Path("map/octomap.bt"));
-    files->Register("map/octomap.bt", "map/octomap");
+    j["mesh"] = {
+        {"tiles", tiles.size()},
+        {"triangles", triangles},
+        {"area_m2", area},
+        {"vertex_rmse_m", vertices ? std::sqrt(sum2 / vertices) : 0.0},
+        {"seconds",
+         std::chrono::duration<double>(std::chrono::steady_clock::now() - mesh_t0).count()}};
   }
   j["evaluation_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return j;

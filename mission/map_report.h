@@ -29,9 +29,10 @@ class MapEvaluation {
   ~MapEvaluation();
   // Quality of run.map against the truth (and, with files, writes map/cloud.ply, octomap.bt and
   // the surface mesh into the folder; map/cloud.pcd too when asked: the PLY holds the same
-  // points and nothing of pipeslam reads the PCD). Throws std::invalid_argument for a run
-  // without a map.
-  nlohmann::json Evaluate(const MissionRun& run, RunFolder* files, bool with_pcd = false) const;
+  // points and nothing of pipeslam reads the PCD). The map's voxels and OctoMap are freed once
+  // its points are taken and its files written (MapBuilder::DropMap): run.map is empty
+  // afterwards. Throws std::invalid_argument for a run without a map.
+  nlohmann::json Evaluate(MissionRun& run, RunFolder* files, bool with_pcd = false) const;
   // The report's figures of a map's points without its files (the baseline's map, which is
   // only measured: its builder can be freed first). run: for its mapping times.
   nlohmann::json Measure(const MapStats& stats, const std::vector<Eigen::Vector3f>& points,

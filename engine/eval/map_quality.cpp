@@ -278,6 +278,8 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
   } else {
     FillSampledDistanceFigures(d, far, stride, q);
   }
+  // Freed before the coverage's k-d tree is built beside the points (0.06 GB on kunming).
+  std::vector<double>().swap(d);
   if (!wall_samples.empty()) {
     // Map points are near the origin's kilometres: search in a frame shifted to their centre.
     const Eigen::Vector3d shift = map_points.front().cast<double>();

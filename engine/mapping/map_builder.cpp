@@ -352,19 +352,22 @@ void MapBuilder::WritePcd(const std::filesystem::path& path) const {
   CommitPcl(temp, path, [&] { return pcl::io::savePCDFileBinary(temp.string(), cloud); });
 }
 
-void MapBuilder::WritePly(const std::filesystem::path& path) const {
+void MapBuilder::WritePly(const std::filesystem::path& path) const { WritePly(Points(), path); }
+
+void MapBuilder::WritePly(const std::vector<Eigen::Vector3f>& points,
+                          const std::filesystem::path& path) {
   // Written here: PCL's PLY writer does not check its stream, so a full disk left a truncated
   // file reported as written. Binary little-endian x y z floats, as PCL wrote them.
-  const auto cloud = impl_->PclCloud();
-  std::string out = "ply\nformat binary_little_endian 1.0\ncomment written by pipeslam\nelement vertex " +
-                    std::to_string(cloud.size()) +
-                    "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  std::string out =
+      "ply\nformat binary_little_endian 1.0\ncomment written by pipeslam\nelement vertex " +
+      std::to_string(points.size()) +
+      "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
   static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the PLY is written in host order");
   const std::size_t header = out.size();
-  out.resize(header + cloud.size() * 3 * sizeof(float));
+  out.resize(header + points.size() * 3 * sizeof(float));
   char* at = out.data() + header;
-  for (const auto& p : cloud) {
-    const float xyz[3] = {p.x, p.y, p.z};
+  for (const auto& p : points) {
+    const float xyz[3] = {p.x(), p.y(), p.z()};
     std::memcpy(at, xyz, sizeof(xyz));
     at += sizeof(xyz);
   }

@@ -86,6 +86,9 @@ class MapBuilder {
   // Written atomically (temporary file, then renamed). Throws std::runtime_error naming the file.
   void WritePcd(const std::filesystem::path& path) const;
   void WritePly(const std::filesystem::path& path) const;
+  // The same file as WritePly of a map holding these points (a map's Points()), without the map.
+  static void WritePly(const std::vector<Eigen::Vector3f>& points,
+                       const std::filesystem::path& path);
   void WriteOctomap(const std::filesystem::path& path) const;
   // Reads a .bt file back (as octovis would): its occupied and free leaves. Throws
   // std::runtime_error naming the file if it is not a readable OctoMap.
