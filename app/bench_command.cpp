@@ -364,7 +364,7 @@ TimedMapEvaluation EvaluateTimed(const std::filesystem::path& world_yaml,
   auto t = std::chrono::steady_clock::now();
   const World world = LoadWorldFile(world_yaml);
   const WorldGeometry geometry = WorldGeometry::Build(world);
-  const MapEvaluation evaluation(geometry);
+  const MapEvaluation evaluation(geometry, world.kind == World::Kind::kPipes);
   e.truth_s = seconds(t);
   t = std::chrono::steady_clock::now();
   e.quality = evaluation.Quality(points);

@@ -34,10 +34,13 @@ struct MapEvaluation::Impl {
   const WorldGeometry* geometry = nullptr;
   std::unique_ptr<SurfaceDistance> truth;
   std::vector<Eigen::Vector3d> wall;
+  bool tiles_by_route = true;
 };
 
-MapEvaluation::MapEvaluation(const WorldGeometry& geometry) : impl_(std::make_unique<Impl>()) {
+MapEvaluation::MapEvaluation(const WorldGeometry& geometry, bool tiles_by_route)
+    : impl_(std::make_unique<Impl>()) {
   impl_->geometry = &geometry;
+  impl_->tiles_by_route = tiles_by_route;
   impl_->truth = std::make_unique<SurfaceDistance>(geometry.mesh);
   impl_->wall = SampleRouteWall(geometry, 0.1);
 }
@@ -50,8 +53,9 @@ MapQuality MapEvaluation::Quality(const std::vector<Eigen::Vector3f>& points) co
 
 LocalMapQuality MapEvaluation::Local(const std::vector<Eigen::Vector3f>& points,
                                      const MapRoute& route) const {
-  return EvaluateMapLocal(points, *impl_->truth, impl_->wall, route, MapQualitySettings{},
-                          LocalMapSettings{});
+  LocalMapSettings local;
+  local.by_route = impl_->tiles_by_route;
+  return EvaluateMapLocal(points, *impl_->truth, impl_->wall, route, MapQualitySettings{}, local);
 }
 
 nlohmann::json MapEvaluation::Measure(const MapStats& stats,

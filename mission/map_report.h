@@ -25,7 +25,9 @@ std::vector<SurfaceTile> MapSurface(const std::vector<Eigen::Vector3f>& map_poin
 
 class MapEvaluation {
  public:
-  explicit MapEvaluation(const WorldGeometry& geometry);
+  // tiles_by_route: the local figures' tiles are stretches of the route (a pipe network), else
+  // cubes of space (a room: LocalMapSettings::by_route).
+  explicit MapEvaluation(const WorldGeometry& geometry, bool tiles_by_route = true);
   ~MapEvaluation();
   // Quality of run.map against the truth (and, with files, writes map/cloud.ply, octomap.bt and
   // the surface mesh into the folder; map/cloud.pcd too when asked: the PLY holds the same

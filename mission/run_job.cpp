@@ -87,7 +87,10 @@ RunHooks SerialHooks(const RunHooks& hooks, std::mutex& m) {
 struct Missions {
   Missions(const RunSpec& s, MissionSetup* m, const RunHooks& hooks)
       : spec(s), setup(*m), folder(*m->folder), serial(SerialHooks(hooks, hook_mutex)) {
-    if (setup.lidar) map_evaluation = std::make_unique<MapEvaluation>(*setup.geometry);
+    if (setup.lidar) {
+      map_evaluation =
+          std::make_unique<MapEvaluation>(*setup.geometry, setup.world.kind == World::Kind::kPipes);
+    }
   }
   const RunSpec& spec;
   MissionSetup& setup;

@@ -297,6 +297,22 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
 
 namespace {
 
+struct CellKey {
+  int x, y, z;
+  bool operator==(const CellKey& o) const { return x == o.x && y == o.y && z == o.z; }
+};
+struct CellHash {
+  std::size_t operator()(const CellKey& k) const {
+    return (static_cast<std::size_t>(k.x) * 73856093u) ^ (static_cast<std::size_t>(k.y) * 19349663u) ^
+           (static_cast<std::size_t>(k.z) * 83492791u);
+  }
+};
+
+CellKey CellOf(const Eigen::Vector3d& p, double tile) {
+  return {static_cast<int>(std::floor(p.x() / tile)), static_cast<int>(std::floor(p.y() / tile)),
+          static_cast<int>(std::floor(p.z() / tile))};
+}
+
 // At most `cap` distinct indices of [0, size), drawn with a fixed seed (a stride would pick the
 // same beam or the same angle of a structured cloud every time), in increasing order.
 std::vector<std::size_t> Subset(std::size_t size, std::size_t cap) {
@@ -452,82 +468,154 @@ LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
   const KdTree3f estimate_tree(node_estimate), truth_tree(node_truth);
   const auto tile_of = [&](double c) { return static_cast<std::size_t>(std::floor(c / tile)); };
   const std::size_t tiles = tile_of(chainage.back()) + 1;
-  // Each map point belongs to the tile of its nearest node on the estimate it was mapped with;
-  // each wall sample to that of its nearest node on the truth.
   const float unbounded = std::numeric_limits<float>::max();
-  std::vector<int> point_node(map_points.size(), -1);
   const unsigned threads = std::max(1u, settings.threads);
-  ParallelFor(threads, [&](unsigned t) {
-    for (std::size_t i = t; i < map_points.size(); i += threads) {
-      const Eigen::Vector3d p = map_points[i].cast<double>() - origin;
-      if (p.allFinite()) point_node[i] = estimate_tree.Nearest(p.cast<float>(), unbounded);
+  std::vector<TileResult> results;
+  std::vector<Eigen::Vector3d> centres;
+  std::vector<double> from_m, to_m;  // each tile's chainage along the estimate
+  if (!local.by_route) {
+    // Cubes of space (a room: its walls lie metres from the path, nearer to some other part of
+    // it than to where they were seen from), each aligned from where it lies.
+    std::unordered_map<CellKey, std::vector<std::size_t>, CellHash> point_cells, wall_cells;
+    for (std::size_t i = 0; i < map_points.size(); ++i) {
+      const Eigen::Vector3d p = map_points[i].cast<double>();
+      if (p.allFinite()) point_cells[CellOf(p, tile)].push_back(i);
     }
-  });
-  std::vector<std::vector<std::size_t>> by_node(nodes.size());
-  for (std::size_t i = 0; i < map_points.size(); ++i) {
-    if (point_node[i] >= 0) by_node[static_cast<std::size_t>(point_node[i])].push_back(i);
-  }
-  std::vector<std::vector<std::size_t>> wall_of(tiles);
-  for (std::size_t i = 0; i < wall_samples.size(); ++i) {
-    const int k = truth_tree.Nearest((wall_samples[i] - origin).cast<float>(), unbounded);
-    if (k >= 0) wall_of[tile_of(chainage[nodes[static_cast<std::size_t>(k)]])].push_back(i);
-  }
-  // The poses of each tile, for its start.
-  std::vector<std::vector<std::size_t>> poses_of(tiles);
-  for (std::size_t i = 0; i < n; ++i) poses_of[tile_of(chainage[i])].push_back(i);
-  // A wall sample near a tile's end may be mapped by points of the next tile.
-  const double margin = 1.0;
-  std::vector<TileResult> results(tiles);
-  std::vector<Eigen::Vector3d> centres(tiles, Eigen::Vector3d::Zero());
-  ParallelFor(std::min<unsigned>(threads, static_cast<unsigned>(tiles)), [&](unsigned t) {
-    for (std::size_t c = t; c < tiles; c += threads) {
-      if (poses_of[c].empty()) {  // a stretch the route jumped over: its wall counts as missed
-        results[c].wall = wall_of[c].size();
-        continue;
-      }
-      // The rigid motion that takes the tile's estimated poses to their truths: the rotation
-      // that best turns each estimated attitude into its true one (the chordal mean), then the
-      // translation between the centroids. The tile's points are aligned starting from it.
-      Eigen::Matrix3d rotations = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d estimate_mean = Eigen::Vector3d::Zero(), truth_mean = Eigen::Vector3d::Zero();
-      for (const std::size_t i : poses_of[c]) {
-        rotations += route.truth[i].world_q_body.toRotationMatrix() *
-                     route.estimate[i].world_q_body.toRotationMatrix().transpose();
-        estimate_mean += route.estimate[i].world_p_body;
-        truth_mean += route.truth[i].world_p_body;
-      }
-      estimate_mean /= static_cast<double>(poses_of[c].size());
-      truth_mean /= static_cast<double>(poses_of[c].size());
-      const Eigen::JacobiSVD<Eigen::Matrix3d> svd(rotations,
-                                                  Eigen::ComputeFullU | Eigen::ComputeFullV);
-      Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
-      if (R.determinant() < 0.0) {
-        Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
-        flip(2, 2) = -1.0;
-        R = svd.matrixU() * flip * svd.matrixV().transpose();
-      }
-      // In coordinates shifted by the tile's estimated centroid: x_true - s = R (x - s) + t.
-      const Eigen::Vector3d shift = estimate_mean;
-      Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
-      start.linear() = R;
-      start.translation() = truth_mean - shift;
-      centres[c] = truth_mean;
-      std::vector<Eigen::Vector3d> points, neighbourhood, wall;
-      const double lo = static_cast<double>(c) * tile, hi = lo + tile;
-      for (std::size_t k = 0; k < nodes.size(); ++k) {
-        const double ck = chainage[nodes[k]];
-        if (ck < lo - margin || ck >= hi + margin) continue;
-        const bool own = tile_of(ck) == c;
-        for (const std::size_t i : by_node[k]) {
-          const Eigen::Vector3d p = map_points[i].cast<double>() - shift;
-          if (own) points.push_back(p);
-          neighbourhood.push_back(p);
+    for (std::size_t i = 0; i < wall_samples.size(); ++i)
+      wall_cells[CellOf(wall_samples[i], tile)].push_back(i);
+    // Tiles in a fixed order, so that the figures do not depend on hashing.
+    std::vector<CellKey> keys;
+    for (const auto& [k, v] : point_cells) keys.push_back(k);
+    for (const auto& [k, v] : wall_cells) {
+      if (!point_cells.count(k)) keys.push_back(k);
+    }
+    std::sort(keys.begin(), keys.end(), [](const CellKey& a, const CellKey& b) {
+      return std::tie(a.x, a.y, a.z) < std::tie(b.x, b.y, b.z);
+    });
+    // A wall sample near a tile's face may be mapped by points that fell into the next tile.
+    const double margin = 1.0;
+    results.assign(keys.size(), TileResult{});
+    centres.assign(keys.size(), Eigen::Vector3d::Zero());
+    from_m.assign(keys.size(), 0.0);
+    to_m.assign(keys.size(), 0.0);
+    ParallelFor(std::min<unsigned>(threads, static_cast<unsigned>(keys.size())), [&](unsigned t) {
+      for (std::size_t c = t; c < keys.size(); c += threads) {
+        const CellKey& k = keys[c];
+        const Eigen::Vector3d lo = Eigen::Vector3d(k.x, k.y, k.z) * tile;
+        const Eigen::Vector3d shift = lo + Eigen::Vector3d::Constant(0.5 * tile);
+        std::vector<Eigen::Vector3d> points, neighbourhood, wall;
+        if (const auto it = point_cells.find(k); it != point_cells.end()) {
+          for (const std::size_t i : it->second)
+            points.push_back(map_points[i].cast<double>() - shift);
         }
+        for (int dx = -1; dx <= 1; ++dx) {
+          for (int dy = -1; dy <= 1; ++dy) {
+            for (int dz = -1; dz <= 1; ++dz) {
+              const auto it = point_cells.find({k.x + dx, k.y + dy, k.z + dz});
+              if (it == point_cells.end()) continue;
+              for (const std::size_t i : it->second) {
+                const Eigen::Vector3d p = map_points[i].cast<double>();
+                if (((p - lo).array() >= -margin).all() &&
+                    ((p - lo).array() <= tile + margin).all()) {
+                  neighbourhood.push_back(p - shift);
+                }
+              }
+            }
+          }
+        }
+        if (const auto it = wall_cells.find(k); it != wall_cells.end()) {
+          for (const std::size_t i : it->second) wall.push_back(wall_samples[i] - shift);
+        }
+        results[c] = EvaluateTile(points, neighbourhood, wall, shift, Eigen::Isometry3d::Identity(),
+                                  truth, settings, local);
+        centres[c] = shift;
+        // Where the route passes nearest the cube, for the worst tiles' chainage.
+        const int near = truth_tree.Nearest((shift - origin).cast<float>(), unbounded);
+        from_m[c] = to_m[c] = near >= 0 ? chainage[nodes[static_cast<std::size_t>(near)]] : 0.0;
       }
-      for (const std::size_t i : wall_of[c]) wall.push_back(wall_samples[i] - shift);
-      results[c] = EvaluateTile(points, neighbourhood, wall, shift, start, truth, settings, local);
+    });
+  } else {
+    // Each map point belongs to the tile of its nearest node on the estimate it was mapped with;
+    // each wall sample to that of its nearest node on the truth.
+    std::vector<int> point_node(map_points.size(), -1);
+    ParallelFor(threads, [&](unsigned t) {
+      for (std::size_t i = t; i < map_points.size(); i += threads) {
+        const Eigen::Vector3d p = map_points[i].cast<double>() - origin;
+        if (p.allFinite()) point_node[i] = estimate_tree.Nearest(p.cast<float>(), unbounded);
+      }
+    });
+    std::vector<std::vector<std::size_t>> by_node(nodes.size());
+    for (std::size_t i = 0; i < map_points.size(); ++i) {
+      if (point_node[i] >= 0) by_node[static_cast<std::size_t>(point_node[i])].push_back(i);
     }
-  });
+    std::vector<std::vector<std::size_t>> wall_of(tiles);
+    for (std::size_t i = 0; i < wall_samples.size(); ++i) {
+      const int k = truth_tree.Nearest((wall_samples[i] - origin).cast<float>(), unbounded);
+      if (k >= 0) wall_of[tile_of(chainage[nodes[static_cast<std::size_t>(k)]])].push_back(i);
+    }
+    // The poses of each tile, for its start.
+    std::vector<std::vector<std::size_t>> poses_of(tiles);
+    for (std::size_t i = 0; i < n; ++i) poses_of[tile_of(chainage[i])].push_back(i);
+    // A wall sample near a tile's end may be mapped by points of the next tile.
+    const double margin = 1.0;
+    results.assign(tiles, TileResult{});
+    centres.assign(tiles, Eigen::Vector3d::Zero());
+    for (std::size_t c = 0; c < tiles; ++c) {
+      from_m.push_back(static_cast<double>(c) * tile);
+      to_m.push_back(std::min(chainage.back(), from_m.back() + tile));
+    }
+    ParallelFor(std::min<unsigned>(threads, static_cast<unsigned>(tiles)), [&](unsigned t) {
+      for (std::size_t c = t; c < tiles; c += threads) {
+        if (poses_of[c].empty()) {  // a stretch the route jumped over: its wall counts as missed
+          results[c].wall = wall_of[c].size();
+          continue;
+        }
+        // The rigid motion that takes the tile's estimated poses to their truths: the rotation
+        // that best turns each estimated attitude into its true one (the chordal mean), then the
+        // translation between the centroids. The tile's points are aligned starting from it.
+        Eigen::Matrix3d rotations = Eigen::Matrix3d::Zero();
+        Eigen::Vector3d estimate_mean = Eigen::Vector3d::Zero(),
+                        truth_mean = Eigen::Vector3d::Zero();
+        for (const std::size_t i : poses_of[c]) {
+          rotations += route.truth[i].world_q_body.toRotationMatrix() *
+                       route.estimate[i].world_q_body.toRotationMatrix().transpose();
+          estimate_mean += route.estimate[i].world_p_body;
+          truth_mean += route.truth[i].world_p_body;
+        }
+        estimate_mean /= static_cast<double>(poses_of[c].size());
+        truth_mean /= static_cast<double>(poses_of[c].size());
+        const Eigen::JacobiSVD<Eigen::Matrix3d> svd(rotations,
+                                                    Eigen::ComputeFullU | Eigen::ComputeFullV);
+        Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+        if (R.determinant() < 0.0) {
+          Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
+          flip(2, 2) = -1.0;
+          R = svd.matrixU() * flip * svd.matrixV().transpose();
+        }
+        // In coordinates shifted by the tile's estimated centroid: x_true - s = R (x - s) + t.
+        const Eigen::Vector3d shift = estimate_mean;
+        Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
+        start.linear() = R;
+        start.translation() = truth_mean - shift;
+        centres[c] = truth_mean;
+        std::vector<Eigen::Vector3d> points, neighbourhood, wall;
+        const double lo = static_cast<double>(c) * tile, hi = lo + tile;
+        for (std::size_t k = 0; k < nodes.size(); ++k) {
+          const double ck = chainage[nodes[k]];
+          if (ck < lo - margin || ck >= hi + margin) continue;
+          const bool own = tile_of(ck) == c;
+          for (const std::size_t i : by_node[k]) {
+            const Eigen::Vector3d p = map_points[i].cast<double>() - shift;
+            if (own) points.push_back(p);
+            neighbourhood.push_back(p);
+          }
+        }
+        for (const std::size_t i : wall_of[c]) wall.push_back(wall_samples[i] - shift);
+        results[c] =
+            EvaluateTile(points, neighbourhood, wall, shift, start, truth, settings, local);
+      }
+    });
+  }
   std::vector<double> all, corrections;
   std::size_t wall = 0, covered = 0, ghosts = 0;
   const double threshold = 3.0 * settings.lidar_sigma_m + settings.ghost_margin_m;
@@ -558,12 +646,12 @@ LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
     q.correction_max_m = corrections.back();
   }
   std::vector<LocalMapTile> worst;
-  for (std::size_t c = 0; c < tiles; ++c) {
+  for (std::size_t c = 0; c < results.size(); ++c) {
     const TileResult& r = results[c];
     LocalMapTile t;
     t.centre = centres[c];
-    t.chainage_from_m = static_cast<double>(c) * tile;
-    t.chainage_to_m = std::min(chainage.back(), t.chainage_from_m + tile);
+    t.chainage_from_m = from_m[c];
+    t.chainage_to_m = to_m[c];
     t.measured_points = r.distances.size();
     t.ghost_points = r.ghosts;
     t.wall_samples = r.wall;

@@ -74,9 +74,12 @@ MapRoute RouteAlong(const std::vector<StampedPose>& estimate,
                     const std::vector<StampedPose>& truth);
 
 struct LocalMapSettings {
-  double tile_m = 10.0;  // of the route's chainage
-  double node_m =
-      0.25;  // a map point goes to the tile of its nearest route node, one this far apart
+  double tile_m = 10.0;  // of the route's chainage (or a cube's side)
+  double node_m = 0.25;  // a map point goes to the tile of its nearest route node, this far apart
+  // Tiles as stretches of the route (pipes); false: 10 m cubes of space, each aligned from where
+  // it lies (a room, whose walls are metres from the path and nearer to another part of it than
+  // to where they were seen from).
+  bool by_route = true;
   std::size_t min_points = 200;        // a tile with fewer points is left unaligned
   std::size_t align_points = 500;      // per tile, drawn at random (fixed seed), for the alignment
   std::size_t measure_points = 5000;   // per tile, drawn at random (fixed seed), for the distances

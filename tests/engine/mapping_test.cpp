@@ -392,6 +392,14 @@ TEST(MapQuality, LocalAlignmentSeparatesAnOffsetMapFromASmearedOne) {
   EXPECT_EQ(local.ghosting, 0.0);
   EXPECT_GT(local.coverage, 0.97);
   EXPECT_GT(local.correction_median_m, 0.5);
+  // Cubes of space (the room's tiles) cut this pipe along its axis: each holds a quarter of the
+  // wall, and the offset map's quarter is not the truth's.
+  LocalMapSettings cubes;
+  cubes.by_route = false;
+  const LocalMapQuality by_cubes =
+      EvaluateMapLocal(offset_map, truth, wall, route, MapQualitySettings{}, cubes);
+  EXPECT_GT(by_cubes.tiles, 4u);
+  EXPECT_LT(by_cubes.coverage, 0.9);
 
   // The same wall seen twice, 40 cm apart: no rigid motion of a tile makes it sharp.
   std::vector<Eigen::Vector3f> smeared;
