@@ -334,7 +334,6 @@ struct TileResult {
   std::size_t wall = 0, covered = 0;
   double correction_m = 0.0;
   bool aligned = false;
-  std::size_t ghosts = 0;
 };
 
 // Rigid alignment of one tile's points to the truth, then its distances and coverage.
@@ -361,8 +360,12 @@ TileResult EvaluateTile(
     // unobservable directions of a straight tile (axial shift, roll) stay where they are instead of
     // making the solve singular. The pose with the least distance is kept (the identity
     // included), so an alignment never makes a tile read worse.
-    Eigen::Isometry3d best = Eigen::Isometry3d::Identity();
-    double best_sum2 = sum_of_squares(best);
+    Eigen::Isometry3d best = start;
+    double best_sum2 = std::numeric_limits<double>::infinity();
+    if (!start.matrix().isIdentity(0.0)) {
+      best = Eigen::Isometry3d::Identity();
+      best_sum2 = sum_of_squares(best);
+    }
     bool last = false;
     for (int it = 0; it <= local.max_iterations; ++it) {
       Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
@@ -418,6 +421,215 @@ TileResult EvaluateTile(
   return r;
 }
 
+// A route's chainage (along its estimate) and its nodes: a pose every node_m of it, each standing
+// for the stretch around it, in coordinates relative to the first pose (for floats), with a tree
+// of the nodes' true positions.
+struct RouteNodes {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  std::vector<double> chainage;    // of every pose
+  std::vector<std::size_t> nodes;  // pose indices
+  KdTree3f truth_tree;
+  double ChainageOfNearestTrueNode(const Eigen::Vector3d& p) const {
+    const int k = truth_tree.Nearest((p - origin).cast<float>(), std::numeric_limits<float>::max());
+    return k >= 0 ? chainage[nodes[static_cast<std::size_t>(k)]] : 0.0;
+  }
+};
+
+RouteNodes NodesAlong(const MapRoute& route, double node_m) {
+  RouteNodes r;
+  const std::size_t n = route.estimate.size();
+  r.origin = route.estimate.front().world_p_body;
+  r.chainage.assign(n, 0.0);
+  for (std::size_t i = 1; i < n; ++i) {
+    r.chainage[i] = r.chainage[i - 1] +
+                    (route.estimate[i].world_p_body - route.estimate[i - 1].world_p_body).norm();
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (r.nodes.empty() || r.chainage[i] - r.chainage[r.nodes.back()] >= node_m || i + 1 == n)
+      r.nodes.push_back(i);
+  }
+  std::vector<Eigen::Vector3f> truth;
+  for (const std::size_t i : r.nodes)
+    truth.push_back((route.truth[i].world_p_body - r.origin).cast<float>());
+  r.truth_tree = KdTree3f(truth);
+  return r;
+}
+
+// The tiles of a local evaluation, each with its figures, the centre it is reported at and its
+// chainage along the route's estimate.
+struct LocalTiles {
+  std::vector<TileResult> results;
+  std::vector<Eigen::Vector3d> centres;
+  std::vector<double> from_m, to_m;
+  void Resize(std::size_t n) {
+    results.assign(n, TileResult{});
+    centres.assign(n, Eigen::Vector3d::Zero());
+    from_m.assign(n, 0.0);
+    to_m.assign(n, 0.0);
+  }
+};
+
+// The rigid motion that takes some of the route's estimated poses to their truths: the rotation
+// that best turns each estimated attitude into its true one (the chordal mean), then the
+// translation between the centroids; in coordinates shifted by the estimated centroid
+// (x_true - s = R (x - s) + t), which *shift receives, and the true centroid in *truth_mean.
+Eigen::Isometry3d RigidStart(const MapRoute& route, const std::vector<std::size_t>& poses,
+                             Eigen::Vector3d* shift, Eigen::Vector3d* truth_mean) {
+  Eigen::Matrix3d rotations = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d estimate_mean = Eigen::Vector3d::Zero();
+  *truth_mean = Eigen::Vector3d::Zero();
+  for (const std::size_t i : poses) {
+    rotations += route.truth[i].world_q_body.toRotationMatrix() *
+                 route.estimate[i].world_q_body.toRotationMatrix().transpose();
+    estimate_mean += route.estimate[i].world_p_body;
+    *truth_mean += route.truth[i].world_p_body;
+  }
+  estimate_mean /= static_cast<double>(poses.size());
+  *truth_mean /= static_cast<double>(poses.size());
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(rotations, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+  if (R.determinant() < 0.0) {
+    Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
+    flip(2, 2) = -1.0;
+    R = svd.matrixU() * flip * svd.matrixV().transpose();
+  }
+  Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
+  start.linear() = R;
+  start.translation() = *truth_mean - estimate_mean;
+  *shift = estimate_mean;
+  return start;
+}
+
+// Cubes of space (a room: its walls lie metres from the path, nearer to some other part of it
+// than to where they were seen from), each aligned from where it lies.
+LocalTiles CubeTiles(const std::vector<Eigen::Vector3f>& map_points, const SurfaceDistance& truth,
+                     const std::vector<Eigen::Vector3d>& wall_samples, const RouteNodes& along,
+                     const MapQualitySettings& settings, const LocalMapSettings& local) {
+  const double tile = local.tile_m;
+  std::unordered_map<CellKey, std::vector<std::size_t>, CellHash> point_cells, wall_cells;
+  for (std::size_t i = 0; i < map_points.size(); ++i) {
+    const Eigen::Vector3d p = map_points[i].cast<double>();
+    if (p.allFinite()) point_cells[CellOf(p, tile)].push_back(i);
+  }
+  for (std::size_t i = 0; i < wall_samples.size(); ++i) wall_cells[CellOf(wall_samples[i], tile)].push_back(i);
+  // Tiles in a fixed order, so that the figures do not depend on hashing.
+  std::vector<CellKey> keys;
+  for (const auto& [k, v] : point_cells) keys.push_back(k);
+  for (const auto& [k, v] : wall_cells) {
+    if (!point_cells.count(k)) keys.push_back(k);
+  }
+  std::sort(keys.begin(), keys.end(), [](const CellKey& a, const CellKey& b) {
+    return std::tie(a.x, a.y, a.z) < std::tie(b.x, b.y, b.z);
+  });
+  // A wall sample near a tile's face may be mapped by points that fell into the next tile.
+  const double margin = 1.0;
+  LocalTiles out;
+  out.Resize(keys.size());
+  const unsigned threads = std::max(1u, std::min(settings.threads, static_cast<unsigned>(keys.size())));
+  ParallelFor(threads, [&](unsigned t) {
+    for (std::size_t c = t; c < keys.size(); c += threads) {
+      const CellKey& k = keys[c];
+      const Eigen::Vector3d lo = Eigen::Vector3d(k.x, k.y, k.z) * tile;
+      const Eigen::Vector3d shift = lo + Eigen::Vector3d::Constant(0.5 * tile);
+      std::vector<Eigen::Vector3d> points, neighbourhood, wall;
+      if (const auto it = point_cells.find(k); it != point_cells.end()) {
+        for (const std::size_t i : it->second) points.push_back(map_points[i].cast<double>() - shift);
+      }
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) {
+            const auto it = point_cells.find({k.x + dx, k.y + dy, k.z + dz});
+            if (it == point_cells.end()) continue;
+            for (const std::size_t i : it->second) {
+              const Eigen::Vector3d p = map_points[i].cast<double>();
+              if (((p - lo).array() >= -margin).all() && ((p - lo).array() <= tile + margin).all()) {
+                neighbourhood.push_back(p - shift);
+              }
+            }
+          }
+        }
+      }
+      if (const auto it = wall_cells.find(k); it != wall_cells.end()) {
+        for (const std::size_t i : it->second) wall.push_back(wall_samples[i] - shift);
+      }
+      out.results[c] = EvaluateTile(points, neighbourhood, wall, shift,
+                                    Eigen::Isometry3d::Identity(), truth, settings, local);
+      out.centres[c] = shift;
+      // Where the route passes nearest the cube, for the worst tiles' chainage.
+      out.from_m[c] = out.to_m[c] = along.ChainageOfNearestTrueNode(shift);
+    }
+  });
+  return out;
+}
+
+// Stretches of the route (a pipe network): a map point belongs to the stretch of its nearest node
+// on the estimate it was mapped with, a wall sample to that of its nearest node on the truth;
+// each stretch is aligned starting from RigidStart of its poses.
+LocalTiles RouteTiles(const std::vector<Eigen::Vector3f>& map_points, const SurfaceDistance& truth,
+                      const std::vector<Eigen::Vector3d>& wall_samples, const MapRoute& route,
+                      const RouteNodes& along, const MapQualitySettings& settings,
+                      const LocalMapSettings& local) {
+  const double tile = local.tile_m;
+  const auto tile_of = [&](double c) { return static_cast<std::size_t>(std::floor(c / tile)); };
+  const std::size_t tiles = tile_of(along.chainage.back()) + 1;
+  std::vector<Eigen::Vector3f> node_estimate;
+  for (const std::size_t i : along.nodes)
+    node_estimate.push_back((route.estimate[i].world_p_body - along.origin).cast<float>());
+  const KdTree3f estimate_tree(node_estimate);
+  const float unbounded = std::numeric_limits<float>::max();
+  const unsigned threads = std::max(1u, settings.threads);
+  std::vector<int> point_node(map_points.size(), -1);
+  ParallelFor(threads, [&](unsigned t) {
+    for (std::size_t i = t; i < map_points.size(); i += threads) {
+      const Eigen::Vector3d p = map_points[i].cast<double>() - along.origin;
+      if (p.allFinite()) point_node[i] = estimate_tree.Nearest(p.cast<float>(), unbounded);
+    }
+  });
+  std::vector<std::vector<std::size_t>> by_node(along.nodes.size());
+  for (std::size_t i = 0; i < map_points.size(); ++i) {
+    if (point_node[i] >= 0) by_node[static_cast<std::size_t>(point_node[i])].push_back(i);
+  }
+  std::vector<std::vector<std::size_t>> wall_of(tiles), poses_of(tiles);
+  for (std::size_t i = 0; i < wall_samples.size(); ++i) {
+    wall_of[tile_of(along.ChainageOfNearestTrueNode(wall_samples[i]))].push_back(i);
+  }
+  for (std::size_t i = 0; i < along.chainage.size(); ++i)
+    poses_of[tile_of(along.chainage[i])].push_back(i);
+  // A wall sample near a tile's end may be mapped by points of the next tile.
+  const double margin = 1.0;
+  LocalTiles out;
+  out.Resize(tiles);
+  for (std::size_t c = 0; c < tiles; ++c) {
+    out.from_m[c] = static_cast<double>(c) * tile;
+    out.to_m[c] = std::min(along.chainage.back(), out.from_m[c] + tile);
+  }
+  ParallelFor(std::min<unsigned>(threads, static_cast<unsigned>(tiles)), [&](unsigned t) {
+    for (std::size_t c = t; c < tiles; c += threads) {
+      if (poses_of[c].empty()) {  // a stretch the route jumped over: its wall counts as missed
+        out.results[c].wall = wall_of[c].size();
+        continue;
+      }
+      Eigen::Vector3d shift;
+      const Eigen::Isometry3d start = RigidStart(route, poses_of[c], &shift, &out.centres[c]);
+      std::vector<Eigen::Vector3d> points, neighbourhood, wall;
+      const double lo = out.from_m[c], hi = lo + tile;
+      for (std::size_t k = 0; k < along.nodes.size(); ++k) {
+        const double ck = along.chainage[along.nodes[k]];
+        if (ck < lo - margin || ck >= hi + margin) continue;
+        const bool own = tile_of(ck) == c;
+        for (const std::size_t i : by_node[k]) {
+          const Eigen::Vector3d p = map_points[i].cast<double>() - shift;
+          if (own) points.push_back(p);
+          neighbourhood.push_back(p);
+        }
+      }
+      for (const std::size_t i : wall_of[c]) wall.push_back(wall_samples[i] - shift);
+      out.results[c] =
+          EvaluateTile(points, neighbourhood, wall, shift, start, truth, settings, local);
+    }
+  });
+  return out;
+}
 }  // namespace
 
 MapRoute RouteAlong(const std::vector<StampedPose>& estimate,
@@ -445,186 +657,22 @@ LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
                                 std::to_string(route.truth.size()) + " true ones");
   }
   if (map_points.empty() || route.estimate.empty() || !(local.tile_m > 0.0)) return q;
-  const double tile = local.tile_m;
-  const std::size_t n = route.estimate.size();
-  // The route's chainage (along the estimate) and its nodes: a pose every node_m of it, each
-  // standing for the stretch around it. Coordinates relative to the first pose, for floats.
-  const Eigen::Vector3d origin = route.estimate.front().world_p_body;
-  std::vector<double> chainage(n, 0.0);
-  for (std::size_t i = 1; i < n; ++i) {
-    chainage[i] = chainage[i - 1] +
-                  (route.estimate[i].world_p_body - route.estimate[i - 1].world_p_body).norm();
-  }
-  std::vector<std::size_t> nodes;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (nodes.empty() || chainage[i] - chainage[nodes.back()] >= local.node_m || i + 1 == n)
-      nodes.push_back(i);
-  }
-  std::vector<Eigen::Vector3f> node_estimate, node_truth;
-  for (const std::size_t i : nodes) {
-    node_estimate.push_back((route.estimate[i].world_p_body - origin).cast<float>());
-    node_truth.push_back((route.truth[i].world_p_body - origin).cast<float>());
-  }
-  const KdTree3f estimate_tree(node_estimate), truth_tree(node_truth);
-  const auto tile_of = [&](double c) { return static_cast<std::size_t>(std::floor(c / tile)); };
-  const std::size_t tiles = tile_of(chainage.back()) + 1;
-  const float unbounded = std::numeric_limits<float>::max();
-  const unsigned threads = std::max(1u, settings.threads);
-  std::vector<TileResult> results;
-  std::vector<Eigen::Vector3d> centres;
-  std::vector<double> from_m, to_m;  // each tile's chainage along the estimate
-  if (!local.by_route) {
-    // Cubes of space (a room: its walls lie metres from the path, nearer to some other part of
-    // it than to where they were seen from), each aligned from where it lies.
-    std::unordered_map<CellKey, std::vector<std::size_t>, CellHash> point_cells, wall_cells;
-    for (std::size_t i = 0; i < map_points.size(); ++i) {
-      const Eigen::Vector3d p = map_points[i].cast<double>();
-      if (p.allFinite()) point_cells[CellOf(p, tile)].push_back(i);
-    }
-    for (std::size_t i = 0; i < wall_samples.size(); ++i)
-      wall_cells[CellOf(wall_samples[i], tile)].push_back(i);
-    // Tiles in a fixed order, so that the figures do not depend on hashing.
-    std::vector<CellKey> keys;
-    for (const auto& [k, v] : point_cells) keys.push_back(k);
-    for (const auto& [k, v] : wall_cells) {
-      if (!point_cells.count(k)) keys.push_back(k);
-    }
-    std::sort(keys.begin(), keys.end(), [](const CellKey& a, const CellKey& b) {
-      return std::tie(a.x, a.y, a.z) < std::tie(b.x, b.y, b.z);
-    });
-    // A wall sample near a tile's face may be mapped by points that fell into the next tile.
-    const double margin = 1.0;
-    results.assign(keys.size(), TileResult{});
-    centres.assign(keys.size(), Eigen::Vector3d::Zero());
-    from_m.assign(keys.size(), 0.0);
-    to_m.assign(keys.size(), 0.0);
-    ParallelFor(std::min<unsigned>(threads, static_cast<unsigned>(keys.size())), [&](unsigned t) {
-      for (std::size_t c = t; c < keys.size(); c += threads) {
-        const CellKey& k = keys[c];
-        const Eigen::Vector3d lo = Eigen::Vector3d(k.x, k.y, k.z) * tile;
-        const Eigen::Vector3d shift = lo + Eigen::Vector3d::Constant(0.5 * tile);
-        std::vector<Eigen::Vector3d> points, neighbourhood, wall;
-        if (const auto it = point_cells.find(k); it != point_cells.end()) {
-          for (const std::size_t i : it->second)
-            points.push_back(map_points[i].cast<double>() - shift);
-        }
-        for (int dx = -1; dx <= 1; ++dx) {
-          for (int dy = -1; dy <= 1; ++dy) {
-            for (int dz = -1; dz <= 1; ++dz) {
-              const auto it = point_cells.find({k.x + dx, k.y + dy, k.z + dz});
-              if (it == point_cells.end()) continue;
-              for (const std::size_t i : it->second) {
-                const Eigen::Vector3d p = map_points[i].cast<double>();
-                if (((p - lo).array() >= -margin).all() &&
-                    ((p - lo).array() <= tile + margin).all()) {
-                  neighbourhood.push_back(p - shift);
-                }
-              }
-            }
-          }
-        }
-        if (const auto it = wall_cells.find(k); it != wall_cells.end()) {
-          for (const std::size_t i : it->second) wall.push_back(wall_samples[i] - shift);
-        }
-        results[c] = EvaluateTile(points, neighbourhood, wall, shift, Eigen::Isometry3d::Identity(),
-                                  truth, settings, local);
-        centres[c] = shift;
-        // Where the route passes nearest the cube, for the worst tiles' chainage.
-        const int near = truth_tree.Nearest((shift - origin).cast<float>(), unbounded);
-        from_m[c] = to_m[c] = near >= 0 ? chainage[nodes[static_cast<std::size_t>(near)]] : 0.0;
-      }
-    });
-  } else {
-    // Each map point belongs to the tile of its nearest node on the estimate it was mapped with;
-    // each wall sample to that of its nearest node on the truth.
-    std::vector<int> point_node(map_points.size(), -1);
-    ParallelFor(threads, [&](unsigned t) {
-      for (std::size_t i = t; i < map_points.size(); i += threads) {
-        const Eigen::Vector3d p = map_points[i].cast<double>() - origin;
-        if (p.allFinite()) point_node[i] = estimate_tree.Nearest(p.cast<float>(), unbounded);
-      }
-    });
-    std::vector<std::vector<std::size_t>> by_node(nodes.size());
-    for (std::size_t i = 0; i < map_points.size(); ++i) {
-      if (point_node[i] >= 0) by_node[static_cast<std::size_t>(point_node[i])].push_back(i);
-    }
-    std::vector<std::vector<std::size_t>> wall_of(tiles);
-    for (std::size_t i = 0; i < wall_samples.size(); ++i) {
-      const int k = truth_tree.Nearest((wall_samples[i] - origin).cast<float>(), unbounded);
-      if (k >= 0) wall_of[tile_of(chainage[nodes[static_cast<std::size_t>(k)]])].push_back(i);
-    }
-    // The poses of each tile, for its start.
-    std::vector<std::vector<std::size_t>> poses_of(tiles);
-    for (std::size_t i = 0; i < n; ++i) poses_of[tile_of(chainage[i])].push_back(i);
-    // A wall sample near a tile's end may be mapped by points of the next tile.
-    const double margin = 1.0;
-    results.assign(tiles, TileResult{});
-    centres.assign(tiles, Eigen::Vector3d::Zero());
-    for (std::size_t c = 0; c < tiles; ++c) {
-      from_m.push_back(static_cast<double>(c) * tile);
-      to_m.push_back(std::min(chainage.back(), from_m.back() + tile));
-    }
-    ParallelFor(std::min<unsigned>(threads, static_cast<unsigned>(tiles)), [&](unsigned t) {
-      for (std::size_t c = t; c < tiles; c += threads) {
-        if (poses_of[c].empty()) {  // a stretch the route jumped over: its wall counts as missed
-          results[c].wall = wall_of[c].size();
-          continue;
-        }
-        // The rigid motion that takes the tile's estimated poses to their truths: the rotation
-        // that best turns each estimated attitude into its true one (the chordal mean), then the
-        // translation between the centroids. The tile's points are aligned starting from it.
-        Eigen::Matrix3d rotations = Eigen::Matrix3d::Zero();
-        Eigen::Vector3d estimate_mean = Eigen::Vector3d::Zero(),
-                        truth_mean = Eigen::Vector3d::Zero();
-        for (const std::size_t i : poses_of[c]) {
-          rotations += route.truth[i].world_q_body.toRotationMatrix() *
-                       route.estimate[i].world_q_body.toRotationMatrix().transpose();
-          estimate_mean += route.estimate[i].world_p_body;
-          truth_mean += route.truth[i].world_p_body;
-        }
-        estimate_mean /= static_cast<double>(poses_of[c].size());
-        truth_mean /= static_cast<double>(poses_of[c].size());
-        const Eigen::JacobiSVD<Eigen::Matrix3d> svd(rotations,
-                                                    Eigen::ComputeFullU | Eigen::ComputeFullV);
-        Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
-        if (R.determinant() < 0.0) {
-          Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
-          flip(2, 2) = -1.0;
-          R = svd.matrixU() * flip * svd.matrixV().transpose();
-        }
-        // In coordinates shifted by the tile's estimated centroid: x_true - s = R (x - s) + t.
-        const Eigen::Vector3d shift = estimate_mean;
-        Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
-        start.linear() = R;
-        start.translation() = truth_mean - shift;
-        centres[c] = truth_mean;
-        std::vector<Eigen::Vector3d> points, neighbourhood, wall;
-        const double lo = static_cast<double>(c) * tile, hi = lo + tile;
-        for (std::size_t k = 0; k < nodes.size(); ++k) {
-          const double ck = chainage[nodes[k]];
-          if (ck < lo - margin || ck >= hi + margin) continue;
-          const bool own = tile_of(ck) == c;
-          for (const std::size_t i : by_node[k]) {
-            const Eigen::Vector3d p = map_points[i].cast<double>() - shift;
-            if (own) points.push_back(p);
-            neighbourhood.push_back(p);
-          }
-        }
-        for (const std::size_t i : wall_of[c]) wall.push_back(wall_samples[i] - shift);
-        results[c] =
-            EvaluateTile(points, neighbourhood, wall, shift, start, truth, settings, local);
-      }
-    });
-  }
+  const RouteNodes along = NodesAlong(route, local.node_m);
+  const LocalTiles tiles =
+      local.by_route ? RouteTiles(map_points, truth, wall_samples, route, along, settings, local)
+                     : CubeTiles(map_points, truth, wall_samples, along, settings, local);
+  const std::vector<TileResult>& results = tiles.results;
   std::vector<double> all, corrections;
   std::size_t wall = 0, covered = 0, ghosts = 0;
   const double threshold = 3.0 * settings.lidar_sigma_m + settings.ghost_margin_m;
-  for (TileResult& r : results) {
+  std::vector<std::size_t> tile_ghosts(results.size(), 0);
+  for (std::size_t c = 0; c < results.size(); ++c) {
+    const TileResult& r = results[c];
     q.tiles += !r.distances.empty();
     q.aligned_tiles += r.aligned;
     if (r.aligned) corrections.push_back(r.correction_m);
-    for (const double d : r.distances) r.ghosts += d > threshold;
-    ghosts += r.ghosts;
+    for (const double d : r.distances) tile_ghosts[c] += d > threshold;
+    ghosts += tile_ghosts[c];
     all.insert(all.end(), r.distances.begin(), r.distances.end());
     wall += r.wall;
     covered += r.covered;
@@ -649,16 +697,17 @@ LocalMapQuality EvaluateMapLocal(const std::vector<Eigen::Vector3f>& map_points,
   for (std::size_t c = 0; c < results.size(); ++c) {
     const TileResult& r = results[c];
     LocalMapTile t;
-    t.centre = centres[c];
-    t.chainage_from_m = from_m[c];
-    t.chainage_to_m = to_m[c];
+    t.centre = tiles.centres[c];
+    t.chainage_from_m = tiles.from_m[c];
+    t.chainage_to_m = tiles.to_m[c];
     t.measured_points = r.distances.size();
-    t.ghost_points = r.ghosts;
+    t.ghost_points = tile_ghosts[c];
     t.wall_samples = r.wall;
     t.covered_samples = r.covered;
     t.correction_m = r.correction_m;
     t.aligned = r.aligned;
-    if (!all.empty()) t.share += static_cast<double>(r.ghosts) / static_cast<double>(all.size());
+    if (!all.empty())
+      t.share += static_cast<double>(tile_ghosts[c]) / static_cast<double>(all.size());
     if (wall > 0) t.share += static_cast<double>(r.wall - r.covered) / static_cast<double>(wall);
     if (t.share > 0.0) worst.push_back(t);
   }
