@@ -533,7 +533,8 @@ LocalTiles CubeTiles(const std::vector<Eigen::Vector3f>& map_points, const Surfa
       const Eigen::Vector3d shift = lo + Eigen::Vector3d::Constant(0.5 * tile);
       std::vector<Eigen::Vector3d> points, neighbourhood, wall;
       if (const auto it = point_cells.find(k); it != point_cells.end()) {
-        for (const std::size_t i : it->second) points.push_back(map_points[i].cast<double>() - shift);
+        for (const std::size_t i : it->second)
+          points.push_back(map_points[i].cast<double>() - shift);
       }
       for (int dx = -1; dx <= 1; ++dx) {
         for (int dy = -1; dy <= 1; ++dy) {
