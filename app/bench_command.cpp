@@ -517,13 +517,21 @@ int BenchMap(const CliArgs& cli) {
       local.tile_m, local.tiles, local_s, local.rmse_m, 100.0 * local.ghosting,
       100.0 * local.coverage, local.correction_median_m, local.correction_max_m);
   for (const LocalMapTile& t : local.worst) {
+    // A cube of space (the room's tiling) has no stretch of route: it is named by its centre and
+    // the route's nearest point (the chainage the review links it to).
+    char where[96];
+    if (t.chainage_to_m > t.chainage_from_m) {
+      std::snprintf(where, sizeof where, "tile %.0f-%.0f m at (%.0f, %.0f, %.0f)",
+                    t.chainage_from_m, t.chainage_to_m, t.centre.x(), t.centre.y(), t.centre.z());
+    } else {
+      std::snprintf(where, sizeof where, "cube at (%.0f, %.0f, %.0f), the route nearest at %.0f m",
+                    t.centre.x(), t.centre.y(), t.centre.z(), t.chainage_from_m);
+    }
     std::printf(
-        "  tile %.0f-%.0f m at (%.0f, %.0f, %.0f): %.2f %% of the failing shares; ghosting %zu of "
-        "%zu "
-        "points, wall covered %zu of %zu, %s %.3f m\n",
-        t.chainage_from_m, t.chainage_to_m, t.centre.x(), t.centre.y(), t.centre.z(),
-        100.0 * t.share, t.ghost_points, t.measured_points, t.covered_samples, t.wall_samples,
-        t.aligned ? "corrected by" : "not aligned,", t.correction_m);
+        "  %s: %.2f %% of the failing shares; ghosting %zu of %zu points, wall covered %zu of %zu, "
+        "%s %.3f m\n",
+        where, 100.0 * t.share, t.ghost_points, t.measured_points, t.covered_samples,
+        t.wall_samples, t.aligned ? "corrected by" : "not aligned,", t.correction_m);
   }
   std::printf("peak RSS %.0f MB\n", usage.ru_maxrss / 1024.0);
   return 0;
