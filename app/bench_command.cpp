@@ -517,10 +517,8 @@ int BenchMap(const CliArgs& cli) {
       local.tile_m, local.tiles, local_s, local.rmse_m, 100.0 * local.ghosting,
       100.0 * local.coverage, local.correction_median_m, local.correction_max_m);
   for (const LocalMapTile& t : local.worst) {
-    // A cube of space (the room's tiling) has no stretch of route: it is named by its centre and
-    // the route's nearest point (the chainage the review links it to).
     char where[96];
-    if (t.chainage_to_m > t.chainage_from_m) {
+    if (!t.Cube()) {
       std::snprintf(where, sizeof where, "tile %.0f-%.0f m at (%.0f, %.0f, %.0f)",
                     t.chainage_from_m, t.chainage_to_m, t.centre.x(), t.centre.y(), t.centre.z());
     } else {

@@ -90,8 +90,12 @@ struct LocalMapSettings {
 
 // One tile of the local evaluation: where it is and how it reads after its alignment.
 struct LocalMapTile {
-  double chainage_from_m = 0.0, chainage_to_m = 0.0;  // along the route's estimate
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();   // the centroid of its true poses
+  // A stretch of route: from and to along the route's estimate. A cube of space (the room's
+  // tiling, LocalMapSettings::by_route false) has no stretch: both are the chainage where the
+  // route passes nearest the cube's centre (what the review links it to).
+  double chainage_from_m = 0.0, chainage_to_m = 0.0;
+  bool Cube() const { return chainage_to_m <= chainage_from_m; }
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // the centroid of its true poses
   std::size_t measured_points = 0, ghost_points = 0;
   std::size_t wall_samples = 0, covered_samples = 0;
   double correction_m = 0.0;

@@ -400,6 +400,9 @@ TEST(MapQuality, LocalAlignmentSeparatesAnOffsetMapFromASmearedOne) {
       EvaluateMapLocal(offset_map, truth, wall, route, MapQualitySettings{}, cubes);
   EXPECT_GT(by_cubes.tiles, 4u);
   EXPECT_LT(by_cubes.coverage, 0.9);
+  // A cube has no stretch of route: it reads as a cube (bench map and the review name it so).
+  ASSERT_FALSE(by_cubes.worst.empty());
+  for (const LocalMapTile& t : by_cubes.worst) EXPECT_TRUE(t.Cube());
 
   // The same wall seen twice, 40 cm apart: no rigid motion of a tile makes it sharp.
   std::vector<Eigen::Vector3f> smeared;
@@ -421,6 +424,7 @@ TEST(MapQuality, LocalAlignmentSeparatesAnOffsetMapFromASmearedOne) {
       EXPECT_GE(two.worst[i - 1].share, two.worst[i].share);
     }
     EXPECT_NEAR(two.worst[i].chainage_to_m - two.worst[i].chainage_from_m, 10.0, 0.1);
+    EXPECT_FALSE(two.worst[i].Cube());
     EXPECT_NEAR(two.worst[i].centre.y(), 0.0, 1e-9);
   }
   EXPECT_NEAR(shares, two.ghosting + (1.0 - two.coverage), 1e-9);

@@ -342,7 +342,11 @@ function mapTable(report) {
       if (key === 'cooperative' && worst.length) {
         html += `<tr class="worst"><td>${key}, worst tiles</td><td colspan="5">` +
                 worst.map(t => `<a href="#" class="tile-link" data-chainage="${(0.5 * (t.chainage_m[0] + t.chainage_m[1])).toFixed(1)}">` +
-                               `${fmt(t.chainage_m[0], 0)}-${fmt(t.chainage_m[1], 0)} m</a>: ` +
+                               // A cube of space (the room's tiles) has no stretch: from = to, the
+                               // route's chainage nearest it (LocalMapTile::Cube in map_quality.h).
+                               (t.chainage_m[1] > t.chainage_m[0]
+                                 ? `${fmt(t.chainage_m[0], 0)}-${fmt(t.chainage_m[1], 0)} m</a>: `
+                                 : `cube nearest ${fmt(t.chainage_m[0], 0)} m</a>: `) +
                                `${t.ghost_points} of ${t.measured_points} points ghosted, wall ${t.covered_samples} of ${t.wall_samples} covered`).join('; ') +
                 '</td></tr>';
       }
