@@ -29,6 +29,7 @@
 #include "mapping/map_builder.h"
 #include "mapping/online_map_feed.h"
 #include "mapping/pose_interpolation.h"
+#include "mapping/shaped_trajectory.h"
 #include "mesh_tiles.h"
 #include "mission_runner.h"
 #include "replay.h"
@@ -327,6 +328,7 @@ struct OnlineReplay final : PoseProvider, MeasurementSink {
   const std::vector<StampedPose>& online;
   double now = 0.0;
   std::unique_ptr<OnlineMapFeed> feed;
+  ShapedTrajectory* motion = nullptr;  // told the mapped robot's motion too, for the rebuild
   explicit OnlineReplay(const std::vector<StampedPose>& o) : online(o) {}
   std::optional<StampedPose> Estimate(RobotId) const override {
     return StampedPose{now, InterpolatePose(online, now)};
@@ -334,10 +336,12 @@ struct OnlineReplay final : PoseProvider, MeasurementSink {
   void OnImu(RobotId r, const ImuSample& m) override {
     now = std::max(now, m.stamp_s);
     feed->OnImu(r, m);
+    if (motion) motion->OnImu(r, m);
   }
   void OnWheelTicks(RobotId r, const WheelTicks& m) override {
     now = std::max(now, m.stamp_s);
     feed->OnWheelTicks(r, m);
+    if (motion) motion->OnWheelTicks(r, m);
   }
   void OnLidar(const LidarScan& scan) override { feed->OnLidar(scan); }
   void OnRange(const RangeReading&) override {}
@@ -423,16 +427,24 @@ int BenchMap(const CliArgs& cli) {
         ": holds no LiDAR sweeps (a run drops the baseline's once its map is built; "
         "run with --keep-sweeps to keep them)");
   }
+  const std::string between = cli.Value("between-keyframes", "shaped");
+  if (between != "shaped" && between != "linear") {
+    cli.Fail("--between-keyframes " + between + ": shaped or linear");
+  }
   OnlineReplay replay(online);
   MapBuilder map(RobotCalibration{}, MapSettings{});
   replay.feed = std::make_unique<OnlineMapFeed>(mapped, replay, map);
+  ShapedTrajectory motion(mapped, RobotCalibration{});
+  motion.SetKeyframes(smoothed);
+  if (between == "shaped") replay.motion = &motion;
   auto seconds = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
   auto t = std::chrono::steady_clock::now();
   ReplayRecording(recording, replay);
   const double replay_s = seconds(t);
   const MapStats live = map.Stats();
   t = std::chrono::steady_clock::now();
-  map.Rebuild([&](double stamp) { return InterpolatePose(smoothed, stamp); });
+  motion.Finish();
+  map.Rebuild([&](double stamp) { return motion.PoseAt(stamp); });
   const double rebuild_s = seconds(t);
   const MapStats rebuilt = map.Stats();
   t = std::chrono::steady_clock::now();
@@ -468,6 +480,9 @@ int BenchMap(const CliArgs& cli) {
       {"online_points", live.points},
       {"rebuild_s", rebuild_s},
       {"rebuild", stages(rebuild_only)},
+      {"between_keyframes", between},
+      {"poses_shaped", motion.ShapedQueries()},
+      {"poses_linear", motion.LinearQueries()},
       {"points", rebuilt.points},
       {"octomap_occupied_leaves", rebuilt.octomap_occupied_leaves},
       {"octomap_free_leaves", rebuilt.octomap_free_leaves},
@@ -500,6 +515,9 @@ int BenchMap(const CliArgs& cli) {
               "%zu points, OctoMap %zu occupied + %zu free leaves\n",
               rebuild_s, rebuild_only.projection_s, rebuild_only.voxel_s, rebuild_only.octomap_s, rebuilt.points,
               rebuilt.octomap_occupied_leaves, rebuilt.octomap_free_leaves);
+  std::printf(
+      "  between keyframes (%s): %ld column poses along the robot's motion, %ld linear in time\n",
+      between.c_str(), motion.ShapedQueries(), motion.LinearQueries());
   std::printf("surface mesh: %.1f s, %zu tiles, %zu triangles\n", mesh_s, tiles.size(), triangles);
   std::printf("the %s map: %.1f s in all (online + rebuild + mesh)\n", mission.c_str(), mapping_s);
   if (recorded) {
@@ -742,7 +760,9 @@ int BenchAxis(const CliArgs& cli) {
 }  // namespace
 
 int BenchCommand(const std::vector<std::string>& args) {
-  const CliArgs cli("bench", args, {"world", "seed", "sweeps", "triangles", "mission", "out"}, {"no-lidar", "json"});
+  const CliArgs cli("bench", args,
+                    {"world", "seed", "sweeps", "triangles", "mission", "out", "between-keyframes"},
+                    {"no-lidar", "json"});
   if (cli.Positional().empty())
     cli.Fail("needs a target: sim, raycast, estimator, axis, icp, render, import or map");
   const std::string target = cli.Positional()[0];

@@ -42,6 +42,7 @@ add_library(pipeslam_mapping
   mapping/voxel_map.cpp
   mapping/scan_projection.cpp
   mapping/pose_interpolation.cpp
+  mapping/shaped_trajectory.cpp
   mapping/map_builder.cpp
   mapping/icp_odometry.cpp
   mapping/icp_peer_worker.cpp

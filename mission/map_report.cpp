@@ -76,7 +76,9 @@ nlohmann::json MapEvaluation::Measure(const MapStats& stats,
             {"octomap_free_leaves", stats.octomap_free_leaves},
             {"local", ToJson(Local(points, route))},
             {"mapping_online_s", run.map_online_s},
-            {"mapping_rebuild_s", run.map_rebuild_s}});
+            {"mapping_rebuild_s", run.map_rebuild_s},
+            {"rebuild_poses_shaped", run.map_poses_shaped},
+            {"rebuild_poses_linear", run.map_poses_linear}});
   j["evaluation_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return j;
 }

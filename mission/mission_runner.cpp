@@ -1,6 +1,7 @@
 #include "mission_runner.h"
 
 #include <chrono>
+#include <deque>
 #include <nlohmann/json.hpp>
 
 #include "estimator_settings.h"
@@ -8,7 +9,7 @@
 #include "eval/tum_io.h"
 #include "io/recording.h"
 #include "mapping/online_map_feed.h"
-#include "mapping/pose_interpolation.h"
+#include "mapping/shaped_trajectory.h"
 #include "odometry/dead_reckoning_estimator.h"
 #include "version.h"
 
@@ -56,20 +57,39 @@ std::string RecordingMetadata(const MissionRequest& request, const Simulator& si
 
 namespace {
 
-// A recording's LiDAR sweeps, in order, and nothing else.
-class SweepsOnly final : public MeasurementSink {
+// A recording's LiDAR sweeps, each handed on once the mapped robot's motion has been heard past
+// the keyframe after its end: one pass over the recording gives the rebuild both.
+class ShapedSweeps final : public IgnoringSink {
  public:
-  explicit SweepsOnly(const std::function<void(const LidarScan&)>& each) : each_(each) {}
-  void OnWheelTicks(RobotId, const WheelTicks&) override {}
-  void OnImu(RobotId, const ImuSample&) override {}
-  void OnLidar(const LidarScan& scan) override { each_(scan); }
-  void OnRange(const RangeReading&) override {}
-  void OnGps(RobotId, const GpsFix&) override {}
-  void OnBroadcast(RobotId, const BroadcastMessage&) override {}
-  void OnStage(const StageEvent&) override {}
+  ShapedSweeps(ShapedTrajectory& motion, const std::function<void(const LidarScan&)>& each)
+      : motion_(motion), each_(each) {}
+  void OnWheelTicks(RobotId r, const WheelTicks& t) override {
+    motion_.OnWheelTicks(r, t);
+    Release();
+  }
+  void OnImu(RobotId r, const ImuSample& s) override { motion_.OnImu(r, s); }
+  void OnLidar(const LidarScan& scan) override {
+    pending_.push_back(scan);
+    Release();
+  }
+  void Drain() {
+    motion_.Finish();
+    Release();
+  }
 
  private:
+  void Release() {
+    while (!pending_.empty()) {
+      const LidarScan& scan = pending_.front();
+      if (!motion_.Complete(scan.stamp_s + scan.columns * scan.column_period_s)) return;
+      each_(scan);
+      motion_.ForgetBefore(scan.stamp_s);  // the sweeps come in order
+      pending_.pop_front();
+    }
+  }
+  ShapedTrajectory& motion_;
   const std::function<void(const LidarScan&)>& each_;
+  std::deque<LidarScan> pending_;  // a sweep or two: the keyframes are 0.25 m apart
 };
 
 // Every measurement but the LiDAR's to one sink, the LiDAR's to another (the sweep spool).
@@ -142,6 +162,10 @@ bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
     run.mapped_robot = run.robots.front();  // the LiDAR rides on the first robot
     map_feed = std::make_unique<OnlineMapFeed>(run.mapped_robot, graph, *run.map);
     tee.Add(map_feed.get());
+    if (!request.recording) {  // else the rebuild reads the motion back with the sweeps
+      run.motion = std::make_unique<ShapedTrajectory>(run.mapped_robot, RobotCalibration{});
+      tee.Add(run.motion.get());
+    }
   }
   // The truth is kept where interpolation needs it (eval/trajectory_metrics.h), in memory and in
   // the recording alike: a kept pose comes out once a later one shows it is needed.
@@ -234,18 +258,33 @@ MissionRun RunMission(const MissionRequest& request) {
   if (completed && run.map) {  // a map exists only with the graph
     if (request.before_map) request.before_map();
     run.map_online_s = run.map->Seconds();
-    const std::vector<StampedPose>& smoothed = run.smoothed.at(run.mapped_robot);
-    const auto pose_at = [&](double t) { return InterpolatePose(smoothed, t); };
+    // Each sweep's columns placed along the robot's motion between the smoothed keyframes.
+    std::unique_ptr<ShapedTrajectory> motion = std::move(run.motion);
+    if (!motion) motion = std::make_unique<ShapedTrajectory>(run.mapped_robot, RobotCalibration{});
+    motion->SetKeyframes(run.smoothed.at(run.mapped_robot));
+    const auto pose_at = [&](double t) { return motion->PoseAt(t); };
     if (request.recording) {
+      if (request.sweep_spool) {
+        // The sweeps are in a spool of their own and the motion in the recording: the motion
+        // first, kept only around the sweeps.
+        motion->KeepOnlyAround(run.map->SweepSpans());
+        ReplayRecording(*request.recording, *motion);
+      }
       const std::filesystem::path& sweeps_from =
           request.sweep_spool ? *request.sweep_spool : *request.recording;
-      run.map->RebuildFrom([&](const std::function<void(const LidarScan&)>& each) {
-        SweepsOnly sweeps(each);
-        ReplayRecording(sweeps_from, sweeps);
-      }, pose_at);
+      run.map->RebuildFrom(
+          [&](const std::function<void(const LidarScan&)>& each) {
+            ShapedSweeps sweeps(*motion, each);
+            ReplayRecording(sweeps_from, sweeps);
+            sweeps.Drain();
+          },
+          pose_at);
     } else {
+      motion->Finish();
       run.map->Rebuild(pose_at);
     }
+    run.map_poses_shaped = motion->ShapedQueries();
+    run.map_poses_linear = motion->LinearQueries();
     run.map_rebuild_s = run.map->Seconds() - run.map_online_s;
   }
   if (request.sweep_spool) {

@@ -15,6 +15,7 @@
 #include "geometry/world_geometry.h"
 #include "mapping/icp_peer_worker.h"
 #include "mapping/map_builder.h"
+#include "mapping/shaped_trajectory.h"
 #include "simulator.h"
 #include "world/world.h"
 
@@ -54,6 +55,12 @@ struct MissionRun {
   std::unique_ptr<IcpPeerWorker> icp_peer;
   double map_online_s = 0.0;   // wall time mapping while the mission ran
   double map_rebuild_s = 0.0;  // wall time of the rebuild with smoothed poses
+  // The rebuild's column poses placed along the mapped robot's own motion between keyframes
+  // (mapping/shaped_trajectory.h), and those interpolated linearly (no motion heard there).
+  long map_poses_shaped = 0;
+  long map_poses_linear = 0;
+  // Without a recording: the mapped robot's motion heard while the mission ran, for the rebuild.
+  std::unique_ptr<ShapedTrajectory> motion;
   double wall_time_s = 0.0;
   std::uint64_t recording_bytes = 0;
   long recording_records = 0;

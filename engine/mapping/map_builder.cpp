@@ -31,7 +31,7 @@ struct MapBuilder::Impl {
   std::vector<MapListener*> listeners;
   std::function<void(const LidarScan&, const Eigen::Quaterniond&)> scan_tap;
   std::vector<LidarScan> scans;
-  std::vector<double> added_stamps;  // of every sweep AddScan() was given
+  std::vector<std::pair<double, double>> added_spans;  // of every sweep AddScan() was given
   long scans_mapped = 0;
   std::unique_ptr<VoxelMap> cloud;
   std::vector<std::uint8_t> opened;  // per point of the sweep being mapped (VoxelMap::InsertAll)
@@ -247,7 +247,7 @@ void MapBuilder::AddScan(const LidarScan& scan, const std::function<Pose3(double
                          const Eigen::Quaterniond* gyro_attitude) {
   if (impl_->scan_tap) impl_->scan_tap(scan, gyro_attitude ? *gyro_attitude : Eigen::Quaterniond::Identity());
   const auto t0 = std::chrono::steady_clock::now();
-  impl_->added_stamps.push_back(scan.stamp_s);
+  impl_->added_spans.emplace_back(scan.stamp_s, scan.stamp_s + scan.columns * scan.column_period_s);
   if (impl_->settings.keep_scans) {
     impl_->scans.push_back(scan);
   }
@@ -279,9 +279,9 @@ void MapBuilder::RebuildFrom(const std::function<void(const std::function<void(c
   const RebuildScope scope(impl_->rebuilding);
   // Only the sweeps AddScan() was given (a feed may have passed over some), in their order.
   std::size_t next = 0;
-  const std::vector<double>& added = impl_->added_stamps;
+  const std::vector<std::pair<double, double>>& added = impl_->added_spans;
   scans([&](const LidarScan& scan) {
-    if (next >= added.size() || scan.stamp_s != added[next]) return;
+    if (next >= added.size() || scan.stamp_s != added[next].first) return;
     ++next;
     impl_->Map(scan, pose_at);
   });
@@ -292,6 +292,10 @@ void MapBuilder::RebuildFrom(const std::function<void(const std::function<void(c
 std::vector<Eigen::Vector3f> MapBuilder::Points() const { return impl_->cloud->Points(); }
 
 const std::vector<LidarScan>& MapBuilder::Scans() const { return impl_->scans; }
+
+const std::vector<std::pair<double, double>>& MapBuilder::SweepSpans() const {
+  return impl_->added_spans;
+}
 
 double MapBuilder::Seconds() const { return impl_->seconds; }
 

@@ -82,6 +82,8 @@ class MapBuilder {
   MapStats Stats() const;  // walks the OctoMap's leaves
   double Seconds() const;   // wall time spent projecting and inserting so far
   const std::vector<LidarScan>& Scans() const;
+  // [first column's time, last column's end] of every sweep AddScan() was given, in order.
+  const std::vector<std::pair<double, double>>& SweepSpans() const;
 
   // Written atomically (temporary file, then renamed). Throws std::runtime_error naming the file.
   void WritePcd(const std::filesystem::path& path) const;
