@@ -352,9 +352,28 @@ CloudColoring ColorCloud(const RunScene& scene, const ViewOptions& options,
   c.lut->SetNumberOfTableValues(256);
   if (distance) {
     c.values = scene.map_surface_distance_m;
-    // 0 to 10 cm: the LiDAR's noise sits at the blue end, ghosting shows as red.
+    // From 0 to 10 cm, the LiDAR's noise at the blue end and ghosting red; a map placed by a
+    // trajectory that is off by more (kunming's Leader by 0.3 m, within its 0.5 m) would read
+    // red from end to end, so the range grows to the drawn points' 95th percentile, rounded up
+    // to 1, 2 or 5 of a decade: the bar then shows how far off, and where.
+    std::vector<float> drawn;
+    for (std::size_t i = 0; i < c.values.size(); ++i) {
+      if (keep[i]) drawn.push_back(c.values[i]);
+    }
+    double top = 0.10;
+    if (!drawn.empty()) {
+      const std::size_t k = (drawn.size() - 1) * 95 / 100;
+      std::nth_element(drawn.begin(), drawn.begin() + static_cast<std::ptrdiff_t>(k), drawn.end());
+      const double p95 = drawn[k];
+      for (double decade = 0.1; top < p95 && decade < 1e5; decade *= 10.0) {
+        for (const double step : {1.0, 2.0, 5.0, 10.0}) {
+          top = step * decade;
+          if (top >= p95) break;
+        }
+      }
+    }
     c.lut->SetHueRange(0.667, 0.0);
-    c.lut->SetTableRange(0.0, 0.10);
+    c.lut->SetTableRange(0.0, top);
     c.title = "off true wall (m)";
   } else {
     c.values.resize(scene.map_points.size());

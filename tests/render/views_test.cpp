@@ -188,14 +188,17 @@ TEST_F(Render, InteriorShowsADepositAndNotTheTrajectoryOffset) {
     return rb;
   };
   o.coloring = MapColoring::kSurfaceDistance;
-  const auto [error_red, error_blue] = count(RenderView(scene, o));
-  EXPECT_GT(error_red, 2000) << "by distance to the true wall the offset map is red";
+  const Image by_distance = RenderView(scene, o);
+  const int error_blue = count(by_distance).second;
+  // By distance to the true wall every point is 0.29 m off, the deposit's too: one colour, the
+  // bar's 0.29 of 0.5 m (not blue, not red).
+  EXPECT_LT(error_blue, 100) << "by distance to the true wall the deposit does not show";
   o.coloring = MapColoring::kAuto;
   const Image fitted = RenderView(scene, o);
   const auto [red, blue] = count(fitted);
   EXPECT_GT(blue, 100) << "the deposit shows";
   EXPECT_LT(red, blue / 5) << "the offset does not";
-  EXPECT_LT(red, error_red / 20);
+  EXPECT_GT(CompareImages(by_distance, fitted, kChannelThreshold).differing_share, 0.2);
   o.coloring = MapColoring::kPipeDeviation;
   EXPECT_EQ(CompareImages(RenderView(scene, o), fitted, 0).differing_share, 0.0) << "auto is the fitted pipe";
 }
@@ -270,6 +273,30 @@ TEST_F(Render, MapBySurfaceDistanceAndByHeightMatchGoldens) {
   const Image height = RenderView(scene, o);
   EXPECT_GT(CompareImages(height, distance, kChannelThreshold).differing_share, 0.02);
   ExpectMatchesGolden(height, "map_height");
+}
+
+// A map placed by a trajectory 0.1-0.4 m off (kunming's Leader is 0.3 m off, within its 0.5 m):
+// with the colour bar fixed at 10 cm every point read red; its range now follows the drawn
+// points' 95th percentile (0.5 m here), so the points spread over the bar and most are not red.
+TEST_F(Render, MapColourRangeFollowsHowFarTheMapIsOff) {
+  RunScene scene = testing::MakeGoldenScene(true);
+  for (std::size_t i = 0; i < scene.map_points.size(); ++i) {
+    scene.map_surface_distance_m[i] = 0.1f + 0.3f * static_cast<float>(i) / scene.map_points.size();
+  }
+  scene.mesh_tiles.clear();
+  const Image image = RenderView(scene, Options(ViewKind::kMap));
+  int red = 0, coloured = 0;
+  for (int y = 40; y < image.height - 40; ++y) {
+    for (int x = 0; x < image.width * 85 / 100; ++x) {  // left of the colour bar
+      const std::uint8_t* p = image.Pixel(x, y);
+      const int hi = std::max({p[0], p[1], p[2]}), lo = std::min({p[0], p[1], p[2]});
+      if (hi - lo < 100) continue;  // grey: background, text, the trajectories' white
+      ++coloured;
+      red += p[0] > 180 && p[1] < 100 && p[2] < 100;
+    }
+  }
+  ASSERT_GT(coloured, 1000);
+  EXPECT_LT(static_cast<double>(red) / coloured, 0.3);
 }
 
 // Dark pixels (text, axes) within `margin` pixels of the picture's right or bottom edge: text
