@@ -667,6 +667,7 @@ int BenchAxis(const CliArgs& cli) {
         fits;                             // by the time each sweep was delivered
     std::vector<Eigen::Vector4d> errors;  // direction y, z (rad); offset y, z (m), body frame
     std::vector<double> sigma_dir, sigma_off, chainage;
+    std::map<std::string, long> refusals;
     void OnLidar(const LidarScan& scan) override {
       if (leader.empty()) return;
       ++sweeps;
@@ -674,6 +675,10 @@ int BenchAxis(const CliArgs& cli) {
           FitPipeAxis(scan, BeamTableFor(beams, robot->lidar, scan.channels, scan.columns), *robot);
       if (!fit.axis) {
         ++refused;
+        // By reason, without its figures.
+        std::string reason = fit.refused.substr(0, fit.refused.find(" ("));
+        if (reason.rfind("radius ", 0) == 0) reason = "radius is not a pipe's";
+        ++refusals[reason];
         return;
       }
       fits.emplace_back(scan.stamp_s + scan.columns * scan.column_period_s, *fit.axis);
@@ -732,19 +737,40 @@ int BenchAxis(const CliArgs& cli) {
     return v[v.size() / 2];
   };
   nlohmann::json report = {
-      {"recording", recording.string()}, {"sweeps", sink.sweeps}, {"refused", sink.refused},
+      {"recording", recording.string()},
+      {"sweeps", sink.sweeps},
+      {"refused", sink.refused},
+      {"refusals", sink.refusals},
       {"fitted", sink.errors.size()},
-      {"direction_error_rad", {{"yaw_mean", mean[0]}, {"yaw_rms", rms[0]}, {"pitch_mean", mean[1]}, {"pitch_rms", rms[1]}}},
-      {"offset_error_m", {{"lateral_mean", mean[2]}, {"lateral_rms", rms[2]}, {"vertical_mean", mean[3]}, {"vertical_rms", rms[3]}}},
-      {"fit_sigma_median", {{"direction_rad", median(sink.sigma_dir)}, {"offset_m", median(sink.sigma_off)}}},
-      {"worst", {{"yaw_rad", worst[0]}, {"yaw_at_m", worst_at[0]}, {"pitch_rad", worst[1]}, {"pitch_at_m", worst_at[1]},
-                 {"lateral_m", worst[2]}, {"lateral_at_m", worst_at[2]}, {"vertical_m", worst[3]}, {"vertical_at_m", worst_at[3]}}}};
+      {"direction_error_rad",
+       {{"yaw_mean", mean[0]},
+        {"yaw_rms", rms[0]},
+        {"pitch_mean", mean[1]},
+        {"pitch_rms", rms[1]}}},
+      {"offset_error_m",
+       {{"lateral_mean", mean[2]},
+        {"lateral_rms", rms[2]},
+        {"vertical_mean", mean[3]},
+        {"vertical_rms", rms[3]}}},
+      {"fit_sigma_median",
+       {{"direction_rad", median(sink.sigma_dir)}, {"offset_m", median(sink.sigma_off)}}},
+      {"worst",
+       {{"yaw_rad", worst[0]},
+        {"yaw_at_m", worst_at[0]},
+        {"pitch_rad", worst[1]},
+        {"pitch_at_m", worst_at[1]},
+        {"lateral_m", worst[2]},
+        {"lateral_at_m", worst_at[2]},
+        {"vertical_m", worst[3]},
+        {"vertical_at_m", worst_at[3]}}}};
   if (cli.Flag("json")) {
     std::cout << report.dump(2) << "\n";
     return 0;
   }
   std::printf("%ld Leader sweeps, %ld refused (not one straight pipe), %zu fitted\n", sink.sweeps,
               sink.refused, sink.errors.size());
+  for (const auto& [reason, count] : sink.refusals)
+    std::printf("  refused: %s: %ld\n", reason.c_str(), count);
   std::printf("axis direction against the truth (mrad): yaw mean %+.3f rms %.3f, pitch mean %+.3f rms %.3f"
               " (the fit's own sigma, median: %.3f)\n", 1e3 * mean[0], 1e3 * rms[0], 1e3 * mean[1],
               1e3 * rms[1], 1e3 * median(sink.sigma_dir));
