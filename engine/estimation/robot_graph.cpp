@@ -345,16 +345,22 @@ SolveReport RobotGraph::SolveAll() {
   const std::vector<Keyframe> start = keyframes_;
   const auto lines = StraightLines();
   const double scale = odometry_scale_[0];
-  SolveReport free = Solve(0, settings_.max_iterations_full, true);
   // A chain hundreds of metres off its far fix can stretch its wheels to meet it instead of
   // turning, to a scale hundreds of times the tyres' tolerance (the README has the kunming
   // case). Such a solution is refused: from the same start, solved first with the scale held,
-  // then freed from there.
+  // then freed from there. The free solve is given up as soon as its scale is past the bound
+  // (kunming's baseline: 50 iterations of 0.35 s that were thrown away).
   const double limit = kScaleBasinSigmas * settings_.odometry_scale_sigma;
-  if (!(std::abs(odometry_scale_[0]) > limit)) return free;
+  bool ran_away = false;  // Ceres puts the blocks back when a solve is abandoned
+  SolveReport free = Solve(0, settings_.max_iterations_full, true, false,
+                           [&] { return ran_away = std::abs(odometry_scale_[0]) > limit; });
+  const double reached = ran_away ? limit : odometry_scale_[0];
+  if (!ran_away && !(std::abs(odometry_scale_[0]) > limit)) return free;
   char why[160];
-  std::snprintf(why, sizeof(why), "the wheels' scale error reached %+.4f (over %.0f sigma); solved again with it held first",
-                odometry_scale_[0], kScaleBasinSigmas);
+  std::snprintf(why, sizeof(why),
+                "the wheels' scale error went past %.4f (%.0f sigma) after %d iterations; solved "
+                "again with it held first",
+                std::abs(reached), kScaleBasinSigmas, free.iterations);
   keyframes_ = start;
   RestoreStraightLines(lines);
   odometry_scale_[0] = scale;
@@ -498,7 +504,8 @@ bool RobotGraph::AddToProblem(ceres::Problem& problem, int first, ceres::Manifol
   return true;
 }
 
-SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool with_covariance) {
+SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool with_covariance,
+                              const std::function<bool()>& abandon) {
   const SolveStart start = SolveStart::Now();
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -515,6 +522,7 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
     limits.converged_step_m = settings_.full_converged_step_m;
     limits.threads = settings_.full_threads;
   }
+  limits.abandon = abandon;
   const auto lines = StraightLines();
   SolveReport solved = SolveChecked(problem, {{&keyframes_, first}}, limits, start);
   if (!solved.usable) RestoreStraightLines(lines);

@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -237,7 +238,8 @@ class RobotGraph {
     Eigen::Quaterniond world_q_body;
     double sigma_rad;
   };
-  SolveReport Solve(int first, int max_iterations, bool full = false, bool with_covariance = false);
+  SolveReport Solve(int first, int max_iterations, bool full = false, bool with_covariance = false,
+                    const std::function<bool()>& abandon = {});
   // The prior that marginalising keyframes < k leaves on keyframe k (see marginal_prior_factor.h),
   // from the prior on k - 1 and the factors at k - 1.
   void UpdateMarginal(int k);

@@ -56,6 +56,17 @@ class StepConvergence final : public ceres::IterationCallback {
   std::vector<Eigen::Vector3d> positions_;
 };
 
+class Abandon final : public ceres::IterationCallback {
+ public:
+  explicit Abandon(const std::function<bool()>& when) : when_(when) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    return summary.step_is_successful && when_() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const std::function<bool()>& when_;
+};
+
 // The calling thread's CPU time so far.
 double ThreadCpuSeconds() {
   timespec t{};
@@ -87,6 +98,12 @@ SolveReport SolveChecked(ceres::Problem& problem,
     converged = std::make_unique<StepConvergence>(graphs, limits.converged_step_m);
     options.update_state_every_iteration = true;
     options.callbacks.push_back(converged.get());
+  }
+  std::unique_ptr<Abandon> abandon;
+  if (limits.abandon) {
+    abandon = std::make_unique<Abandon>(limits.abandon);
+    options.update_state_every_iteration = true;
+    options.callbacks.push_back(abandon.get());
   }
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <chrono>
+#include <functional>
 #include <utility>
 #include <vector>
 
@@ -34,6 +35,10 @@ struct SolveLimits {
   // (the two chains) plus its prior, and forming the dense J^T J of all its columns was the
   // larger part of its solve.
   bool sparse = false;
+  // Asked after each accepted iteration, with the iterate in the parameter blocks: true abandons
+  // the solve (not usable, the graphs as they were). For a solve whose end would be refused
+  // anyway once it has gone where this looks (a chain stretching its wheels to a far fix).
+  std::function<bool()> abandon;
 };
 
 // When a solve began (building its problem included): the wall clock and the thread's CPU time.
