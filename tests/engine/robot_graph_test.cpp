@@ -230,6 +230,13 @@ TEST(RobotGraph, AWheelsScaleFarBeyondItsToleranceIsSolvedAgainWithItHeldFirst) 
   const SolveReport r = g.SolveAll();
   ASSERT_TRUE(r.usable) << r.message;
   EXPECT_NE(r.message.find("solved again with it held first"), std::string::npos) << r.message << " k " << g.OdometryScaleError();
+  // The free solve is given up at the iteration that takes the scale past the bound, not run to
+  // its end (it would be refused there anyway).
+  const std::size_t at = r.message.find(" after ");
+  ASSERT_NE(at, std::string::npos) << r.message;
+  const int abandoned_after = std::stoi(r.message.substr(at + 7));
+  EXPECT_GE(abandoned_after, 1);
+  EXPECT_LT(abandoned_after, s.max_iterations_full / 5) << r.message;
   EXPECT_LT(std::abs(g.Last().Pose().world_p_body.x() - n * kChainSpacing), 0.05);
   EXPECT_LT(WorstOffTheStraight(g, n), 0.05);
 }
