@@ -2,7 +2,8 @@
 // fetched by then. "Usable": the APE table, the 3D view's first level drawn, and the interior
 // picture at the slider's chainage shown; the error plot's data is timed beside them. Two page
 // loads: cold (the server's first look at the run) and warm (the same server again).
-//   [SETTLE=S] [VERBOSE=1] node review_bench.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID
+//   [SETTLE=S] [VERBOSE=1] [SCREENSHOT=FILE.png] node review_bench.mjs PIPESLAM_BINARY RUNS_DIR RUN_ID
+// SCREENSHOT: the warm load's whole page, once everything above is shown.
 import {launchChromium, playwrightChromium, startServer} from './harness.mjs';
 
 const [binary, runs, runId] = process.argv.slice(2);
@@ -44,6 +45,7 @@ try {
     at.view = Math.max(at.tables, at['3d'], at.interior);
     at.bytes_at_view = bytes;
     results.push({label, ...at, bytes_mb: +(bytes / 1e6).toFixed(1), requests});
+    if (label === 'warm' && process.env.SCREENSHOT) await page.screenshot({path: process.env.SCREENSHOT, fullPage: true});
     await context.close();
   }
 } finally {
