@@ -216,6 +216,20 @@ TEST(Cli, RunEstimatesMapsAndReportsInTheRoom) {
     EXPECT_NEAR(bench_map["points"].get<double>(), map[m]["points"].get<double>(),
                 0.001 * map[m]["points"].get<double>())
         << m;
+    // Every column pose of both rebuilds placed along the robot's motion between keyframes,
+    // the run's read back with the sweeps and forgotten behind them, the bench's all kept (its
+    // keyframes read from the TUM file, whose stamps are rounded: a column at a keyframe's stamp
+    // is the keyframe's pose, not counted, and so one rebuild may count a pose the other does not).
+    EXPECT_NEAR(bench_map["poses_shaped"].get<double>(),
+                map[m]["rebuild_poses_shaped"].get<double>(),
+                0.001 * map[m]["rebuild_poses_shaped"].get<double>())
+        << m;
+    EXPECT_EQ(bench_map["poses_linear"].get<long>(), 0) << m;
+  }
+  for (const char* m :
+       {"cooperative", "baseline"}) {  // the baseline's motion read before its spool
+    EXPECT_GT(map[m]["rebuild_poses_shaped"].get<long>(), 100000) << m;
+    EXPECT_EQ(map[m]["rebuild_poses_linear"].get<long>(), 0) << m;
   }
   std::ifstream in(out / "manifest.json");
   const auto manifest = nlohmann::json::parse(in);
