@@ -229,5 +229,65 @@ TEST(ShapedTrajectory, IsCompleteOnceTheKeyframeAfterAStampHasBeenHeard) {
   EXPECT_EQ(shape.LinearQueries(), 1);
 }
 
+// The long case: 4.1 km of weaving drive at 1 m/s (kunming's length), streamed as a run's rebuild
+// reads it (the motion forgotten behind each query, as ShapedSweeps does): four kilometres out
+// the poses between keyframes are as exact as at the start (the track is held in double).
+TEST(ShapedTrajectory, HoldsItsPrecisionFourKilometresOut) {
+  RobotCalibration calibration;
+  const double dt = 0.005, speed = 1.0, duration = 4100.0;
+  auto yaw_rate = [](double t) { return 0.02 * std::cos(0.05 * t); };
+  std::vector<ImuSample> imu;
+  std::vector<WheelTicks> ticks;
+  std::vector<StampedPose> keyframes, queries;
+  double yaw = 0.0, travel = 0.0, last_keyframe_travel = -1.0;
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  const auto steps = static_cast<long>(duration / dt);
+  for (long i = 0; i <= steps; ++i) {
+    const double t = i * dt;
+    const StampedPose here{
+        t, {p, Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))}};
+    ImuSample s;
+    s.stamp_s = t;
+    s.gyro_rad_s = Eigen::Vector3f(0.0f, 0.0f, static_cast<float>(yaw_rate(t + 0.5 * dt)));
+    imu.push_back(s);
+    if (i % 4 == 0) {
+      const auto n = static_cast<std::int64_t>(std::floor(travel / calibration.MetresPerTick()));
+      ticks.push_back({t, n, n});
+      if (travel - last_keyframe_travel >= 0.25) {
+        keyframes.push_back(here);
+        last_keyframe_travel = travel;
+      }
+    }
+    if (i % 2000 == 7) queries.push_back(here);  // every 10 s, between ticks
+    const double w = yaw_rate(t + 0.5 * dt);
+    p += speed * dt *
+         Eigen::Vector3d(std::cos(yaw + 0.5 * w * dt), std::sin(yaw + 0.5 * w * dt), 0.0);
+    yaw += w * dt;
+    travel += speed * dt;
+  }
+  ShapedTrajectory shape(RobotId::kLeader, calibration);
+  shape.SetKeyframes(keyframes);
+  std::size_t next_imu = 0, next_tick = 0;
+  double worst_m = 0.0, worst_far_m = 0.0;
+  for (const StampedPose& q : queries) {
+    while (!shape.Complete(q.stamp_s)) {
+      ASSERT_LT(next_tick, ticks.size());
+      if (next_imu < imu.size() && imu[next_imu].stamp_s <= ticks[next_tick].stamp_s) {
+        shape.OnImu(RobotId::kLeader, imu[next_imu++]);
+      } else {
+        shape.OnWheelTicks(RobotId::kLeader, ticks[next_tick++]);
+      }
+    }
+    const double e = (shape.PoseAt(q.stamp_s).world_p_body - q.pose.world_p_body).norm();
+    worst_m = std::max(worst_m, e);
+    if (q.pose.world_p_body.norm() > 3000.0) worst_far_m = std::max(worst_far_m, e);
+    shape.ForgetBefore(q.stamp_s);
+  }
+  ASSERT_GT(queries.size(), 400u);
+  EXPECT_EQ(shape.LinearQueries(), 0);
+  EXPECT_LT(worst_m, 1e-3);
+  EXPECT_LT(worst_far_m, 1e-3);
+}
+
 }  // namespace
 }  // namespace pipeslam
