@@ -32,7 +32,7 @@
 
 namespace pipeslam {
 
-class ShapedTrajectory final : public MeasurementSink {
+class ShapedTrajectory final : public IgnoringSink {
  public:
   ShapedTrajectory(RobotId robot, const RobotCalibration& calibration);
   // Sorted by stamp, not empty; before PoseAt(), KeepOnlyAround(), Complete() and ForgetBefore().
@@ -46,11 +46,6 @@ class ShapedTrajectory final : public MeasurementSink {
 
   void OnImu(RobotId robot, const ImuSample& sample) override;
   void OnWheelTicks(RobotId robot, const WheelTicks& ticks) override;
-  void OnRange(const RangeReading&) override {}
-  void OnGps(RobotId, const GpsFix&) override {}
-  void OnLidar(const LidarScan&) override {}
-  void OnBroadcast(RobotId, const BroadcastMessage&) override {}
-  void OnStage(const StageEvent&) override {}
 
   // Whether a pose at stamp_s can be shaped yet: the motion has been heard past the keyframe
   // after it (or Finish() was called).
