@@ -265,6 +265,11 @@ bool RunBoth(Missions& m) {
   std::exception_ptr baseline_error;
   std::thread baseline([&] {
     NameThisThread("baseline");
+    // The baseline is a comparison: on two cores its mission yields to the cooperative one,
+    // whose online window is the product's real-time part (it waited for a core behind the
+    // baseline at times: window p99 4.0 ms of wall for 1.1 ms of CPU). Not the ICP peer's
+    // background weight: the baseline is the run's longest part, and the run waits for it.
+    LowerThisThreadsPriority(kComparisonNice);
     try {
       baseline_ok = RunOne(m, MissionKind::kBaseline, "baseline");
     } catch (...) {

@@ -16,5 +16,8 @@ void NameThisThread(const char* name);
 
 // The steps for background work: CFS then weighs such a thread at about a tenth of a normal one.
 inline constexpr int kBackgroundNice = 10;
+// For a comparison that runs beside the product's own work and is waited for (the baseline
+// mission beside the cooperative one): about a third of a normal thread's weight.
+inline constexpr int kComparisonNice = 5;
 
 }  // namespace pipeslam
