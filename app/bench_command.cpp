@@ -328,7 +328,6 @@ struct OnlineReplay final : PoseProvider, MeasurementSink {
   const std::vector<StampedPose>& online;
   double now = 0.0;
   std::unique_ptr<OnlineMapFeed> feed;
-  ShapedTrajectory* motion = nullptr;  // told the mapped robot's motion too, for the rebuild
   explicit OnlineReplay(const std::vector<StampedPose>& o) : online(o) {}
   std::optional<StampedPose> Estimate(RobotId) const override {
     return StampedPose{now, InterpolatePose(online, now)};
@@ -336,12 +335,10 @@ struct OnlineReplay final : PoseProvider, MeasurementSink {
   void OnImu(RobotId r, const ImuSample& m) override {
     now = std::max(now, m.stamp_s);
     feed->OnImu(r, m);
-    if (motion) motion->OnImu(r, m);
   }
   void OnWheelTicks(RobotId r, const WheelTicks& m) override {
     now = std::max(now, m.stamp_s);
     feed->OnWheelTicks(r, m);
-    if (motion) motion->OnWheelTicks(r, m);
   }
   void OnLidar(const LidarScan& scan) override { feed->OnLidar(scan); }
   void OnRange(const RangeReading&) override {}
@@ -436,10 +433,12 @@ int BenchMap(const CliArgs& cli) {
   replay.feed = std::make_unique<OnlineMapFeed>(mapped, replay, map);
   ShapedTrajectory motion(mapped, RobotCalibration{});
   motion.SetKeyframes(smoothed);
-  if (between == "shaped") replay.motion = &motion;
+  MeasurementTee replayed;  // the online map's feed, and the motion for the rebuild
+  replayed.Add(&replay);
+  if (between == "shaped") replayed.Add(&motion);
   auto seconds = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
   auto t = std::chrono::steady_clock::now();
-  ReplayRecording(recording, replay);
+  ReplayRecording(recording, replayed);
   const double replay_s = seconds(t);
   const MapStats live = map.Stats();
   t = std::chrono::steady_clock::now();

@@ -343,6 +343,16 @@ struct CloudColoring {
   std::string title;
 };
 
+// The smallest of 0.1, 0.2, 0.5, 1, 2, 5, 10, ... at or above v (v >= 0.1; at most 1e5).
+double RoundUpToOneTwoFive(double v) {
+  for (double decade = 0.1; decade < 1e5; decade *= 10.0) {
+    for (const double step : {1.0, 2.0, 5.0}) {
+      if (step * decade >= v) return step * decade;
+    }
+  }
+  return 1e5;
+}
+
 CloudColoring ColorCloud(const RunScene& scene, const ViewOptions& options,
                          const std::vector<char>& keep) {
   CloudColoring c;
@@ -364,13 +374,7 @@ CloudColoring ColorCloud(const RunScene& scene, const ViewOptions& options,
     if (!drawn.empty()) {
       const std::size_t k = (drawn.size() - 1) * 95 / 100;
       std::nth_element(drawn.begin(), drawn.begin() + static_cast<std::ptrdiff_t>(k), drawn.end());
-      const double p95 = drawn[k];
-      for (double decade = 0.1; top < p95 && decade < 1e5; decade *= 10.0) {
-        for (const double step : {1.0, 2.0, 5.0, 10.0}) {
-          top = step * decade;
-          if (top >= p95) break;
-        }
-      }
+      top = RoundUpToOneTwoFive(std::max<double>(0.10, drawn[k]));
     }
     c.lut->SetHueRange(0.667, 0.0);
     c.lut->SetTableRange(0.0, top);

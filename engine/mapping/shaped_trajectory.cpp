@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "estimation/factors/rotation_jacobians.h"  // QuaternionExp
+
 namespace pipeslam {
 namespace {
 
@@ -16,14 +18,14 @@ constexpr double kMaxGapS = 0.5;
 constexpr double kMaxCorrectionRad = 0.1;
 constexpr double kMaxCorrectionM = 0.2;
 
-Eigen::Quaterniond ExpQ(const Eigen::Vector3d& phi) {
-  const double angle = phi.norm();
-  if (angle < 1e-12)
-    return Eigen::Quaterniond(1.0, 0.5 * phi.x(), 0.5 * phi.y(), 0.5 * phi.z()).normalized();
-  return Eigen::Quaterniond(Eigen::AngleAxisd(angle, phi / angle));
-}
-
 bool ByStamp(const StampedPose& p, double t) { return p.stamp_s < t; }
+
+// The first keyframe after stamp_s (end() if none).
+std::vector<StampedPose>::const_iterator After(const std::vector<StampedPose>& keyframes,
+                                               double stamp_s) {
+  return std::upper_bound(keyframes.begin(), keyframes.end(), stamp_s,
+                          [](double t, const StampedPose& p) { return t < p.stamp_s; });
+}
 
 }  // namespace
 
@@ -42,8 +44,7 @@ void ShapedTrajectory::KeepOnlyAround(std::vector<std::pair<double, double>> spa
   keep_.clear();
   for (const auto& [from, to] : spans_s) {
     // From the keyframe at or before the span's start to the one at or after its end.
-    auto a = std::upper_bound(keyframes_.begin(), keyframes_.end(), from,
-                              [](double t, const StampedPose& p) { return t < p.stamp_s; });
+    auto a = After(keyframes_, from);
     if (a != keyframes_.begin()) --a;
     auto b = std::lower_bound(keyframes_.begin(), keyframes_.end(), to, ByStamp);
     if (b == keyframes_.end()) --b;
@@ -73,8 +74,8 @@ void ShapedTrajectory::IntegrateGyroTo(double stamp_s) {
   if (!last_imu_ || stamp_s <= imu_until_s_) return;
   const double from = std::max(imu_until_s_, last_imu_->stamp_s);
   if (stamp_s > from) {
-    rotation_ =
-        (rotation_ * ExpQ(last_imu_->gyro_rad_s.cast<double>() * (stamp_s - from))).normalized();
+    rotation_ = (rotation_ * QuaternionExp(last_imu_->gyro_rad_s.cast<double>() * (stamp_s - from)))
+                    .normalized();
   }
   imu_until_s_ = stamp_s;
 }
@@ -115,8 +116,7 @@ bool ShapedTrajectory::Complete(double stamp_s) const {
 
 void ShapedTrajectory::ForgetBefore(double stamp_s) {
   if (keyframes_.empty()) return;
-  auto k = std::upper_bound(keyframes_.begin(), keyframes_.end(), stamp_s,
-                            [](double t, const StampedPose& p) { return t < p.stamp_s; });
+  auto k = After(keyframes_, stamp_s);
   if (k != keyframes_.begin()) --k;
   const double cut = std::min(k->stamp_s, stamp_s) - kMarginS;
   while (first_ < samples_.size() && samples_[first_].stamp_s < cut) ++first_;
@@ -172,8 +172,7 @@ const ShapedTrajectory::Interval& ShapedTrajectory::IntervalAt(std::size_t j) co
 
 Pose3 ShapedTrajectory::PoseAt(double stamp_s) const {
   if (keyframes_.empty()) throw std::logic_error("PoseAt() before SetKeyframes()");
-  const auto it = std::upper_bound(keyframes_.begin(), keyframes_.end(), stamp_s,
-                                   [](double t, const StampedPose& p) { return t < p.stamp_s; });
+  const auto it = After(keyframes_, stamp_s);
   if (it == keyframes_.begin()) return keyframes_.front().pose;
   if (it == keyframes_.end()) return keyframes_.back().pose;
   const StampedPose& ki = *std::prev(it);
