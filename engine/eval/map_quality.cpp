@@ -237,6 +237,9 @@ void FillSampledDistanceFigures(const std::vector<double>& d, const std::vector<
 
 }  // namespace
 
+// How far a wall sample may lie off the true surface it was cast onto.
+constexpr double kCoverageMarginM = 0.01;
+
 MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const SurfaceDistance& truth,
                        const std::vector<Eigen::Vector3d>& wall_samples,
                        const MapQualitySettings& settings) {
@@ -273,23 +276,35 @@ MapQuality EvaluateMap(const std::vector<Eigen::Vector3f>& map_points, const Sur
       d[measured[k]] = truth.Distance(map_points[measured[k]].cast<double>());
     }
   });
+  // Only a point within the coverage radius of the true surface can be within it of a wall
+  // sample (the samples are ray hits on that surface, to Embree's float precision: the margin
+  // covers it), so the coverage's k-d tree holds those alone and finds what a tree of them all
+  // would. A drifted baseline keeps a fraction of a percent of its 12 million points on kunming.
+  // Taken before the figures below sort the distances.
+  std::vector<Eigen::Vector3f> near_wall;
+  // Map points are near the origin's kilometres: search in a frame shifted to their centre.
+  const Eigen::Vector3d shift = map_points.front().cast<double>();
+  if (!wall_samples.empty()) {
+    const double keep_m = settings.coverage_radius_m + kCoverageMarginM;
+    for (std::size_t i = 0; i < map_points.size(); ++i) {
+      if (d[i] >= 0.0 && d[i] <= keep_m)
+        near_wall.push_back((map_points[i].cast<double>() - shift).cast<float>());
+    }
+  }
   if (stride == 1) {
     FillDistanceFigures(d, q);
   } else {
     FillSampledDistanceFigures(d, far, stride, q);
   }
-  // Freed before the coverage's k-d tree is built beside the points (0.06 GB on kunming).
   std::vector<double>().swap(d);
   if (!wall_samples.empty()) {
-    // Map points are near the origin's kilometres: search in a frame shifted to their centre.
-    const Eigen::Vector3d shift = map_points.front().cast<double>();
-    std::vector<Eigen::Vector3f> local;
-    local.reserve(map_points.size());
-    for (const auto& p : map_points) local.push_back((p.cast<double>() - shift).cast<float>());
-    const KdTree3f tree(local);
-    const auto radius = static_cast<float>(settings.coverage_radius_m);
     std::size_t covered = 0;
-    for (const auto& w : wall_samples) covered += tree.AnyWithin((w - shift).cast<float>(), radius);
+    if (!near_wall.empty()) {
+      const KdTree3f tree(near_wall);
+      const auto radius = static_cast<float>(settings.coverage_radius_m);
+      for (const auto& w : wall_samples)
+        covered += tree.AnyWithin((w - shift).cast<float>(), radius);
+    }
     q.coverage = static_cast<double>(covered) / wall_samples.size();
   }
   return q;

@@ -75,31 +75,93 @@ bool VoxelMap::Insert(const Eigen::Vector3f& p) {
 
 void VoxelMap::InsertAll(const std::vector<Eigen::Vector3f>& points,
                          std::vector<std::uint8_t>* opened) {
-  // A ring of the next kAhead points' keys and home slots, each slot prefetched when its point
-  // enters the ring; a home computed before the table grew is computed again.
-  constexpr std::size_t kAhead = 16;
-  struct Pending {
-    std::uint64_t key;
+  const std::size_t n = points.size();
+  opened->assign(n, 0);
+  if (n == 0) return;
+  // A sweep's points first gathered by voxel, in the order each voxel first appears: a ring of a
+  // sweep lays some fifty points a millimetre apart into one 5 cm voxel of a pipe's wall, and the
+  // table is then probed once per voxel, not once per point. A voxel's offsets are still added
+  // in the points' order, and the voxels enter the table in the order one-by-one inserts would
+  // open them, so the table (its sums, its layout, its growths) is theirs bit for bit.
+  Grouping& g = grouping_;
+  g.Reset(n);
+  for (std::size_t j = 0; j < n; ++j) {
     std::int64_t cell[3];
-    std::size_t home, table;
-  };
-  Pending ring[kAhead];
-  const auto enter = [&](std::size_t j) {
-    Pending& q = ring[j % kAhead];
-    q.key = Key(points[j], q.cell);
+    const std::uint64_t key = Key(points[j], cell);
+    int group = g.last_group;
+    if (group < 0 || g.groups[static_cast<std::size_t>(group)].key != key)
+      group = g.Find(key, cell, j);
+    g.Append(group, j);
+  }
+  // The groups' home slots prefetched a few groups ahead; a home computed before the table grew
+  // is computed again.
+  constexpr std::size_t kAhead = 8;
+  const std::size_t groups = g.groups.size();
+  const auto enter = [&](std::size_t k) {
+    Grouping::Group& q = g.groups[k];
     q.home = Home(q.key);
     q.table = slots_.size();
     __builtin_prefetch(&slots_[q.home]);
   };
-  opened->assign(points.size(), 0);
-  const std::size_t n = points.size();
-  for (std::size_t j = 0; j < std::min(n, kAhead); ++j) enter(j);
-  for (std::size_t j = 0; j < n; ++j) {
-    Pending& q = ring[j % kAhead];
+  for (std::size_t k = 0; k < std::min(groups, kAhead); ++k) enter(k);
+  for (std::size_t k = 0; k < groups; ++k) {
+    Grouping::Group& q = g.groups[k];
     if (q.table != slots_.size()) q.home = Home(q.key);
-    (*opened)[j] = InsertKeyed(q.key, q.home, q.cell, points[j]);
-    if (j + kAhead < n) enter(j + kAhead);
+    const std::size_t mask = slots_.size() - 1;
+    std::size_t i = q.home;
+    while (slots_[i].key != q.key && slots_[i].key != kEmpty) i = (i + 1) & mask;
+    Slot& slot = slots_[i];
+    const bool opens = slot.key == kEmpty;
+    if (opens) slot.key = q.key;
+    for (std::int32_t j = q.first; j >= 0; j = g.next[static_cast<std::size_t>(j)]) {
+      const Eigen::Vector3f& p = points[static_cast<std::size_t>(j)];
+      for (int a = 0; a < 3; ++a) {
+        slot.sum[a] += static_cast<float>(static_cast<double>(p[a]) -
+                                          static_cast<double>(q.cell[a]) * voxel_m_);
+      }
+      ++slot.count;
+    }
+    (*opened)[static_cast<std::size_t>(q.first)] = opens;
+    if (opens && ++size_ * 4 > slots_.size() * 3) Grow();
+    if (k + kAhead < groups) enter(k + kAhead);
   }
+}
+
+void VoxelMap::Grouping::Reset(std::size_t points) {
+  groups.clear();
+  next.assign(points, -1);
+  std::size_t size = 64;
+  while (size < 2 * points) size *= 2;
+  index.assign(size, -1);
+  last_group = -1;
+}
+
+int VoxelMap::Grouping::Find(std::uint64_t key, const std::int64_t* cell, std::size_t point) {
+  const std::size_t mask = index.size() - 1;
+  std::size_t i = Mix(key) & mask;
+  while (index[i] >= 0) {
+    if (groups[static_cast<std::size_t>(index[i])].key == key) return last_group = index[i];
+    i = (i + 1) & mask;
+  }
+  Group q;
+  q.key = key;
+  for (int a = 0; a < 3; ++a) q.cell[a] = cell[a];
+  q.first = q.last = static_cast<std::int32_t>(point);
+  q.fresh = true;
+  groups.push_back(q);
+  index[i] = static_cast<std::int32_t>(groups.size() - 1);
+  return last_group = index[i];
+}
+
+void VoxelMap::Grouping::Append(int group, std::size_t point) {
+  Group& q = groups[static_cast<std::size_t>(group)];
+  last_group = group;
+  if (q.fresh) {  // its first point, put there by Find
+    q.fresh = false;
+    return;
+  }
+  next[static_cast<std::size_t>(q.last)] = static_cast<std::int32_t>(point);
+  q.last = static_cast<std::int32_t>(point);
 }
 
 void VoxelMap::Grow() {

@@ -22,10 +22,10 @@ class VoxelMap {
   explicit VoxelMap(double voxel_m);
   // Adds a point; true if it opened a new voxel.
   bool Insert(const Eigen::Vector3f& p);
-  // Adds the points in their order, as Insert one by one would (the same table, bit for bit),
-  // with each slot fetched from memory a few points ahead of its insert: at kunming's millions
-  // of voxels nearly every insert is a cache miss, and they then overlap. opened[i]: whether
-  // points[i] opened a new voxel.
+  // Adds the points as Insert one by one in their order would (the same table, bit for bit),
+  // probing the table once per voxel of the points rather than once per point, with each slot
+  // fetched from memory a few voxels ahead: at kunming's millions of voxels nearly every probe
+  // is a cache miss, and they then overlap. opened[i]: whether points[i] opened a new voxel.
   void InsertAll(const std::vector<Eigen::Vector3f>& points, std::vector<std::uint8_t>* opened);
   std::vector<Eigen::Vector3f> Points() const;  // one centroid per voxel
   std::size_t Size() const { return size_; }
@@ -43,9 +43,28 @@ class VoxelMap {
   std::uint64_t Key(const Eigen::Vector3f& p, std::int64_t* cell) const;
   bool InsertKeyed(std::uint64_t key, std::size_t home, const std::int64_t* cell,
                    const Eigen::Vector3f& p);
+  // One sweep's points gathered by voxel (InsertAll): the voxels in the order they first
+  // appear, each with its points chained in order. Kept between calls for its buffers.
+  struct Grouping {
+    struct Group {
+      std::uint64_t key;
+      std::int64_t cell[3];
+      std::int32_t first, last;  // the chain's ends (points' indices)
+      bool fresh;                // no point appended yet beyond the first
+      std::size_t home, table;   // the home slot, for a table of `table` slots
+    };
+    std::vector<Group> groups;
+    std::vector<std::int32_t> next;   // per point: the next of its voxel's, or -1
+    std::vector<std::int32_t> index;  // open addressing over keys: the group, or -1
+    int last_group = -1;
+    void Reset(std::size_t points);
+    int Find(std::uint64_t key, const std::int64_t* cell, std::size_t point);
+    void Append(int group, std::size_t point);
+  };
   double voxel_m_;
   std::vector<Slot> slots_;
   std::size_t size_ = 0;
+  Grouping grouping_;
 };
 
 }  // namespace pipeslam

@@ -99,17 +99,31 @@ TEST(VoxelMap, MatchesAReferenceFarFromTheOriginThroughGrowth) {
   EXPECT_LT(worst, 1e-3);  // float spacing at 3 km is 0.24 mm
 }
 
-// Sweeps inserted whole (with their slots prefetched ahead) give the table that one-by-one inserts
-// give, bit for bit and in the same order, through growths that fall inside a sweep.
+// Sweeps inserted whole (gathered by voxel, their slots prefetched ahead) give the table that
+// one-by-one inserts give, bit for bit and in the same order, through growths that fall inside a
+// sweep: for scattered points and for a LiDAR's rings on a pipe wall, where runs of points share
+// a voxel and a ring comes back to the voxels it began in.
 TEST(VoxelMap, InsertingASweepAtOnceIsInsertingItsPointsInTurn) {
   VoxelMap one(0.05), all(0.05);
   int grew = 0;
   std::mt19937 rng(9);
-  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
+  std::uniform_real_distribution<float> u(-2.0f, 2.0f), noise(-0.002f, 0.002f);
   for (int sweep = 0; sweep < 40; ++sweep) {
     std::vector<Eigen::Vector3f> points;
-    for (int i = 0; i < 5000 + 97 * sweep; ++i) {
-      points.emplace_back(1800.0f + 0.5f * sweep + u(rng), -250.0f + u(rng), -3.0f + 0.3f * u(rng));
+    if (sweep % 2 == 0) {
+      for (int i = 0; i < 5000 + 97 * sweep; ++i) {
+        points.emplace_back(1800.0f + 0.5f * sweep + u(rng), -250.0f + u(rng),
+                            -3.0f + 0.3f * u(rng));
+      }
+    } else {
+      for (int ring = 0; ring < 16; ++ring) {
+        const float x = 1800.0f + 0.5f * sweep + 0.3f * std::tan(0.035f * (ring - 7.5f));
+        for (int column = 0; column < 1800; ++column) {
+          const float phi = 6.2831853f * column / 1800.0f + 0.001f * sweep;
+          points.emplace_back(x + noise(rng), -250.0f + 0.3f * std::cos(phi) + noise(rng),
+                              -3.0f + 0.3f * std::sin(phi) + noise(rng));
+        }
+      }
     }
     std::vector<std::uint8_t> opened;
     const std::size_t slots_before = all.Slots();
@@ -308,6 +322,35 @@ TEST(MapQuality, FarPointsSampledKeepTheFiguresWithinAPercent) {
   EXPECT_EQ(c1.rmse_m, c2.rmse_m);
   EXPECT_EQ(c1.p95_m, c2.p95_m);
   EXPECT_EQ(c2.far_points, 0u);
+}
+
+// The coverage searches only the points near the true surface: it must count what a search of
+// every point counts, here for points just inside and just outside the radius of their sample,
+// above and below the floor, among many far off it.
+TEST(MapQuality, CoverageIsTheBruteForceCountWhateverThePointsFarOff) {
+  const SurfaceDistance truth(Floor());
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> xy(-9.0, 9.0), off(0.02, 0.08), far(0.5, 300.0);
+  std::vector<Eigen::Vector3f> map;
+  std::vector<Eigen::Vector3d> wall;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d w(xy(rng), xy(rng), 0.0);
+    wall.push_back(w);
+    const double sign = i % 2 == 0 ? 1.0 : -1.0;
+    if (i % 3 != 0) map.push_back((w + Eigen::Vector3d(0.0, 0.0, sign * off(rng))).cast<float>());
+    map.push_back(Eigen::Vector3d(xy(rng), xy(rng), sign * far(rng)).cast<float>());
+  }
+  const float radius = static_cast<float>(MapQualitySettings{}.coverage_radius_m);
+  std::size_t covered = 0;
+  for (const Eigen::Vector3d& w : wall) {
+    bool any = false;
+    for (const Eigen::Vector3f& p : map) any = any || (p - w.cast<float>()).norm() <= radius;
+    covered += any;
+  }
+  ASSERT_GT(covered, 500u);
+  ASSERT_LT(covered, 2500u);
+  const MapQuality q = EvaluateMap(map, truth, wall, MapQualitySettings{});
+  EXPECT_EQ(q.coverage, static_cast<double>(covered) / wall.size());
 }
 
 TEST(MapQuality, EmptyMapHasNoCoverage) {
