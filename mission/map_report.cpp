@@ -5,6 +5,7 @@
 #include <cmath>
 #include <tuple>
 
+#include "core/parallel_for.h"
 #include "eval/map_quality.h"
 #include "eval/trajectory_metrics.h"
 #include "eval/tum_io.h"
@@ -107,10 +108,24 @@ nlohmann::json MapEvaluation::Evaluate(MissionRun& run, RunFolder* files, bool w
     // The surface mesh, tile by tile, with an index of the tiles' bounds.
     const auto mesh_t0 = std::chrono::steady_clock::now();
     const auto tiles = MapSurface(points, run.smoothed.at(run.mapped_robot));
+    // The vertices' distances from the true wall (some 3 million on kunming), measured on both
+    // cores and summed below in the vertices' order, as one loop would.
+    std::vector<std::vector<double>> squared(tiles.size());
+    constexpr unsigned kThreads = 2;
+    ParallelFor(kThreads, [&](unsigned thread) {
+      for (std::size_t k = thread; k < tiles.size(); k += kThreads) {
+        squared[k].reserve(tiles[k].vertices.size());
+        for (const auto& v : tiles[k].vertices) {
+          const double e = impl_->truth->Distance(v.cast<double>());
+          squared[k].push_back(e * e);
+        }
+      }
+    });
     nlohmann::json index = nlohmann::json::array();
     double area = 0.0, sum2 = 0.0;
     std::size_t triangles = 0, vertices = 0;
-    for (const SurfaceTile& t : tiles) {
+    for (std::size_t k = 0; k < tiles.size(); ++k) {
+      const SurfaceTile& t = tiles[k];
       const std::string name = "map/mesh/tile_" + std::to_string(t.index[0]) + "_" +
                                std::to_string(t.index[1]) + "_" + std::to_string(t.index[2]) + ".ply";
       WriteTilePly(t, files->Path(name));
@@ -118,10 +133,7 @@ nlohmann::json MapEvaluation::Evaluate(MissionRun& run, RunFolder* files, bool w
       const double a = t.Area();
       area += a;
       triangles += t.triangles.size();
-      for (const auto& v : t.vertices) {
-        const double e = impl_->truth->Distance(v.cast<double>());
-        sum2 += e * e;
-      }
+      for (const double e2 : squared[k]) sum2 += e2;
       vertices += t.vertices.size();
       index.push_back({{"file", name}, {"tile", t.index}, {"min", {t.min.x(), t.min.y(), t.min.z()}},
                        {"max", {t.max.x(), t.max.y(), t.max.z()}}, {"triangles", t.triangles.size()},

@@ -35,6 +35,7 @@ struct MapBuilder::Impl {
   long scans_mapped = 0;
   std::unique_ptr<VoxelMap> cloud;
   std::vector<std::uint8_t> opened;  // per point of the sweep being mapped (VoxelMap::InsertAll)
+  std::vector<std::uint8_t> worker_opened;  // the same, for the thread's voxel inserts
   double seconds = 0.0;
   double projection_s = 0.0, voxel_s = 0.0;
 
@@ -44,9 +45,14 @@ struct MapBuilder::Impl {
   // thread works only in a rebuild (MapSettings::octomap_while_running), which the mission
   // waits for: it keeps the normal priority (the ICP peer, beside the missions, is the
   // background thread).
+  //
+  // A rebuild without an OctoMap (the baseline's map) gives the thread its voxel map instead:
+  // the caller reads and projects the sweeps while the thread inserts them, in their order, so
+  // the table is the one the caller would have made.
   struct OctomapJob {
     std::vector<Eigen::Vector3f> points;
     Eigen::Vector3d origin;
+    bool voxels = false;  // into the voxel map, not the OctoMap
   };
   static constexpr std::size_t kMaxQueued = 8;  // sweeps (~0.35 MB each) waiting for the tree
   static constexpr int kSettleEvery = 100;
@@ -81,6 +87,16 @@ struct MapBuilder::Impl {
       busy = true;
       lock.unlock();
       const auto t = std::chrono::steady_clock::now();
+      if (job.voxels) {
+        cloud->InsertAll(job.points, &worker_opened);
+        const double spent =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+        lock.lock();
+        voxel_s += spent;
+        busy = false;
+        work_done.notify_all();
+        continue;
+      }
       // One endpoint per OctoMap voxel (discretize): the free-space ray casting dominates.
       // Lazily: the inner nodes are brought up to date (and the tree pruned) every so often
       // and before the tree is read, not on every one of the sweep's ~10^5 cell updates.
@@ -141,10 +157,17 @@ struct MapBuilder::Impl {
     auto t = Clock::now();
     ProjectedScan projected = ProjectScan(scan, calibration, pose_at, settings.max_range_m, &*beams);
     projection_s += since(t);
-    t = Clock::now();
     MapIncrement inc;
     inc.stamp_s = scan.stamp_s;
     inc.scan_index = scans_mapped;
+    const bool octomap =
+        settings.octomap_every_n_scans > 0 && (rebuilding || settings.octomap_while_running);
+    if (rebuilding && !octomap) {  // nothing reads a rebuild's increments
+      Enqueue({std::move(projected.points), projected.origin, true});
+      ++scans_mapped;
+      return inc;
+    }
+    t = Clock::now();
     Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
     Eigen::Vector3f hi = -lo;
     cloud->InsertAll(projected.points, &opened);
@@ -160,8 +183,7 @@ struct MapBuilder::Impl {
       inc.region_max = hi;
     }
     voxel_s += since(t);
-    if (settings.octomap_every_n_scans > 0 && (rebuilding || settings.octomap_while_running) &&
-        scans_mapped % settings.octomap_every_n_scans == 0) {
+    if (octomap && scans_mapped % settings.octomap_every_n_scans == 0) {
       Enqueue({std::move(projected.points), projected.origin});
     }
     ++scans_mapped;

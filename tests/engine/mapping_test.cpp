@@ -596,6 +596,41 @@ TEST(MapBuilder, DroppingTheRunningMapChangesNoRebuild) {
   EXPECT_EQ(dropped.Stats().octomap_occupied_leaves, kept.Stats().octomap_occupied_leaves);
 }
 
+// A rebuild without an OctoMap (the baseline's map) inserts its voxels on the map's worker
+// thread while the caller projects the next sweeps: the same points, in the same order, as the
+// rebuild that inserts them itself; and the builder maps while running as before.
+TEST(MapBuilder, ARebuildWithoutAnOctomapInsertsOnItsThreadTheSamePoints) {
+  MapSettings streamed;
+  streamed.keep_scans = false;
+  MapSettings no_octomap = streamed;
+  no_octomap.octomap_every_n_scans = 0;
+  MapBuilder with(RobotCalibration{}, streamed), without(RobotCalibration{}, no_octomap);
+  const auto pose_at = [](double t) {
+    Pose3 p;
+    p.world_p_body = Eigen::Vector3d(0.4 * t, 0.01 * t * t, 0.0);
+    p.world_q_body = Eigen::Quaterniond(Eigen::AngleAxisd(0.02 * t, Eigen::Vector3d::UnitZ()));
+    return p;
+  };
+  for (int k = 0; k < 30; ++k) {
+    with.AddScan(FlatSweep(0.5 * k), pose_at);
+    without.AddScan(FlatSweep(0.5 * k), pose_at);
+  }
+  EXPECT_EQ(with.Points(), without.Points());
+  const auto sweeps = [](const std::function<void(const LidarScan&)>& each) {
+    for (int k = 0; k < 30; ++k) each(FlatSweep(0.5 * k));
+  };
+  const auto later = [&](double t) { return pose_at(1.1 * t + 0.3); };
+  with.RebuildFrom(sweeps, later);
+  without.RebuildFrom(sweeps, later);
+  const MapStats a = with.Stats(), b = without.Stats();
+  EXPECT_EQ(b.scans, 30);
+  EXPECT_GT(b.points, 1000u);
+  EXPECT_GT(b.voxel_s, 0.0);
+  EXPECT_EQ(b.octomap_occupied_leaves, 0u);
+  EXPECT_GT(a.octomap_occupied_leaves, 100u);
+  EXPECT_EQ(with.Points(), without.Points());
+}
+
 // By default the OctoMap is made by the rebuild alone: nothing while running, and after the
 // rebuild the very tree (the same .bt bytes) that a builder updating it while running too
 // ends with.
