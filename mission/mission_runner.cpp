@@ -233,6 +233,7 @@ bool SimulateAndEstimate(const MissionRequest& request, MissionRun& run) {
       run.dead_reckoning[id] = DropStationaryRepeats(dead_reckoning.Trajectory(id));
     }
   }
+  if (request.after_mission) request.after_mission();
   if (use_graph) {
     graph.Finish();
     for (RobotId id : run.robots) {

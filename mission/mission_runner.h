@@ -86,6 +86,9 @@ struct MissionRequest {
   // turn (a run's baseline waits for the cooperative mission's end, so that no two of these
   // memory peaks coincide).
   std::function<void()> before_map;
+  // Called once the mission's robots have stopped, before its mission-end smoothing (the
+  // estimate's real-time part is over).
+  std::function<void()> after_mission;
   // Also register the mapped robot's sweeps with the LiDAR-only ICP peer while running, on a
   // thread of its own (MissionRun::icp_peer).
   bool icp_peer = false;

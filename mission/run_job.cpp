@@ -32,7 +32,8 @@ nlohmann::json RunAblation(const std::filesystem::path& recording, const nlohman
                            bool lidar) {
   nlohmann::json out = nlohmann::json::object();
   const std::pair<const char*, std::function<void(EstimatorSettings&)>> variants[] = {
-      {"paper", [](EstimatorSettings& s) {
+      {"paper",
+       [](EstimatorSettings& s) {
          s.wall_factor = false;
          s.gps_max_travel_m = 50.0;  // the entry's fixes only
        }},
@@ -125,8 +126,14 @@ MissionRequest RequestFor(Missions& m, MissionKind kind, const std::string& labe
   std::atomic<bool>& cancelled = m.cancelled;
   MissionRequest request = setup->Request(kind, label);
   request.estimator = EstimatorKind::kFactorGraph;
-  if (kind == MissionKind::kBaseline)
+  if (kind == MissionKind::kBaseline) {
     request.before_map = [ended = m.cooperative_ended_seen] { ended.wait(); };
+    // Its map waits for the cooperative mission's end anyway: until then its smoothing yields
+    // more to the cooperative mission's own smoothing, map and mesh.
+    request.after_mission = [] {
+      LowerThisThreadsPriority(kWaitingComparisonNice - kComparisonNice);
+    };
+  }
   if (setup->lidar) {
     request.map = MapSettings{};
     // The baseline's map is only evaluated (its points against the true surface), with its
@@ -377,7 +384,9 @@ RunOutcome RunMissions(const RunSpec& spec, const RunHooks& hooks, MissionSetup*
   }
   nlohmann::json parameters = spec.parameters;
   parameters["lidar"] = spec.lidar;
-  folder.WriteManifest({{"command", "run"}, {"world", WorldSummaryJson(world)}, {"seed", spec.seed},
+  folder.WriteManifest({{"command", "run"},
+                        {"world", WorldSummaryJson(world)},
+                        {"seed", spec.seed},
                         {"parameters", parameters}});
   folder.WriteStatus(outcome.cancelled ? "cancelled" : "finished");
   outcome.report = report;

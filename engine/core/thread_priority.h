@@ -19,5 +19,8 @@ inline constexpr int kBackgroundNice = 10;
 // For a comparison that runs beside the product's own work and is waited for (the baseline
 // mission beside the cooperative one): about a third of a normal thread's weight.
 inline constexpr int kComparisonNice = 5;
+// For a comparison's work that waits for the product's own anyway (the baseline's mission-end
+// smoothing, whose map is built after the cooperative mission's): about a sixth.
+inline constexpr int kWaitingComparisonNice = 8;
 
 }  // namespace pipeslam
