@@ -605,10 +605,14 @@ LocalTiles RouteTiles(const std::vector<Eigen::Vector3f>& map_points, const Surf
   for (std::size_t i = 0; i < map_points.size(); ++i) {
     if (point_node[i] >= 0) by_node[static_cast<std::size_t>(point_node[i])].push_back(i);
   }
+  // Each wall sample's tile found on the threads, the samples then dealt out in their order.
+  std::vector<std::size_t> sample_tile(wall_samples.size());
+  ParallelFor(threads, [&](unsigned t) {
+    for (std::size_t i = t; i < wall_samples.size(); i += threads)
+      sample_tile[i] = tile_of(along.ChainageOfNearestTrueNode(wall_samples[i]));
+  });
   std::vector<std::vector<std::size_t>> wall_of(tiles), poses_of(tiles);
-  for (std::size_t i = 0; i < wall_samples.size(); ++i) {
-    wall_of[tile_of(along.ChainageOfNearestTrueNode(wall_samples[i]))].push_back(i);
-  }
+  for (std::size_t i = 0; i < wall_samples.size(); ++i) wall_of[sample_tile[i]].push_back(i);
   for (std::size_t i = 0; i < along.chainage.size(); ++i)
     poses_of[tile_of(along.chainage[i])].push_back(i);
   // A wall sample near a tile's end may be mapped by points of the next tile.

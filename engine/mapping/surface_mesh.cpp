@@ -143,21 +143,34 @@ void OrientedCloud(const std::vector<Eigen::Vector3f>& local,
 
 using TileCells = std::map<std::array<std::int64_t, 3>, std::unordered_set<Key>>;
 
-// Active cells: those holding a point and all their neighbours, grouped by tile.
-TileCells ActiveCells(const std::vector<Eigen::Vector3f>& cloud, double h, int per_tile) {
-  TileCells cells_by_tile;
-  for (const auto& p : cloud) {
-    const std::int64_t cx = static_cast<std::int64_t>(std::floor(p.x() / h));
-    const std::int64_t cy = static_cast<std::int64_t>(std::floor(p.y() / h));
-    const std::int64_t cz = static_cast<std::int64_t>(std::floor(p.z() / h));
-    const auto floor_div = [&](std::int64_t v) {
-      return v >= 0 ? v / per_tile : -((-v + per_tile - 1) / per_tile);
-    };
-    for (int o = 0; o < 27; ++o) {
-      const std::int64_t x = cx + o % 3 - 1, y = cy + (o / 3) % 3 - 1, z = cz + o / 9 - 1;
-      cells_by_tile[{floor_div(x), floor_div(y), floor_div(z)}].insert(Pack(x, y, z));
+// Active cells: those holding a point and all their neighbours, grouped by tile. Each thread
+// fills the tiles that fall to it, reading every point in order: a tile's set is given its cells
+// in the order one loop would give them, so it is that loop's set, in the same iteration order
+// (which the tile's triangles follow).
+TileCells ActiveCells(const std::vector<Eigen::Vector3f>& cloud, double h, int per_tile,
+                      unsigned threads) {
+  std::vector<TileCells> part(threads);
+  ParallelFor(threads, [&](unsigned t) {
+    TileCells& mine = part[t];
+    for (const auto& p : cloud) {
+      const std::int64_t cx = static_cast<std::int64_t>(std::floor(p.x() / h));
+      const std::int64_t cy = static_cast<std::int64_t>(std::floor(p.y() / h));
+      const std::int64_t cz = static_cast<std::int64_t>(std::floor(p.z() / h));
+      const auto floor_div = [&](std::int64_t v) {
+        return v >= 0 ? v / per_tile : -((-v + per_tile - 1) / per_tile);
+      };
+      for (int o = 0; o < 27; ++o) {
+        const std::int64_t x = cx + o % 3 - 1, y = cy + (o / 3) % 3 - 1, z = cz + o / 9 - 1;
+        const std::array<std::int64_t, 3> tile{floor_div(x), floor_div(y), floor_div(z)};
+        const auto owner = static_cast<std::uint64_t>(tile[0] * 73856093 ^ tile[1] * 19349663 ^
+                                                      tile[2] * 83492791);
+        if (owner % threads != t) continue;
+        mine[tile].insert(Pack(x, y, z));
+      }
     }
-  }
+  });
+  TileCells cells_by_tile;
+  for (TileCells& m : part) cells_by_tile.merge(m);  // the threads' tiles are disjoint
   return cells_by_tile;
 }
 
@@ -276,7 +289,7 @@ std::vector<SurfaceTile> ReconstructSurface(const std::vector<Eigen::Vector3f>& 
   OrientedCloud(local, views, settings, threads, cloud, cloud_normals);
   if (cloud.size() < 10) return tiles;
   const int per_tile = static_cast<int>(std::lround(settings.tile_m / h));
-  const TileCells cells_by_tile = ActiveCells(cloud, h, per_tile);
+  const TileCells cells_by_tile = ActiveCells(cloud, h, per_tile, threads);
   const KdTree3f tree(cloud);
   const Eigen::Vector3i tile_offset = (snap / settings.tile_m).array().round().cast<int>();
   // Tiles are independent: dealt out to the threads, kept in the map's order.
