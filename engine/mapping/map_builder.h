@@ -46,6 +46,8 @@ struct MapStats {
   double seconds = 0.0;  // wall time the callers spent in AddScan() and Rebuild()
   // By stage: projection and the voxel map in the caller's thread; the OctoMap on its own
   // thread (its time overlaps the callers' and is in `seconds` only where Rebuild() waited).
+  // A rebuild without an OctoMap inserts its voxels on that thread instead, beside the caller's
+  // projection.
   double projection_s = 0.0;
   double voxel_s = 0.0;
   double octomap_s = 0.0;
