@@ -111,9 +111,9 @@ nlohmann::json MapEvaluation::Evaluate(MissionRun& run, RunFolder* files, bool w
     // The vertices' distances from the true wall (some 3 million on kunming), measured on both
     // cores and summed below in the vertices' order, as one loop would.
     std::vector<std::vector<double>> squared(tiles.size());
-    constexpr unsigned kThreads = 2;
-    ParallelFor(kThreads, [&](unsigned thread) {
-      for (std::size_t k = thread; k < tiles.size(); k += kThreads) {
+    const unsigned threads = std::max(1u, MapQualitySettings{}.threads);
+    ParallelFor(threads, [&](unsigned thread) {
+      for (std::size_t k = thread; k < tiles.size(); k += threads) {
         squared[k].reserve(tiles[k].vertices.size());
         for (const auto& v : tiles[k].vertices) {
           const double e = impl_->truth->Distance(v.cast<double>());

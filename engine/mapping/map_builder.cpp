@@ -89,27 +89,22 @@ struct MapBuilder::Impl {
       const auto t = std::chrono::steady_clock::now();
       if (job.voxels) {
         cloud->InsertAll(job.points, &worker_opened);
-        const double spent =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-        lock.lock();
-        voxel_s += spent;
-        busy = false;
-        work_done.notify_all();
-        continue;
+      } else {
+        // One endpoint per OctoMap voxel (discretize): the free-space ray casting dominates.
+        // Lazily: the inner nodes are brought up to date (and the tree pruned) every so often
+        // and before the tree is read, not on every one of the sweep's ~10^5 cell updates.
+        octomap::Pointcloud endpoints;
+        endpoints.reserve(job.points.size());
+        for (const Eigen::Vector3f& p : job.points) endpoints.push_back(p.x(), p.y(), p.z());
+        const octomap::point3d origin(static_cast<float>(job.origin.x()),
+                                      static_cast<float>(job.origin.y()),
+                                      static_cast<float>(job.origin.z()));
+        octree->insertPointCloud(endpoints, origin, settings.octomap_max_range_m, true, true);
+        if (++unsettled_inserts >= kSettleEvery) Settle();
       }
-      // One endpoint per OctoMap voxel (discretize): the free-space ray casting dominates.
-      // Lazily: the inner nodes are brought up to date (and the tree pruned) every so often
-      // and before the tree is read, not on every one of the sweep's ~10^5 cell updates.
-      octomap::Pointcloud endpoints;
-      endpoints.reserve(job.points.size());
-      for (const Eigen::Vector3f& p : job.points) endpoints.push_back(p.x(), p.y(), p.z());
-      const octomap::point3d origin(static_cast<float>(job.origin.x()), static_cast<float>(job.origin.y()),
-                                    static_cast<float>(job.origin.z()));
-      octree->insertPointCloud(endpoints, origin, settings.octomap_max_range_m, true, true);
-      if (++unsettled_inserts >= kSettleEvery) Settle();
       const double spent = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
       lock.lock();
-      octomap_s += spent;
+      (job.voxels ? voxel_s : octomap_s) += spent;
       busy = false;
       work_done.notify_all();
     }

@@ -51,19 +51,32 @@ std::uint64_t VoxelMap::Key(const Eigen::Vector3f& p, std::int64_t* cell) const 
   return key;
 }
 
-bool VoxelMap::InsertKeyed(std::uint64_t key, std::size_t home, const std::int64_t* cell,
-                           const Eigen::Vector3f& p) {
+VoxelMap::Slot& VoxelMap::Probe(std::uint64_t key, std::size_t home, bool* opened) {
   const std::size_t mask = slots_.size() - 1;
   std::size_t i = home;
   while (slots_[i].key != key && slots_[i].key != kEmpty) i = (i + 1) & mask;
   Slot& s = slots_[i];
-  const bool opened = s.key == kEmpty;
-  if (opened) s.key = key;
+  *opened = s.key == kEmpty;
+  if (*opened) s.key = key;
+  return s;
+}
+
+void VoxelMap::Add(Slot& s, const std::int64_t* cell, const Eigen::Vector3f& p) const {
   for (int a = 0; a < 3; ++a) {
     s.sum[a] += static_cast<float>(static_cast<double>(p[a]) - static_cast<double>(cell[a]) * voxel_m_);
   }
   ++s.count;
-  if (opened && ++size_ * 4 > slots_.size() * 3) Grow();
+}
+
+void VoxelMap::Opened() {
+  if (++size_ * 4 > slots_.size() * 3) Grow();
+}
+
+bool VoxelMap::InsertKeyed(std::uint64_t key, std::size_t home, const std::int64_t* cell,
+                           const Eigen::Vector3f& p) {
+  bool opened = false;
+  Add(Probe(key, home, &opened), cell, p);
+  if (opened) Opened();
   return opened;
 }
 
@@ -90,7 +103,7 @@ void VoxelMap::InsertAll(const std::vector<Eigen::Vector3f>& points,
     const std::uint64_t key = Key(points[j], cell);
     int group = g.last_group;
     if (group < 0 || g.groups[static_cast<std::size_t>(group)].key != key)
-      group = g.Find(key, cell, j);
+      group = g.Find(key, cell);
     g.Append(group, j);
   }
   // The groups' home slots prefetched a few groups ahead; a home computed before the table grew
@@ -107,22 +120,12 @@ void VoxelMap::InsertAll(const std::vector<Eigen::Vector3f>& points,
   for (std::size_t k = 0; k < groups; ++k) {
     Grouping::Group& q = g.groups[k];
     if (q.table != slots_.size()) q.home = Home(q.key);
-    const std::size_t mask = slots_.size() - 1;
-    std::size_t i = q.home;
-    while (slots_[i].key != q.key && slots_[i].key != kEmpty) i = (i + 1) & mask;
-    Slot& slot = slots_[i];
-    const bool opens = slot.key == kEmpty;
-    if (opens) slot.key = q.key;
-    for (std::int32_t j = q.first; j >= 0; j = g.next[static_cast<std::size_t>(j)]) {
-      const Eigen::Vector3f& p = points[static_cast<std::size_t>(j)];
-      for (int a = 0; a < 3; ++a) {
-        slot.sum[a] += static_cast<float>(static_cast<double>(p[a]) -
-                                          static_cast<double>(q.cell[a]) * voxel_m_);
-      }
-      ++slot.count;
-    }
+    bool opens = false;
+    Slot& slot = Probe(q.key, q.home, &opens);
+    for (std::int32_t j = q.first; j >= 0; j = g.next[static_cast<std::size_t>(j)])
+      Add(slot, q.cell, points[static_cast<std::size_t>(j)]);
     (*opened)[static_cast<std::size_t>(q.first)] = opens;
-    if (opens && ++size_ * 4 > slots_.size() * 3) Grow();
+    if (opens) Opened();  // may grow the table: the slot is not used after
     if (k + kAhead < groups) enter(k + kAhead);
   }
 }
@@ -136,7 +139,7 @@ void VoxelMap::Grouping::Reset(std::size_t points) {
   last_group = -1;
 }
 
-int VoxelMap::Grouping::Find(std::uint64_t key, const std::int64_t* cell, std::size_t point) {
+int VoxelMap::Grouping::Find(std::uint64_t key, const std::int64_t* cell) {
   const std::size_t mask = index.size() - 1;
   std::size_t i = Mix(key) & mask;
   while (index[i] >= 0) {
@@ -146,8 +149,6 @@ int VoxelMap::Grouping::Find(std::uint64_t key, const std::int64_t* cell, std::s
   Group q;
   q.key = key;
   for (int a = 0; a < 3; ++a) q.cell[a] = cell[a];
-  q.first = q.last = static_cast<std::int32_t>(point);
-  q.fresh = true;
   groups.push_back(q);
   index[i] = static_cast<std::int32_t>(groups.size() - 1);
   return last_group = index[i];
@@ -156,11 +157,11 @@ int VoxelMap::Grouping::Find(std::uint64_t key, const std::int64_t* cell, std::s
 void VoxelMap::Grouping::Append(int group, std::size_t point) {
   Group& q = groups[static_cast<std::size_t>(group)];
   last_group = group;
-  if (q.fresh) {  // its first point, put there by Find
-    q.fresh = false;
-    return;
+  if (q.first < 0) {
+    q.first = static_cast<std::int32_t>(point);
+  } else {
+    next[static_cast<std::size_t>(q.last)] = static_cast<std::int32_t>(point);
   }
-  next[static_cast<std::size_t>(q.last)] = static_cast<std::int32_t>(point);
   q.last = static_cast<std::int32_t>(point);
 }
 

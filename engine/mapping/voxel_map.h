@@ -43,22 +43,27 @@ class VoxelMap {
   std::uint64_t Key(const Eigen::Vector3f& p, std::int64_t* cell) const;
   bool InsertKeyed(std::uint64_t key, std::size_t home, const std::int64_t* cell,
                    const Eigen::Vector3f& p);
+  // The key's slot, from its home on (claimed for the key if it was empty: *opened).
+  Slot& Probe(std::uint64_t key, std::size_t home, bool* opened);
+  // One point's offset from its voxel's corner added to the voxel's slot.
+  void Add(Slot& s, const std::int64_t* cell, const Eigen::Vector3f& p) const;
+  // Counts a voxel just opened, growing the table once it is three quarters full.
+  void Opened();
   // One sweep's points gathered by voxel (InsertAll): the voxels in the order they first
   // appear, each with its points chained in order. Kept between calls for its buffers.
   struct Grouping {
     struct Group {
       std::uint64_t key;
       std::int64_t cell[3];
-      std::int32_t first, last;  // the chain's ends (points' indices)
-      bool fresh;                // no point appended yet beyond the first
-      std::size_t home, table;   // the home slot, for a table of `table` slots
+      std::int32_t first = -1, last = -1;  // the chain's ends (points' indices)
+      std::size_t home = 0, table = 0;     // the home slot, for a table of `table` slots
     };
     std::vector<Group> groups;
     std::vector<std::int32_t> next;   // per point: the next of its voxel's, or -1
     std::vector<std::int32_t> index;  // open addressing over keys: the group, or -1
     int last_group = -1;
     void Reset(std::size_t points);
-    int Find(std::uint64_t key, const std::int64_t* cell, std::size_t point);
+    int Find(std::uint64_t key, const std::int64_t* cell);  // the key's group, new if need be
     void Append(int group, std::size_t point);
   };
   double voxel_m_;
