@@ -130,10 +130,15 @@ int BenchEstimator(const CliArgs& cli) {
   if (!std::filesystem::exists(recording)) {
     throw std::runtime_error(recording.string() + ": no such recording (simulate writes it)");
   }
+  const std::string solver = cli.Value("full-solver", "block");
+  if (solver != "block" && solver != "ceres")
+    cli.Fail("--full-solver " + solver + ": block or ceres");
   const auto t0 = std::chrono::steady_clock::now();
-  const ReplayResult result = ReplayIntoFactorGraph(recording);
+  const ReplayResult result = ReplayIntoFactorGraph(
+      recording, [&](EstimatorSettings& s) { s.graph.full_block_cholesky = solver == "block"; });
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   nlohmann::json report = {{"recording", recording.string()},
+                           {"full_solver", solver},
                            {"records", result.records},
                            {"wall_time_s", wall},
                            {"estimator", EstimatorStatsJson(result.estimator)}};
@@ -786,7 +791,8 @@ int BenchAxis(const CliArgs& cli) {
 
 int BenchCommand(const std::vector<std::string>& args) {
   const CliArgs cli("bench", args,
-                    {"world", "seed", "sweeps", "triangles", "mission", "out", "between-keyframes"},
+                    {"world", "seed", "sweeps", "triangles", "mission", "out", "between-keyframes",
+                     "full-solver"},
                     {"no-lidar", "json"});
   if (cli.Positional().empty())
     cli.Fail("needs a target: sim, raycast, estimator, axis, icp, render, import or map");

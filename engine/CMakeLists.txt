@@ -19,6 +19,8 @@ add_library(pipeslam_engine
   estimation/pipe_axis_fit.cpp
   estimation/robot_graph.cpp
   estimation/solve_checked.cpp
+  estimation/block_cholesky.cpp
+  estimation/block_levenberg_marquardt.cpp
   estimation/joint_window.cpp
   estimation/cooperative_estimator.cpp
 )
@@ -28,9 +30,11 @@ target_include_directories(pipeslam_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # nlohmann_json (header only): the GLB reader's JSON chunk.
 find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
+# SuiteSparse's AMD (a Ceres dependency, Debian libsuitesparse-dev): the block Cholesky's ordering.
+find_library(AMD_LIBRARY amd REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 target_link_libraries(pipeslam_engine PUBLIC Eigen3::Eigen Ceres::ceres
-                      PRIVATE ZLIB::ZLIB PkgConfig::ZSTD nlohmann_json::nlohmann_json pipeslam_warnings)
+                      PRIVATE ZLIB::ZLIB PkgConfig::ZSTD ${AMD_LIBRARY} nlohmann_json::nlohmann_json pipeslam_warnings)
 
 # Mapping and map evaluation: the only engine code that needs PCL, OctoMap and Embree. PCL's
 # config drags all of VTK into the link line, so it stays private to this one target and out of

@@ -521,6 +521,7 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
     limits.parameter_tolerance = settings_.full_parameter_tolerance;
     limits.converged_step_m = settings_.full_converged_step_m;
     limits.threads = settings_.full_threads;
+    limits.block_cholesky = settings_.full_block_cholesky;
   }
   limits.abandon = abandon;
   const auto lines = StraightLines();
@@ -573,6 +574,7 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
   limits.parameter_tolerance = leader.settings_.full_parameter_tolerance;
   limits.converged_step_m = leader.settings_.full_converged_step_m;
   limits.threads = leader.settings_.full_threads;
+  limits.block_cholesky = leader.settings_.full_block_cholesky;
   const auto leader_lines = leader.StraightLines(), follower_lines = follower.StraightLines();
   SolveReport solved = SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}}, limits, start);
   if (!solved.usable) {

@@ -78,7 +78,12 @@ struct GraphSettings {
   // few keyframes by millimetres and shrinking by a third, and each a linear solve of the whole
   // mission.
   double full_converged_step_m = 1e-3;
-  int full_threads = 2;  // Jacobians in parallel (the linear solve is CHOLMOD's, one thread)
+  int full_threads = 2;  // residuals and Jacobians in parallel
+  // The full smoothings' linear solves by our block Cholesky (block_levenberg_marquardt.h)
+  // rather than by Ceres with CHOLMOD.
+  // (kunming seed 1's cooperative smoothing 13.7 -> 6.2 s, the same ten iterations; the README
+  // has the figures.) `pipeslam bench estimator --full-solver ceres` gives Ceres' for comparison.
+  bool full_block_cholesky = true;
 };
 
 struct Keyframe {

@@ -11,6 +11,8 @@
 #include <memory>
 #include <unordered_set>
 
+#include "estimation/block_levenberg_marquardt.h"
+
 namespace pipeslam {
 namespace {
 
@@ -105,16 +107,42 @@ SolveReport SolveChecked(ceres::Problem& problem,
     options.update_state_every_iteration = true;
     options.callbacks.push_back(abandon.get());
   }
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
-  report.usable = summary.IsSolutionUsable();
-  report.iterations = static_cast<int>(summary.iterations.size());
-  report.final_cost = summary.final_cost;
-  report.preprocessor_s = summary.preprocessor_time_in_seconds;
-  report.residual_s = summary.residual_evaluation_time_in_seconds;
-  report.jacobian_s = summary.jacobian_evaluation_time_in_seconds;
-  report.linear_solver_s = summary.linear_solver_time_in_seconds;
-  if (!report.usable) report.message = summary.message;
+  if (limits.block_cholesky) {
+    BlockSolveOptions block;
+    block.max_iterations = options.max_num_iterations;
+    block.function_tolerance = options.function_tolerance;
+    block.parameter_tolerance = options.parameter_tolerance;
+    block.gradient_tolerance = options.gradient_tolerance;
+    block.initial_trust_region_radius = options.initial_trust_region_radius;
+    block.threads = static_cast<unsigned>(std::max(1, limits.threads));
+    block.callbacks = options.callbacks;
+    // A keyframe's pose with its speed and biases: one node of the factorisation.
+    std::vector<std::vector<double*>> groups;
+    for (const auto& [g, first] : graphs) {
+      for (auto k = g->begin() + first; k != g->end(); ++k)
+        groups.push_back({k->pose.data(), k->speed_bias.data()});
+    }
+    const BlockSolveSummary summary = SolveBlockLevenbergMarquardt(problem, groups, block);
+    report.usable = summary.usable;
+    report.iterations = summary.iterations;
+    report.final_cost = summary.final_cost;
+    report.preprocessor_s = summary.preprocessor_s;
+    report.residual_s = summary.residual_s;
+    report.jacobian_s = summary.jacobian_s;
+    report.linear_solver_s = summary.linear_solver_s;
+    if (!report.usable) report.message = summary.message;
+  } else {
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+    report.usable = summary.IsSolutionUsable();
+    report.iterations = static_cast<int>(summary.iterations.size());
+    report.final_cost = summary.final_cost;
+    report.preprocessor_s = summary.preprocessor_time_in_seconds;
+    report.residual_s = summary.residual_evaluation_time_in_seconds;
+    report.jacobian_s = summary.jacobian_evaluation_time_in_seconds;
+    report.linear_solver_s = summary.linear_solver_time_in_seconds;
+    if (!report.usable) report.message = summary.message;
+  }
   bool finite = true;
   for (const auto& [g, first] : graphs) {
     for (auto k = g->begin() + first; k != g->end(); ++k) {

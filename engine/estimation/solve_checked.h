@@ -35,6 +35,9 @@ struct SolveLimits {
   // (the two chains) plus its prior, and forming the dense J^T J of all its columns was the
   // larger part of its solve.
   bool sparse = false;
+  // Our block Cholesky (block_levenberg_marquardt.h) instead of Ceres' solver: for a whole
+  // mission's smoothing, whose factorisations by CHOLMOD were most of its time.
+  bool block_cholesky = false;
   // Asked after each accepted iteration, with the iterate in the parameter blocks: true abandons
   // the solve (not usable, the graphs as they were). For a solve whose end would be refused
   // anyway once it has gone where this looks (a chain stretching its wheels to a far fix).

@@ -6,6 +6,8 @@ pipeslam_test(trajectory_metrics_test trajectory_metrics_test.cpp pipeslam_engin
 pipeslam_test(imu_preintegration_test imu_preintegration_test.cpp pipeslam_engine)
 pipeslam_test(factor_jacobian_test factor_jacobian_test.cpp pipeslam_engine)
 pipeslam_test(robot_graph_test robot_graph_test.cpp pipeslam_engine)
+pipeslam_test(block_cholesky_test block_cholesky_test.cpp pipeslam_engine)
+pipeslam_test(block_levenberg_marquardt_test block_levenberg_marquardt_test.cpp pipeslam_engine)
 pipeslam_test(joint_window_test joint_window_test.cpp pipeslam_engine)
 pipeslam_test(cooperative_estimator_test cooperative_estimator_test.cpp pipeslam_engine)
 pipeslam_test(mapping_test mapping_test.cpp pipeslam_mapping)

@@ -155,6 +155,35 @@ TEST(RobotGraph, SmoothingWithFixesAtBothEndsRemovesHeadingDriftEverywhere) {
   EXPECT_LT(WorstOffTheStraight(g, n), 0.15) << "after " << r.iterations << " iterations; drift was " << drift << " m";
 }
 
+// The full smoothing's own block Cholesky against Ceres with CHOLMOD, from the same 2 km chain
+// (its IMU, wheel, scale and fix factors): the same iterations and, to rounding, the same
+// trajectory and scale. Both chains: one the window has already met the fix on, one it has not.
+TEST(RobotGraph, BlockCholeskySmoothingTakesCeresSteps) {
+  const int n = 1000;
+  for (const double yaw_bias : {2e-5, 2e-4}) {
+    GraphSettings ceres_settings;
+    ceres_settings.full_block_cholesky = false;
+    RobotGraph ours(StartAt(0.0), GraphSettings{}, ImuNoise{});
+    RobotGraph theirs(StartAt(0.0), ceres_settings, ImuNoise{});
+    for (RobotGraph* g : {&ours, &theirs}) {
+      DriftingChain(*g, n, yaw_bias);
+      FixAtEnd(*g, n);
+    }
+    ASSERT_TRUE(GraphSettings{}.full_block_cholesky) << "the default";
+    const SolveReport a = ours.SolveAll(), b = theirs.SolveAll();
+    ASSERT_TRUE(a.usable) << a.message;
+    ASSERT_TRUE(b.usable) << b.message;
+    EXPECT_EQ(a.iterations, b.iterations) << "yaw bias " << yaw_bias;
+    EXPECT_EQ(a.message, b.message);
+    double apart = 0.0;
+    for (int k = 0; k <= n; ++k)
+      apart = std::max(apart,
+                       (ours.At(k).Pose().world_p_body - theirs.At(k).Pose().world_p_body).norm());
+    EXPECT_LT(apart, 1e-6) << "yaw bias " << yaw_bias;
+    EXPECT_NEAR(ours.OdometryScaleError(), theirs.OdometryScaleError(), 1e-9);
+  }
+}
+
 // The smoothing stops once a step moves no keyframe by more than full_converged_step_m (or a
 // step is refused after one under ten times that). Solved again from where it stopped, the
 // chain must be done within a step or two and move by less than that looser bound: the rule
