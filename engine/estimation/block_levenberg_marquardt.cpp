@@ -129,16 +129,24 @@ Solver::Solver(ceres::Problem& problem, const std::vector<std::vector<double*>>&
     }
     if (node_sizes.back() == 0) node_sizes.pop_back();
   }
+  // The other blocks in the order the residual blocks name them: Problem lists its parameter
+  // blocks by address, which would number the nodes (and so break AMD's ties, and round the
+  // factorisation) differently from one process to the next.
+  std::vector<ceres::ResidualBlockId> ids;
+  problem.GetResidualBlocks(&ids);
+  std::vector<double*> term_values;
+  for (const ceres::ResidualBlockId id : ids) {
+    problem.GetParameterBlocksForResidualBlock(id, &term_values);
+    all.insert(all.end(), term_values.begin(), term_values.end());
+  }
+  std::rotate(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(problem.NumParameterBlocks()),
+              all.end());
   for (double* values : all) {
     node_sizes.push_back(0);
     if (!add_block(values, static_cast<int>(node_sizes.size()) - 1)) node_sizes.pop_back();
   }
-
-  std::vector<ceres::ResidualBlockId> ids;
-  problem.GetResidualBlocks(&ids);
   std::vector<std::pair<int, int>> pairs;
   std::size_t residuals = 0, jacobians = 0;
-  std::vector<double*> term_values;
   for (const ceres::ResidualBlockId id : ids) {
     Term t;
     t.cost = problem.GetCostFunctionForResidualBlock(id);

@@ -99,7 +99,9 @@ TEST(BlockLevenbergMarquardt, TakesTheStepsCeresTakes) {
     const std::vector<double> a = ours.All(), b = theirs.All();
     for (std::size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], 1e-7) << "parameter " << i;
     EXPECT_NEAR(ours.chain.back()[0], 1.0, 1e-4) << "Rosenbrock's minimum";
-    if (scale_constant) EXPECT_EQ(ours.s[0], 0.7);
+    if (scale_constant) {
+      EXPECT_EQ(ours.s[0], 0.7);
+    }
   }
 }
 
