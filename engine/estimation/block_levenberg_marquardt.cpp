@@ -93,7 +93,7 @@ class Solver {
   std::unique_ptr<BlockCholesky> cholesky_;
   std::vector<double> residuals_, candidate_residuals_, jacobians_, plus_jacobians_, saved_;
   Eigen::VectorXd scaling_, gradient_, step_, diagonal_;
-  std::size_t max_ambient_jacobian_ = 0;
+  std::size_t max_ambient_jacobian_ = 0;  // the most any one term needs
   double preprocessor_s_ = 0.0;
 };
 
@@ -157,6 +157,7 @@ Solver::Solver(ceres::Problem& problem, const std::vector<std::vector<double*>>&
     problem.GetParameterBlocksForResidualBlock(id, &term_values);
     t.first = static_cast<int>(params_.size());
     t.count = static_cast<int>(term_values.size());
+    std::size_t ambient = 0;  // the term's Jacobians before their manifolds' Plus Jacobians
     for (double* values : term_values) {
       TermParameter p;
       p.values = values;
@@ -166,12 +167,12 @@ Solver::Solver(ceres::Problem& problem, const std::vector<std::vector<double*>>&
         p.jacobian_at = jacobians;
         const FreeBlock& b = blocks_[static_cast<std::size_t>(p.block)];
         jacobians += static_cast<std::size_t>(t.residuals * b.tangent);
-        max_ambient_jacobian_ =
-            std::max(max_ambient_jacobian_, static_cast<std::size_t>(t.residuals * b.ambient));
+        if (b.manifold) ambient += static_cast<std::size_t>(t.residuals * b.ambient);
       }
       params_.push_back(p);
       values_.push_back(values);
     }
+    max_ambient_jacobian_ = std::max(max_ambient_jacobian_, ambient);
     for (int a = t.first; a < t.first + t.count; ++a) {
       for (int c = a + 1; c < t.first + t.count; ++c) {
         const int ba = params_[static_cast<std::size_t>(a)].block,
@@ -252,8 +253,7 @@ bool Solver::Evaluate(bool with_jacobians, double* cost) {
   std::atomic<bool> ok{true};
   ParallelFor(threads, [&](unsigned t) {
     std::vector<double*> jacobian_of;
-    std::vector<double> ambient(max_ambient_jacobian_ * 4);
-    std::vector<double> scratch;
+    std::vector<double> ambient(max_ambient_jacobian_);
     const std::size_t begin = terms_.size() * t / threads, end = terms_.size() * (t + 1) / threads;
     double sum = 0.0;
     for (std::size_t i = begin; i < end && ok; ++i) {
@@ -270,10 +270,8 @@ bool Solver::Evaluate(bool with_jacobians, double* cost) {
           if (!b.manifold) {
             jacobian_of[static_cast<std::size_t>(k)] = jacobians_.data() + p.jacobian_at;
           } else {
-            const std::size_t need = static_cast<std::size_t>(term.residuals * b.ambient);
-            if (ambient_used + need > ambient.size()) ambient.resize(ambient_used + need);
             jacobian_of[static_cast<std::size_t>(k)] = ambient.data() + ambient_used;
-            ambient_used += need;
+            ambient_used += static_cast<std::size_t>(term.residuals * b.ambient);
           }
         }
       }

@@ -105,6 +105,65 @@ TEST(BlockLevenbergMarquardt, TakesTheStepsCeresTakes) {
   }
 }
 
+// One term over six quaternions: each rotates the x axis, and the rotated axes should sum to
+// (1, 2, 3) with each of them held near its start. Every block goes through its manifold's Plus
+// Jacobian in the same evaluation.
+struct SixRotations {
+  template <typename T>
+  bool operator()(const T* q0, const T* q1, const T* q2, const T* q3, const T* q4, const T* q5,
+                  T* r) const {
+    const T* q[6] = {q0, q1, q2, q3, q4, q5};
+    Eigen::Matrix<T, 3, 1> sum = Eigen::Matrix<T, 3, 1>::Zero();
+    for (const T* k : q)
+      sum += Eigen::Quaternion<T>(k[3], k[0], k[1], k[2]) * Eigen::Matrix<T, 3, 1>::UnitX();
+    for (int k = 0; k < 3; ++k) r[k] = sum[k] - T(k + 1.0);
+    return true;
+  }
+};
+
+struct Near {
+  explicit Near(const Eigen::Vector4d& start) : start(start) {}
+  template <typename T>
+  bool operator()(const T* q, T* r) const {
+    for (int k = 0; k < 4; ++k) r[k] = T(0.3) * (q[k] - T(start[k]));
+    return true;
+  }
+  Eigen::Vector4d start;
+};
+
+TEST(BlockLevenbergMarquardt, ATermOverManyRotationsTakesTheStepsCeresTakes) {
+  std::vector<std::vector<double>> ours(6), theirs(6);
+  ceres::Problem ours_problem, theirs_problem;
+  for (auto* set : {&ours, &theirs}) {
+    ceres::Problem& problem = set == &ours ? ours_problem : theirs_problem;
+    for (int k = 0; k < 6; ++k) {
+      const Eigen::Quaterniond q(
+          Eigen::AngleAxisd(0.4 * k, Eigen::Vector3d(k, 1, 2 - k).normalized()));
+      (*set)[k] = {q.x(), q.y(), q.z(), q.w()};
+      problem.AddParameterBlock((*set)[k].data(), 4, new ceres::EigenQuaternionManifold);
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<Near, 4, 4>(new Near(Eigen::Vector4d((*set)[k].data()))),
+          nullptr, (*set)[k].data());
+    }
+    auto& v = *set;
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<SixRotations, 3, 4, 4, 4, 4, 4, 4>(new SixRotations),
+        nullptr, v[0].data(), v[1].data(), v[2].data(), v[3].data(), v[4].data(), v[5].data());
+  }
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &theirs_problem, &summary);
+  ASSERT_TRUE(summary.IsSolutionUsable());
+  const BlockSolveSummary mine =
+      SolveBlockLevenbergMarquardt(ours_problem, {}, BlockSolveOptions{});
+  ASSERT_TRUE(mine.usable) << mine.message;
+  EXPECT_EQ(mine.iterations, static_cast<int>(summary.iterations.size()));
+  for (int k = 0; k < 6; ++k) {
+    for (int c = 0; c < 4; ++c) EXPECT_NEAR(ours[k][c], theirs[k][c], 1e-9) << k << " " << c;
+  }
+}
+
 struct NotANumber {
   template <typename T>
   bool operator()(const T* x, T* r) const {
