@@ -107,6 +107,7 @@ SolveReport SolveChecked(ceres::Problem& problem,
     options.update_state_every_iteration = true;
     options.callbacks.push_back(abandon.get());
   }
+  BlockSolveSummary summary;
   if (limits.block_cholesky) {
     BlockSolveOptions block;
     block.max_iterations = options.max_num_iterations;
@@ -122,27 +123,29 @@ SolveReport SolveChecked(ceres::Problem& problem,
       for (auto k = g->begin() + first; k != g->end(); ++k)
         groups.push_back({k->pose.data(), k->speed_bias.data()});
     }
-    const BlockSolveSummary summary = SolveBlockLevenbergMarquardt(problem, groups, block);
-    report.usable = summary.usable;
-    report.iterations = summary.iterations;
-    report.final_cost = summary.final_cost;
-    report.preprocessor_s = summary.preprocessor_s;
-    report.residual_s = summary.residual_s;
-    report.jacobian_s = summary.jacobian_s;
-    report.linear_solver_s = summary.linear_solver_s;
-    if (!report.usable) report.message = summary.message;
+    summary = SolveBlockLevenbergMarquardt(problem, groups, block);
   } else {
-    ceres::Solver::Summary summary;
-    ceres::Solve(options, &problem, &summary);
-    report.usable = summary.IsSolutionUsable();
-    report.iterations = static_cast<int>(summary.iterations.size());
-    report.final_cost = summary.final_cost;
-    report.preprocessor_s = summary.preprocessor_time_in_seconds;
-    report.residual_s = summary.residual_evaluation_time_in_seconds;
-    report.jacobian_s = summary.jacobian_evaluation_time_in_seconds;
-    report.linear_solver_s = summary.linear_solver_time_in_seconds;
-    if (!report.usable) report.message = summary.message;
+    ceres::Solver::Summary ceres_summary;
+    ceres::Solve(options, &problem, &ceres_summary);
+    const ceres::Solver::Summary& c = ceres_summary;
+    summary = {c.IsSolutionUsable(),
+               static_cast<int>(c.iterations.size()),
+               c.initial_cost,
+               c.final_cost,
+               c.message,
+               c.preprocessor_time_in_seconds,
+               c.residual_evaluation_time_in_seconds,
+               c.jacobian_evaluation_time_in_seconds,
+               c.linear_solver_time_in_seconds};
   }
+  report.usable = summary.usable;
+  report.iterations = summary.iterations;
+  report.final_cost = summary.final_cost;
+  report.preprocessor_s = summary.preprocessor_s;
+  report.residual_s = summary.residual_s;
+  report.jacobian_s = summary.jacobian_s;
+  report.linear_solver_s = summary.linear_solver_s;
+  if (!report.usable) report.message = summary.message;
   bool finite = true;
   for (const auto& [g, first] : graphs) {
     for (auto k = g->begin() + first; k != g->end(); ++k) {
