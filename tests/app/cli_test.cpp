@@ -134,6 +134,22 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
   for (const char* robot : {"leader", "follower"}) {
     EXPECT_GT(pipeslam::ReadTum(out / "replayed" / (std::string(robot) + ".tum")).size(), 500u) << robot;
   }
+  // The same replay's smoothing by Ceres instead of our block Cholesky: the same solution.
+  const Result block = Pipeslam("bench estimator " + out.string() + " --json");
+  const Result ceres = Pipeslam("bench estimator " + out.string() + " --full-solver ceres --json");
+  ASSERT_EQ(block.code, 0) << block.out;
+  ASSERT_EQ(ceres.code, 0) << ceres.out;
+  const auto by_block = nlohmann::json::parse(block.out),
+             by_ceres = nlohmann::json::parse(ceres.out);
+  EXPECT_EQ(by_block["full_solver"], "block");
+  EXPECT_EQ(by_ceres["full_solver"], "ceres");
+  EXPECT_NEAR(by_block["ape_rmse_m"]["leader"].get<double>(),
+              by_ceres["ape_rmse_m"]["leader"].get<double>(), 1e-6);
+  EXPECT_EQ(by_block["estimator"]["final_smoothing"]["iterations"],
+            by_ceres["estimator"]["final_smoothing"]["iterations"]);
+  const Result nonsense = Pipeslam("bench estimator " + out.string() + " --full-solver cholmod");
+  EXPECT_EQ(nonsense.code, 2) << nonsense.out;
+  EXPECT_NE(nonsense.out.find("--full-solver cholmod"), std::string::npos) << nonsense.out;
   // A second run into the same folder is refused: nothing already written is lost.
   const Result again = Pipeslam("simulate --world simple-pipe --out " + out.string());
   EXPECT_EQ(again.code, 1);
