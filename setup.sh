@@ -13,7 +13,7 @@ cd "$(dirname "$0")"
 
 PACKAGES=(build-essential cmake pkg-config git
           libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libembree-dev libgtest-dev
-          libceres-dev libpcl-dev liboctomap-dev libvtk9-dev libosmesa6-dev libassimp-dev
+          libceres-dev libsuitesparse-dev libpcl-dev liboctomap-dev libvtk9-dev libosmesa6-dev libassimp-dev
           libcpp-httplib-dev libsqlite3-dev zlib1g-dev libzstd-dev chromium poppler-utils wrk
           clang libclang-rt-14-dev clang-format-14 python3)
 

@@ -49,9 +49,7 @@ class BlockCholesky {
   int Nodes() const { return static_cast<int>(sizes_.size()); }
   int Dimension() const { return dimension_; }
   int Offset(int node) const { return offsets_[static_cast<std::size_t>(node)]; }
-  // Stored entries of L (the panels, their diagonal squares whole) and the factorisation's
-  // multiply-adds.
-  std::size_t FactorEntries() const { return values_.size(); }
+  // The factorisation's multiply-adds.
   double Flops() const { return flops_; }
 
  private:

@@ -51,7 +51,6 @@ struct Term {
 };
 
 struct TermParameter {
-  double* values = nullptr;
   int block = -1;               // in blocks; -1: held constant
   std::size_t jacobian_at = 0;  // its residuals x tangent Jacobian (row-major) in jacobians
 };
@@ -92,7 +91,8 @@ class Solver {
   std::vector<Update> updates_;
   std::unique_ptr<BlockCholesky> cholesky_;
   std::vector<double> residuals_, candidate_residuals_, jacobians_, plus_jacobians_, saved_;
-  Eigen::VectorXd scaling_, gradient_, step_, diagonal_;
+  Eigen::VectorXd scaling_, gradient_, step_;
+  double gradient_max_norm_ = 0.0;        // of the iterate's gradient (GradientMaxNorm)
   std::size_t max_ambient_jacobian_ = 0;  // the most any one term needs
   double preprocessor_s_ = 0.0;
 };
@@ -101,8 +101,6 @@ Solver::Solver(ceres::Problem& problem, const std::vector<std::vector<double*>>&
                const BlockSolveOptions& options)
     : options_(options) {
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<double*> all;
-  problem.GetParameterBlocks(&all);
   std::unordered_map<const double*, int> block_of;
   std::vector<int> node_sizes;
   const auto add_block = [&](double* values, int node) {
@@ -132,36 +130,40 @@ Solver::Solver(ceres::Problem& problem, const std::vector<std::vector<double*>>&
   // The other blocks in the order the residual blocks name them: Problem lists its parameter
   // blocks by address, which would number the nodes (and so break AMD's ties, and round the
   // factorisation) differently from one process to the next.
+  const auto add_own_node = [&](double* values) {
+    node_sizes.push_back(0);
+    if (!add_block(values, static_cast<int>(node_sizes.size()) - 1)) node_sizes.pop_back();
+  };
   std::vector<ceres::ResidualBlockId> ids;
   problem.GetResidualBlocks(&ids);
   std::vector<double*> term_values;
+  std::vector<int> term_first(1, 0);  // each residual block's parameters in values_
   for (const ceres::ResidualBlockId id : ids) {
     problem.GetParameterBlocksForResidualBlock(id, &term_values);
-    all.insert(all.end(), term_values.begin(), term_values.end());
+    for (double* values : term_values) {
+      values_.push_back(values);
+      add_own_node(values);
+    }
+    term_first.push_back(static_cast<int>(values_.size()));
   }
-  std::rotate(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(problem.NumParameterBlocks()),
-              all.end());
-  for (double* values : all) {
-    node_sizes.push_back(0);
-    if (!add_block(values, static_cast<int>(node_sizes.size()) - 1)) node_sizes.pop_back();
-  }
+  std::vector<double*> unused;  // by no residual block: nodes that touch nothing
+  problem.GetParameterBlocks(&unused);
+  for (double* values : unused) add_own_node(values);
   std::vector<std::pair<int, int>> pairs;
   std::size_t residuals = 0, jacobians = 0;
-  for (const ceres::ResidualBlockId id : ids) {
+  for (std::size_t r = 0; r < ids.size(); ++r) {
     Term t;
-    t.cost = problem.GetCostFunctionForResidualBlock(id);
-    t.loss = problem.GetLossFunctionForResidualBlock(id);
+    t.cost = problem.GetCostFunctionForResidualBlock(ids[r]);
+    t.loss = problem.GetLossFunctionForResidualBlock(ids[r]);
     t.residuals = t.cost->num_residuals();
     t.residual_at = residuals;
     residuals += static_cast<std::size_t>(t.residuals);
-    problem.GetParameterBlocksForResidualBlock(id, &term_values);
-    t.first = static_cast<int>(params_.size());
-    t.count = static_cast<int>(term_values.size());
+    t.first = term_first[r];
+    t.count = term_first[r + 1] - term_first[r];
     std::size_t ambient = 0;  // the term's Jacobians before their manifolds' Plus Jacobians
-    for (double* values : term_values) {
+    for (int k = t.first; k < t.first + t.count; ++k) {
       TermParameter p;
-      p.values = values;
-      const auto found = block_of.find(values);
+      const auto found = block_of.find(values_[static_cast<std::size_t>(k)]);
       if (found != block_of.end()) {
         p.block = found->second;
         p.jacobian_at = jacobians;
@@ -170,7 +172,6 @@ Solver::Solver(ceres::Problem& problem, const std::vector<std::vector<double*>>&
         if (b.manifold) ambient += static_cast<std::size_t>(t.residuals * b.ambient);
       }
       params_.push_back(p);
-      values_.push_back(values);
     }
     max_ambient_jacobian_ = std::max(max_ambient_jacobian_, ambient);
     for (int a = t.first; a < t.first + t.count; ++a) {
@@ -233,7 +234,6 @@ Solver::Solver(ceres::Problem& problem, const std::vector<std::vector<double*>>&
   scaling_ = Eigen::VectorXd::Ones(cholesky_->Dimension());
   gradient_.setZero(cholesky_->Dimension());
   step_.setZero(cholesky_->Dimension());
-  diagonal_.setZero(cholesky_->Dimension());
   preprocessor_s_ = Seconds(t0);
 }
 
@@ -338,7 +338,7 @@ bool Solver::Evaluate(bool with_jacobians, double* cost) {
   return ok && std::isfinite(total);
 }
 
-// J^T r of the scaled Jacobian.
+// J^T r of the scaled Jacobian, and its norm for the gradient tolerance.
 void Solver::Gradient() {
   gradient_.setZero();
   for (const Term& term : terms_) {
@@ -352,6 +352,7 @@ void Solver::Gradient() {
       gradient_.segment(b.column, b.tangent).noalias() += j.transpose() * r;
     }
   }
+  gradient_max_norm_ = GradientMaxNorm();
 }
 
 // J^T J of the scaled Jacobian with Levenberg-Marquardt's damping, into the factorisation.
@@ -382,8 +383,7 @@ void Solver::Assemble(double radius) {
     for (int k = 0; k < b.tangent; ++k) {
       double& d = values[slot.offset + static_cast<std::size_t>(b.in_node + k) *
                                            static_cast<std::size_t>(slot.stride + 1)];
-      diagonal_[b.column + k] = std::clamp(d, kMinDiagonal, kMaxDiagonal);
-      d += diagonal_[b.column + k] / radius;
+      d += std::clamp(d, kMinDiagonal, kMaxDiagonal) / radius;
     }
   }
 }
@@ -487,8 +487,6 @@ bool Solver::RunCallbacks(const ceres::IterationSummary& summary, BlockSolveSumm
 BlockSolveSummary Solver::Run() {
   BlockSolveSummary out;
   out.preprocessor_s = preprocessor_s_;
-  out.factor_entries = cholesky_->FactorEntries();
-  out.factor_flops = cholesky_->Flops();
   const auto timed = [](double& into, auto&& f) {
     const auto t0 = std::chrono::steady_clock::now();
     const auto r = f();
@@ -549,7 +547,7 @@ BlockSolveSummary Solver::Run() {
       out.message = "Maximum number of iterations reached.";
       return out;
     }
-    if (GradientMaxNorm() <= options_.gradient_tolerance) {
+    if (gradient_max_norm_ <= options_.gradient_tolerance) {
       out.message = "Gradient tolerance reached.";
       return out;
     }

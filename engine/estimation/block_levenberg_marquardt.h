@@ -17,7 +17,6 @@
 // inner iterations, non-monotonic steps.
 #pragma once
 
-#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -48,8 +47,6 @@ struct BlockSolveSummary {
   double residual_s = 0.0;
   double jacobian_s = 0.0;
   double linear_solver_s = 0.0;  // forming J^T J, factoring and solving
-  std::size_t factor_entries = 0;
-  double factor_flops = 0.0;
 };
 
 // groups: parameter blocks ordered and factored together as one node (a keyframe's pose with

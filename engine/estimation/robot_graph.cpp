@@ -504,6 +504,22 @@ bool RobotGraph::AddToProblem(ceres::Problem& problem, int first, ceres::Manifol
   return true;
 }
 
+namespace {
+
+// A whole mission's smoothing, run to convergence (GraphSettings' full_* fields).
+SolveLimits FullSmoothingLimits(const GraphSettings& s) {
+  SolveLimits limits;
+  limits.max_iterations = s.max_iterations_full;
+  limits.function_tolerance = s.full_function_tolerance;
+  limits.parameter_tolerance = s.full_parameter_tolerance;
+  limits.converged_step_m = s.full_converged_step_m;
+  limits.threads = s.full_threads;
+  limits.block_cholesky = s.full_block_cholesky;
+  return limits;
+}
+
+}  // namespace
+
 SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool with_covariance,
                               const std::function<bool()>& abandon) {
   const SolveStart start = SolveStart::Now();
@@ -514,15 +530,8 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
   SolveReport report;
   if (!AddToProblem(problem, first, manifold.get(), true, &report)) return report;
   HoldOrEstimateOdometryScale(problem, full && first == 0 && estimate_scale_);
-  SolveLimits limits;
+  SolveLimits limits = full ? FullSmoothingLimits(settings_) : SolveLimits{};
   limits.max_iterations = max_iterations;
-  if (full) {
-    limits.function_tolerance = settings_.full_function_tolerance;
-    limits.parameter_tolerance = settings_.full_parameter_tolerance;
-    limits.converged_step_m = settings_.full_converged_step_m;
-    limits.threads = settings_.full_threads;
-    limits.block_cholesky = settings_.full_block_cholesky;
-  }
   limits.abandon = abandon;
   const auto lines = StraightLines();
   SolveReport solved = SolveChecked(problem, {{&keyframes_, first}}, limits, start);
@@ -568,13 +577,7 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
                                g->keyframes_[l.keyframe].pose.data());
     }
   }
-  SolveLimits limits;
-  limits.max_iterations = leader.settings_.max_iterations_full;
-  limits.function_tolerance = leader.settings_.full_function_tolerance;
-  limits.parameter_tolerance = leader.settings_.full_parameter_tolerance;
-  limits.converged_step_m = leader.settings_.full_converged_step_m;
-  limits.threads = leader.settings_.full_threads;
-  limits.block_cholesky = leader.settings_.full_block_cholesky;
+  const SolveLimits limits = FullSmoothingLimits(leader.settings_);
   const auto leader_lines = leader.StraightLines(), follower_lines = follower.StraightLines();
   SolveReport solved = SolveChecked(problem, {{&leader.keyframes_, 0}, {&follower.keyframes_, 0}}, limits, start);
   if (!solved.usable) {

@@ -162,9 +162,8 @@ TileCells ActiveCells(const std::vector<Eigen::Vector3f>& cloud, double h, int p
       for (int o = 0; o < 27; ++o) {
         const std::int64_t x = cx + o % 3 - 1, y = cy + (o / 3) % 3 - 1, z = cz + o / 9 - 1;
         const std::array<std::int64_t, 3> tile{floor_div(x), floor_div(y), floor_div(z)};
-        const auto owner = static_cast<std::uint64_t>(tile[0] * 73856093 ^ tile[1] * 19349663 ^
-                                                      tile[2] * 83492791);
-        if (owner % threads != t) continue;
+        // Neighbouring tiles fall to different threads; which thread has no bearing on the sets.
+        if (static_cast<std::uint64_t>(tile[0] + tile[1] + tile[2]) % threads != t) continue;
         mine[tile].insert(Pack(x, y, z));
       }
     }

@@ -136,13 +136,14 @@ TEST(BlockCholesky, ReportsAMatrixThatIsNotPositiveDefinite) {
 TEST(BlockCholesky, RefusesBadInput) {
   EXPECT_THROW(BlockCholesky({3, 0}, {}), std::invalid_argument);
   EXPECT_THROW(BlockCholesky({3, 3}, {{0, 2}}), std::invalid_argument);
-  BlockCholesky chain({2, 2, 2}, {{0, 1}, {1, 2}});
-  EXPECT_NO_THROW(chain.Locate(1, 0));
-  EXPECT_NO_THROW(chain.Locate(0, 1));
-  // Nodes 0 and 2 share a block only if eliminating 1 first fills it; whichever order AMD
-  // picked, Locate either finds the fill or says the block is not in the pattern.
+  BlockCholesky pair({2, 2, 2}, {{0, 1}});
+  EXPECT_NO_THROW(pair.Locate(1, 0));
+  EXPECT_NO_THROW(pair.Locate(0, 1));
+  EXPECT_NE(pair.Locate(0, 1).transposed, pair.Locate(1, 0).transposed) << "one block held, once";
+  // Node 2 shares a block with no node, in any elimination order.
   try {
-    chain.Locate(0, 2);
+    pair.Locate(0, 2);
+    ADD_FAILURE() << "a block outside the pattern was located";
   } catch (const std::logic_error& e) {
     EXPECT_NE(std::string(e.what()).find("not in the pattern"), std::string::npos);
   }
