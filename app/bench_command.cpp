@@ -657,10 +657,21 @@ int BenchAxis(const CliArgs& cli) {
   if (!std::filesystem::exists(recording)) {
     throw std::runtime_error(recording.string() + ": no such recording (run writes it)");
   }
+  PipeAxisPart part = PipeAxisPart::kWhole;
+  if (const auto half = cli.Value("half")) {
+    if (*half == "ahead") {
+      part = PipeAxisPart::kAhead;
+    } else if (*half == "behind") {
+      part = PipeAxisPart::kBehind;
+    } else {
+      cli.Fail("--half is ahead or behind, not \"" + *half + "\"");
+    }
+  }
   const World world = LoadWorldFile(root / "world.yaml");
   const RoutePath path = RoutePath::FromWorld(world);
   const RobotCalibration robot;
   struct Sink final : IgnoringSink {
+    PipeAxisPart part = PipeAxisPart::kWhole;
     const RoutePath* path = nullptr;
     const RobotCalibration* robot = nullptr;
     std::vector<StampedPose> leader;  // the recording's truth (thinned: TruthAt between poses)
@@ -675,8 +686,8 @@ int BenchAxis(const CliArgs& cli) {
     void OnLidar(const LidarScan& scan) override {
       if (leader.empty()) return;
       ++sweeps;
-      const PipeAxisFitResult fit =
-          FitPipeAxis(scan, BeamTableFor(beams, robot->lidar, scan.channels, scan.columns), *robot);
+      const PipeAxisFitResult fit = FitPipeAxis(
+          scan, BeamTableFor(beams, robot->lidar, scan.channels, scan.columns), *robot, {}, part);
       if (!fit.axis) {
         ++refused;
         // By reason, without its figures.
@@ -711,6 +722,7 @@ int BenchAxis(const CliArgs& cli) {
       sigma_off.push_back(fit.offset_sigma_m);
     }
   } sink;
+  sink.part = part;
   sink.path = &path;
   sink.robot = &robot;
   ReplayRecording(recording, sink, [&](RobotId id, const StampedPose& p) {
@@ -745,6 +757,9 @@ int BenchAxis(const CliArgs& cli) {
       {"sweeps", sink.sweeps},
       {"refused", sink.refused},
       {"refusals", sink.refusals},
+      {"part", part == PipeAxisPart::kWhole   ? "whole"
+               : part == PipeAxisPart::kAhead ? "ahead"
+                                              : "behind"},
       {"fitted", sink.errors.size()},
       {"direction_error_rad",
        {{"yaw_mean", mean[0]},
@@ -771,7 +786,10 @@ int BenchAxis(const CliArgs& cli) {
     std::cout << report.dump(2) << "\n";
     return 0;
   }
-  std::printf("%ld Leader sweeps, %ld refused (not one straight pipe), %zu fitted\n", sink.sweeps,
+  std::printf("%ld Leader sweeps%s, %ld refused (not one straight pipe), %zu fitted\n", sink.sweeps,
+              part == PipeAxisPart::kWhole   ? ""
+              : part == PipeAxisPart::kAhead ? " (the half ahead)"
+                                             : " (the half behind)",
               sink.refused, sink.errors.size());
   for (const auto& [reason, count] : sink.refusals)
     std::printf("  refused: %s: %ld\n", reason.c_str(), count);
@@ -792,7 +810,7 @@ int BenchAxis(const CliArgs& cli) {
 int BenchCommand(const std::vector<std::string>& args) {
   const CliArgs cli("bench", args,
                     {"world", "seed", "sweeps", "triangles", "mission", "out", "between-keyframes",
-                     "full-solver"},
+                     "full-solver", "half"},
                     {"no-lidar", "json"});
   if (cli.Positional().empty())
     cli.Fail("needs a target: sim, raycast, estimator, axis, icp, render, import or map");

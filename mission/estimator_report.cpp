@@ -66,6 +66,8 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
            {{"sweeps", stats.axis_sweeps},
             {"refused", stats.axis_refused},
             {"axis_factors", stats.axis_factors},
+            {"axis_factors_from_half_sweeps", stats.axis_half_sweeps},
+            {"longest_gap_m", stats.axis_longest_gap_m},
             {"straights", stats.axis_straights},
             {"follower_line_factors", stats.line_factors},
             {"refusals", stats.axis_refusals}}},

@@ -130,29 +130,25 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
   ++stats_.axis_sweeps;
   const LidarBeamTable& beams = BeamTableFor(beams_, calibration_.lidar, scan.channels, scan.columns);
   const PipeAxisFitResult fit = FitPipeAxis(scan, beams, calibration_, settings_.axis_fit);
+  const int k = r.graph.Size() - 1;
   if (!fit.axis) {
     ++stats_.axis_refused;
     if (stats_.axis_refusals.size() < 5) stats_.axis_refusals.push_back(fit.refused);
     if (straight_) straight_->last_sweep_in_it = false;
     last_axis_refusal_travel_m_ = r.total_travel_m;
+    if (settings_.axis_half_sweeps) OnHalfSweep(r, scan, beams);
     return;
   }
-  // Into the newest keyframe's body frame: the robot has turned by the gyro's rotation and
-  // moved by the wheels' displacement since (the sweep ended a moment ago).
-  const int k = r.graph.Size() - 1;
-  const Eigen::Matrix3d dR = r.pre->DeltaR();
-  const Eigen::Vector3d axis = (dR * fit.axis->body_axis).normalized();
-  Eigen::Vector3d point = dR * fit.axis->body_axis_point + r.displacement;
-  point -= point.dot(axis) * axis;
-  const double infl = settings_.axis_sigma_inflation;
-  const double sigma_dir = std::max(settings_.axis_min_direction_sigma_rad, infl * fit.axis->direction_sigma_rad);
-  const double sigma_off = std::max(settings_.axis_min_offset_sigma_m, infl * fit.axis->offset_sigma_m);
+  const AxisSighting seen = InKeyframe(r, *fit.axis);
   const Pose3 here = r.graph.At(k).Pose();
+  VouchForAheadHalves(r, seen);
   bool same = false;
   if (straight_) {
     const Eigen::Vector3d d_line = r.graph.StraightInWorld(straight_->id).first;
-    const double angle = std::acos(std::clamp((here.world_q_body * axis).dot(d_line), -1.0, 1.0));
-    const double refused_over_m = last_axis_refusal_travel_m_ - straight_->last_sweep_travel_m;
+    const double angle =
+        std::acos(std::clamp((here.world_q_body * seen.axis).dot(d_line), -1.0, 1.0));
+    // (Over the whole sweeps refused: halves look along the straight up to the junction.)
+    const double refused_over_m = last_axis_refusal_travel_m_ - straight_->last_whole_travel_m;
     same = angle <= settings_.axis_new_straight_rad &&
            refused_over_m <= settings_.axis_gap_new_straight_m;
   }
@@ -162,22 +158,132 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
     // later sweep's.
     if (r.total_travel_m - last_axis_refusal_travel_m_ < settings_.axis_fit.max_range_m) {
       if (straight_) straight_->last_sweep_in_it = false;
+      // Its half ahead has only the new straight in view: it joins the straight when it opens.
+      if (settings_.axis_half_sweeps) PendAheadHalf(r, scan, beams);
       return;
     }
     if (straight_ && joint_) joint_->RetireStraight(0, straight_->id);
-    straight_ = Straight{k, r.graph.AddStraight(k, axis, point), r.total_travel_m, true};
+    straight_ = Straight{k, r.graph.AddStraight(k, seen.axis, seen.point), r.total_travel_m, true};
     ++stats_.axis_straights;
   }
   straight_->last_sweep_in_it = true;
   straight_->last_sweep_travel_m = r.total_travel_m;
+  straight_->last_whole_travel_m = r.total_travel_m;
+  CommitAheadHalves(r, k);
+  AddAxisFactor(r, k, seen);
+}
+
+CooperativeEstimator::AxisSighting CooperativeEstimator::InKeyframe(const Robot& r,
+                                                                    const PipeAxisObservation& o,
+                                                                    bool half) const {
+  // Into the newest keyframe's body frame: the robot has turned by the gyro's rotation and
+  // moved by the wheels' displacement since (the sweep ended a moment ago).
+  const Eigen::Matrix3d dR = r.pre->DeltaR();
+  AxisSighting s;
+  s.keyframe = r.graph.Size() - 1;
+  s.travel_m = r.total_travel_m;
+  s.half = half;
+  s.axis = (dR * o.body_axis).normalized();
+  s.point = dR * o.body_axis_point + r.displacement;
+  s.point -= s.point.dot(s.axis) * s.axis;
+  const double infl = settings_.axis_sigma_inflation;
+  s.sigma_dir = std::max(settings_.axis_min_direction_sigma_rad, infl * o.direction_sigma_rad);
+  s.sigma_off = std::max(settings_.axis_min_offset_sigma_m, infl * o.offset_sigma_m);
+  return s;
+}
+
+bool CooperativeEstimator::AddAxisFactor(Robot& r, int keyframe, const AxisSighting& s) {
   // One sweep a keyframe: the sweeps of a standstill (all on the keyframe that closed the
   // motion, dozens of them while the other robot moves) see the same wall from the same place,
   // so the fit's error at that place is theirs in common; counted as independent it would
   // outweigh the rest of the straight.
-  if (k == last_axis_keyframe_) return;
-  last_axis_keyframe_ = k;
-  r.graph.AddPipeAxis(k, straight_->id, axis, point, sigma_dir, sigma_off);
+  if (keyframe <= last_axis_keyframe_) return false;
+  last_axis_keyframe_ = keyframe;
+  // Factors are added in the order of their sweeps (a committed half is older than the whole
+  // sweep that vouched for it, and newer than the factor before it).
+  if (last_axis_travel_m_ >= 0.0) {
+    stats_.axis_longest_gap_m =
+        std::max(stats_.axis_longest_gap_m, s.travel_m - last_axis_travel_m_);
+  }
+  last_axis_travel_m_ = s.travel_m;
+  // Half a sweep: its yaw only (its pitch is biased by the range noise, pipe_axis_fit.h).
+  r.graph.AddPipeAxis(keyframe, straight_->id, s.axis, s.point, s.sigma_dir,
+                      s.half ? 0.0 : s.sigma_dir, s.sigma_off);
   ++stats_.axis_factors;
+  return true;
+}
+
+void CooperativeEstimator::OnHalfSweep(Robot& r, const LidarScan& scan,
+                                       const LidarBeamTable& beams) {
+  // The wall behind the Leader is what the straight's whole sweeps saw straight while it was
+  // within their range of the last one (their view reaches max_range_m each way): the half
+  // looking back is then one straight pipe, the straight the robot is in, up to the bend or
+  // junction that refused the whole sweep.
+  const double reach = settings_.axis_fit.max_range_m;
+  if (straight_ && r.total_travel_m - straight_->last_whole_travel_m <= reach) {
+    const PipeAxisFitResult back =
+        FitPipeAxis(scan, beams, calibration_, settings_.axis_fit, PipeAxisPart::kBehind);
+    if (!back.axis) return;
+    const AxisSighting seen = InKeyframe(r, *back.axis, true);
+    const Pose3 here = r.graph.At(seen.keyframe).Pose();
+    const Eigen::Vector3d d_line = r.graph.StraightInWorld(straight_->id).first;
+    // (Within twice its sigma of the line: the whole sweeps just before saw the bend at the
+    // edge of their view ahead, within the ahead-behind agreement.)
+    const double tolerance = std::min(2.0 * seen.sigma_dir, settings_.axis_new_straight_rad);
+    if ((here.world_q_body * seen.axis).dot(d_line) < std::cos(tolerance)) return;
+    straight_->last_sweep_in_it = true;
+    straight_->last_sweep_travel_m = r.total_travel_m;
+    if (AddAxisFactor(r, seen.keyframe, seen)) ++stats_.axis_half_sweeps;
+    return;
+  }
+  PendAheadHalf(r, scan, beams);
+}
+
+void CooperativeEstimator::PendAheadHalf(Robot& r, const LidarScan& scan,
+                                         const LidarBeamTable& beams) {
+  // The half looking ahead waits: its wall is known to be straight only once a whole sweep
+  // within max_range_m beyond it is (VouchForAheadHalves).
+  const PipeAxisFitResult front =
+      FitPipeAxis(scan, beams, calibration_, settings_.axis_fit, PipeAxisPart::kAhead);
+  if (!front.axis) return;
+  const AxisSighting seen = InKeyframe(r, *front.axis, true);
+  if (!ahead_halves_.empty() && ahead_halves_.back().keyframe == seen.keyframe) return;
+  // (Those no whole sweep can vouch for any more are dropped.)
+  const double reach = settings_.axis_fit.max_range_m;
+  ahead_halves_.erase(std::remove_if(ahead_halves_.begin(), ahead_halves_.end(),
+                                     [&](const AxisSighting& h) {
+                                       return !h.vouched && r.total_travel_m - h.travel_m > reach;
+                                     }),
+                      ahead_halves_.end());
+  ahead_halves_.push_back(seen);
+}
+
+void CooperativeEstimator::VouchForAheadHalves(const Robot& r, const AxisSighting& whole) {
+  // A whole sweep saw straight pipe from max_range_m behind it to max_range_m ahead: the halves
+  // that looked ahead from within max_range_m behind it saw that wall, and are of its straight
+  // if they saw its axis, within twice the sigmas the two factors would claim. (Right after a
+  // bend, the whole sweeps still have the bend in the edge of their view behind, within the
+  // ahead-behind agreement; a half whose view began in the bend is bent more than that.) A
+  // straight may open only some metres later: they wait for it.
+  const double reach = settings_.axis_fit.max_range_m;
+  const Eigen::Vector3d world_axis = r.graph.At(whole.keyframe).Pose().world_q_body * whole.axis;
+  for (AxisSighting& h : ahead_halves_) {
+    if (h.vouched || r.total_travel_m - h.travel_m > reach) continue;
+    const Eigen::Vector3d d = r.graph.At(h.keyframe).Pose().world_q_body * h.axis;
+    const double tolerance = 2.0 * std::hypot(h.sigma_dir, whole.sigma_dir);
+    h.vouched = d.dot(world_axis) >= std::cos(std::min(tolerance, settings_.axis_new_straight_rad));
+  }
+}
+
+void CooperativeEstimator::CommitAheadHalves(Robot& r, int whole_keyframe) {
+  // They are older keyframes, which the online window may have left: the full smoothings take
+  // them. (Their keyframes are newer than the straight's last wall factor: no whole sweep
+  // added one since they were taken. On the whole sweep's own keyframe the whole sweep's.)
+  for (const AxisSighting& h : ahead_halves_) {
+    if (h.vouched && h.keyframe < whole_keyframe && AddAxisFactor(r, h.keyframe, h))
+      ++stats_.axis_half_sweeps;
+  }
+  ahead_halves_.clear();
 }
 
 void CooperativeEstimator::OnWheelTicks(RobotId robot, const WheelTicks& ticks) {

@@ -60,6 +60,10 @@ struct EstimatorSettings {
   double axis_gap_new_straight_m = std::numeric_limits<double>::infinity();
   double axis_sigma_inflation = 2.0;     // on the fit's own sigmas (unmodelled: motion, ovality)
   double axis_min_direction_sigma_rad = 2e-4, axis_min_offset_sigma_m = 3e-3;
+  // Where a bend or a junction refuses the whole sweep, the half of it that looks along
+  // straight pipe still ties the Leader to its straight (pipe_axis_fit.h: PipeAxisPart), so the
+  // gyro alone carries the heading over the bend itself rather than over max_range_m each side.
+  bool axis_half_sweeps = true;
   // The Follower is on the Leader's straight once the Leader has driven this far in it (the
   // creep's D_max cap plus a margin).
   double line_after_leader_travel_m = 3.5;
@@ -90,6 +94,10 @@ struct EstimatorStats {
   long axis_sweeps = 0;          // Leader sweeps the pipe axis fit was tried on
   long axis_refused = 0;         // not one straight pipe (bends, junctions, rooms)
   long axis_factors = 0;
+  long axis_half_sweeps = 0;  // of them, from half a sweep next to a bend or a junction
+  // The Leader's longest travel between two wall factors after the first: how far the gyro
+  // alone carried the heading (at the entry, over bends, junctions, openings).
+  double axis_longest_gap_m = 0.0;
   long axis_straights = 0;       // straights opened
   long line_factors = 0;         // Follower keyframes on a straight's line
   std::map<RobotId, double> odometry_scale_error;  // k per robot after the final smoothing
@@ -182,12 +190,31 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
     double leader_travel_at_anchor = 0.0;
     bool last_sweep_in_it = false;
     double last_sweep_travel_m = 0.0;  // the Leader's travel at the straight's latest sweep
+    double last_whole_travel_m = 0.0;  // ... at its latest whole sweep
   };
   std::optional<Straight> straight_;
   // The beam table of the sweeps' layout (a world may change the LiDAR's channels or columns).
   std::optional<LidarBeamTable> beams_;
   double last_axis_refusal_travel_m_ = 0.0;  // the Leader's travel at the last refused sweep
   int last_axis_keyframe_ = -1;               // the Leader keyframe of the last wall factor
+  double last_axis_travel_m_ = -1.0;          // the Leader's travel at it (-1: none yet)
+  // A sweep's pipe axis in the body frame of the keyframe it is attached to, with its sigmas.
+  struct AxisSighting {
+    int keyframe = -1;
+    double travel_m = 0.0;  // the Leader's travel at the sweep
+    Eigen::Vector3d axis, point;
+    double sigma_dir = 0.0, sigma_off = 0.0;
+    bool half = false;     // half a sweep (pipe_axis_fit.h: PipeAxisPart)
+    bool vouched = false;  // a half looking ahead whose wall a whole sweep saw straight
+  };
+  std::vector<AxisSighting> ahead_halves_;  // waiting for a whole sweep to vouch for their wall
+  AxisSighting InKeyframe(const Robot& leader, const PipeAxisObservation& o,
+                          bool half = false) const;
+  bool AddAxisFactor(Robot& leader, int keyframe, const AxisSighting& s);  // false: one already
+  void OnHalfSweep(Robot& leader, const LidarScan& scan, const LidarBeamTable& beams);
+  void PendAheadHalf(Robot& leader, const LidarScan& scan, const LidarBeamTable& beams);
+  void VouchForAheadHalves(const Robot& leader, const AxisSighting& whole);
+  void CommitAheadHalves(Robot& leader, int whole_keyframe);
   void AttachLine(Robot& follower);
 };
 

@@ -17,15 +17,24 @@ void Basis(const Eigen::Vector3d& a, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
 }
 
 // Robust Gauss-Newton on (axis tilt about e1 and e2, axis point across the axis, radius):
-// r_i = |(p_i - c) - ((p_i - c) . a) a| - radius, Huber weights. Returns false if it diverged.
+// r_i = |(p_i - c) - ((p_i - c) . a) a| - radius - b_i, Huber weights. Returns false if it
+// diverged. b_i is the distance's bias from the range noise: a point moved by e along its beam
+// u (from the sensor at o) is, to second order, off the axis by
+//   R + e (n . u) + e^2 (|u_perp|^2 - (n . u)^2) / (2 R)
+// (n the wall's normal, u_perp u across the axis), so on a curved wall the noise pushes the
+// points outward by sigma^2 (|u_perp|^2 - (n . u)^2) / (2 R) on average, more where the beam
+// meets the wall obliquely across the pipe. Left in, the fit tilts its axis towards where the
+// points are pushed most: about 0.7 mrad in pitch for either half of a sweep (the two halves'
+// tilts cancel in the whole sweep).
 struct CylinderFit {
   Eigen::Vector3d a, c;
   double radius = 0.0, rms = 0.0, share = 0.0;
   Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
 };
 
-bool FitCylinder(const std::vector<Eigen::Vector3d>& points, const PipeAxisFitSettings& settings,
-                 CylinderFit* fit) {
+bool FitCylinder(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& sensor,
+                 const PipeAxisFitSettings& settings, CylinderFit* fit) {
+  const double var = settings.range_sigma_m * settings.range_sigma_m;
   Eigen::Vector3d& a = fit->a;
   Eigen::Vector3d& c = fit->c;
   double& radius = fit->radius;
@@ -45,7 +54,10 @@ bool FitCylinder(const std::vector<Eigen::Vector3d>& points, const PipeAxisFitSe
       const double dist = w.norm();
       if (dist < 1e-9) continue;
       const Eigen::Vector3d wn = w / dist;
-      const double r = dist - radius;
+      const Eigen::Vector3d u = (p - sensor).normalized();
+      const double u_n = u.dot(wn);
+      const double u_perp_sq = 1.0 - u.dot(a) * u.dot(a);
+      const double r = dist - radius - var * (u_perp_sq - u_n * u_n) / (2.0 * radius);
       Eigen::Matrix<double, 5, 1> J;
       J << -along * wn.dot(e1), -along * wn.dot(e2), -wn.dot(e1), -wn.dot(e2), -1.0;
       const double abs_r = std::abs(r);
@@ -74,7 +86,8 @@ bool FitCylinder(const std::vector<Eigen::Vector3d>& points, const PipeAxisFitSe
 }  // namespace
 
 PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams,
-                              const RobotCalibration& robot, const PipeAxisFitSettings& settings) {
+                              const RobotCalibration& robot, const PipeAxisFitSettings& settings,
+                              PipeAxisPart part) {
   PipeAxisFitResult result;
   if (scan.range_2mm.size() != static_cast<std::size_t>(scan.channels) * scan.columns) {
     result.refused = "sweep of " + std::to_string(scan.range_2mm.size()) + " ranges is not " +
@@ -89,7 +102,12 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
       if (raw == 0) continue;
       const double range = 0.002 * raw;
       if (range > settings.max_range_m) continue;
-      points.push_back(robot.body_p_lidar + range * beams.At(ch, c));
+      const Eigen::Vector3d p = robot.body_p_lidar + range * beams.At(ch, c);
+      if ((part == PipeAxisPart::kAhead && p.x() < 0.0) ||
+          (part == PipeAxisPart::kBehind && p.x() >= 0.0)) {
+        continue;
+      }
+      points.push_back(p);
     }
   }
   if (static_cast<int>(points.size()) < settings.min_points) {
@@ -113,7 +131,7 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
   const Eigen::Vector3d def = M.ldlt().solve(b);
   fit.c = -0.5 * (def[0] * e1 + def[1] * e2);
   fit.radius = std::sqrt(std::max(1e-6, 0.25 * (def[0] * def[0] + def[1] * def[1]) - def[2]));
-  if (!FitCylinder(points, settings, &fit)) {
+  if (!FitCylinder(points, robot.body_p_lidar, settings, &fit)) {
     result.refused = "the fit diverged";
     return result;
   }
@@ -131,21 +149,25 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
     return result;
   }
   // One straight pipe: the wall ahead of the sensor and the wall behind it have the same axis.
-  // A bend or a junction within the fit's range bends one half of it.
-  std::vector<Eigen::Vector3d> ahead, behind;
-  for (const Eigen::Vector3d& p : points) (p.dot(a) >= 0.0 ? ahead : behind).push_back(p);
-  CylinderFit front = fit, back = fit;
-  if (static_cast<int>(std::min(ahead.size(), behind.size())) < settings.min_points / 2 ||
-      !FitCylinder(ahead, settings, &front) || !FitCylinder(behind, settings, &back)) {
-    result.refused = "too little wall on one side";
-    return result;
-  }
-  const double kink = std::acos(std::clamp(front.a.dot(back.a), -1.0, 1.0));
-  const double shift = (front.c - back.c).norm();
-  if (kink > settings.max_half_angle_rad || shift > settings.max_half_offset_m) {
-    result.refused = "the walls ahead and behind disagree (" + std::to_string(1e3 * kink) + " mrad, " +
-                     std::to_string(1e3 * shift) + " mm)";
-    return result;
+  // A bend or a junction within the fit's range bends one half of it. (A half sweep's own
+  // pieces are too short to test this way; the caller knows whether its wall was seen straight.)
+  if (part == PipeAxisPart::kWhole) {
+    std::vector<Eigen::Vector3d> ahead, behind;
+    for (const Eigen::Vector3d& p : points) (p.dot(a) >= 0.0 ? ahead : behind).push_back(p);
+    CylinderFit front = fit, back = fit;
+    if (static_cast<int>(std::min(ahead.size(), behind.size())) < settings.min_points / 2 ||
+        !FitCylinder(ahead, robot.body_p_lidar, settings, &front) ||
+        !FitCylinder(behind, robot.body_p_lidar, settings, &back)) {
+      result.refused = "too little wall on one side";
+      return result;
+    }
+    const double kink = std::acos(std::clamp(front.a.dot(back.a), -1.0, 1.0));
+    const double shift = (front.c - back.c).norm();
+    if (kink > settings.max_half_angle_rad || shift > settings.max_half_offset_m) {
+      result.refused = "the walls ahead and behind disagree (" + std::to_string(1e3 * kink) +
+                       " mrad, " + std::to_string(1e3 * shift) + " mm)";
+      return result;
+    }
   }
   // Covariance of the four observed parameters, the residual scaled to the fit's own rms.
   const Eigen::Matrix<double, 5, 5> cov = (H / (rms * rms)).inverse();

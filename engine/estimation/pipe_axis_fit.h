@@ -21,7 +21,8 @@ namespace pipeslam {
 struct PipeAxisFitSettings {
   int column_step = 6;            // every n-th column of the 1800 (300 per channel)
   double max_range_m = 6.0;       // beyond, a beam grazes the wall and a bend may be in view
-  double huber_m = 0.06;          // 2 sigma of the VLP-16's range noise
+  double range_sigma_m = 0.03;    // the VLP-16's range noise (its datasheet's +-3 cm)
+  double huber_m = 0.06;          // 2 sigma of it
   double max_rms_m = 0.05;        // a fit whose inlier RMS is larger is not one straight pipe
   double min_inlier_share = 0.9;  // within 3 Huber widths of the cylinder
   int min_points = 200;
@@ -50,8 +51,19 @@ struct PipeAxisFitResult {
   std::string refused;  // why there is no axis
 };
 
+// Which of the sweep's wall points the fit takes: all within max_range_m, or only those ahead of
+// (body x >= 0) or behind the body origin. Near a bend or a junction the whole sweep is not one
+// straight pipe, but the half that looks back along the straight the robot is leaving, or ahead
+// along the one it has entered, may still be. A half passes the same radius, rms and inlier
+// tests as the whole sweep but not the ahead-behind agreement (its own pieces are too short to
+// see their axes to a few mrad): whether the wall in it was straight is for the caller to know
+// from the sweeps around it (cooperative_estimator.cpp).
+enum class PipeAxisPart { kWhole, kAhead, kBehind };
+
 // beams: the beam table of the scan's layout (core/lidar_geometry.h), built once by the caller.
 PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams,
-                              const RobotCalibration& robot, const PipeAxisFitSettings& settings = {});
+                              const RobotCalibration& robot,
+                              const PipeAxisFitSettings& settings = {},
+                              PipeAxisPart part = PipeAxisPart::kWhole);
 
 }  // namespace pipeslam

@@ -109,9 +109,10 @@ int RobotGraph::AddStraight(int keyframe, const Eigen::Vector3d& axis, const Eig
 }
 
 void RobotGraph::AddPipeAxis(int keyframe, int straight, const Eigen::Vector3d& axis,
-                             const Eigen::Vector3d& point, double sigma_dir_rad, double sigma_off_m) {
+                             const Eigen::Vector3d& point, double sigma_dir_rad,
+                             double sigma_dir_up_rad, double sigma_off_m) {
   UnaryAt(keyframe).axes.push_back(static_cast<int>(axes_.size()));
-  axes_.push_back({keyframe, straight, axis, point, sigma_dir_rad, sigma_off_m});
+  axes_.push_back({keyframe, straight, axis, point, sigma_dir_rad, sigma_dir_up_rad, sigma_off_m});
 }
 
 void RobotGraph::AddPipeLine(int keyframe, int anchor, const Pose3& anchor_pose, int straight,
@@ -184,9 +185,10 @@ void RobotGraph::AddUnaryFactors(ceres::Problem& problem, int k, Keyframe& kf,
     // its latest sweeps takes it as the older ones left it.
     double* line = AddStraightBlock(problem, a.straight);
     if (straight.first_keyframe < first) problem.SetParameterBlockConstant(line);
-    problem.AddResidualBlock(PipeAxisFactor::Create(straight.frame, a.axis, a.point, a.sigma_dir,
-                                                    settings_.wall_offset ? a.sigma_off : 0.0),
-                             nullptr, line, kf.pose.data());
+    problem.AddResidualBlock(
+        PipeAxisFactor::Create(straight.frame, a.axis, a.point, a.sigma_dir, a.sigma_dir_up,
+                               settings_.wall_offset ? a.sigma_off : 0.0),
+        nullptr, line, kf.pose.data());
   }
   if (with_ranges) {
     for (int i : u.lines) {

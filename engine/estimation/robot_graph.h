@@ -147,9 +147,11 @@ class RobotGraph {
   // world from the keyframe's estimate. Returns the straight's id; the opening sweep still
   // needs AddPipeAxis.
   int AddStraight(int keyframe, const Eigen::Vector3d& axis, const Eigen::Vector3d& point);
-  // The straight's axis seen by the sweep at this keyframe (axis and point in its body frame).
+  // The straight's axis seen by the sweep at this keyframe (axis and point in its body frame);
+  // sigma_dir_up_rad for the direction's vertical row (<= 0: nothing).
   void AddPipeAxis(int keyframe, int straight, const Eigen::Vector3d& axis,
-                   const Eigen::Vector3d& point, double sigma_dir_rad, double sigma_off_m);
+                   const Eigen::Vector3d& point, double sigma_dir_rad, double sigma_dir_up_rad,
+                   double sigma_off_m);
   // This robot on the invert line of another graph's straight: through that graph's keyframe
   // `anchor` (held at anchor_pose in the window, free in the joint smoothing) along the
   // straight's line (held at `line` in the window, the other graph's landmark jointly).
@@ -229,7 +231,7 @@ class RobotGraph {
   struct AxisRecord {
     int keyframe, straight;
     Eigen::Vector3d axis, point;
-    double sigma_dir, sigma_off;
+    double sigma_dir, sigma_dir_up, sigma_off;
   };
   struct LineRecord {
     int keyframe, anchor, straight;  // the anchor and the straight are the other graph's

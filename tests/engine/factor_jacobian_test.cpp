@@ -233,9 +233,13 @@ TEST(FactorJacobians, PipeAxisAndLineFactors) {
       StraightFrame::Through(Eigen::Vector3d(3.0, -1.0, 0.5), Eigen::Vector3d(0.99, 0.1, 0.02));
   for (int trial = 0; trial < 3; ++trial) {
     const Block line = {n(rng), n(rng), n(rng), n(rng)};
-    std::unique_ptr<ceres::CostFunction> axis(PipeAxisFactor::Create(
-        frame, Eigen::Vector3d(0.98, -0.15, 0.0).normalized(), Eigen::Vector3d(-0.1, 0.03, 0.43), 3e-4, 4e-3));
-    CheckJacobians(*axis, {line, RandomPose(rng)}, {nullptr, pose.get()}, 1e-5);
+    // The whole sweep's factor, and half a sweep's (no vertical direction row).
+    for (const double sigma_up : {3e-4, 0.0}) {
+      std::unique_ptr<ceres::CostFunction> axis(
+          PipeAxisFactor::Create(frame, Eigen::Vector3d(0.98, -0.15, 0.0).normalized(),
+                                 Eigen::Vector3d(-0.1, 0.03, 0.43), 3e-4, sigma_up, 4e-3));
+      CheckJacobians(*axis, {line, RandomPose(rng)}, {nullptr, pose.get()}, 1e-5);
+    }
     std::unique_ptr<ceres::CostFunction> on_line(PipeLineFactor::Create(frame, 0.05, 0.01));
     CheckJacobians(*on_line, {line, RandomPose(rng), RandomPose(rng)}, {nullptr, pose.get(), pose.get()}, 1e-5);
   }
@@ -259,7 +263,7 @@ TEST(FactorJacobians, PipeAxisFactorCarriesNoInformationAlongTheAxisOrInRoll) {
   observe(p_j, q_j, &a_j, &c_j);
   // The line seen first 2 m further along (another point of the same axis).
   const StraightFrame frame = StraightFrame::Through(x0 - 2.0 * d, d);
-  std::unique_ptr<ceres::CostFunction> f(PipeAxisFactor::Create(frame, a_j, c_j, 3e-4, 4e-3));
+  std::unique_ptr<ceres::CostFunction> f(PipeAxisFactor::Create(frame, a_j, c_j, 3e-4, 3e-4, 4e-3));
   auto block = [](const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
     return Block{p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()};
   };

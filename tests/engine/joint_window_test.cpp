@@ -75,7 +75,7 @@ struct Creep {
       if (walls && r == 0) {
         const Eigen::Vector3d axis = Eigen::Vector3d::UnitX(), point(0, 0, 0.4);
         if (straight < 0) straight = g.AddStraight(g.Size() - 1, axis, point);
-        g.AddPipeAxis(g.Size() - 1, straight, axis, point, 1e-3, 3e-3);
+        g.AddPipeAxis(g.Size() - 1, straight, axis, point, 1e-3, 1e-3, 3e-3);
       }
       if (walls && r == 1 && straight >= 0) {
         const int anchor = other.Size() - 1;

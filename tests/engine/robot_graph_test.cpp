@@ -369,7 +369,7 @@ TEST(RobotGraph, WallFactorRemovesTheHeadingDriftOfABiasedGyroInAStraightPipe) {
       }
       g.AddKeyframe(k * spacing / v, pre, Eigen::Vector3d(spacing, 0, 0), spacing, false);
       if (wall) {
-        g.AddPipeAxis(k, straight, Eigen::Vector3d::UnitX(), axis_point, 3e-4, 4e-3);
+        g.AddPipeAxis(k, straight, Eigen::Vector3d::UnitX(), axis_point, 3e-4, 3e-4, 4e-3);
       }
     }
     EXPECT_TRUE(g.SolveAll().usable);
@@ -400,14 +400,14 @@ TEST(RobotGraph, AStraightIsWhatAllItsSweepsSeeNotWhatItsFirstSaw) {
   const Eigen::Vector3d first_axis(std::cos(2e-3), std::sin(2e-3), 0.0);
   const Eigen::Vector3d first_point(0.0, 0.01, 0.4);
   const int straight = g.AddStraight(0, first_axis, first_point);
-  g.AddPipeAxis(0, straight, first_axis, first_point, 3e-4, 4e-3);
+  g.AddPipeAxis(0, straight, first_axis, first_point, 3e-4, 3e-4, 4e-3);
   for (int k = 1; k <= n; ++k) {
     auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), noise);
     for (int i = 0; i < static_cast<int>(std::lround(spacing / v / dt)); ++i) {
       pre->Integrate(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, kG), dt);
     }
     g.AddKeyframe(k * spacing / v, pre, Eigen::Vector3d(spacing, 0, 0), spacing, false);
-    g.AddPipeAxis(k, straight, Eigen::Vector3d::UnitX(), axis_point, 3e-4, 4e-3);
+    g.AddPipeAxis(k, straight, Eigen::Vector3d::UnitX(), axis_point, 3e-4, 3e-4, 4e-3);
     g.AddAttitude(k, Eigen::Quaterniond::Identity(), 1e-4);
   }
   GpsFix fix;

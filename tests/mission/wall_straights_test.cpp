@@ -77,6 +77,49 @@ TEST(WallStraights, AJunctionWhereTheGradeChangesEndsTheStraightWhenAsked) {
   EXPECT_LT(std::abs(MeanPitchErrorMrad(run, 31.0, 46.0)), 0.5);
 }
 
+// 40 m, a 90 degree elbow (radius 0.9 m), 30 m.
+const char* const kOneElbow =
+    "format: pipeslam-world/1\nname: elbow\nkind: pipes\ninner_diameter_m: 0.6\nbend_radius_m: "
+    "0.9\n"
+    "nodes:\n"
+    "  - {id: O1, type: opening, at: [0, 0, -1.5]}\n"
+    "  - {id: B1, type: bend, at: [40, 0, -1.5]}\n"
+    "  - {id: O2, type: opening, at: [40, 30, -1.5]}\n"
+    "pipes:\n  - [O1, B1]\n  - [B1, O2]\n"
+    "routes:\n  - {name: main, via: [O1, B1, O2]}\n"
+    "mission: {route: main}\n";
+
+MissionRun RunElbow(bool half_sweeps) {
+  const World world = LoadWorldText(kOneElbow, "elbow.yaml");
+  const WorldGeometry geometry = WorldGeometry::Build(world);
+  MissionRequest r;
+  r.world = &world;
+  r.world_yaml = kOneElbow;
+  r.geometry = &geometry;
+  r.options.seed = 2;
+  r.options.kind = MissionKind::kCooperative;
+  r.options.lidar = true;
+  r.estimator = EstimatorKind::kFactorGraph;
+  r.estimator_settings = EstimatorSettingsFor(world);
+  r.estimator_settings->axis_half_sweeps = half_sweeps;
+  MissionRun run = RunMission(r);
+  EXPECT_EQ(run.stats.status, "completed");
+  return run;
+}
+
+TEST(WallStraights, HalfSweepsCarryTheWallFactorUpToABendAndOnFromIt) {
+  const MissionRun whole = RunElbow(false), halves = RunElbow(true);
+  const double reach = PipeAxisFitSettings{}.max_range_m;
+  // Whole sweeps only: none within the fit's range of the elbow on either side.
+  EXPECT_EQ(whole.estimator.axis_half_sweeps, 0);
+  EXPECT_GT(whole.estimator.axis_longest_gap_m, 2.0 * reach);
+  // The halves looking away from it: the gyro alone over the elbow and a creep step or two.
+  EXPECT_GT(halves.estimator.axis_half_sweeps, 0);
+  EXPECT_LT(halves.estimator.axis_longest_gap_m, 0.5 * whole.estimator.axis_longest_gap_m);
+  EXPECT_EQ(whole.estimator.axis_straights, 2);
+  EXPECT_EQ(halves.estimator.axis_straights, 2);
+}
+
 TEST(WallStraights, ByDefaultOneLineRunsThroughAJunction) {
   const MissionRun run = RunGradeChange(std::nullopt);
   EXPECT_EQ(run.estimator.axis_straights, 1);

@@ -65,5 +65,60 @@ TEST(PipeAxisFit, RefusesASweepInABend) {
   EXPECT_FALSE(fit.axis);
 }
 
+// Either half of a sweep in a straight pipe sees the same axis as the whole sweep, less precisely
+// (about 0.9 mrad against 0.4: half the points, and the errors of the beams' geometry that the
+// two halves share with opposite signs no longer cancel, some 0.7 mrad in pitch).
+TEST(PipeAxisFit, EachHalfOfASweepInAStraightPipeFindsTheAxis) {
+  const RobotCalibration cal;
+  const World w = Straight(0.6, 60.0);
+  const WorldGeometry g = WorldGeometry::Build(w);
+  LidarSettings ls;
+  LidarSensor lidar(ls, cal, RandomStream(5, "lidar"));
+  Pose3 pose = PoseOnFloor(g.path.Floor(20.0, 0.02), cal.wheel_radius_m);
+  pose.world_q_body = pose.world_q_body * Eigen::AngleAxisd(-0.03, Eigen::Vector3d::UnitZ());
+  const LidarScan scan = lidar.Sweep(
+      0.0, [&](double) { return pose; }, *g.caster);
+  const Eigen::Vector3d true_axis = pose.world_q_body.conjugate() * Eigen::Vector3d::UnitX();
+  for (const PipeAxisPart part : {PipeAxisPart::kAhead, PipeAxisPart::kBehind}) {
+    const PipeAxisFitResult fit = FitPipeAxis(scan, LidarBeamTable(cal.lidar), cal, {}, part);
+    ASSERT_TRUE(fit.axis) << fit.refused;
+    EXPECT_LT(std::acos(std::min(1.0, fit.axis->body_axis.dot(true_axis))), 2e-3);
+    const Eigen::Vector3d world_point = pose.ToWorld(fit.axis->body_axis_point);
+    EXPECT_NEAR(world_point.y(), 0.0, 3e-3);
+    EXPECT_NEAR(world_point.z(), 0.0, 3e-3);
+    EXPECT_LT(fit.axis->direction_sigma_rad, 1e-3);
+  }
+}
+
+// Approaching a bend the whole sweep is refused but the half behind is one straight pipe; past
+// it, the half ahead is, along the new pipe. (The half with the bend in view may pass the fit's
+// own tests: a gentle bend bends its axis without raising its rms much. The estimator takes a
+// half only where whole sweeps saw its wall straight.)
+TEST(PipeAxisFit, NearABendOnlyTheHalfAwayFromItIsTaken) {
+  const RobotCalibration cal;
+  const World w = Straight(0.6, 30.0);  // the arc (radius 3 m) from chainage 27 to 31.71 m
+  const WorldGeometry g = WorldGeometry::Build(w);
+  const LidarBeamTable beams(cal.lidar);
+  LidarSettings ls;
+  LidarSensor lidar(ls, cal, RandomStream(6, "lidar"));
+  struct Case {
+    double chainage_m;
+    PipeAxisPart accepted;
+    Eigen::Vector3d world_axis;
+  };
+  const double arc_end = 27.0 + 0.5 * M_PI * 3.0;
+  for (const Case& c : {Case{25.5, PipeAxisPart::kBehind, Eigen::Vector3d::UnitX()},
+                        Case{arc_end + 1.0, PipeAxisPart::kAhead, Eigen::Vector3d::UnitY()}}) {
+    const Pose3 pose = PoseOnFloor(g.path.Floor(c.chainage_m, 0.0), cal.wheel_radius_m);
+    const LidarScan scan = lidar.Sweep(
+        0.0, [&](double) { return pose; }, *g.caster);
+    EXPECT_FALSE(FitPipeAxis(scan, beams, cal).axis) << "whole sweep at " << c.chainage_m << " m";
+    const PipeAxisFitResult fit = FitPipeAxis(scan, beams, cal, {}, c.accepted);
+    ASSERT_TRUE(fit.axis) << c.chainage_m << " m: " << fit.refused;
+    const Eigen::Vector3d true_axis = pose.world_q_body.conjugate() * c.world_axis;
+    EXPECT_LT(std::acos(std::min(1.0, fit.axis->body_axis.dot(true_axis))), 2e-3) << c.chainage_m;
+  }
+}
+
 }  // namespace
 }  // namespace pipeslam

@@ -11,6 +11,9 @@
 // directions in which matching a pipe is degenerate, are left free (dropped, not damped).
 // Errors do not accumulate along the straight, and no one sweep's error is every later one's:
 // the line is what all the sweeps agree on.
+// The direction's second row (f2, the vertical across the pipe) may carry its own sigma, or
+// nothing: half a sweep sees the axis's pitch biased by its range noise (pipe_axis_fit.h), its
+// yaw not.
 // Not modelled: a straight's own curvature (sagging, laying tolerance), sweeps taken in motion.
 //
 // PipeLineFactor ties a robot without a LiDAR (the Follower) to a straight the Leader saw:
@@ -33,9 +36,16 @@ namespace pipeslam {
 
 class PipeAxisFactor {
  public:
+  // sigma_dir_up_rad <= 0: the direction's vertical row carries nothing.
   PipeAxisFactor(const StraightFrame& frame, const Eigen::Vector3d& axis,
-                 const Eigen::Vector3d& point, double sigma_dir_rad, double sigma_off_m)
-      : frame_(frame), axis_(axis), point_(point), sigma_dir_(sigma_dir_rad), sigma_off_(sigma_off_m) {}
+                 const Eigen::Vector3d& point, double sigma_dir_rad, double sigma_dir_up_rad,
+                 double sigma_off_m)
+      : frame_(frame),
+        axis_(axis),
+        point_(point),
+        sigma_dir_(sigma_dir_rad),
+        sigma_dir_up_(sigma_dir_up_rad),
+        sigma_off_(sigma_off_m) {}
 
   template <typename T>
   bool operator()(const T* line, const T* pose, T* residual) const {
@@ -48,7 +58,7 @@ class PipeAxisFactor {
     const Vec3 dir_j = q_j * axis_.cast<T>();
     const Vec3 off = p_j + q_j * point_.cast<T>() - x;
     residual[0] = e1.dot(dir_j) / T(sigma_dir_);
-    residual[1] = e2.dot(dir_j) / T(sigma_dir_);
+    residual[1] = sigma_dir_up_ > 0.0 ? e2.dot(dir_j) / T(sigma_dir_up_) : T(0);
     // sigma_off <= 0: the direction only (the offset rows carry nothing).
     residual[2] = sigma_off_ > 0.0 ? e1.dot(off) / T(sigma_off_) : T(0);
     residual[3] = sigma_off_ > 0.0 ? e2.dot(off) / T(sigma_off_) : T(0);
@@ -57,15 +67,15 @@ class PipeAxisFactor {
 
   static ceres::CostFunction* Create(const StraightFrame& frame, const Eigen::Vector3d& axis,
                                      const Eigen::Vector3d& point, double sigma_dir_rad,
-                                     double sigma_off_m) {
+                                     double sigma_dir_up_rad, double sigma_off_m) {
     return new ceres::AutoDiffCostFunction<PipeAxisFactor, 4, kStraightSize, kPoseSize>(
-        new PipeAxisFactor(frame, axis, point, sigma_dir_rad, sigma_off_m));
+        new PipeAxisFactor(frame, axis, point, sigma_dir_rad, sigma_dir_up_rad, sigma_off_m));
   }
 
  private:
   StraightFrame frame_;
   Eigen::Vector3d axis_, point_;
-  double sigma_dir_, sigma_off_;
+  double sigma_dir_, sigma_dir_up_, sigma_off_;
 };
 
 class PipeLineFactor {
