@@ -169,7 +169,7 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
   straight_->last_sweep_in_it = true;
   straight_->last_sweep_travel_m = r.total_travel_m;
   straight_->last_whole_travel_m = r.total_travel_m;
-  CommitAheadHalves(r, k);
+  CommitAheadHalves(r, seen);
   AddAxisFactor(r, k, seen);
 }
 
@@ -258,30 +258,39 @@ void CooperativeEstimator::PendAheadHalf(Robot& r, const LidarScan& scan,
   ahead_halves_.push_back(seen);
 }
 
+bool CooperativeEstimator::SeeTheSameAxis(const Robot& r, const AxisSighting& half,
+                                          const AxisSighting& whole) const {
+  // Within twice the sigmas the two factors would claim. (Right after a bend, the whole sweeps
+  // still have the bend in the edge of their view behind, within the ahead-behind agreement; a
+  // half whose view began in the bend is bent more than that.)
+  const Eigen::Vector3d a = r.graph.At(half.keyframe).Pose().world_q_body * half.axis;
+  const Eigen::Vector3d b = r.graph.At(whole.keyframe).Pose().world_q_body * whole.axis;
+  const double tolerance = 2.0 * std::hypot(half.sigma_dir, whole.sigma_dir);
+  return a.dot(b) >= std::cos(std::min(tolerance, settings_.axis_new_straight_rad));
+}
+
 void CooperativeEstimator::VouchForAheadHalves(const Robot& r, const AxisSighting& whole) {
   // A whole sweep saw straight pipe from max_range_m behind it to max_range_m ahead: the halves
   // that looked ahead from within max_range_m behind it saw that wall, and are of its straight
-  // if they saw its axis, within twice the sigmas the two factors would claim. (Right after a
-  // bend, the whole sweeps still have the bend in the edge of their view behind, within the
-  // ahead-behind agreement; a half whose view began in the bend is bent more than that.) A
-  // straight may open only some metres later: they wait for it.
+  // if they saw its axis. A straight may open only some metres later: they wait for it.
   const double reach = settings_.axis_fit.max_range_m;
-  const Eigen::Vector3d world_axis = r.graph.At(whole.keyframe).Pose().world_q_body * whole.axis;
   for (AxisSighting& h : ahead_halves_) {
-    if (h.vouched || r.total_travel_m - h.travel_m > reach) continue;
-    const Eigen::Vector3d d = r.graph.At(h.keyframe).Pose().world_q_body * h.axis;
-    const double tolerance = 2.0 * std::hypot(h.sigma_dir, whole.sigma_dir);
-    h.vouched = d.dot(world_axis) >= std::cos(std::min(tolerance, settings_.axis_new_straight_rad));
+    if (!h.vouched && r.total_travel_m - h.travel_m <= reach)
+      h.vouched = SeeTheSameAxis(r, h, whole);
   }
 }
 
-void CooperativeEstimator::CommitAheadHalves(Robot& r, int whole_keyframe) {
+void CooperativeEstimator::CommitAheadHalves(Robot& r, const AxisSighting& whole) {
   // They are older keyframes, which the online window may have left: the full smoothings take
   // them. (Their keyframes are newer than the straight's last wall factor: no whole sweep
-  // added one since they were taken. On the whole sweep's own keyframe the whole sweep's.)
+  // added one since they were taken. On the whole sweep's own keyframe the whole sweep's.) A
+  // half vouched for by a straight that never opened (the sweeps were refused again before it
+  // could) joins this one only if it saw this one's axis.
   for (const AxisSighting& h : ahead_halves_) {
-    if (h.vouched && h.keyframe < whole_keyframe && AddAxisFactor(r, h.keyframe, h))
+    if (h.vouched && h.keyframe < whole.keyframe && SeeTheSameAxis(r, h, whole) &&
+        AddAxisFactor(r, h.keyframe, h)) {
       ++stats_.axis_half_sweeps;
+    }
   }
   ahead_halves_.clear();
 }

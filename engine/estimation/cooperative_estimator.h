@@ -214,7 +214,9 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   void OnHalfSweep(Robot& leader, const LidarScan& scan, const LidarBeamTable& beams);
   void PendAheadHalf(Robot& leader, const LidarScan& scan, const LidarBeamTable& beams);
   void VouchForAheadHalves(const Robot& leader, const AxisSighting& whole);
-  void CommitAheadHalves(Robot& leader, int whole_keyframe);
+  void CommitAheadHalves(Robot& leader, const AxisSighting& whole);
+  bool SeeTheSameAxis(const Robot& leader, const AxisSighting& half,
+                      const AxisSighting& whole) const;
   void AttachLine(Robot& follower);
 };
 

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 
 #include "estimator_settings.h"
 #include "eval/trajectory_metrics.h"
@@ -48,24 +49,33 @@ double MeanPitchErrorMrad(const MissionRun& run, double from_m, double to_m) {
   return n > 0 ? 1e3 * sum / n : 0.0;
 }
 
-MissionRun RunGradeChange(std::optional<double> gap_m) {
-  const World world = LoadWorldText(kGradeChangeAtATee, "grade.yaml");
+// The cooperative mission with the factor graph in the loop; `adjust`, when given, changes the
+// world's estimator settings.
+MissionRun RunWorld(const char* yaml, int seed,
+                    const std::function<void(EstimatorSettings&)>& adjust = nullptr) {
+  const World world = LoadWorldText(yaml, "wall.yaml");
   const WorldGeometry geometry = WorldGeometry::Build(world);
   MissionRequest r;
   r.world = &world;
-  r.world_yaml = kGradeChangeAtATee;
+  r.world_yaml = yaml;
   r.geometry = &geometry;
-  r.options.seed = 1;
+  r.options.seed = seed;
   r.options.kind = MissionKind::kCooperative;
   r.options.lidar = true;
   r.estimator = EstimatorKind::kFactorGraph;
-  if (gap_m) {
+  if (adjust) {
     r.estimator_settings = EstimatorSettingsFor(world);
-    r.estimator_settings->axis_gap_new_straight_m = *gap_m;
+    adjust(*r.estimator_settings);
   }
   MissionRun run = RunMission(r);
   EXPECT_EQ(run.stats.status, "completed");
   return run;
+}
+
+MissionRun RunGradeChange(std::optional<double> gap_m) {
+  if (!gap_m) return RunWorld(kGradeChangeAtATee, 1);
+  return RunWorld(kGradeChangeAtATee, 1,
+                  [&](EstimatorSettings& e) { e.axis_gap_new_straight_m = *gap_m; });
 }
 
 TEST(WallStraights, AJunctionWhereTheGradeChangesEndsTheStraightWhenAsked) {
@@ -90,21 +100,7 @@ const char* const kOneElbow =
     "mission: {route: main}\n";
 
 MissionRun RunElbow(bool half_sweeps) {
-  const World world = LoadWorldText(kOneElbow, "elbow.yaml");
-  const WorldGeometry geometry = WorldGeometry::Build(world);
-  MissionRequest r;
-  r.world = &world;
-  r.world_yaml = kOneElbow;
-  r.geometry = &geometry;
-  r.options.seed = 2;
-  r.options.kind = MissionKind::kCooperative;
-  r.options.lidar = true;
-  r.estimator = EstimatorKind::kFactorGraph;
-  r.estimator_settings = EstimatorSettingsFor(world);
-  r.estimator_settings->axis_half_sweeps = half_sweeps;
-  MissionRun run = RunMission(r);
-  EXPECT_EQ(run.stats.status, "completed");
-  return run;
+  return RunWorld(kOneElbow, 2, [&](EstimatorSettings& e) { e.axis_half_sweeps = half_sweeps; });
 }
 
 TEST(WallStraights, HalfSweepsCarryTheWallFactorUpToABendAndOnFromIt) {

@@ -65,19 +65,24 @@ TEST(PipeAxisFit, RefusesASweepInABend) {
   EXPECT_FALSE(fit.axis);
 }
 
+// One VLP-16 sweep from a standing pose.
+LidarScan SweepFrom(const WorldGeometry& g, const RobotCalibration& cal, int seed,
+                    const Pose3& pose) {
+  LidarSensor lidar(LidarSettings{}, cal, RandomStream(seed, "lidar"));
+  return lidar.Sweep(
+      0.0, [&](double) { return pose; }, *g.caster);
+}
+
 // Either half of a sweep in a straight pipe sees the same axis as the whole sweep, less precisely
-// (about 0.9 mrad against 0.4: half the points, and the errors of the beams' geometry that the
-// two halves share with opposite signs no longer cancel, some 0.7 mrad in pitch).
+// (about 0.9 mrad against 0.4: half the points; and the range noise tilts either half's pitch,
+// some 0.7 mrad, the two halves' tilts opposite and cancelling in the whole sweep).
 TEST(PipeAxisFit, EachHalfOfASweepInAStraightPipeFindsTheAxis) {
   const RobotCalibration cal;
   const World w = Straight(0.6, 60.0);
   const WorldGeometry g = WorldGeometry::Build(w);
-  LidarSettings ls;
-  LidarSensor lidar(ls, cal, RandomStream(5, "lidar"));
   Pose3 pose = PoseOnFloor(g.path.Floor(20.0, 0.02), cal.wheel_radius_m);
   pose.world_q_body = pose.world_q_body * Eigen::AngleAxisd(-0.03, Eigen::Vector3d::UnitZ());
-  const LidarScan scan = lidar.Sweep(
-      0.0, [&](double) { return pose; }, *g.caster);
+  const LidarScan scan = SweepFrom(g, cal, 5, pose);
   const Eigen::Vector3d true_axis = pose.world_q_body.conjugate() * Eigen::Vector3d::UnitX();
   for (const PipeAxisPart part : {PipeAxisPart::kAhead, PipeAxisPart::kBehind}) {
     const PipeAxisFitResult fit = FitPipeAxis(scan, LidarBeamTable(cal.lidar), cal, {}, part);
@@ -96,11 +101,10 @@ TEST(PipeAxisFit, EachHalfOfASweepInAStraightPipeFindsTheAxis) {
 // half only where whole sweeps saw its wall straight.)
 TEST(PipeAxisFit, NearABendOnlyTheHalfAwayFromItIsTaken) {
   const RobotCalibration cal;
-  const World w = Straight(0.6, 30.0);  // the arc (radius 3 m) from chainage 27 to 31.71 m
+  // The arc (radius 3 m) from chainage 27 to 31.71 m.
+  const World w = Straight(0.6, 30.0);
   const WorldGeometry g = WorldGeometry::Build(w);
   const LidarBeamTable beams(cal.lidar);
-  LidarSettings ls;
-  LidarSensor lidar(ls, cal, RandomStream(6, "lidar"));
   struct Case {
     double chainage_m;
     PipeAxisPart accepted;
@@ -110,8 +114,7 @@ TEST(PipeAxisFit, NearABendOnlyTheHalfAwayFromItIsTaken) {
   for (const Case& c : {Case{25.5, PipeAxisPart::kBehind, Eigen::Vector3d::UnitX()},
                         Case{arc_end + 1.0, PipeAxisPart::kAhead, Eigen::Vector3d::UnitY()}}) {
     const Pose3 pose = PoseOnFloor(g.path.Floor(c.chainage_m, 0.0), cal.wheel_radius_m);
-    const LidarScan scan = lidar.Sweep(
-        0.0, [&](double) { return pose; }, *g.caster);
+    const LidarScan scan = SweepFrom(g, cal, 6, pose);
     EXPECT_FALSE(FitPipeAxis(scan, beams, cal).axis) << "whole sweep at " << c.chainage_m << " m";
     const PipeAxisFitResult fit = FitPipeAxis(scan, beams, cal, {}, c.accepted);
     ASSERT_TRUE(fit.axis) << c.chainage_m << " m: " << fit.refused;
