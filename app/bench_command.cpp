@@ -658,7 +658,9 @@ int BenchAxis(const CliArgs& cli) {
     throw std::runtime_error(recording.string() + ": no such recording (run writes it)");
   }
   PipeAxisPart part = PipeAxisPart::kWhole;
+  std::string part_name = "whole";
   if (const auto half = cli.Value("half")) {
+    part_name = *half;
     if (*half == "ahead") {
       part = PipeAxisPart::kAhead;
     } else if (*half == "behind") {
@@ -757,9 +759,7 @@ int BenchAxis(const CliArgs& cli) {
       {"sweeps", sink.sweeps},
       {"refused", sink.refused},
       {"refusals", sink.refusals},
-      {"part", part == PipeAxisPart::kWhole   ? "whole"
-               : part == PipeAxisPart::kAhead ? "ahead"
-                                              : "behind"},
+      {"part", part_name},
       {"fitted", sink.errors.size()},
       {"direction_error_rad",
        {{"yaw_mean", mean[0]},
@@ -786,10 +786,9 @@ int BenchAxis(const CliArgs& cli) {
     std::cout << report.dump(2) << "\n";
     return 0;
   }
-  std::printf("%ld Leader sweeps%s, %ld refused (not one straight pipe), %zu fitted\n", sink.sweeps,
-              part == PipeAxisPart::kWhole   ? ""
-              : part == PipeAxisPart::kAhead ? " (the half ahead)"
-                                             : " (the half behind)",
+  std::printf("%ld Leader sweeps (%s), %ld refused (not one straight pipe), %zu fitted\n",
+              sink.sweeps,
+              part == PipeAxisPart::kWhole ? "whole" : ("the half " + part_name).c_str(),
               sink.refused, sink.errors.size());
   for (const auto& [reason, count] : sink.refusals)
     std::printf("  refused: %s: %ld\n", reason.c_str(), count);

@@ -167,7 +167,6 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
     ++stats_.axis_straights;
   }
   straight_->last_sweep_in_it = true;
-  straight_->last_sweep_travel_m = r.total_travel_m;
   straight_->last_whole_travel_m = r.total_travel_m;
   CommitAheadHalves(r, seen);
   AddAxisFactor(r, k, seen);
@@ -232,7 +231,6 @@ void CooperativeEstimator::OnHalfSweep(Robot& r, const LidarScan& scan,
     const double tolerance = std::min(2.0 * seen.sigma_dir, settings_.axis_new_straight_rad);
     if ((here.world_q_body * seen.axis).dot(d_line) < std::cos(tolerance)) return;
     straight_->last_sweep_in_it = true;
-    straight_->last_sweep_travel_m = r.total_travel_m;
     if (AddAxisFactor(r, seen.keyframe, seen)) ++stats_.axis_half_sweeps;
     return;
   }

@@ -189,8 +189,7 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
     int id = -1;      // the landmark
     double leader_travel_at_anchor = 0.0;
     bool last_sweep_in_it = false;
-    double last_sweep_travel_m = 0.0;  // the Leader's travel at the straight's latest sweep
-    double last_whole_travel_m = 0.0;  // ... at its latest whole sweep
+    double last_whole_travel_m = 0.0;  // the Leader's travel at the straight's latest whole sweep
   };
   std::optional<Straight> straight_;
   // The beam table of the sweeps' layout (a world may change the LiDAR's channels or columns).

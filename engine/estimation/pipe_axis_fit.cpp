@@ -16,24 +16,28 @@ void Basis(const Eigen::Vector3d& a, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
   *e2 = a.cross(*e1);
 }
 
-// Robust Gauss-Newton on (axis tilt about e1 and e2, axis point across the axis, radius):
-// r_i = |(p_i - c) - ((p_i - c) . a) a| - radius - b_i, Huber weights. Returns false if it
-// diverged. b_i is the distance's bias from the range noise: a point moved by e along its beam
-// u (from the sensor at o) is, to second order, off the axis by
-//   R + e (n . u) + e^2 (|u_perp|^2 - (n . u)^2) / (2 R)
-// (n the wall's normal, u_perp u across the axis), so on a curved wall the noise pushes the
-// points outward by sigma^2 (|u_perp|^2 - (n . u)^2) / (2 R) on average, more where the beam
-// meets the wall obliquely across the pipe. Left in, the fit tilts its axis towards where the
-// points are pushed most: about 0.7 mrad in pitch for either half of a sweep (the two halves'
-// tilts cancel in the whole sweep).
+struct WallPoint {
+  Eigen::Vector3d p;     // body frame
+  Eigen::Vector3d beam;  // the unit beam it came along (the beam table's)
+};
+
 struct CylinderFit {
   Eigen::Vector3d a, c;
   double radius = 0.0, rms = 0.0, share = 0.0;
   Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
 };
 
-bool FitCylinder(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& sensor,
-                 const PipeAxisFitSettings& settings, CylinderFit* fit) {
+// Robust Gauss-Newton on (axis tilt about e1 and e2, axis point across the axis, radius):
+// r_i = |(p_i - c) - ((p_i - c) . a) a| - radius - b_i, Huber weights. Returns false if it
+// diverged. b_i is the distance's bias from the range noise: a point moved by e along its beam
+// u is, to second order, off the axis by
+//   R + e (n . u) + e^2 (|u_perp|^2 - (n . u)^2) / (2 R)
+// (n the wall's normal, u_perp u across the axis), so on a curved wall the noise pushes the
+// points outward by sigma^2 (|u_perp|^2 - (n . u)^2) / (2 R) on average, more where the beam
+// meets the wall obliquely across the pipe. That accounts for a sixth of the 0.7 mrad tilt in
+// pitch that either half of a sweep shows (pipe_axis_fit.h); the rest is not modelled.
+bool FitCylinder(const std::vector<WallPoint>& points, const PipeAxisFitSettings& settings,
+                 CylinderFit* fit) {
   const double var = settings.range_sigma_m * settings.range_sigma_m;
   Eigen::Vector3d& a = fit->a;
   Eigen::Vector3d& c = fit->c;
@@ -47,14 +51,13 @@ bool FitCylinder(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector
     Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
     double sum_sq = 0.0;
     inliers = 0;
-    for (const Eigen::Vector3d& p : points) {
+    for (const auto& [p, u] : points) {
       const Eigen::Vector3d q = p - c;
       const double along = q.dot(a);
       const Eigen::Vector3d w = q - along * a;
       const double dist = w.norm();
       if (dist < 1e-9) continue;
       const Eigen::Vector3d wn = w / dist;
-      const Eigen::Vector3d u = (p - sensor).normalized();
       const double u_n = u.dot(wn);
       const double u_perp_sq = 1.0 - u.dot(a) * u.dot(a);
       const double r = dist - radius - var * (u_perp_sq - u_n * u_n) / (2.0 * radius);
@@ -94,7 +97,7 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
                      std::to_string(scan.channels) + " x " + std::to_string(scan.columns);
     return result;
   }
-  std::vector<Eigen::Vector3d> points;
+  std::vector<WallPoint> points;
   points.reserve(static_cast<std::size_t>(scan.channels) * scan.columns / settings.column_step + 1);
   for (int ch = 0; ch < scan.channels; ++ch) {
     for (int c = 0; c < scan.columns; c += settings.column_step) {
@@ -107,7 +110,7 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
           (part == PipeAxisPart::kBehind && p.x() >= 0.0)) {
         continue;
       }
-      points.push_back(p);
+      points.push_back({p, beams.At(ch, c)});
     }
   }
   if (static_cast<int>(points.size()) < settings.min_points) {
@@ -122,8 +125,8 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
   Basis(fit.a, &e1, &e2);
   Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
   Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& p : points) {
-    const double u = p.dot(e1), v = p.dot(e2);
+  for (const WallPoint& w : points) {
+    const double u = w.p.dot(e1), v = w.p.dot(e2);
     const Eigen::Vector3d row(u, v, 1.0);
     M += row * row.transpose();
     b -= row * (u * u + v * v);
@@ -131,7 +134,7 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
   const Eigen::Vector3d def = M.ldlt().solve(b);
   fit.c = -0.5 * (def[0] * e1 + def[1] * e2);
   fit.radius = std::sqrt(std::max(1e-6, 0.25 * (def[0] * def[0] + def[1] * def[1]) - def[2]));
-  if (!FitCylinder(points, robot.body_p_lidar, settings, &fit)) {
+  if (!FitCylinder(points, settings, &fit)) {
     result.refused = "the fit diverged";
     return result;
   }
@@ -152,12 +155,11 @@ PipeAxisFitResult FitPipeAxis(const LidarScan& scan, const LidarBeamTable& beams
   // A bend or a junction within the fit's range bends one half of it. (A half sweep's own
   // pieces are too short to test this way; the caller knows whether its wall was seen straight.)
   if (part == PipeAxisPart::kWhole) {
-    std::vector<Eigen::Vector3d> ahead, behind;
-    for (const Eigen::Vector3d& p : points) (p.dot(a) >= 0.0 ? ahead : behind).push_back(p);
+    std::vector<WallPoint> ahead, behind;
+    for (const WallPoint& w : points) (w.p.dot(a) >= 0.0 ? ahead : behind).push_back(w);
     CylinderFit front = fit, back = fit;
     if (static_cast<int>(std::min(ahead.size(), behind.size())) < settings.min_points / 2 ||
-        !FitCylinder(ahead, robot.body_p_lidar, settings, &front) ||
-        !FitCylinder(behind, robot.body_p_lidar, settings, &back)) {
+        !FitCylinder(ahead, settings, &front) || !FitCylinder(behind, settings, &back)) {
       result.refused = "too little wall on one side";
       return result;
     }

@@ -57,7 +57,9 @@ struct PipeAxisFitResult {
 // along the one it has entered, may still be. A half passes the same radius, rms and inlier
 // tests as the whole sweep but not the ahead-behind agreement (its own pieces are too short to
 // see their axes to a few mrad): whether the wall in it was straight is for the caller to know
-// from the sweeps around it (cooperative_estimator.cpp).
+// from the sweeps around it (cooperative_estimator.cpp). A half sees the axis's yaw without bias
+// but its pitch tilted by the range noise, some 0.7 mrad, up ahead and down behind (the two
+// cancel in a whole sweep): the estimator takes a half's yaw only.
 enum class PipeAxisPart { kWhole, kAhead, kBehind };
 
 // beams: the beam table of the scan's layout (core/lidar_geometry.h), built once by the caller.

@@ -125,6 +125,15 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
   EXPECT_LT(fit["direction_error_rad"]["pitch_rms"].get<double>(), 5e-4);
   EXPECT_LT(fit["offset_error_m"]["lateral_rms"].get<double>(), 1e-3);
   EXPECT_LT(fit["offset_error_m"]["vertical_rms"].get<double>(), 1e-3);
+  // Half of every sweep, those near bends too (which see the bend: no accuracy bound here).
+  const Result ahead = Pipeslam("bench axis " + out.string() + " --half ahead --json");
+  ASSERT_EQ(ahead.code, 0) << ahead.out;
+  const auto half = nlohmann::json::parse(ahead.out);
+  EXPECT_EQ(half["part"], "ahead");
+  EXPECT_GT(half["fitted"].get<int>(), 100);
+  EXPECT_GT(half["fitted"].get<int>(),
+            fit["fitted"].get<int>());  // a whole sweep near a bend is refused
+  EXPECT_NE(Pipeslam("bench axis " + out.string() + " --half sideways").code, 0);
   // The replayed smoothing's trajectories, written for evaluation.
   const Result bench = Pipeslam("bench estimator " + out.string() + " --out " + (out / "replayed").string());
   ASSERT_EQ(bench.code, 0) << bench.out;

@@ -99,7 +99,7 @@ TEST(PipeAxisFit, EachHalfOfASweepInAStraightPipeFindsTheAxis) {
 // it, the half ahead is, along the new pipe. (The half with the bend in view may pass the fit's
 // own tests: a gentle bend bends its axis without raising its rms much. The estimator takes a
 // half only where whole sweeps saw its wall straight.)
-TEST(PipeAxisFit, NearABendOnlyTheHalfAwayFromItIsTaken) {
+TEST(PipeAxisFit, NearABendTheHalfAwayFromItSeesItsStraightsAxis) {
   const RobotCalibration cal;
   // The arc (radius 3 m) from chainage 27 to 31.71 m.
   const World w = Straight(0.6, 30.0);
