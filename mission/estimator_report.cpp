@@ -48,8 +48,14 @@ SolveTimes WindowSolveCpuTimes(const EstimatorStats& stats) {
 nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
   nlohmann::json scale = nlohmann::json::object();
   for (const auto& [id, k] : stats.odometry_scale_error) scale[RobotName(id)] = k;
+  nlohmann::json turn_on = nlohmann::json::object();
+  for (const auto& [id, b] : stats.turn_on_bias) {
+    turn_on[RobotName(id)] = {{"gyro_rad_s", {b[0], b[1], b[2]}},
+                              {"accel_m_s2", {b[3], b[4], b[5]}}};
+  }
   return {{"keyframes", stats.keyframes},
           {"odometry_scale_error", scale},
+          {"turn_on_bias", turn_on},
           {"window_solves", stats.window_solves},
           {"failed_solves", stats.failed_solves},
           {"degenerate_solves", stats.degenerate_solves},

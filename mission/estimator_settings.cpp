@@ -47,6 +47,17 @@ EstimatorSettings EstimatorSettingsFor(const World& world) {
       std::max(std::hypot(imu.gyro_turn_on_bias_sigma, gm ? imu.gyro_bias_instability : 0.0), 1e-6);
   e.graph.prior_accel_bias_sigma = std::max(
       std::hypot(imu.accel_turn_on_bias_sigma, gm ? imu.accel_bias_instability : 0.0), 1e-4);
+  // The full smoothing carries a Gauss-Markov bias by its own process about the turn-on
+  // constant (estimation/factors/bias_process_factor.h); the floors as the priors'.
+  if (gm) {
+    BiasProcess& p = e.graph.bias_process;
+    p.gyro_sigma = std::max(imu.gyro_bias_instability, 1e-8);
+    p.gyro_tau_s = imu.gyro_bias_correlation_time_s;
+    p.accel_sigma = std::max(imu.accel_bias_instability, 1e-6);
+    p.accel_tau_s = imu.accel_bias_correlation_time_s;
+    p.gyro_turn_on_sigma = std::max(imu.gyro_turn_on_bias_sigma, 1e-6);
+    p.accel_turn_on_sigma = std::max(imu.accel_turn_on_bias_sigma, 1e-4);
+  }
   e.use_imu_orientation = imu.reports_orientation;
   // Never trust a reported orientation beyond 0.1 mrad (float storage, the pose's own rounding).
   e.imu.orientation_sigma_rad = std::max(imu.orientation_sigma_rad, 1e-4);

@@ -599,7 +599,10 @@ void CooperativeEstimator::Finish() {
     }
   }
   stats_.standstill_links = n;
-  for (const auto& [id, r] : robots_) stats_.odometry_scale_error[id] = r->graph.OdometryScaleError();
+  for (const auto& [id, r] : robots_) {
+    stats_.odometry_scale_error[id] = r->graph.OdometryScaleError();
+    if (r->graph.TurnOnBiasEstimated()) stats_.turn_on_bias[id] = r->graph.TurnOnBias();
+  }
   stats_.standstill_rotation_rms_rad = n > 0 ? std::sqrt(sum_sq / n) : 0.0;
 }
 

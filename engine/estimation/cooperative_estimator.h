@@ -13,6 +13,7 @@
 // the full smoothing afterwards uses every measurement.
 #pragma once
 
+#include <array>
 #include <limits>
 #include <map>
 #include <memory>
@@ -101,6 +102,9 @@ struct EstimatorStats {
   long axis_straights = 0;       // straights opened
   long line_factors = 0;         // Follower keyframes on a straight's line
   std::map<RobotId, double> odometry_scale_error;  // k per robot after the final smoothing
+  // The IMU's turn-on biases [gyro (rad/s), accel (m/s^2)] per robot after the final
+  // smoothing, where it carried the biases by their process (GraphSettings::bias_process).
+  std::map<RobotId, std::array<double, 6>> turn_on_bias;
   std::vector<std::string> axis_refusals;  // first few reasons
   // The online window's own uncertainty, sampled every nees_every keyframes of each robot: the
   // newest keyframe's estimate and position covariance (the evaluation pairs them with truth).

@@ -27,6 +27,19 @@ struct ImuNoise {
   double orientation_sigma_rad = 1e-3;
 };
 
+// A bias that is a turn-on constant plus a first-order Gauss-Markov process about it
+// (factors/bias_process_factor.h): the in-run stability as the process's steady-state sigma,
+// its correlation time, the turn-on constant's sigma. All zero: not known to be one.
+struct BiasProcess {
+  double gyro_sigma = 0.0, gyro_tau_s = 0.0;    // rad/s, s
+  double accel_sigma = 0.0, accel_tau_s = 0.0;  // m/s^2, s
+  double gyro_turn_on_sigma = 0.0, accel_turn_on_sigma = 0.0;
+  bool Valid() const {
+    return gyro_sigma > 0.0 && gyro_tau_s > 0.0 && accel_sigma > 0.0 && accel_tau_s > 0.0 &&
+           gyro_turn_on_sigma > 0.0 && accel_turn_on_sigma > 0.0;
+  }
+};
+
 Eigen::Matrix3d Skew(const Eigen::Vector3d& v);
 Eigen::Matrix3d ExpSO3(const Eigen::Vector3d& phi);
 Eigen::Vector3d LogSO3(const Eigen::Matrix3d& R);

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "estimation/factors/attitude_factor.h"
+#include "estimation/factors/bias_process_factor.h"
 #include "estimation/factors/gps_factor.h"
 #include "estimation/factors/imu_factor.h"
 #include "estimation/factors/marginal_prior_factor.h"
@@ -157,13 +158,22 @@ SolveReport RobotGraph::SolveWindow(bool with_covariance) {
   return report;
 }
 
-void RobotGraph::AddStartPrior(ceres::Problem& problem, Keyframe& k0) const {
+void RobotGraph::AddStartPrior(ceres::Problem& problem, Keyframe& k0, bool bias_by_process) const {
   Eigen::Matrix<double, 15, 1> inv;
   inv << Eigen::Vector3d::Constant(1.0 / settings_.prior_position_sigma_m),
       Eigen::Vector3d::Constant(1.0 / settings_.prior_rotation_sigma_rad),
       Eigen::Vector3d::Constant(1.0 / settings_.prior_velocity_sigma_m_s),
       Eigen::Vector3d::Constant(1.0 / settings_.prior_gyro_bias_sigma),
       Eigen::Vector3d::Constant(1.0 / settings_.prior_accel_bias_sigma);
+  if (bias_by_process) {
+    // The start's biases: the turn-on constant plus the in-run part in its steady state (the
+    // same Gaussian as the prior's, split in two).
+    inv.tail<6>().setZero();
+    problem.AddResidualBlock(new BiasStartFactor(settings_.bias_process), nullptr,
+                             k0.speed_bias.data(), turn_on_bias_.data());
+    problem.AddResidualBlock(new TurnOnBiasPrior(settings_.bias_process), nullptr,
+                             turn_on_bias_.data());
+  }
   problem.AddResidualBlock(StatePriorFactor::Create(prior_pose_, prior_speed_bias_, inv), nullptr,
                            k0.pose.data(), k0.speed_bias.data());
 }
@@ -246,9 +256,15 @@ WheelSigmas WheelOdometrySigmas(const GraphSettings& settings, double travel_m, 
   return {std::sqrt(along), std::sqrt(sideways)};
 }
 
-void RobotGraph::AddLink(ceres::Problem& problem, const Link& link, Keyframe& a, Keyframe& b) const {
-  problem.AddResidualBlock(ImuFactor::Create(link.pre), nullptr, a.pose.data(), a.speed_bias.data(),
-                           b.pose.data(), b.speed_bias.data());
+void RobotGraph::AddLink(ceres::Problem& problem, const Link& link, Keyframe& a, Keyframe& b,
+                         bool bias_by_process) const {
+  problem.AddResidualBlock(ImuFactor::Create(link.pre, !bias_by_process), nullptr, a.pose.data(),
+                           a.speed_bias.data(), b.pose.data(), b.speed_bias.data());
+  if (bias_by_process) {
+    problem.AddResidualBlock(
+        new GaussMarkovBiasFactor(settings_.bias_process, link.pre->DeltaTime()), nullptr,
+        a.speed_bias.data(), b.speed_bias.data(), turn_on_bias_.data());
+  }
   if (link.stationary) {
     problem.AddResidualBlock(StandstillFactor::Create(settings_.standstill_sigma_m,
                                                       settings_.standstill_rotation_sigma_rad,
@@ -347,6 +363,8 @@ SolveReport RobotGraph::SolveAll() {
   const std::vector<Keyframe> start = keyframes_;
   const auto lines = StraightLines();
   const double scale = odometry_scale_[0];
+  const auto turn_on = turn_on_bias_;
+  const bool turn_on_estimated = turn_on_bias_estimated_;
   // A chain hundreds of metres off its far fix can stretch its wheels to meet it instead of
   // turning, to a scale hundreds of times the tyres' tolerance (the README has the kunming
   // case). Such a solution is refused: from the same start, solved first with the scale held,
@@ -366,6 +384,8 @@ SolveReport RobotGraph::SolveAll() {
   keyframes_ = start;
   RestoreStraightLines(lines);
   odometry_scale_[0] = scale;
+  turn_on_bias_ = turn_on;
+  turn_on_bias_estimated_ = turn_on_estimated;
   estimate_scale_ = false;
   const SolveReport held = Solve(0, settings_.max_iterations_full, true);
   estimate_scale_ = true;
@@ -470,7 +490,7 @@ int RobotGraph::KeyframeAtOrBefore(double stamp_s) const {
 }
 
 bool RobotGraph::AddToProblem(ceres::Problem& problem, int first, ceres::Manifold* manifold,
-                              bool constant_ranges, SolveReport* report) {
+                              bool constant_ranges, SolveReport* report, bool full) {
   // A keyframe that nothing measured (no IMU samples, no wheel travel, no standstill) is free:
   // the problem is degenerate. Report it and leave the estimate as it is.
   for (int k = first; k + 1 < Size(); ++k) {
@@ -487,8 +507,17 @@ bool RobotGraph::AddToProblem(ceres::Problem& problem, int first, ceres::Manifol
     problem.AddParameterBlock(keyframes_[k].pose.data(), kPoseSize, manifold);
     problem.AddParameterBlock(keyframes_[k].speed_bias.data(), kSpeedBiasSize);
   }
+  const bool by_process = BiasByProcess(full, first);
+  if (by_process && !turn_on_bias_estimated_) {
+    // Never smoothed yet: the turn-on constant starts where the window's biases are on average
+    // (the in-run part averages out over a mission of many correlation times).
+    Eigen::Matrix<double, 6, 1> mean = Eigen::Matrix<double, 6, 1>::Zero();
+    for (const Keyframe& k : keyframes_)
+      mean += Eigen::Map<const Eigen::Matrix<double, 6, 1>>(k.speed_bias.data() + 3);
+    Eigen::Map<Eigen::Matrix<double, 6, 1>>(turn_on_bias_.data()) = mean / std::max(1, Size());
+  }
   if (first == 0) {
-    AddStartPrior(problem, keyframes_[0]);
+    AddStartPrior(problem, keyframes_[0], by_process);
   } else if (marginal_.keyframe == first) {
     AddMarginalPrior(problem, keyframes_[first]);
   } else {
@@ -497,7 +526,8 @@ bool RobotGraph::AddToProblem(ceres::Problem& problem, int first, ceres::Manifol
     problem.SetParameterBlockConstant(keyframes_[first].pose.data());
     problem.SetParameterBlockConstant(keyframes_[first].speed_bias.data());
   }
-  for (int k = first; k + 1 < n; ++k) AddLink(problem, links_[k], keyframes_[k], keyframes_[k + 1]);
+  for (int k = first; k + 1 < n; ++k)
+    AddLink(problem, links_[k], keyframes_[k], keyframes_[k + 1], by_process);
   // The prior on the window's oldest keyframe holds what is older; its own measurements are
   // counted here (and go into the next prior when it leaves the window).
   for (int k = first; k < n; ++k) {
@@ -530,14 +560,20 @@ SolveReport RobotGraph::Solve(int first, int max_iterations, bool full, bool wit
   ceres::Problem problem(problem_options);
   std::unique_ptr<ceres::Manifold> manifold(NewPoseManifold());
   SolveReport report;
-  if (!AddToProblem(problem, first, manifold.get(), true, &report)) return report;
+  const auto turn_on = turn_on_bias_;
+  if (!AddToProblem(problem, first, manifold.get(), true, &report, full)) return report;
   HoldOrEstimateOdometryScale(problem, full && first == 0 && estimate_scale_);
   SolveLimits limits = full ? FullSmoothingLimits(settings_) : SolveLimits{};
   limits.max_iterations = max_iterations;
   limits.abandon = abandon;
   const auto lines = StraightLines();
   SolveReport solved = SolveChecked(problem, {{&keyframes_, first}}, limits, start);
-  if (!solved.usable) RestoreStraightLines(lines);
+  if (!solved.usable) {
+    RestoreStraightLines(lines);
+    turn_on_bias_ = turn_on;
+  } else if (BiasByProcess(full, first)) {
+    turn_on_bias_estimated_ = true;
+  }
   Eigen::Matrix<double, 6, 6> cov;
   if (with_covariance && solved.usable && PoseCovariance(problem, keyframes_.back().pose.data(), &cov)) {
     solved.newest_position_covariance = cov.topLeftCorner<3, 3>();  // the tangent is [dp, dq]
@@ -552,8 +588,9 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
   ceres::Problem problem(problem_options);
   std::unique_ptr<ceres::Manifold> manifold(NewPoseManifold());
   SolveReport report;
-  if (!leader.AddToProblem(problem, 0, manifold.get(), false, &report)) return report;
-  if (!follower.AddToProblem(problem, 0, manifold.get(), false, &report)) return report;
+  const auto leader_turn_on = leader.turn_on_bias_, follower_turn_on = follower.turn_on_bias_;
+  if (!leader.AddToProblem(problem, 0, manifold.get(), false, &report, true)) return report;
+  if (!follower.AddToProblem(problem, 0, manifold.get(), false, &report, true)) return report;
   const double sigma = leader.settings_.range_sigma_m;
   for (RobotGraph* mover : {&leader, &follower}) {
     RobotGraph& reference = mover == &leader ? follower : leader;
@@ -585,6 +622,11 @@ SolveReport RobotGraph::SolveJointly(RobotGraph& leader, RobotGraph& follower) {
   if (!solved.usable) {
     leader.RestoreStraightLines(leader_lines);
     follower.RestoreStraightLines(follower_lines);
+    leader.turn_on_bias_ = leader_turn_on;
+    follower.turn_on_bias_ = follower_turn_on;
+  } else {
+    for (RobotGraph* g : {&leader, &follower})
+      g->turn_on_bias_estimated_ = g->BiasByProcess(true, 0);
   }
   return solved;
 }

@@ -55,6 +55,11 @@ struct GraphSettings {
   // Without them a straight observes its direction only, its line's position across the axis
   // held where its first sweep put it.
   bool wall_offset = false;
+  // The biases' process, when it is a Gauss-Markov one about a turn-on constant: the full
+  // smoothing then carries the biases by it, the constant one state of the whole mission
+  // (factors/bias_process_factor.h). The window keeps the pre-integration's random walk,
+  // which over its few seconds has the same spectrum.
+  BiasProcess bias_process;
   double standstill_sigma_m = 1e-4;
   double standstill_rotation_sigma_rad = 1e-4;
   double range_sigma_m = 0.005;              // ultrasonic (HRLV datasheet)
@@ -189,6 +194,10 @@ class RobotGraph {
   long MarginalisationFallbacks() const { return marginal_fallbacks_; }
   int RangesGated() const { return ranges_gated_; }
   double OdometryScaleError() const { return odometry_scale_[0]; }
+  // The full smoothing's turn-on biases [gyro (rad/s), accel (m/s^2)]; zero before one ran or
+  // when the biases' process is not known.
+  const std::array<double, 6>& TurnOnBias() const { return turn_on_bias_; }
+  bool TurnOnBiasEstimated() const { return turn_on_bias_estimated_; }
   // The IMU's rotation residual Log(dR(bg_i)^T R_i^T R_j) over every standstill link, at the
   // current estimate: what the gyro integrated while the wheels say the robot stood.
   std::vector<double> StandstillRotationResiduals() const;
@@ -264,13 +273,18 @@ class RobotGraph {
   void HoldOrEstimateOdometryScale(ceres::Problem& problem, bool estimate) const;
   // Adds keyframes [first, end) and their factors; ranges against constant references only if
   // constant_ranges. Returns false (with the report filled) for a degenerate graph.
+  // full: a whole-mission smoothing (the biases by their process, when it is known).
   bool AddToProblem(ceres::Problem& problem, int first, ceres::Manifold* manifold,
-                    bool constant_ranges, SolveReport* report);
+                    bool constant_ranges, SolveReport* report, bool full = false);
+  bool BiasByProcess(bool full, int first) const {
+    return full && first == 0 && settings_.bias_process.Valid();
+  }
   int KeyframeAtOrBefore(double stamp_s) const;
-  void AddStartPrior(ceres::Problem& problem, Keyframe& k0) const;
+  void AddStartPrior(ceres::Problem& problem, Keyframe& k0, bool bias_by_process = false) const;
   void AddMarginalPrior(ceres::Problem& problem, Keyframe& k) const;
   struct Link;
-  void AddLink(ceres::Problem& problem, const Link& link, Keyframe& a, Keyframe& b) const;
+  void AddLink(ceres::Problem& problem, const Link& link, Keyframe& a, Keyframe& b,
+               bool bias_by_process = false) const;
   // The lines' values, to put back after a failed solve (SolveChecked does the keyframes).
   std::vector<std::array<double, 4>> StraightLines() const;
   void RestoreStraightLines(const std::vector<std::array<double, 4>>& lines);
@@ -301,6 +315,10 @@ class RobotGraph {
   // The wheels' scale error k (wheel_odometry_factor.h): constant in the window, estimated by
   // the full smoothing. Mutable: problems built by const members point at it.
   mutable std::array<double, 1> odometry_scale_ = {0.0};
+  // The IMU's turn-on biases [gyro, accel] (settings_.bias_process): estimated by the full
+  // smoothing only. Mutable as the scale.
+  mutable std::array<double, 6> turn_on_bias_{};
+  bool turn_on_bias_estimated_ = false;
   std::vector<Unary> unary_;  // per keyframe
   bool estimate_scale_ = true;  // SolveAll's first pass holds it
   long marginal_fallbacks_ = 0;  // windows that had to hold their oldest keyframe fixed

@@ -6,14 +6,15 @@
 #include <random>
 
 #include "estimation/factors/attitude_factor.h"
+#include "estimation/factors/bias_process_factor.h"
 #include "estimation/factors/gps_factor.h"
 #include "estimation/factors/imu_factor.h"
 #include "estimation/factors/joint_prior_factor.h"
 #include "estimation/factors/marginal_prior_factor.h"
 #include "estimation/factors/pipe_axis_factor.h"
+#include "estimation/factors/range_factor.h"
 #include "estimation/factors/standstill_factor.h"
 #include "estimation/factors/state_prior_factor.h"
-#include "estimation/factors/range_factor.h"
 #include "estimation/factors/wheel_odometry_factor.h"
 
 namespace pipeslam {
@@ -107,6 +108,66 @@ TEST(FactorJacobians, ImuFactorIsZeroAtAConsistentState) {
   const Block pose = {1, 2, 3, 0, 0, 0, 1};
   const auto r = Evaluate(*f, {pose, Block(9, 0.0), pose, Block(9, 0.0)});
   for (double v : r) EXPECT_NEAR(v, 0.0, 1e-6);
+}
+
+// Without its bias walk the factor's last six rows are zero and its others unchanged.
+TEST(FactorJacobians, ImuFactorWithoutItsBiasWalk) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n;
+  auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d(0.01, 0, -0.01),
+                                                 Eigen::Vector3d(0.02, 0.01, 0), ImuNoise{});
+  for (int k = 0; k < 100; ++k) pre->Integrate({0.1, -0.2, 0.3}, {0.3, 0.1, 9.8}, 0.005);
+  std::unique_ptr<ceres::CostFunction> with(ImuFactor::Create(pre)),
+      without(ImuFactor::Create(pre, false));
+  const std::unique_ptr<ceres::Manifold> pose(NewPoseManifold());
+  Block sb_i(9), sb_j(9);
+  for (auto& v : sb_i) v = 0.05 * n(rng);
+  for (auto& v : sb_j) v = 0.05 * n(rng);
+  const std::vector<Block> x = {RandomPose(rng), sb_i, RandomPose(rng), sb_j};
+  CheckJacobians(*without, x, {pose.get(), nullptr, pose.get(), nullptr}, 1e-5);
+  const auto a = Evaluate(*with, x), b = Evaluate(*without, x);
+  for (int k = 0; k < 9; ++k) EXPECT_DOUBLE_EQ(a[k], b[k]) << k;
+  for (int k = 9; k < 15; ++k) {
+    EXPECT_NE(a[k], 0.0) << k;
+    EXPECT_EQ(b[k], 0.0) << k;
+  }
+}
+
+TEST(FactorJacobians, BiasProcessFactors) {
+  std::mt19937 rng(12);
+  std::normal_distribution<double> n;
+  BiasProcess p;
+  p.gyro_sigma = 7.03e-5;
+  p.gyro_tau_s = 1000.0;
+  p.accel_sigma = 2.45e-3;
+  p.accel_tau_s = 300.0;
+  p.gyro_turn_on_sigma = 1e-3;
+  p.accel_turn_on_sigma = 1e-2;
+  Block sb_i(9), sb_j(9), c(6);
+  for (auto& v : sb_i) v = 0.01 * n(rng);
+  for (auto& v : sb_j) v = 0.01 * n(rng);
+  for (auto& v : c) v = 0.01 * n(rng);
+  const GaussMarkovBiasFactor link(p, 6.7);
+  CheckJacobians(link, {sb_i, sb_j, c}, {nullptr, nullptr, nullptr}, 1e-6);
+  CheckJacobians(BiasStartFactor(p), {sb_i, c}, {nullptr, nullptr}, 1e-6);
+  CheckJacobians(TurnOnBiasPrior(p), {c}, {nullptr}, 1e-6);
+  // A bias sitting on its constant has nothing to return to; one step of the process from
+  // b_i - c is phi (b_i - c), whatever the velocity.
+  Block on_c = sb_i;
+  for (int k = 0; k < 6; ++k) on_c[3 + k] = c[k];
+  for (double r : Evaluate(link, {on_c, on_c, c})) EXPECT_NEAR(r, 0.0, 1e-12);
+  Block next = sb_j;
+  for (int k = 0; k < 6; ++k) {
+    const double tau = k < 3 ? p.gyro_tau_s : p.accel_tau_s;
+    next[3 + k] = c[k] + std::exp(-6.7 / tau) * (sb_i[3 + k] - c[k]);
+  }
+  for (double r : Evaluate(link, {sb_i, next, c})) EXPECT_NEAR(r, 0.0, 1e-9);
+  // Over one correlation time the step's sigma is sigma sqrt(1 - e^-2).
+  const GaussMarkovBiasFactor tau_link(p, p.accel_tau_s);
+  Block moved = on_c;
+  moved[6] += 1.0;
+  const double expected = 1.0 / (p.accel_sigma * std::sqrt(1.0 - std::exp(-2.0)));
+  EXPECT_NEAR(Evaluate(tau_link, {on_c, moved, c})[3], expected, 1e-9 * expected);
 }
 
 TEST(FactorJacobians, RangeGpsAndOdometryFactors) {

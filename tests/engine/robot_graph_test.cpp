@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <memory>
+#include <random>
 #include <thread>
 #include <vector>
 
@@ -485,6 +486,94 @@ TEST(RobotGraph, WindowLearnsALargeAccelerometerBiasAtTheFirstStandstill) {
   const Eigen::Map<const Eigen::Vector3d> ba(g.Last().speed_bias.data() + 6);
   EXPECT_LT((ba - bias).norm(), 2e-3) << ba.transpose();
   EXPECT_LT(v.norm(), 2e-3) << v.transpose();
+}
+
+// Three level straights of 600 m joined by 90-degree bends (left, then right), driven at
+// 0.3 m/s: over an hour, twelve of the accelerometer's correlation times. Its bias is the
+// `datasheet` kind: a turn-on constant (8 and -6 mg on x and y) plus a Gauss-Markov in-run part
+// (0.25 mg, 300 s), with white noise; the gyro is exact. GPS at both ends. A tilt and an
+// accelerometer bias look alike on a straight; a bend tells them apart, but under a random walk
+// each straight's bias may wander off on its own, and the far fix's height is shared out among
+// them. With the bias's own process the turn-on constant is one state for the whole route.
+TEST(RobotGraph, FullSmoothingCarriesAGaussMarkovBiasByItsProcess) {
+  struct Result {
+    double vertical_rms = 0.0;
+    Eigen::Vector3d accel_turn_on = Eigen::Vector3d::Zero();
+  };
+  const Eigen::Vector3d turn_on(0.08 * 0.0980665, -0.06 * 0.0980665, 0.0);
+  const double sigma = 2.4517e-3, tau = 300.0;
+  auto run = [&](bool by_process, unsigned seed) {
+    GraphSettings s;
+    s.prior_accel_bias_sigma = std::hypot(1e-2, sigma);
+    if (by_process) {
+      s.bias_process.gyro_sigma = 7.03e-5;
+      s.bias_process.gyro_tau_s = 1000.0;
+      s.bias_process.accel_sigma = sigma;
+      s.bias_process.accel_tau_s = tau;
+      s.bias_process.gyro_turn_on_sigma = 1e-3;
+      s.bias_process.accel_turn_on_sigma = 1e-2;
+    }
+    const ImuNoise noise;  // its random walks: the same process's spectrum over a link
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> normal;
+    const double v = 0.3, dt = 0.05, spacing = 2.0, link_s = spacing / v;
+    const int per_straight = 300, per_bend = 3;
+    const double bend_turn = M_PI / 2.0 / per_bend, radius = spacing / bend_turn;
+    Eigen::Vector3d in_run(sigma * normal(rng), sigma * normal(rng), sigma * normal(rng));
+    const double phi = std::exp(-dt / tau), step = sigma * std::sqrt(1.0 - phi * phi);
+    const double white = noise.accel_noise_density / std::sqrt(dt);
+    RobotGraph g(StartAt(0.0), s, noise);
+    g.AddGps(0, ChainFix(0.0), Eigen::Vector3d(0, 0, 0.04));
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    double yaw = 0.0;
+    std::vector<Eigen::Vector3d> truth = {p};
+    const auto link = [&](double turn) {
+      const double rate = turn / link_s;
+      auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d::Zero(),
+                                                     Eigen::Vector3d::Zero(), noise);
+      for (int i = 0; i < static_cast<int>(std::lround(link_s / dt)); ++i) {
+        for (int a = 0; a < 3; ++a) in_run[a] = phi * in_run[a] + step * normal(rng);
+        const Eigen::Vector3d f(0.0, v * rate, kG);  // level: gravity and the bend's centripetal
+        const Eigen::Vector3d noise_sample(white * normal(rng), white * normal(rng),
+                                           white * normal(rng));
+        pre->Integrate(Eigen::Vector3d(0, 0, rate), f + turn_on + in_run + noise_sample, dt);
+      }
+      const Eigen::Vector3d d =
+          turn == 0.0 ? Eigen::Vector3d(spacing, 0, 0)
+                      : Eigen::Vector3d(radius * std::sin(std::abs(turn)),
+                                        std::copysign(radius * (1.0 - std::cos(turn)), turn), 0);
+      p += Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * d;
+      yaw += turn;
+      truth.push_back(p);
+      g.AddKeyframe(g.Size() * link_s, pre, d, spacing, false);
+    };
+    for (int k = 0; k < per_straight; ++k) link(0.0);
+    for (int k = 0; k < per_bend; ++k) link(bend_turn);
+    for (int k = 0; k < per_straight; ++k) link(0.0);
+    for (int k = 0; k < per_bend; ++k) link(-bend_turn);
+    for (int k = 0; k < per_straight; ++k) link(0.0);
+    GpsFix end = ChainFix(0.0);
+    end.world_p_antenna = p + Eigen::Vector3d(0, 0, 0.04);
+    g.AddGps(g.Size() - 1, end, Eigen::Vector3d(0, 0, 0.04));
+    EXPECT_TRUE(g.SolveAll().usable);
+    Result r;
+    for (int k = 0; k < g.Size(); ++k) {
+      r.vertical_rms += std::pow(g.At(k).Pose().world_p_body.z() - truth[k].z(), 2);
+    }
+    r.vertical_rms = std::sqrt(r.vertical_rms / g.Size());
+    r.accel_turn_on = Eigen::Map<const Eigen::Vector3d>(g.TurnOnBias().data() + 3);
+    return r;
+  };
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const Result walk = run(false, seed), process = run(true, seed);
+    EXPECT_LT(process.vertical_rms, 0.5 * walk.vertical_rms)
+        << "seed " << seed << ": " << process.vertical_rms << " m by the process, "
+        << walk.vertical_rms << " m by the walk";
+    // The horizontal constant: what the bends show of it, to a fraction of the in-run sigma.
+    EXPECT_LT((process.accel_turn_on - turn_on).head<2>().norm(), sigma)
+        << "seed " << seed << ": " << process.accel_turn_on.transpose();
+    EXPECT_EQ(walk.accel_turn_on, Eigen::Vector3d::Zero());  // not estimated by the walk
+  }
 }
 
 TEST(RobotGraph, StandingRobotDoesNotDrift) {

@@ -29,13 +29,24 @@ TEST(EstimatorSettings, FollowTheNoisePreset) {
   EXPECT_NEAR(datasheet.imu.gyro_random_walk, 7.0297e-5 * std::sqrt(2.0 / 1000.0), 1e-9);
   EXPECT_NEAR(datasheet.imu.accel_random_walk, 2.4517e-3 * std::sqrt(2.0 / 300.0), 1e-8);
   EXPECT_FALSE(datasheet.use_imu_orientation);
+  // The full smoothing's process for it: the datasheet's instability and time, the turn-on's.
+  const BiasProcess& process = datasheet.graph.bias_process;
+  EXPECT_TRUE(process.Valid());
+  EXPECT_DOUBLE_EQ(process.gyro_sigma, 7.0297e-5);
+  EXPECT_DOUBLE_EQ(process.gyro_tau_s, 1000.0);
+  EXPECT_DOUBLE_EQ(process.accel_sigma, 2.4517e-3);
+  EXPECT_DOUBLE_EQ(process.accel_tau_s, 300.0);
+  EXPECT_DOUBLE_EQ(process.gyro_turn_on_sigma, 1e-3);
+  EXPECT_DOUBLE_EQ(process.accel_turn_on_sigma, 1e-2);
   const EstimatorSettings stress = EstimatorSettingsFor(RoomWith("stress"));
   EXPECT_DOUBLE_EQ(stress.imu.gyro_random_walk, 1.9393e-5);
+  EXPECT_FALSE(stress.graph.bias_process.Valid());  // a random walk has no process about a constant
   const EstimatorSettings paper = EstimatorSettingsFor(RoomWith("paper"));
   EXPECT_TRUE(paper.use_imu_orientation);
   EXPECT_NEAR(paper.imu.gyro_noise_density, 2e-4 / std::sqrt(200.0), 1e-9);
   EXPECT_NEAR(paper.graph.prior_accel_bias_sigma, 0.1, 1e-9);
   EXPECT_LT(paper.imu.gyro_random_walk, 1e-7);  // Gazebo's bias does not move
+  EXPECT_FALSE(paper.graph.bias_process.Valid());
 }
 
 // The start prior states what the survey does (the simulator draws the start from the same

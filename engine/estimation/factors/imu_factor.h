@@ -7,6 +7,9 @@
 // weighted by the square root of the inverse of the propagated 15x15 covariance (computed
 // once). g = (0, 0, -9.80665) in the world frame. Not modelled: Earth rotation; the bias
 // correction is first order, so a large bias change calls for re-integration.
+// Without its bias walk (bias_walk false) the last six rows are zero: another factor carries
+// the biases from keyframe to keyframe (bias_process_factor.h). The walk's covariance is a
+// block of its own, so dropping its rows leaves the others' weights as they were.
 //
 // Jacobians are analytic (Forster et al., appendix), for a body-frame perturbation
 // R <- R Exp(phi); with E = dR(bg_i)^T R_i^T R_j and Jr^-1 the inverse right Jacobian of SO(3):
@@ -33,7 +36,8 @@ namespace pipeslam {
 class ImuFactor final
     : public ceres::SizedCostFunction<15, kPoseSize, kSpeedBiasSize, kPoseSize, kSpeedBiasSize> {
  public:
-  explicit ImuFactor(std::shared_ptr<const ImuPreintegration> pre) : pre_(std::move(pre)) {
+  explicit ImuFactor(std::shared_ptr<const ImuPreintegration> pre, bool bias_walk = true)
+      : pre_(std::move(pre)) {
     Eigen::Matrix<double, 15, 15> cov = Eigen::Matrix<double, 15, 15>::Zero();
     cov.topLeftCorner<9, 9>() = pre_->Covariance();
     const ImuNoise& n = pre_->Noise();
@@ -43,6 +47,7 @@ class ImuFactor final
     // Guard the rotation/velocity blocks of a very short interval from a singular covariance.
     cov += Eigen::Matrix<double, 15, 15>::Identity() * 1e-12;
     sqrt_information_ = Eigen::LLT<Eigen::Matrix<double, 15, 15>>(cov.inverse()).matrixL().transpose();
+    if (!bias_walk) sqrt_information_.bottomRows<6>().setZero();
     dq_ = Eigen::Quaterniond(pre_->DeltaR()).normalized();
   }
 
@@ -121,8 +126,9 @@ class ImuFactor final
     return true;
   }
 
-  static ceres::CostFunction* Create(std::shared_ptr<const ImuPreintegration> pre) {
-    return new ImuFactor(std::move(pre));
+  static ceres::CostFunction* Create(std::shared_ptr<const ImuPreintegration> pre,
+                                     bool bias_walk = true) {
+    return new ImuFactor(std::move(pre), bias_walk);
   }
 
   static constexpr double kGravity = 9.80665;
