@@ -189,8 +189,11 @@ int BenchEstimator(const CliArgs& cli) {
   for (const auto& [id, n] : nees) {
     if (n.samples == 0) continue;
     std::printf(
-        "%-9s online NEES mean %.2f, median %.2f (%zu samples); along %.2f, across %.2f, up %.2f\n",
-        RobotName(id), n.mean, n.median, n.samples, n.along.nees, n.across.nees, n.up.nees);
+        "%-9s online NEES mean %.2f, median %.2f (%zu samples, %.1f draws a direction: consistent "
+        "in "
+        "%.2f-%.2f); along %.2f, across %.2f, up %.2f\n",
+        RobotName(id), n.mean, n.median, n.samples, n.effective_samples, n.consistent_low,
+        n.consistent_high, n.along.nees, n.across.nees, n.up.nees);
   }
   return 0;
 }
@@ -804,6 +807,89 @@ int BenchAxis(const CliArgs& cli) {
   return 0;
 }
 
+// The online NEES of several runs pooled (seeds of one world): each run's mean and its worth in
+// independent draws, then the mean over all their samples against the interval a consistent
+// estimator's would fall in with all their draws together.
+int BenchNees(const CliArgs& cli) {
+  const std::vector<std::string>& positional = cli.Positional();
+  if (positional.size() < 2) cli.Fail("nees needs one or more run folders");
+  struct Pool {
+    double weighted = 0.0, draws = 0.0;
+    std::size_t samples = 0;
+  };
+  std::map<std::string, Pool> pooled;
+  nlohmann::json runs = nlohmann::json::array();
+  for (std::size_t i = 1; i < positional.size(); ++i) {
+    const std::filesystem::path report = std::filesystem::path(positional[i]) / "report.json";
+    std::ifstream in(report);
+    if (!in) {
+      std::fprintf(stderr, "%s: cannot be read (is %s a run folder?)\n", report.string().c_str(),
+                   positional[i].c_str());
+      return 1;
+    }
+    const auto j = nlohmann::json::parse(in, nullptr, false);
+    if (j.is_discarded()) {
+      std::fprintf(stderr, "%s: not JSON\n", report.string().c_str());
+      return 1;
+    }
+    ReportFigures figures;
+    try {
+      figures = ReadReportFigures(j);
+    } catch (const std::invalid_argument& e) {
+      std::fprintf(stderr, "%s: %s\n", report.string().c_str(), e.what());
+      return 1;
+    }
+    if (figures.online_nees.empty()) {
+      std::fprintf(stderr, "%s: no online NEES (a cooperative run with its truth has one)\n",
+                   report.string().c_str());
+      return 1;
+    }
+    nlohmann::json run = {{"run", positional[i]}};
+    for (const auto& [robot, n] : figures.online_nees) {
+      if (n.samples == 0) continue;
+      if (n.effective_samples <= 0.0) {
+        std::fprintf(
+            stderr,
+            "%s: %s's NEES has no effective samples (written before stop 44; run it again)\n",
+            report.string().c_str(), robot.c_str());
+        return 1;
+      }
+      Pool& p = pooled[robot];
+      p.weighted += n.mean * static_cast<double>(n.samples);
+      p.samples += n.samples;
+      p.draws += n.effective_samples;
+      run[robot] = ToJson(n);
+      if (!cli.Flag("json")) {
+        std::printf(
+            "%-40s %-9s NEES %.2f (%zu samples, %.1f draws a direction: consistent in %.2f-%.2f)\n",
+            positional[i].c_str(), robot.c_str(), n.mean, n.samples, n.effective_samples,
+            n.consistent_low, n.consistent_high);
+      }
+    }
+    runs.push_back(run);
+  }
+  nlohmann::json out = {{"runs", runs}};
+  for (const auto& [robot, p] : pooled) {
+    const double mean = p.weighted / static_cast<double>(p.samples);
+    const auto [lo, hi] = ConsistentNeesInterval(3.0 * p.draws);
+    const bool inside = mean >= lo && mean <= hi;
+    out["pooled"][robot] = {{"mean", mean},
+                            {"samples", p.samples},
+                            {"effective_samples", p.draws},
+                            {"consistent_interval", {lo, hi}},
+                            {"consistent", inside}};
+    if (!cli.Flag("json")) {
+      std::printf(
+          "pooled %-9s NEES %.2f over %zu runs (%zu samples, %.1f draws a direction): %s "
+          "%.2f-%.2f\n",
+          robot.c_str(), mean, positional.size() - 1, p.samples, p.draws,
+          inside ? "consistent, in" : "NOT consistent, outside", lo, hi);
+    }
+  }
+  if (cli.Flag("json")) std::printf("%s\n", out.dump(2).c_str());
+  return 0;
+}
+
 }  // namespace
 
 int BenchCommand(const std::vector<std::string>& args) {
@@ -812,10 +898,10 @@ int BenchCommand(const std::vector<std::string>& args) {
                      "full-solver", "half"},
                     {"no-lidar", "json"});
   if (cli.Positional().empty())
-    cli.Fail("needs a target: sim, raycast, estimator, axis, icp, render, import or map");
+    cli.Fail("needs a target: sim, raycast, estimator, axis, icp, nees, render, import or map");
   const std::string target = cli.Positional()[0];
   if (target != "estimator" && target != "render" && target != "import" && target != "map" &&
-      target != "axis" && target != "icp" && cli.Positional().size() != 1) {
+      target != "axis" && target != "icp" && target != "nees" && cli.Positional().size() != 1) {
     cli.Fail("'" + target + "' takes no folder argument");
   }
   if (target == "sim") return BenchSim(cli);
@@ -825,12 +911,13 @@ int BenchCommand(const std::vector<std::string>& args) {
   if (target == "map") return BenchMap(cli);
   if (target == "axis") return BenchAxis(cli);
   if (target == "icp") return BenchIcp(cli);
+  if (target == "nees") return BenchNees(cli);
   if (target == "import") {
     if (cli.Positional().size() > 2) cli.Fail("import takes at most one CAD file");
     return BenchImport(cli);
   }
   cli.Fail("unknown benchmark '" + target +
-           "' (sim, raycast, estimator, axis, icp, render, import, map)");
+           "' (sim, raycast, estimator, axis, icp, nees, render, import, map)");
 }
 
 }  // namespace pipeslam

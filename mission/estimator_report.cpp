@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 namespace pipeslam {
 
@@ -97,9 +98,38 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
 
 // The online window's normalised estimation error squared, position only: e^T P^-1 e / 3 at
 // each sampled keyframe (1 for a consistent estimator), against the truth at its stamp.
+double EffectiveSamples(const std::vector<double>& z) {
+  const std::size_t n = z.size();
+  if (n == 0) return 0.0;
+  double c0 = 0.0;
+  for (double v : z) c0 += v * v;
+  if (!(c0 > 0.0)) return static_cast<double>(n);
+  // About zero, not the series' own mean: a consistent estimator's errors have mean zero,
+  // and an offset held over the whole run is exactly the correlation to count.
+  double tau = 1.0;
+  for (std::size_t k = 1; k < n; ++k) {
+    double ck = 0.0;
+    for (std::size_t t = 0; t + k < n; ++t) ck += z[t] * z[t + k];
+    const double rho = ck / c0;
+    if (!(rho > 0.0)) break;
+    tau += 2.0 * rho;
+  }
+  return std::clamp(static_cast<double>(n) / tau, 1.0, static_cast<double>(n));
+}
+
+std::pair<double, double> ConsistentNeesInterval(double nu) {
+  if (!(nu > 0.0)) return {0.0, 0.0};
+  const double a = 2.0 / (9.0 * nu), z = 1.959964;
+  const auto quantile = [&](double zp) {
+    return std::pow(std::max(0.0, 1.0 - a + zp * std::sqrt(a)), 3);
+  };
+  return {quantile(-z), quantile(z)};
+}
+
 NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
                        const std::vector<StampedPose>& truth) {
   std::vector<double> values;
+  std::vector<double> normalised[3];
   Eigen::Vector3d axis_sum = Eigen::Vector3d::Zero(), error_sq = Eigen::Vector3d::Zero(),
                   variance = Eigen::Vector3d::Zero();
   for (const auto& s : samples) {
@@ -116,6 +146,7 @@ NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samp
     const Eigen::Matrix3d P_body = R.transpose() * s.position_covariance * R;
     for (int i = 0; i < 3; ++i) {
       axis_sum[i] += e_body[i] * e_body[i] / P_body(i, i);
+      normalised[i].push_back(e_body[i] / std::sqrt(P_body(i, i)));
       error_sq[i] += e_body[i] * e_body[i];
       variance[i] += P_body(i, i);
     }
@@ -132,7 +163,10 @@ NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samp
   const double n = static_cast<double>(values.size());
   for (int i = 0; i < 3; ++i) {
     *directions[i] = {axis_sum[i] / n, std::sqrt(error_sq[i] / n), std::sqrt(variance[i] / n)};
+    out.effective_samples += EffectiveSamples(normalised[i]) / 3.0;
   }
+  std::tie(out.consistent_low, out.consistent_high) =
+      ConsistentNeesInterval(3.0 * out.effective_samples);
   return out;
 }
 

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <utility>
+#include <vector>
 
 #include "estimation/cooperative_estimator.h"
 #include "eval/trajectory_metrics.h"
@@ -26,5 +28,15 @@ SolveTimes WindowSolveCpuTimes(const EstimatorStats& stats);
 // The online window's NEES for one robot against its truth (report.json's "online_nees").
 NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
                        const std::vector<StampedPose>& truth);
+
+// How many independent draws a series of normalised errors (each e / sigma) is worth: n over
+// the integrated autocorrelation 1 + 2 sum rho_k, the sum taken while rho_k stays positive
+// (Geyer's initial positive sequence, by single lags). In [1, n]; 0 for an empty series. A
+// heading error a straight keeps for 2 km is one draw, however many keyframes sample it.
+double EffectiveSamples(const std::vector<double>& normalised);
+// Where the mean of nu / 3 independent NEES values (each chi-square with 3 degrees of freedom,
+// over 3) falls for a consistent estimator: chi-square(nu) / nu, its two-sided 95 % interval
+// by Wilson and Hilferty's cube-root approximation.
+std::pair<double, double> ConsistentNeesInterval(double degrees_of_freedom);
 
 }  // namespace pipeslam

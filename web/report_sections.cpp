@@ -48,6 +48,17 @@ NeesSummary NeesAt(const nlohmann::json& j, const std::string& where) {
   if (n.samples == 0) return n;
   n.mean = Figure<double>(j, "mean", where);
   n.median = Figure<double>(j, "median", where);
+  if (j.contains("effective_samples")) {
+    n.effective_samples = Figure<double>(j, "effective_samples", where);
+    const nlohmann::json* interval = Section(j, "consistent_interval");
+    if (interval == nullptr || !interval->is_array() || interval->size() != 2 ||
+        !(*interval)[0].is_number() || !(*interval)[1].is_number()) {
+      throw std::invalid_argument("report: \"" + where +
+                                  ".consistent_interval\" is not two numbers");
+    }
+    n.consistent_low = (*interval)[0].get<double>();
+    n.consistent_high = (*interval)[1].get<double>();
+  }
   const nlohmann::json* by = Section(j, "by_direction");
   if (by == nullptr)
     throw std::invalid_argument("report: \"" + where + ".by_direction\" is missing");
@@ -203,6 +214,10 @@ nlohmann::json StatisticsJson(const ErrorStatistics& s, bool with_count) {
 nlohmann::json ToJson(const NeesSummary& n) {
   if (n.samples == 0) return {{"samples", 0}};
   nlohmann::json out = {{"samples", n.samples}, {"mean", n.mean}, {"median", n.median}};
+  if (n.effective_samples > 0.0) {
+    out["effective_samples"] = n.effective_samples;
+    out["consistent_interval"] = {n.consistent_low, n.consistent_high};
+  }
   for (auto [name, d] : {std::pair{"along", &n.along}, {"across", &n.across}, {"up", &n.up}}) {
     out["by_direction"][name] = {
         {"nees", d->nees}, {"rms_error_m", d->rms_error_m}, {"rms_sigma_m", d->rms_sigma_m}};

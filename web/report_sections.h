@@ -30,6 +30,11 @@ struct NeesSummary {
   std::size_t samples = 0;
   double mean = 0.0, median = 0.0;
   Direction along, across, up;
+  // The samples' worth in independent draws (errors held over kilometres are few), and where a
+  // consistent estimator's mean NEES would fall with that many (95 %). 0: not given (reports
+  // written before stop 44).
+  double effective_samples = 0.0;
+  double consistent_low = 0.0, consistent_high = 0.0;
 };
 nlohmann::json ToJson(const NeesSummary& n);
 

@@ -431,6 +431,9 @@ TEST(Cli, TheSameRunReportsTheSameFiguresTwice) {
     std::filesystem::remove_all(out);
   }
   ASSERT_TRUE(reports[0]["missions"]["cooperative"].contains("online_nees"));
+  const auto& leader_nees = reports[0]["missions"]["cooperative"]["online_nees"]["leader"];
+  EXPECT_GE(leader_nees["effective_samples"].get<double>(), 1.0);
+  EXPECT_LE(leader_nees["effective_samples"].get<double>(), leader_nees["samples"].get<double>());
   EXPECT_EQ(reports[0].dump(), reports[1].dump());
 }
 
@@ -528,6 +531,54 @@ TEST(Cli, ARunThatCannotWriteSaysWhichFileAndMarksItsFolderFailed) {
   for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
     EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
   }
+  std::filesystem::remove_all(dir);
+}
+
+// Seeds' online NEES pooled: the mean over all their samples, against the interval their
+// draws together give. Two runs written by hand: 100 samples at 2.0 (2 draws a direction) and
+// 300 at 0.5 (6 draws): 0.875 over 8 draws a direction, 24 degrees of freedom.
+TEST(Cli, BenchNeesPoolsTheRunsDraws) {
+  const auto dir = Temp("nees");
+  const auto write = [&](const std::string& name, const nlohmann::json& leader) {
+    std::filesystem::create_directories(dir / name);
+    std::ofstream(dir / name / "report.json") << nlohmann::json{
+        {"missions",
+         {{"cooperative", {{"status", "complete"}, {"online_nees", {{"leader", leader}}}}}}}};
+  };
+  const auto nees = [](double mean, int samples, double draws) {
+    const nlohmann::json axis = {{"nees", mean}, {"rms_error_m", 1.0}, {"rms_sigma_m", 1.0}};
+    return nlohmann::json{{"samples", samples},
+                          {"mean", mean},
+                          {"median", mean},
+                          {"effective_samples", draws},
+                          {"consistent_interval", {0.1, 3.0}},
+                          {"by_direction", {{"along", axis}, {"across", axis}, {"up", axis}}}};
+  };
+  write("a", nees(2.0, 100, 2.0));
+  write("b", nees(0.5, 300, 6.0));
+  const Result r =
+      Pipeslam("bench nees " + (dir / "a").string() + " " + (dir / "b").string() + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto pooled = nlohmann::json::parse(r.out)["pooled"]["leader"];
+  EXPECT_DOUBLE_EQ(pooled["mean"].get<double>(), 0.875);
+  EXPECT_EQ(pooled["samples"].get<int>(), 400);
+  EXPECT_DOUBLE_EQ(pooled["effective_samples"].get<double>(), 8.0);
+  // chi-square(24): 12.401 and 39.364 at 2.5 % and 97.5 %.
+  EXPECT_NEAR(pooled["consistent_interval"][0].get<double>(), 12.401 / 24, 2e-3);
+  EXPECT_NEAR(pooled["consistent_interval"][1].get<double>(), 39.364 / 24, 2e-3);
+  EXPECT_TRUE(pooled["consistent"].get<bool>());
+  // A folder without a report, and a report from before the effective samples.
+  const Result missing = Pipeslam("bench nees " + (dir / "none").string());
+  EXPECT_NE(missing.code, 0);
+  EXPECT_NE(missing.out.find("none/report.json: cannot be read"), std::string::npos) << missing.out;
+  nlohmann::json old = nees(1.0, 10, 1.0);
+  old.erase("effective_samples");
+  old.erase("consistent_interval");
+  write("old", old);
+  const Result before = Pipeslam("bench nees " + (dir / "old").string());
+  EXPECT_NE(before.code, 0);
+  EXPECT_NE(before.out.find("has no effective samples"), std::string::npos) << before.out;
+  EXPECT_NE(Pipeslam("bench nees").code, 0);
   std::filesystem::remove_all(dir);
 }
 
