@@ -83,12 +83,18 @@ Block RandomPose(std::mt19937& rng) {
   return {n(rng), n(rng), n(rng), q.x(), q.y(), q.z(), q.w()};
 }
 
-TEST(FactorJacobians, ImuFactor) {
-  std::mt19937 rng(1);
-  std::normal_distribution<double> n;
+// Half a second of turning and accelerating, pre-integrated about a small bias.
+std::shared_ptr<ImuPreintegration> Turning() {
   auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d(0.01, 0, -0.01),
                                                  Eigen::Vector3d(0.02, 0.01, 0), ImuNoise{});
   for (int k = 0; k < 100; ++k) pre->Integrate({0.1, -0.2, 0.3}, {0.3, 0.1, 9.8}, 0.005);
+  return pre;
+}
+
+TEST(FactorJacobians, ImuFactor) {
+  std::mt19937 rng(1);
+  std::normal_distribution<double> n;
+  const auto pre = Turning();
   std::unique_ptr<ceres::CostFunction> f(ImuFactor::Create(pre));
   const std::unique_ptr<ceres::Manifold> pose(NewPoseManifold());
   for (int trial = 0; trial < 3; ++trial) {
@@ -114,9 +120,7 @@ TEST(FactorJacobians, ImuFactorIsZeroAtAConsistentState) {
 TEST(FactorJacobians, ImuFactorWithoutItsBiasWalk) {
   std::mt19937 rng(11);
   std::normal_distribution<double> n;
-  auto pre = std::make_shared<ImuPreintegration>(Eigen::Vector3d(0.01, 0, -0.01),
-                                                 Eigen::Vector3d(0.02, 0.01, 0), ImuNoise{});
-  for (int k = 0; k < 100; ++k) pre->Integrate({0.1, -0.2, 0.3}, {0.3, 0.1, 9.8}, 0.005);
+  const auto pre = Turning();
   std::unique_ptr<ceres::CostFunction> with(ImuFactor::Create(pre)),
       without(ImuFactor::Create(pre, false));
   const std::unique_ptr<ceres::Manifold> pose(NewPoseManifold());
