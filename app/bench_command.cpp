@@ -815,6 +815,7 @@ int BenchNees(const CliArgs& cli) {
   if (positional.size() < 2) cli.Fail("nees needs one or more run folders");
   struct Pool {
     double weighted = 0.0, draws = 0.0;
+    double along = 0.0, across = 0.0, up = 0.0;  // by direction, weighted by samples
     std::size_t samples = 0;
   };
   std::map<std::string, Pool> pooled;
@@ -855,7 +856,11 @@ int BenchNees(const CliArgs& cli) {
         return 1;
       }
       Pool& p = pooled[robot];
-      p.weighted += n.mean * static_cast<double>(n.samples);
+      const double w = static_cast<double>(n.samples);
+      p.weighted += n.mean * w;
+      p.along += n.along.nees * w;
+      p.across += n.across.nees * w;
+      p.up += n.up.nees * w;
       p.samples += n.samples;
       p.draws += n.effective_samples;
       run[robot] = ToJson(n);
@@ -870,20 +875,25 @@ int BenchNees(const CliArgs& cli) {
   }
   nlohmann::json out = {{"runs", runs}};
   for (const auto& [robot, p] : pooled) {
-    const double mean = p.weighted / static_cast<double>(p.samples);
+    const double count = static_cast<double>(p.samples);
+    const double mean = p.weighted / count;
     const auto [lo, hi] = ConsistentNeesInterval(3.0 * p.draws);
     const bool inside = mean >= lo && mean <= hi;
-    out["pooled"][robot] = {{"mean", mean},
-                            {"samples", p.samples},
-                            {"effective_samples", p.draws},
-                            {"consistent_interval", {lo, hi}},
-                            {"consistent", inside}};
+    out["pooled"][robot] = {
+        {"mean", mean},
+        {"samples", p.samples},
+        {"effective_samples", p.draws},
+        {"consistent_interval", {lo, hi}},
+        {"consistent", inside},
+        {"by_direction",
+         {{"along", p.along / count}, {"across", p.across / count}, {"up", p.up / count}}}};
     if (!cli.Flag("json")) {
       std::printf(
           "pooled %-9s NEES %.2f over %zu runs (%zu samples, %.1f draws a direction): %s "
-          "%.2f-%.2f\n",
+          "%.2f-%.2f; along %.2f, across %.2f, up %.2f\n",
           robot.c_str(), mean, positional.size() - 1, p.samples, p.draws,
-          inside ? "consistent, in" : "NOT consistent, outside", lo, hi);
+          inside ? "consistent, in" : "NOT consistent, outside", lo, hi, p.along / count,
+          p.across / count, p.up / count);
     }
   }
   if (cli.Flag("json")) std::printf("%s\n", out.dump(2).c_str());

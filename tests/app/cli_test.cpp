@@ -567,6 +567,7 @@ TEST(Cli, BenchNeesPoolsTheRunsDraws) {
   EXPECT_NEAR(pooled["consistent_interval"][0].get<double>(), 12.401 / 24, 2e-3);
   EXPECT_NEAR(pooled["consistent_interval"][1].get<double>(), 39.364 / 24, 2e-3);
   EXPECT_TRUE(pooled["consistent"].get<bool>());
+  EXPECT_DOUBLE_EQ(pooled["by_direction"]["up"].get<double>(), 0.875);
   // A folder without a report, and a report from before the effective samples.
   const Result missing = Pipeslam("bench nees " + (dir / "none").string());
   EXPECT_NE(missing.code, 0);
