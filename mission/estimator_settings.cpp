@@ -48,7 +48,7 @@ EstimatorSettings EstimatorSettingsFor(const World& world) {
   e.graph.prior_accel_bias_sigma = std::max(
       std::hypot(imu.accel_turn_on_bias_sigma, gm ? imu.accel_bias_instability : 0.0), 1e-4);
   // The full smoothing carries a Gauss-Markov bias by its own process about the turn-on
-  // constant (estimation/factors/bias_process_factor.h); the floors as the priors'.
+  // constant (estimation/factors/bias_process_factor.h); floored as the walks and priors are.
   if (gm) {
     BiasProcess& p = e.graph.bias_process;
     p.gyro_sigma = std::max(imu.gyro_bias_instability, 1e-8);
