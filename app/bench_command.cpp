@@ -188,12 +188,7 @@ int BenchEstimator(const CliArgs& cli) {
   }
   for (const auto& [id, n] : nees) {
     if (n.samples == 0) continue;
-    std::printf(
-        "%-9s online NEES mean %.2f, median %.2f (%zu samples, %.1f draws a direction: consistent "
-        "in "
-        "%.2f-%.2f); along %.2f, across %.2f, up %.2f\n",
-        RobotName(id), n.mean, n.median, n.samples, n.effective_samples, n.consistent_low,
-        n.consistent_high, n.along.nees, n.across.nees, n.up.nees);
+    std::printf("%-9s online NEES %s\n", RobotName(id), NeesFigures(n).c_str());
   }
   return 0;
 }
@@ -384,16 +379,27 @@ TimedMapEvaluation EvaluateTimed(const std::filesystem::path& world_yaml,
   return e;
 }
 
+// A run folder's report.json, read: std::runtime_error naming the file when it cannot be read,
+// is not JSON, or lacks a figure one of its sections should hold.
+ReportFigures ReadRunReport(const std::filesystem::path& report) {
+  std::ifstream in(report);
+  if (!in) throw std::runtime_error(report.string() + ": cannot be read");
+  const auto j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded()) throw std::runtime_error(report.string() + ": not JSON");
+  try {
+    return ReadReportFigures(j);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(report.string() + ": " + e.what());
+  }
+}
+
 // What the run itself recorded (all of its mapping, both missions, against its wall time).
 std::optional<RunTimingFigures> RecordedRunTiming(const std::filesystem::path& report) {
   if (!std::filesystem::exists(report)) return std::nullopt;
-  std::ifstream in(report);
-  const auto run_report = nlohmann::json::parse(in, nullptr, false);
-  if (run_report.is_discarded()) return std::nullopt;
   try {
-    return ReadReportFigures(run_report).run_timing;
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "%s: %s (its timing is not shown)\n", report.string().c_str(), e.what());
+    return ReadRunReport(report).run_timing;
+  } catch (const std::runtime_error& e) {
+    std::fprintf(stderr, "%s (its timing is not shown)\n", e.what());
     return std::nullopt;
   }
 }
@@ -822,22 +828,11 @@ int BenchNees(const CliArgs& cli) {
   nlohmann::json runs = nlohmann::json::array();
   for (std::size_t i = 1; i < positional.size(); ++i) {
     const std::filesystem::path report = std::filesystem::path(positional[i]) / "report.json";
-    std::ifstream in(report);
-    if (!in) {
-      std::fprintf(stderr, "%s: cannot be read (is %s a run folder?)\n", report.string().c_str(),
-                   positional[i].c_str());
-      return 1;
-    }
-    const auto j = nlohmann::json::parse(in, nullptr, false);
-    if (j.is_discarded()) {
-      std::fprintf(stderr, "%s: not JSON\n", report.string().c_str());
-      return 1;
-    }
     ReportFigures figures;
     try {
-      figures = ReadReportFigures(j);
-    } catch (const std::invalid_argument& e) {
-      std::fprintf(stderr, "%s: %s\n", report.string().c_str(), e.what());
+      figures = ReadRunReport(report);
+    } catch (const std::runtime_error& e) {
+      std::fprintf(stderr, "%s (is %s a run folder?)\n", e.what(), positional[i].c_str());
       return 1;
     }
     if (figures.online_nees.empty()) {
@@ -865,10 +860,8 @@ int BenchNees(const CliArgs& cli) {
       p.draws += n.effective_samples;
       run[robot] = ToJson(n);
       if (!cli.Flag("json")) {
-        std::printf(
-            "%-40s %-9s NEES %.2f (%zu samples, %.1f draws a direction: consistent in %.2f-%.2f)\n",
-            positional[i].c_str(), robot.c_str(), n.mean, n.samples, n.effective_samples,
-            n.consistent_low, n.consistent_high);
+        std::printf("%-40s %-9s NEES %s\n", positional[i].c_str(), robot.c_str(),
+                    NeesFigures(n).c_str());
       }
     }
     runs.push_back(run);

@@ -39,11 +39,7 @@ void PrintApeTable(const ReportFigures& report) {
     std::printf("online window NEES (position, 1 = consistent):");
     for (const auto& [robot, n] : report.online_nees) {
       if (n.samples == 0) continue;
-      std::printf(
-          " %s %.2f (median %.2f, %zu samples, %.1f draws a direction: consistent in %.2f-%.2f; "
-          "along %.2f, across %.2f, up %.2f)",
-          robot.c_str(), n.mean, n.median, n.samples, n.effective_samples, n.consistent_low,
-          n.consistent_high, n.along.nees, n.across.nees, n.up.nees);
+      std::printf(" %s %s", robot.c_str(), NeesFigures(n).c_str());
     }
     std::printf("\n");
   }

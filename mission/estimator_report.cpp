@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <tuple>
 
 namespace pipeslam {
 
@@ -96,8 +95,6 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
           {"refusals", stats.refused.first}};
 }
 
-// The online window's normalised estimation error squared, position only: e^T P^-1 e / 3 at
-// each sampled keyframe (1 for a consistent estimator), against the truth at its stamp.
 double EffectiveSamples(const std::vector<double>& z) {
   const std::size_t n = z.size();
   if (n == 0) return 0.0;
@@ -117,15 +114,8 @@ double EffectiveSamples(const std::vector<double>& z) {
   return std::clamp(static_cast<double>(n) / tau, 1.0, static_cast<double>(n));
 }
 
-std::pair<double, double> ConsistentNeesInterval(double nu) {
-  if (!(nu > 0.0)) return {0.0, 0.0};
-  const double a = 2.0 / (9.0 * nu), z = 1.959964;
-  const auto quantile = [&](double zp) {
-    return std::pow(std::max(0.0, 1.0 - a + zp * std::sqrt(a)), 3);
-  };
-  return {quantile(-z), quantile(z)};
-}
-
+// The online window's normalised estimation error squared, position only: e^T P^-1 e / 3 at
+// each sampled keyframe (1 for a consistent estimator), against the truth at its stamp.
 NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samples, RobotId robot,
                        const std::vector<StampedPose>& truth) {
   std::vector<double> values;
@@ -165,8 +155,6 @@ NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samp
     *directions[i] = {axis_sum[i] / n, std::sqrt(error_sq[i] / n), std::sqrt(variance[i] / n)};
     out.effective_samples += EffectiveSamples(normalised[i]) / 3.0;
   }
-  std::tie(out.consistent_low, out.consistent_high) =
-      ConsistentNeesInterval(3.0 * out.effective_samples);
   return out;
 }
 

@@ -2,7 +2,6 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
-#include <utility>
 #include <vector>
 
 #include "estimation/cooperative_estimator.h"
@@ -34,9 +33,5 @@ NeesSummary OnlineNees(const std::vector<EstimatorStats::CovarianceSample>& samp
 // (Geyer's initial positive sequence, by single lags). In [1, n]; 0 for an empty series. A
 // heading error a straight keeps for 2 km is one draw, however many keyframes sample it.
 double EffectiveSamples(const std::vector<double>& normalised);
-// Where the mean of nu / 3 independent NEES values (each chi-square with 3 degrees of freedom,
-// over 3) falls for a consistent estimator: chi-square(nu) / nu, its two-sided 95 % interval
-// by Wilson and Hilferty's cube-root approximation.
-std::pair<double, double> ConsistentNeesInterval(double degrees_of_freedom);
 
 }  // namespace pipeslam

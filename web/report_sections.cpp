@@ -1,6 +1,8 @@
 #include "report_sections.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace pipeslam {
@@ -48,17 +50,9 @@ NeesSummary NeesAt(const nlohmann::json& j, const std::string& where) {
   if (n.samples == 0) return n;
   n.mean = Figure<double>(j, "mean", where);
   n.median = Figure<double>(j, "median", where);
-  if (j.contains("effective_samples")) {
+  // (Its "consistent_interval" follows from it.)
+  if (j.contains("effective_samples"))
     n.effective_samples = Figure<double>(j, "effective_samples", where);
-    const nlohmann::json* interval = Section(j, "consistent_interval");
-    if (interval == nullptr || !interval->is_array() || interval->size() != 2 ||
-        !(*interval)[0].is_number() || !(*interval)[1].is_number()) {
-      throw std::invalid_argument("report: \"" + where +
-                                  ".consistent_interval\" is not two numbers");
-    }
-    n.consistent_low = (*interval)[0].get<double>();
-    n.consistent_high = (*interval)[1].get<double>();
-  }
   const nlohmann::json* by = Section(j, "by_direction");
   if (by == nullptr)
     throw std::invalid_argument("report: \"" + where + ".by_direction\" is missing");
@@ -211,12 +205,33 @@ nlohmann::json StatisticsJson(const ErrorStatistics& s, bool with_count) {
   return j;
 }
 
+std::pair<double, double> ConsistentNeesInterval(double nu) {
+  if (!(nu > 0.0)) return {0.0, 0.0};
+  const double a = 2.0 / (9.0 * nu), z = 1.959964;
+  const auto quantile = [&](double zp) {
+    return std::pow(std::max(0.0, 1.0 - a + zp * std::sqrt(a)), 3);
+  };
+  return {quantile(-z), quantile(z)};
+}
+
+std::string NeesFigures(const NeesSummary& n) {
+  const auto [lo, hi] = n.ConsistentInterval();
+  char text[256];
+  std::snprintf(text, sizeof(text),
+                "%.2f (median %.2f, %zu samples, %.1f draws a direction: consistent in %.2f-%.2f; "
+                "along %.2f, across %.2f, up %.2f)",
+                n.mean, n.median, n.samples, n.effective_samples, lo, hi, n.along.nees,
+                n.across.nees, n.up.nees);
+  return text;
+}
+
 nlohmann::json ToJson(const NeesSummary& n) {
   if (n.samples == 0) return {{"samples", 0}};
   nlohmann::json out = {{"samples", n.samples}, {"mean", n.mean}, {"median", n.median}};
   if (n.effective_samples > 0.0) {
+    const auto [lo, hi] = n.ConsistentInterval();
     out["effective_samples"] = n.effective_samples;
-    out["consistent_interval"] = {n.consistent_low, n.consistent_high};
+    out["consistent_interval"] = {lo, hi};
   }
   for (auto [name, d] : {std::pair{"along", &n.along}, {"across", &n.across}, {"up", &n.up}}) {
     out["by_direction"][name] = {

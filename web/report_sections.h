@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "eval/map_quality.h"
@@ -21,6 +22,11 @@ namespace pipeslam {
 // the ICP peer's APE has no count).
 nlohmann::json StatisticsJson(const ErrorStatistics& s, bool with_count = true);
 
+// Where the mean of nu / 3 independent NEES values (each chi-square with 3 degrees of freedom,
+// over 3) falls for a consistent estimator: chi-square(nu) / nu, its two-sided 95 % interval
+// by Wilson and Hilferty's cube-root approximation.
+std::pair<double, double> ConsistentNeesInterval(double degrees_of_freedom);
+
 // The online window's NEES for one robot (report.json's "online_nees"): position only,
 // e^T P^-1 e / 3, overall and per body direction. samples 0: nothing else is written.
 struct NeesSummary {
@@ -30,13 +36,18 @@ struct NeesSummary {
   std::size_t samples = 0;
   double mean = 0.0, median = 0.0;
   Direction along, across, up;
-  // The samples' worth in independent draws (errors held over kilometres are few), and where a
-  // consistent estimator's mean NEES would fall with that many (95 %). 0: not given (reports
-  // written before stop 44).
+  // The samples' worth in independent draws a direction (errors held over kilometres are few).
+  // 0: not given (reports written before stop 44).
   double effective_samples = 0.0;
-  double consistent_low = 0.0, consistent_high = 0.0;
+  // Where a consistent estimator's mean NEES would fall with that many draws (95 %).
+  std::pair<double, double> ConsistentInterval() const {
+    return ConsistentNeesInterval(3.0 * effective_samples);
+  }
 };
 nlohmann::json ToJson(const NeesSummary& n);
+// "1.95 (median 1.70, 296 samples, 1.3 draws a direction: consistent in 0.11-2.78; along 0.60,
+// across 0.25, up 5.12)", as the terminal tables print it.
+std::string NeesFigures(const NeesSummary& n);
 
 // A map's figures against the true surface ("map.<mission>" without its files and timings):
 // globally, and with each tile aligned to the truth ("local").

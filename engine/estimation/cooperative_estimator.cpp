@@ -169,7 +169,7 @@ void CooperativeEstimator::OnLidar(const LidarScan& scan) {
   straight_->last_sweep_in_it = true;
   straight_->last_whole_travel_m = r.total_travel_m;
   CommitAheadHalves(r, seen);
-  AddAxisFactor(r, k, seen);
+  AddAxisFactor(r, seen);
 }
 
 CooperativeEstimator::AxisSighting CooperativeEstimator::InKeyframe(const Robot& r,
@@ -191,13 +191,13 @@ CooperativeEstimator::AxisSighting CooperativeEstimator::InKeyframe(const Robot&
   return s;
 }
 
-bool CooperativeEstimator::AddAxisFactor(Robot& r, int keyframe, const AxisSighting& s) {
+bool CooperativeEstimator::AddAxisFactor(Robot& r, const AxisSighting& s) {
   // One sweep a keyframe: the sweeps of a standstill (all on the keyframe that closed the
   // motion, dozens of them while the other robot moves) see the same wall from the same place,
   // so the fit's error at that place is theirs in common; counted as independent it would
   // outweigh the rest of the straight.
-  if (keyframe <= last_axis_keyframe_) return false;
-  last_axis_keyframe_ = keyframe;
+  if (s.keyframe <= last_axis_keyframe_) return false;
+  last_axis_keyframe_ = s.keyframe;
   // Factors are added in the order of their sweeps (a committed half is older than the whole
   // sweep that vouched for it, and newer than the factor before it).
   if (last_axis_travel_m_ >= 0.0) {
@@ -206,7 +206,7 @@ bool CooperativeEstimator::AddAxisFactor(Robot& r, int keyframe, const AxisSight
   }
   last_axis_travel_m_ = s.travel_m;
   // Half a sweep: its yaw only (its pitch is biased by the range noise, pipe_axis_fit.h).
-  r.graph.AddPipeAxis(keyframe, straight_->id, s.axis, s.point, s.sigma_dir,
+  r.graph.AddPipeAxis(s.keyframe, straight_->id, s.axis, s.point, s.sigma_dir,
                       s.half ? 0.0 : s.sigma_dir, s.sigma_off);
   ++stats_.axis_factors;
   return true;
@@ -231,7 +231,7 @@ void CooperativeEstimator::OnHalfSweep(Robot& r, const LidarScan& scan,
     const double tolerance = std::min(2.0 * seen.sigma_dir, settings_.axis_new_straight_rad);
     if ((here.world_q_body * seen.axis).dot(d_line) < std::cos(tolerance)) return;
     straight_->last_sweep_in_it = true;
-    if (AddAxisFactor(r, seen.keyframe, seen)) ++stats_.axis_half_sweeps;
+    if (AddAxisFactor(r, seen)) ++stats_.axis_half_sweeps;
     return;
   }
   PendAheadHalf(r, scan, beams);
@@ -286,7 +286,7 @@ void CooperativeEstimator::CommitAheadHalves(Robot& r, const AxisSighting& whole
   // could) joins this one only if it saw this one's axis.
   for (const AxisSighting& h : ahead_halves_) {
     if (h.vouched && h.keyframe < whole.keyframe && SeeTheSameAxis(r, h, whole) &&
-        AddAxisFactor(r, h.keyframe, h)) {
+        AddAxisFactor(r, h)) {
       ++stats_.axis_half_sweeps;
     }
   }

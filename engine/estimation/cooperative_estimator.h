@@ -213,7 +213,7 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
   std::vector<AxisSighting> ahead_halves_;  // waiting for a whole sweep to vouch for their wall
   AxisSighting InKeyframe(const Robot& leader, const PipeAxisObservation& o,
                           bool half = false) const;
-  bool AddAxisFactor(Robot& leader, int keyframe, const AxisSighting& s);  // false: one already
+  bool AddAxisFactor(Robot& leader, const AxisSighting& s);  // false: its keyframe has one
   void OnHalfSweep(Robot& leader, const LidarScan& scan, const LidarBeamTable& beams);
   void PendAheadHalf(Robot& leader, const LidarScan& scan, const LidarBeamTable& beams);
   void VouchForAheadHalves(const Robot& leader, const AxisSighting& whole);
