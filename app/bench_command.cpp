@@ -693,6 +693,10 @@ int BenchAxis(const CliArgs& cli) {
         fits;                             // by the time each sweep was delivered
     std::vector<Eigen::Vector4d> errors;  // direction y, z (rad); offset y, z (m), body frame
     std::vector<double> sigma_dir, sigma_off, chainage;
+    // The whole sweeps with a bend of the route within the fit's range ahead of or behind
+    // them: their yaw error signed towards the bend's other pipe (positive: the fitted axis
+    // turned the way that pipe goes), the bend too slight for the ahead-behind test.
+    std::vector<double> toward_bend_ahead, toward_bend_behind;
     std::map<std::string, long> refusals;
     void OnLidar(const LidarScan& scan) override {
       if (leader.empty()) return;
@@ -729,6 +733,21 @@ int BenchAxis(const CliArgs& cli) {
       const Eigen::Vector3d o_err = fit.body_axis_point - point;
       errors.emplace_back(d_err.y(), d_err.z(), o_err.y(), o_err.z());
       chainage.push_back(hint_s);
+      if (part == PipeAxisPart::kWhole && !path->Flat()) {
+        // The route's turn about the vertical within the fit's reach each way.
+        const double reach = PipeAxisFitSettings{}.max_range_m;
+        const auto turn = [&](double from_s, double to_s) {
+          const Eigen::Vector3d a = path->At(std::clamp(from_s, 0.0, path->Length())).tangent;
+          const Eigen::Vector3d b = path->At(std::clamp(to_s, 0.0, path->Length())).tangent;
+          return std::atan2(a.x() * b.y() - a.y() * b.x(), a.x() * b.x() + a.y() * b.y());
+        };
+        constexpr double kBend = 0.05;  // rad: a bend, not a pipe's laying tolerance
+        const double ahead = turn(hint_s, hint_s + reach), behind = turn(hint_s - reach, hint_s);
+        if (std::abs(ahead) > kBend)
+          toward_bend_ahead.push_back(std::copysign(1.0, ahead) * d_err.y());
+        if (std::abs(behind) > kBend)
+          toward_bend_behind.push_back(-std::copysign(1.0, behind) * d_err.y());
+      }
       sigma_dir.push_back(fit.direction_sigma_rad);
       sigma_off.push_back(fit.offset_sigma_m);
     }
@@ -763,6 +782,14 @@ int BenchAxis(const CliArgs& cli) {
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
     return v[v.size() / 2];
   };
+  const auto mean_rms = [](const std::vector<double>& v) {
+    double sum = 0.0, sq = 0.0;
+    for (double x : v) sum += x, sq += x * x;
+    const double n = std::max<double>(1.0, static_cast<double>(v.size()));
+    return std::pair<double, double>{sum / n, std::sqrt(sq / n)};
+  };
+  const auto [ahead_mean, ahead_rms] = mean_rms(sink.toward_bend_ahead);
+  const auto [behind_mean, behind_rms] = mean_rms(sink.toward_bend_behind);
   nlohmann::json report = {
       {"recording", recording.string()},
       {"sweeps", sink.sweeps},
@@ -791,6 +818,16 @@ int BenchAxis(const CliArgs& cli) {
         {"lateral_at_m", worst_at[2]},
         {"vertical_m", worst[3]},
         {"vertical_at_m", worst_at[3]}}}};
+  if (part == PipeAxisPart::kWhole) {
+    report["bend_in_view"] = {{"ahead",
+                               {{"sweeps", sink.toward_bend_ahead.size()},
+                                {"yaw_toward_bend_mean_rad", ahead_mean},
+                                {"yaw_rms_rad", ahead_rms}}},
+                              {"behind",
+                               {{"sweeps", sink.toward_bend_behind.size()},
+                                {"yaw_toward_bend_mean_rad", behind_mean},
+                                {"yaw_rms_rad", behind_rms}}}};
+  }
   if (cli.Flag("json")) {
     std::cout << report.dump(2) << "\n";
     return 0;
@@ -810,6 +847,13 @@ int BenchAxis(const CliArgs& cli) {
   std::printf("worst sweeps: yaw %+.3f mrad at chainage %.1f m, pitch %+.3f mrad at %.1f m, lateral %+.2f mm"
               " at %.1f m, vertical %+.2f mm at %.1f m\n", 1e3 * worst[0], worst_at[0], 1e3 * worst[1],
               worst_at[1], 1e3 * worst[2], worst_at[2], 1e3 * worst[3], worst_at[3]);
+  if (part == PipeAxisPart::kWhole) {
+    std::printf(
+        "whole sweeps with a bend within %.0f m (yaw towards the bend's other pipe, mrad): %zu"
+        " ahead, mean %+.3f rms %.3f; %zu behind, mean %+.3f rms %.3f\n",
+        PipeAxisFitSettings{}.max_range_m, sink.toward_bend_ahead.size(), 1e3 * ahead_mean,
+        1e3 * ahead_rms, sink.toward_bend_behind.size(), 1e3 * behind_mean, 1e3 * behind_rms);
+  }
   return 0;
 }
 

@@ -125,11 +125,20 @@ TEST(Cli, SimulateWritesTheRunFolderAndReplayAgrees) {
   EXPECT_LT(fit["direction_error_rad"]["pitch_rms"].get<double>(), 5e-4);
   EXPECT_LT(fit["offset_error_m"]["lateral_rms"].get<double>(), 1e-3);
   EXPECT_LT(fit["offset_error_m"]["vertical_rms"].get<double>(), 1e-3);
+  // The sweeps with one of simple-pipe's two bends at the edge of their view, each way: some
+  // metres of sweeps before and after each bend, taken apart from the rest.
+  for (const char* side : {"ahead", "behind"}) {
+    const auto& near = fit["bend_in_view"][side];
+    EXPECT_GE(near["sweeps"].get<int>(), 4) << side;
+    EXPECT_LT(near["sweeps"].get<int>(), fit["fitted"].get<int>() / 4) << side;
+    EXPECT_GT(near["yaw_rms_rad"].get<double>(), 0.0) << side;
+  }
   // Half of every sweep, those near bends too (which see the bend: no accuracy bound here).
   const Result ahead = Pipeslam("bench axis " + out.string() + " --half ahead --json");
   ASSERT_EQ(ahead.code, 0) << ahead.out;
   const auto half = nlohmann::json::parse(ahead.out);
   EXPECT_EQ(half["part"], "ahead");
+  EXPECT_FALSE(half.contains("bend_in_view"));  // a whole sweep's figure
   EXPECT_GT(half["fitted"].get<int>(), 100);
   EXPECT_GT(half["fitted"].get<int>(),
             fit["fitted"].get<int>());  // a whole sweep near a bend is refused
