@@ -60,6 +60,8 @@ nlohmann::json EstimatorStatsJson(const EstimatorStats& stats) {
           {"failed_solves", stats.failed_solves},
           {"degenerate_solves", stats.degenerate_solves},
           {"range_factors", stats.range_factors},
+          {"range_factors_between_keyframes", stats.range_factors_between_keyframes},
+          {"ranges_reference_moving", stats.ranges_reference_moving},
           {"ranges_gated", stats.ranges_gated},
           {"ranges_inconsistent", stats.ranges_inconsistent},
           {"marginalisation_fallbacks", stats.marginalisation_fallbacks},

@@ -31,7 +31,7 @@ struct CooperativeEstimator::Robot {
   double travel_m = 0.0;       // this interval
   double total_travel_m = 0.0;
   double last_motion_s = 0.0;
-  std::map<double, int> keyframe_at;  // stamp -> index, for ranges that arrive late
+  std::map<double, RangeSlot> range_slots;  // by the tick's stamp, the last few
   std::vector<StampedPose> online;
   struct PendingFix {
     GpsFix fix;
@@ -97,8 +97,7 @@ void CooperativeEstimator::OnImu(RobotId robot, const ImuSample& sample) {
 void CooperativeEstimator::CloseKeyframe(Robot& r, double stamp_s, bool stationary) {
   r.graph.AddKeyframe(stamp_s, r.pre, stationary ? Eigen::Vector3d::Zero() : r.displacement,
                       stationary ? 0.0 : r.travel_m, stationary);
-  r.keyframe_at[stamp_s] = r.graph.Size() - 1;
-  while (r.keyframe_at.size() > 64) r.keyframe_at.erase(r.keyframe_at.begin());
+  RecordRangeSlot(r, stamp_s, true);
   ++stats_.keyframes;
   AttachAttitude(r, stamp_s);
   if (r.id == RobotId::kFollower) AttachLine(r);
@@ -367,7 +366,7 @@ void CooperativeEstimator::AttachAttitude(Robot& r, double stamp_s) {
   ++stats_.attitude_factors;
 }
 
-void CooperativeEstimator::AddRangeFactor(Robot& r, int keyframe, double range_m) {
+void CooperativeEstimator::AddRangeFactor(Robot& r, const RangeSlot& slot, double range_m) {
   // The reference is the other robot as this robot last heard it over the link.
   const BroadcastMessage& heard = *heard_[static_cast<int>(r.id)];
   RangeObservation obs;
@@ -375,13 +374,18 @@ void CooperativeEstimator::AddRangeFactor(Robot& r, int keyframe, double range_m
   obs.reference = heard.pose;
   obs.reference_stamp_s = heard.sent_s;
   obs.this_is_leader = r.id == RobotId::kLeader;
+  obs.mover_p = slot.p;
+  obs.mover_q = slot.q;
   RangeTarget target;
   target.radius_m = calibration_.body_radius_m;
   target.half_height_m = 0.5 * calibration_.body_height_m;
-  r.graph.AddRange(keyframe, obs, calibration_.body_p_pan_pivot, target);
+  if (r.graph.AddRange(slot.keyframe, obs, calibration_.body_p_pan_pivot, target) &&
+      !(slot.p.isZero(0.0) && slot.q.coeffs() == Eigen::Quaterniond::Identity().coeffs())) {
+    ++stats_.range_factors_between_keyframes;
+  }
 }
 
-bool CooperativeEstimator::Plausible(Robot& r, double range_m) {
+bool CooperativeEstimator::Plausible(Robot& r, double range_m, double travel_m) {
   // Within a stage the range changes by the mover's own travel (the reference stands): a reading
   // that disagrees with the last accepted one plus that travel is an echo or an outlier. This
   // test needs no absolute pose, which drifts. The first reading of a stage anchors the gate
@@ -391,7 +395,7 @@ bool CooperativeEstimator::Plausible(Robot& r, double range_m) {
   const double gate = settings_.graph.range_gate_m;
   auto anchor = [&](double range, int support) {
     r.gate_range_m = range;
-    r.gate_travel_m = r.total_travel_m;
+    r.gate_travel_m = travel_m;
     r.gate_support = support;
     r.gate_rejected.clear();
   };
@@ -400,7 +404,7 @@ bool CooperativeEstimator::Plausible(Robot& r, double range_m) {
     anchor(range_m, 1);
     return true;
   }
-  const double expected = r.gate_range_m + sign * (r.total_travel_m - r.gate_travel_m);
+  const double expected = r.gate_range_m + sign * (travel_m - r.gate_travel_m);
   if (std::abs(range_m - expected) <= gate) {
     anchor(range_m, r.gate_support + 1);
     return true;
@@ -408,7 +412,7 @@ bool CooperativeEstimator::Plausible(Robot& r, double range_m) {
   ++stats_.ranges_gated;
   // An anchor no reading has confirmed may itself be the outlier: readings that agree with
   // each other (by the travel between them) and not with it take over.
-  r.gate_rejected.emplace_back(range_m, r.total_travel_m);
+  r.gate_rejected.emplace_back(range_m, travel_m);
   const int need = settings_.gate_recovery_readings;
   if (r.gate_support <= 1 && static_cast<int>(r.gate_rejected.size()) >= need) {
     bool agree = true;
@@ -426,26 +430,47 @@ bool CooperativeEstimator::Plausible(Robot& r, double range_m) {
   return false;
 }
 
+void CooperativeEstimator::RecordRangeSlot(Robot& r, double stamp_s, bool at_keyframe) {
+  RangeSlot slot;
+  slot.keyframe = r.graph.Size() - 1;
+  slot.travel_m = r.total_travel_m;
+  if (!at_keyframe) {
+    slot.p = r.displacement;
+    slot.q = Eigen::Quaterniond(r.pre->DeltaR()).normalized();
+  }
+  r.range_slots[stamp_s] = slot;
+  while (r.range_slots.size() > 64) r.range_slots.erase(r.range_slots.begin());
+}
+
+void CooperativeEstimator::AttachEarlyRange(Robot& r, double stamp_s) {
+  // A range of this instant that came before the encoder sample (one that comes after it,
+  // OnRange or OnBroadcast attaches).
+  if (&r != RangeMover()) return;
+  if (r.id == RobotId::kLeader) {
+    if (last_range_ && std::abs(last_range_->stamp_s - stamp_s) < 1e-6) {
+      AttachRange(r, stamp_s, last_range_->range_m);
+    }
+  } else if (const auto early = relayed_ranges_.find(stamp_s); early != relayed_ranges_.end()) {
+    AttachRange(r, stamp_s, early->second);
+  }
+}
+
 void CooperativeEstimator::MaybeKeyframe(Robot& r, const WheelTicks& ticks) {
   const double tenths = ticks.stamp_s * 10.0;
   const bool on_range_clock = std::abs(tenths - std::round(tenths)) < 1e-6;
   const bool stopped = ticks.stamp_s - r.last_motion_s >= settings_.still_after_s;
   const bool far_enough = r.travel_m >= settings_.keyframe_spacing_m && on_range_clock;
   const bool closing_motion = stopped && r.travel_m > 0.0;
-  if (!far_enough && !closing_motion) return;
-  CloseKeyframe(r, ticks.stamp_s, false);
-  // A range of this instant that came before the encoder sample (one that comes after it,
-  // OnRange or OnBroadcast attaches).
-  if (&r == RangeMover()) {
-    if (r.id == RobotId::kLeader) {
-      if (last_range_ && std::abs(last_range_->stamp_s - ticks.stamp_s) < 1e-6) {
-        AttachRange(r, ticks.stamp_s, last_range_->range_m);
-      }
-    } else if (const auto early = relayed_ranges_.find(ticks.stamp_s);
-               early != relayed_ranges_.end()) {
-      AttachRange(r, ticks.stamp_s, early->second);
+  if (!far_enough && !closing_motion) {
+    // Between keyframes: a reading here joins the newest keyframe with where the mover was.
+    if (on_range_clock && settings_.ranges_between_keyframes && r.travel_m > 0.0) {
+      RecordRangeSlot(r, ticks.stamp_s, false);
+      AttachEarlyRange(r, ticks.stamp_s);
     }
+    return;
   }
+  CloseKeyframe(r, ticks.stamp_s, false);
+  AttachEarlyRange(r, ticks.stamp_s);
   const bool gps_added = AttachGps(r);
   const bool sample = settings_.nees_every > 0 && r.graph.Size() % settings_.nees_every == 0;
   const SolveReport window = SolveWindow(r, sample);
@@ -513,9 +538,25 @@ CooperativeEstimator::Robot* CooperativeEstimator::RangeMover() {
 }
 
 void CooperativeEstimator::AttachRange(Robot& mover, double stamp_s, double range_m) {
-  const auto kf = mover.keyframe_at.find(stamp_s);
-  if (kf == mover.keyframe_at.end() || !heard_[static_cast<int>(mover.id)]) return;
-  if (Plausible(mover, range_m)) AddRangeFactor(mover, kf->second, range_m);
+  const auto slot = mover.range_slots.find(stamp_s);
+  if (slot == mover.range_slots.end() || !heard_[static_cast<int>(mover.id)]) return;
+  // The reference must have stood at the reading, at the pose the smoothings pair it with (its
+  // keyframe at or before the broadcast heard): its newest keyframe, older than the reading and
+  // the broadcast, and no motion since. A reading taken while the other robot was still coming
+  // to rest (its stopping keyframe closes still_after_s later), or with a broadcast older than
+  // that keyframe, would tie the mover to a pose the reference had already left.
+  const auto ref =
+      robots_.find(mover.id == RobotId::kLeader ? RobotId::kFollower : RobotId::kLeader);
+  if (ref != robots_.end()) {
+    const Robot& r = *ref->second;
+    const double sent_s = heard_[static_cast<int>(mover.id)]->sent_s;
+    if (r.travel_m > 0.0 || r.graph.Last().stamp_s > std::min(stamp_s, sent_s)) {
+      ++stats_.ranges_reference_moving;
+      return;
+    }
+  }
+  if (Plausible(mover, range_m, slot->second.travel_m))
+    AddRangeFactor(mover, slot->second, range_m);
 }
 
 void CooperativeEstimator::OnGps(RobotId robot, const GpsFix& fix) {

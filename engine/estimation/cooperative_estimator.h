@@ -33,6 +33,11 @@ struct EstimatorSettings {
   GraphSettings graph;
   ImuNoise imu;
   double keyframe_spacing_m = 0.25;
+  // Every range reading of the mover's motion, not only those at its keyframes' stamps: a
+  // reading between two keyframes joins the one before it, its lever the wheels' displacement
+  // and the gyro's rotation since (factors/range_factor.h). The datasheet's noise is per
+  // reading; the ranges' clock (10 Hz) gives some four readings a keyframe at creep speed.
+  bool ranges_between_keyframes = true;
   double still_after_s = 0.3;
   bool cooperative = true;
   bool smooth_after_gps = true;
@@ -83,6 +88,8 @@ struct EstimatorStats {
   long failed_solves = 0;
   long degenerate_solves = 0;
   long range_factors = 0;
+  long range_factors_between_keyframes = 0;  // of them, readings taken between two keyframes
+  long ranges_reference_moving = 0;  // readings not used: the reference had not come to rest
   long ranges_gated = 0;        // disagreed with the last range plus the mover's travel
   long gate_recoveries = 0;     // the gate re-anchored after an unconfirmed (outlier) anchor
   long ranges_inconsistent = 0; // the two robots' estimates could not explain them
@@ -153,19 +160,32 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
 
  private:
   struct Robot;
+  // Where a robot was at a tick of the ranges' clock (a reading is taken there): the keyframe
+  // then newest and the robot's pose in its body frame (the identity at a keyframe's own
+  // stamp), for the reading whenever it arrives.
+  struct RangeSlot {
+    int keyframe = -1;
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    double travel_m = 0.0;  // the robot's total travel then, for the gate
+  };
   void MaybeKeyframe(Robot& r, const WheelTicks& ticks);
+  void RecordRangeSlot(Robot& r, double stamp_s, bool at_keyframe);
+  void AttachEarlyRange(Robot& r, double stamp_s);
   // Closes the interval up to stamp_s as a new keyframe (unary factors attached, window solved).
   void CloseKeyframe(Robot& r, double stamp_s, bool stationary);
   bool AttachGps(Robot& r);  // pending fixes onto the newest keyframe; true if any
   void AttachAttitude(Robot& r, double stamp_s);
-  bool Plausible(Robot& r, double range_m);
+  bool Plausible(Robot& r, double range_m,
+                 double travel_m);  // travel_m: the mover's at the reading
   // Needs heard_[r.id]: the mover's range factor against the reference as it was broadcast.
-  void AddRangeFactor(Robot& r, int keyframe, double range_m);
+  void AddRangeFactor(Robot& r, const RangeSlot& slot, double range_m);
   // The stage's mover, whose keyframes the ranges join: the Leader extends, the Follower
   // contracts. None outside the cooperative mission.
   Robot* RangeMover();
-  // A range taken at stamp_s joins the mover's keyframe at that stamp, whichever of the two
-  // reached the estimator first (if heard and plausible).
+  // A range taken at stamp_s joins the mover's keyframe at that stamp, or the one before it
+  // with where the mover was then (ranges_between_keyframes), whichever of the reading and the
+  // tick reached the estimator first (if heard and plausible).
   void AttachRange(Robot& mover, double stamp_s, double range_m);
   void Record(const SolveReport& report, bool window);
   // The window after r's new keyframe: the joint window when cooperative (and asked for).

@@ -72,21 +72,26 @@ void RobotGraph::AddKeyframe(double stamp_s, std::shared_ptr<const ImuPreintegra
   links_.push_back({std::move(pre), displacement_in_previous, travel_m, stationary});
 }
 
-void RobotGraph::AddRange(int keyframe, const RangeObservation& obs,
+bool RobotGraph::AddRange(int keyframe, const RangeObservation& obs,
                           const Eigen::Vector3d& body_p_pivot, const RangeTarget& target) {
   const std::array<double, 7> self = keyframes_[keyframe].pose;
   const std::array<double, 7> reference = Block(obs.reference);
+  // The mover's lever: the Leader's pivot, or the Follower's body origin, where it was then.
+  const Eigen::Vector3d pivot =
+      obs.this_is_leader ? Eigen::Vector3d(obs.mover_q * body_p_pivot + obs.mover_p) : body_p_pivot;
+  const Eigen::Vector3d centre = obs.this_is_leader ? Eigen::Vector3d::Zero() : obs.mover_p;
   const double predicted =
-      obs.this_is_leader ? PredictedRange(self.data(), reference.data(), body_p_pivot, target)
-                         : PredictedRange(reference.data(), self.data(), body_p_pivot, target);
+      obs.this_is_leader ? PredictedRange(self.data(), reference.data(), pivot, target, centre)
+                         : PredictedRange(reference.data(), self.data(), pivot, target, centre);
   // Only a range the two estimates cannot possibly explain is dropped here; echoes and
   // outliers are gated earlier, against the mover's own travel.
   if (std::abs(predicted - obs.range_m) > settings_.range_gate_absolute_m) {
     ++ranges_gated_;
-    return;
+    return false;
   }
   UnaryAt(keyframe).ranges.push_back(static_cast<int>(ranges_.size()));
-  ranges_.push_back({keyframe, obs, body_p_pivot, target, reference});
+  ranges_.push_back({keyframe, obs, pivot, centre, target, reference});
+  return true;
 }
 
 void RobotGraph::AddGps(int keyframe, const GpsFix& fix, const Eigen::Vector3d& body_p_antenna,
@@ -657,7 +662,7 @@ void RobotGraph::RestoreStraightLines(const std::vector<std::array<double, 4>>& 
 
 void RobotGraph::RangeRecord::AddTo(ceres::Problem& problem, double* self, double* other,
                                     double sigma_m, double loss_scale) const {
-  problem.AddResidualBlock(RangeFactor::Create(obs.range_m, target, pivot, sigma_m),
+  problem.AddResidualBlock(RangeFactor::Create(obs.range_m, target, pivot, sigma_m, centre),
                            new ceres::CauchyLoss(loss_scale), obs.this_is_leader ? self : other,
                            obs.this_is_leader ? other : self);
 }

@@ -104,6 +104,11 @@ struct RangeObservation {
   Pose3 reference;            // the other robot's estimate as it was broadcast, held constant
   double reference_stamp_s = 0.0;  // when the reference sent it (for joint smoothing)
   bool this_is_leader = true; // the pan pivot is on the Leader
+  // Where this (the moving) robot was at the reading, in its keyframe's body frame: at the
+  // keyframe itself, or its wheels' displacement and its gyro's rotation since (a reading
+  // between two keyframes).
+  Eigen::Vector3d mover_p = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond mover_q = Eigen::Quaterniond::Identity();
 };
 
 struct SolveReport {
@@ -139,7 +144,7 @@ class RobotGraph {
   void AddKeyframe(double stamp_s, std::shared_ptr<const ImuPreintegration> pre,
                    const Eigen::Vector3d& displacement_in_previous, double travel_m,
                    bool stationary);
-  void AddRange(int keyframe, const RangeObservation& range, const Eigen::Vector3d& body_p_pivot,
+  bool AddRange(int keyframe, const RangeObservation& range, const Eigen::Vector3d& body_p_pivot,
                 const RangeTarget& target);
   // body_p_antenna: where the antenna was, in this keyframe's body frame, when the fix was taken
   // (the mounting lever less the travel since); extra_sigma_m: that travel's uncertainty.
@@ -217,7 +222,7 @@ class RobotGraph {
   struct RangeRecord {
     int keyframe;
     RangeObservation obs;
-    Eigen::Vector3d pivot;
+    Eigen::Vector3d pivot, centre;  // the factor's (factors/range_factor.h), the mover's lever in
     RangeTarget target;
     std::array<double, 7> reference_block;
     // Its range factor (robust: Cauchy) between the measuring robot's pose `self` and the

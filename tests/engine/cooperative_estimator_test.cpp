@@ -187,9 +187,11 @@ TEST(CooperativeEstimator, NonFiniteMeasurementsAreRefusedAtTheDoor) {
 // 10 Hz. ranges_first: each range reaches the estimator before the encoder sample of the same
 // instant (else after it, as the simulator delivers them). with_outlier: the first keyframe's
 // range is an echo from much nearer.
-EstimatorStats LeaderExtension(bool ranges_first, bool with_outlier) {
+EstimatorStats LeaderExtension(bool ranges_first, bool with_outlier,
+                               bool between_keyframes = true) {
   const RobotCalibration cal;
   EstimatorSettings s;
+  s.ranges_between_keyframes = between_keyframes;
   CooperativeEstimator est(cal, s);
   auto speed = [](double t) {
     if (t < 1.0 || t > 9.0) return 0.0;
@@ -222,9 +224,12 @@ EstimatorStats LeaderExtension(bool ranges_first, bool with_outlier) {
       RangeReading r;
       r.stamp_s = t;
       r.range_m = static_cast<float>((source - follower.Pose().world_p_body).head<2>().norm() - cal.body_radius_m);
-      // The first keyframe (0.25 m of travel, on the 10 Hz range clock) gets the outlier.
-      if (with_outlier && outliers == 0 && leader.Pose().world_p_body.x() - 0.6 >= 0.25) {
-        r.range_m = 0.35f;  // an echo from much nearer
+      // The stage's first reading the estimator takes is the outlier: the first keyframe's (0.25 m
+      // of travel, on the 10 Hz range clock), or with the readings between keyframes the first
+      // one under way.
+      const double moved = leader.Pose().world_p_body.x() - 0.6;
+      if (with_outlier && outliers == 0 && moved >= (between_keyframes ? 1e-3 : 0.25)) {
+        r.range_m += 0.6f;  // an echo from much farther (the wall beyond)
         ++outliers;
       }
       est.OnRange(r);
@@ -240,12 +245,71 @@ EstimatorStats LeaderExtension(bool ranges_first, bool with_outlier) {
 }
 
 TEST(CooperativeEstimator, RangeGateRecoversWhenAnOutlierOpensAStage) {
-  const EstimatorStats stats = LeaderExtension(true, true);
-  EXPECT_EQ(stats.gate_recoveries, 1);
-  // 2 m at one keyframe per 0.25 m: about 8 ranges, less the outlier and the two it took to
-  // see it was one.
-  EXPECT_GE(stats.range_factors, 5);
-  EXPECT_LE(stats.ranges_gated, 2);
+  for (bool between : {false, true}) {
+    const EstimatorStats stats = LeaderExtension(true, true, between);
+    EXPECT_EQ(stats.gate_recoveries, 1) << between;
+    // 2 m at one keyframe per 0.25 m: about 8 ranges, less the outlier and the two it took to
+    // see it was one; with every reading of the 8 s at 10 Hz, some 75.
+    EXPECT_GE(stats.range_factors, between ? 60 : 5) << between;
+    EXPECT_LE(stats.ranges_gated, 2) << between;
+  }
+}
+
+TEST(CooperativeEstimator, EveryRangeReadingOfTheMotionJoinsAKeyframe) {
+  // Between keyframes a reading joins the one before, with the mover's lever since: each one
+  // agrees with the truth there, so none is gated and the range residuals stay at the
+  // readings' own rounding.
+  const EstimatorStats all = LeaderExtension(true, false, true);
+  const EstimatorStats keyframes_only = LeaderExtension(true, false, false);
+  EXPECT_LE(keyframes_only.range_factors, 10);
+  EXPECT_EQ(keyframes_only.range_factors_between_keyframes, 0);
+  EXPECT_GE(all.range_factors, 70);
+  EXPECT_EQ(all.range_factors - all.range_factors_between_keyframes, keyframes_only.range_factors);
+  EXPECT_EQ(all.ranges_gated, 0);
+  EXPECT_EQ(all.ranges_inconsistent, 0);
+}
+
+TEST(CooperativeEstimator, NoRangeWhileTheReferenceIsStillMoving) {
+  // The Follower is the reference but still driving when the Leader's stage starts: its
+  // readings would tie the Leader to a Follower pose it had already left. None is taken until
+  // the Follower has stood long enough to close its resting keyframe and broadcast from it.
+  const RobotCalibration cal;
+  EstimatorSettings s;
+  CooperativeEstimator est(cal, s);
+  auto leader_speed = [](double t) { return t > 1.0 && t < 5.0 ? 0.25 : 0.0; };
+  auto follower_speed = [](double t) { return t < 2.0 ? 0.2 : 0.0; };
+  SyntheticRobot leader(RobotId::kLeader, {leader_speed, [](double) { return 0.0; }}, 2.0);
+  SyntheticRobot follower(RobotId::kFollower, {follower_speed, [](double) { return 0.0; }}, 0.0);
+  est.AddRobot(RobotId::kLeader, leader.Initial());
+  est.AddRobot(RobotId::kFollower, follower.Initial());
+  est.OnStage({0.5, CreepStage::kExtend});
+  for (int k = 0; k < static_cast<int>(6.0 / kImuDt); ++k) {
+    const double t = (k + 1) * kImuDt;
+    if ((k + 1) % 20 == 0 && t > 1.0) {
+      BroadcastMessage m;
+      m.sent_s = t - 0.02;
+      m.received_s = t - 0.01;
+      m.from = RobotId::kFollower;
+      m.kind = static_cast<std::uint8_t>(BroadcastKind::kPose);
+      m.pose = follower.Pose();
+      est.OnBroadcast(RobotId::kLeader, m);
+      const Eigen::Vector3d source = leader.Pose().ToWorld(cal.body_p_pan_pivot);
+      RangeReading r;
+      r.stamp_s = t;
+      r.range_m = static_cast<float>((source - follower.Pose().world_p_body).head<2>().norm() -
+                                     cal.body_radius_m);
+      est.OnRange(r);
+    }
+    leader.Step(k, est, cal);
+    follower.Step(k, est, cal);
+  }
+  est.Finish();
+  const EstimatorStats stats = est.Stats();
+  // The Follower moves until 2 s and its resting keyframe closes still_after_s later: the
+  // readings of 1.1-2.3 s are refused, those after taken.
+  EXPECT_GE(stats.ranges_reference_moving, 10);
+  EXPECT_LE(stats.ranges_reference_moving, 14);
+  EXPECT_GE(stats.range_factors, 20);
 }
 
 TEST(CooperativeEstimator, TheLeaderKeepsARangeThatArrivesAfterItsKeyframe) {

@@ -356,6 +356,33 @@ TEST(FactorJacobians, PipeAxisFactorCarriesNoInformationAlongTheAxisOrInRoll) {
   }
 }
 
+TEST(FactorJacobians, RangeFactorWithTheMoversLever) {
+  // A reading between keyframes: the Leader's pivot where the lever put it, or the Follower's
+  // body origin moved by its own. The Jacobians hold, and the Follower's lever is the same as
+  // the Follower's keyframe moved there.
+  std::mt19937 rng(7);
+  const std::unique_ptr<ceres::Manifold> pose(NewPoseManifold());
+  const Eigen::Vector3d pivot(-0.065, 0, 0.03), lever(0.18, 0.004, -0.001);
+  std::unique_ptr<ceres::CostFunction> moved_follower(
+      RangeFactor::Create(1.7, RangeTarget{}, pivot, 0.01, lever));
+  for (int trial = 0; trial < 3; ++trial) {
+    const Block l = RandomPose(rng), f = RandomPose(rng);
+    CheckJacobians(*moved_follower, {l, f}, {pose.get(), pose.get()}, 1e-5);
+    Block there = f;
+    const Eigen::Quaterniond q(f[6], f[3], f[4], f[5]);
+    Eigen::Map<Eigen::Vector3d>(there.data()) += q * lever;
+    std::unique_ptr<ceres::CostFunction> at_keyframe(
+        RangeFactor::Create(1.7, RangeTarget{}, pivot, 0.01));
+    EXPECT_NEAR(Evaluate(*moved_follower, {l, f})[0], Evaluate(*at_keyframe, {l, there})[0], 1e-9);
+  }
+  // Without a lever the factor is the keyframe's.
+  std::unique_ptr<ceres::CostFunction> zero(
+      RangeFactor::Create(1.7, RangeTarget{}, pivot, 0.01, Eigen::Vector3d::Zero()));
+  std::unique_ptr<ceres::CostFunction> plain(RangeFactor::Create(1.7, RangeTarget{}, pivot, 0.01));
+  const Block l = RandomPose(rng), f = RandomPose(rng);
+  EXPECT_EQ(Evaluate(*zero, {l, f})[0], Evaluate(*plain, {l, f})[0]);
+}
+
 TEST(FactorJacobians, RangeFactorMeasuresTheTransducerToTargetDistance) {
   // The pivot 3 cm above the Leader's axle, both robots level: the beam meets the Follower's
   // side at the pivot's height, so the range is horizontal, not to the Follower's centre.
