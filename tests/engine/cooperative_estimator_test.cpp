@@ -183,10 +183,29 @@ TEST(CooperativeEstimator, NonFiniteMeasurementsAreRefusedAtTheDoor) {
 
 // The Leader extends 2 m from a Follower standing 0.6 m behind; the stage's first reading is
 // an outlier. The gate must not anchor the whole stage on it.
+// The Follower's pose as broadcast (sent 20 ms before t), then the Leader's range to it at t.
+RangeReading HearFollowerAndRangeIt(CooperativeEstimator& est, const SyntheticRobot& leader,
+                                    const SyntheticRobot& follower, const RobotCalibration& cal,
+                                    double t) {
+  BroadcastMessage m;
+  m.sent_s = t - 0.02;
+  m.received_s = t - 0.01;
+  m.from = RobotId::kFollower;
+  m.kind = static_cast<std::uint8_t>(BroadcastKind::kPose);
+  m.pose = follower.Pose();
+  est.OnBroadcast(RobotId::kLeader, m);
+  const Eigen::Vector3d source = leader.Pose().ToWorld(cal.body_p_pan_pivot);
+  RangeReading r;
+  r.stamp_s = t;
+  r.range_m = static_cast<float>((source - follower.Pose().world_p_body).head<2>().norm() -
+                                 cal.body_radius_m);
+  return r;
+}
+
 // The Leader drives 2 m away from the standing Follower in one extension stage, ranging it at
 // 10 Hz. ranges_first: each range reaches the estimator before the encoder sample of the same
-// instant (else after it, as the simulator delivers them). with_outlier: the first keyframe's
-// range is an echo from much nearer.
+// instant (else after it, as the simulator delivers them). with_outlier: the stage's first
+// reading taken is an echo from much farther.
 EstimatorStats LeaderExtension(bool ranges_first, bool with_outlier,
                                bool between_keyframes = true) {
   const RobotCalibration cal;
@@ -212,18 +231,7 @@ EstimatorStats LeaderExtension(bool ranges_first, bool with_outlier,
       follower.Step(k, est, cal);
     }
     if ((k + 1) % 20 == 0 && t > 1.0) {
-      // The Follower's pose as broadcast, then the Leader's range at the tick's stamp.
-      BroadcastMessage m;
-      m.sent_s = t - 0.02;
-      m.received_s = t - 0.01;
-      m.from = RobotId::kFollower;
-      m.kind = static_cast<std::uint8_t>(BroadcastKind::kPose);
-      m.pose = follower.Pose();
-      est.OnBroadcast(RobotId::kLeader, m);
-      const Eigen::Vector3d source = leader.Pose().ToWorld(cal.body_p_pan_pivot);
-      RangeReading r;
-      r.stamp_s = t;
-      r.range_m = static_cast<float>((source - follower.Pose().world_p_body).head<2>().norm() - cal.body_radius_m);
+      RangeReading r = HearFollowerAndRangeIt(est, leader, follower, cal, t);
       // The stage's first reading the estimator takes is the outlier: the first keyframe's (0.25 m
       // of travel, on the 10 Hz range clock), or with the readings between keyframes the first
       // one under way.
@@ -285,21 +293,8 @@ TEST(CooperativeEstimator, NoRangeWhileTheReferenceIsStillMoving) {
   est.OnStage({0.5, CreepStage::kExtend});
   for (int k = 0; k < static_cast<int>(6.0 / kImuDt); ++k) {
     const double t = (k + 1) * kImuDt;
-    if ((k + 1) % 20 == 0 && t > 1.0) {
-      BroadcastMessage m;
-      m.sent_s = t - 0.02;
-      m.received_s = t - 0.01;
-      m.from = RobotId::kFollower;
-      m.kind = static_cast<std::uint8_t>(BroadcastKind::kPose);
-      m.pose = follower.Pose();
-      est.OnBroadcast(RobotId::kLeader, m);
-      const Eigen::Vector3d source = leader.Pose().ToWorld(cal.body_p_pan_pivot);
-      RangeReading r;
-      r.stamp_s = t;
-      r.range_m = static_cast<float>((source - follower.Pose().world_p_body).head<2>().norm() -
-                                     cal.body_radius_m);
-      est.OnRange(r);
-    }
+    if ((k + 1) % 20 == 0 && t > 1.0)
+      est.OnRange(HearFollowerAndRangeIt(est, leader, follower, cal, t));
     leader.Step(k, est, cal);
     follower.Step(k, est, cal);
   }
