@@ -866,12 +866,18 @@ struct ErrorAxis {
 
 ErrorAxis ChooseErrorAxis(const RunScene& scene) {
   double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  double smallest_median = std::numeric_limits<double>::infinity();
   for (const SceneTrajectory& t : scene.trajectories) {
+    std::vector<double> finite;
     for (double e : t.error_m) {
       if (!std::isfinite(e)) continue;
       lo = std::min(lo, std::max(e, 1e-4));
       hi = std::max(hi, e);
+      finite.push_back(e);
     }
+    if (finite.empty()) continue;
+    std::nth_element(finite.begin(), finite.begin() + finite.size() / 2, finite.end());
+    smallest_median = std::min(smallest_median, std::max(finite[finite.size() / 2], 1e-4));
   }
   ErrorAxis a;
   if (!(hi > 0.0)) return a;
@@ -879,10 +885,13 @@ ErrorAxis ChooseErrorAxis(const RunScene& scene) {
     a.hi = hi * 1.05;
     return a;
   }
-  // Whole decades around the data, at most five below the largest error.
+  // Whole decades around the data, at most five below the largest error, or as many as it
+  // takes to show the most accurate trajectory's median a decade above the floor (a 2 km
+  // baseline beside a 7 cm cooperative estimate: otherwise the latter lies on the floor).
   a.log = true;
   a.hi = std::ceil(std::log10(hi) - 1e-9);
-  a.lo = std::max(std::floor(std::log10(lo) + 1e-9), a.hi - 5.0);
+  const double median_decade = std::floor(std::log10(smallest_median) + 1e-9) - 1.0;
+  a.lo = std::max(std::floor(std::log10(lo) + 1e-9), std::min(a.hi - 5.0, median_decade));
   if (a.hi <= a.lo) a.hi = a.lo + 1.0;
   a.floor_m = std::pow(10.0, a.lo);
   return a;

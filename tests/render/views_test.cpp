@@ -4,9 +4,12 @@
 // covers another CPU's vector width). A failing comparison writes the actual image and a diff
 // image (differing pixels red) to PIPESLAM_ARTIFACTS_DIR. Goldens are rewritten only on
 // purpose: `cmake --build build/release --target update-goldens`.
+#include "views.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -14,7 +17,6 @@
 
 #include "golden_scene.h"
 #include "image.h"
-#include "views.h"
 
 namespace pipeslam {
 namespace {
@@ -323,14 +325,16 @@ TEST_F(Render, ApePlotMatchesGolden) {
   ExpectMatchesGolden(image, "ape_plot");
 }
 
-// Errors spanning decades go on a log axis, and each curve must sit where its value is: three
-// constant errors of 0.1, 1 and 10 m with names as long as a real run's. On a log axis the 1 m
-// curve lies halfway between the other two (VTK's own log axis drew kunming's 0.2 m Leader at
-// 1-2 m and its 33 m baseline past 100 m). The table names every method in full.
-TEST_F(Render, ApePlotPutsCurvesAtTheirValuesOnALogAxis) {
+// Three constant errors with names as long as a real run's, drawn as the ape-plot view: the
+// median pixel row of each curve in the left line chart (APE over time), by the series'
+// colours (views.cpp kSeriesColors; the curve spans the chart, the legend's swatch is short).
+std::array<double, 3> ApeCurveRows(const std::array<double, 3>& errors, const char* title,
+                                   Image* image) {
+  ViewOptions options = Options(ViewKind::kApePlot);
+  options.width_px = 1280;
+  options.height_px = 720;
   RunScene scene;
-  scene.title = "three decades";
-  const double errors[3] = {0.1, 1.0, 10.0};
+  scene.title = title;
   const char* names[3] = {"baseline (IMU + odometry)", "cooperative Leader", "cooperative Follower"};
   for (int k = 0; k < 3; ++k) {
     SceneTrajectory t;
@@ -343,32 +347,50 @@ TEST_F(Render, ApePlotPutsCurvesAtTheirValuesOnALogAxis) {
     }
     scene.trajectories.push_back(t);
   }
-  ViewOptions o = Options(ViewKind::kApePlot);
-  o.width_px = 1280;
-  o.height_px = 720;
-  const Image image = RenderView(scene, o);
-  EXPECT_EQ(DarkPixelsAtTheEdges(image, 3), 0);
-  // The series' colours (views.cpp kSeriesColors), in the left line chart (APE over time): the
-  // median row of each colour's pixels (the curve spans the chart; the legend's swatch is short).
+  *image = RenderView(scene, options);
   const int colors[3][3] = {{235, 110, 60}, {70, 150, 235}, {120, 200, 90}};
-  double row[3];
+  std::array<double, 3> row{};
   for (int k = 0; k < 3; ++k) {
     std::vector<int> rows;
-    for (int y = static_cast<int>(0.06 * o.height_px); y < static_cast<int>(0.53 * o.height_px); ++y) {
-      for (int x = 0; x < o.width_px / 2; ++x) {
-        const std::uint8_t* p = image.Pixel(x, y);
+    for (int y = static_cast<int>(0.06 * options.height_px);
+         y < static_cast<int>(0.53 * options.height_px); ++y) {
+      for (int x = 0; x < options.width_px / 2; ++x) {
+        const std::uint8_t* p = image->Pixel(x, y);
         if (std::abs(p[0] - colors[k][0]) + std::abs(p[1] - colors[k][1]) + std::abs(p[2] - colors[k][2]) < 40) {
           rows.push_back(y);
         }
       }
     }
-    ASSERT_GT(rows.size(), 200u) << names[k] << ": its curve is not in the chart";
+    EXPECT_GT(rows.size(), 200u) << names[k] << ": its curve is not in the chart";
+    if (rows.empty()) continue;
     std::nth_element(rows.begin(), rows.begin() + rows.size() / 2, rows.end());
     row[k] = rows[rows.size() / 2];
   }
+  return row;
+}
+
+// Errors spanning decades go on a log axis, and each curve must sit where its value is: three
+// constant errors of 0.1, 1 and 10 m with names as long as a real run's. On a log axis the 1 m
+// curve lies halfway between the other two (VTK's own log axis drew kunming's 0.2 m Leader at
+// 1-2 m and its 33 m baseline past 100 m). The table names every method in full.
+TEST_F(Render, ApePlotPutsCurvesAtTheirValuesOnALogAxis) {
+  Image image;
+  const std::array<double, 3> row = ApeCurveRows({0.1, 1.0, 10.0}, "three decades", &image);
+  EXPECT_EQ(DarkPixelsAtTheEdges(image, 3), 0);
   EXPECT_GT(row[0], row[1] + 40) << "0.1 m below 1 m";
   EXPECT_GT(row[1], row[2] + 40) << "1 m below 10 m";
   EXPECT_NEAR(row[1], 0.5 * (row[0] + row[2]), 3.0) << "1 m halfway between 0.1 and 10 m on a log axis";
+}
+
+// A 2 km baseline beside a few-centimetre cooperative estimate (kunming since stop 45): the
+// axis reaches down until the smallest median is a decade above its floor, so that 0.02 m and
+// 0.2 m are a decade apart on it (with the floor at 0.1 m, as five decades under 2 km put it,
+// 0.02 m lay on the floor, 0.3 decades under 0.2 m).
+TEST_F(Render, ApePlotShowsTheSmallestErrorAboveTheFloor) {
+  Image image;
+  const std::array<double, 3> row = ApeCurveRows({2000.0, 0.2, 0.02}, "a 2 km baseline", &image);
+  // log10: 2000 m at 3.30, 0.2 m at -0.70, 0.02 m at -1.70: one decade against four.
+  EXPECT_NEAR((row[2] - row[1]) / (row[1] - row[0]), 0.25, 0.04);
 }
 
 TEST_F(Render, EmptyMapSaysSoInsteadOfFailing) {
