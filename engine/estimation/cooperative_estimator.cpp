@@ -380,7 +380,7 @@ void CooperativeEstimator::AddRangeFactor(Robot& r, const RangeSlot& slot, doubl
   target.radius_m = calibration_.body_radius_m;
   target.half_height_m = 0.5 * calibration_.body_height_m;
   if (r.graph.AddRange(slot.keyframe, obs, calibration_.body_p_pan_pivot, target) &&
-      !(slot.p.isZero(0.0) && slot.q.coeffs() == Eigen::Quaterniond::Identity().coeffs())) {
+      !slot.at_keyframe) {
     ++stats_.range_factors_between_keyframes;
   }
 }
@@ -434,6 +434,7 @@ void CooperativeEstimator::RecordRangeSlot(Robot& r, double stamp_s, bool at_key
   RangeSlot slot;
   slot.keyframe = r.graph.Size() - 1;
   slot.travel_m = r.total_travel_m;
+  slot.at_keyframe = at_keyframe;
   if (!at_keyframe) {
     slot.p = r.displacement;
     slot.q = Eigen::Quaterniond(r.pre->DeltaR()).normalized();

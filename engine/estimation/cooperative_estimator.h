@@ -36,7 +36,8 @@ struct EstimatorSettings {
   // Every range reading of the mover's motion, not only those at its keyframes' stamps: a
   // reading between two keyframes joins the one before it, its lever the wheels' displacement
   // and the gyro's rotation since (factors/range_factor.h). The datasheet's noise is per
-  // reading; the ranges' clock (10 Hz) gives some four readings a keyframe at creep speed.
+  // reading; the ranges' clock (10 Hz) gives some nine readings a keyframe at creep speed
+  // (kunming seed 1: 232 162 range factors against 23 637 at the keyframes alone).
   bool ranges_between_keyframes = true;
   double still_after_s = 0.3;
   bool cooperative = true;
@@ -167,7 +168,8 @@ class CooperativeEstimator final : public MeasurementSink, public PoseProvider {
     int keyframe = -1;
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
     Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-    double travel_m = 0.0;  // the robot's total travel then, for the gate
+    double travel_m = 0.0;    // the robot's total travel then, for the gate
+    bool at_keyframe = true;  // the tick closed the keyframe (p, q the identity)
   };
   void MaybeKeyframe(Robot& r, const WheelTicks& ticks);
   void RecordRangeSlot(Robot& r, double stamp_s, bool at_keyframe);

@@ -222,7 +222,8 @@ class RobotGraph {
   struct RangeRecord {
     int keyframe;
     RangeObservation obs;
-    Eigen::Vector3d pivot, centre;  // the factor's (factors/range_factor.h), the mover's lever in
+    // The factor's pivot and Follower centre (factors/range_factor.h), the mover's lever in them.
+    Eigen::Vector3d pivot, centre;
     RangeTarget target;
     std::array<double, 7> reference_block;
     // Its range factor (robust: Cauchy) between the measuring robot's pose `self` and the
